@@ -1,0 +1,23 @@
+"""blocks: discrete-time block diagrams wired in YAML, run by a small fast scheduler.
+
+Quick start::
+
+    import blocks
+    diagram = blocks.load_diagram("diagrams/example_lqr.yaml")
+    results = blocks.simulate(diagram, 5.0)
+"""
+from .core import *  # noqa: F401,F403
+from .core import __all__ as _core_all
+from . import library  # noqa: F401  (registers the generic blocks)
+
+__version__ = "0.1.0"
+
+
+def load_diagram(path, overrides=None):
+    """Read a diagram file (YAML) and build it; see :func:`blocks.io.load_diagram`."""
+    from .io.loader import load_diagram as _load
+
+    return _load(path, overrides=overrides)
+
+
+__all__ = list(_core_all) + ["load_diagram", "library"]

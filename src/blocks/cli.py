@@ -1,0 +1,188 @@
+"""The `blocks` command: thin argument parsing over the package; errors become one clear line.
+
+Exit codes: 0 success, 2 bad input (diagram, arguments, files), 1 failure while running
+(divergence, a block raising).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .core.errors import BlocksError, DiagramError, DivergenceError, SimulationError
+
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors use exit code 2 too, keep its usage line
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def overrides(sp):
+        sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a setting or parameter: T=0.001, duration=4, seed=3, "
+                             "block.param=value (repeatable)")
+
+    r = sub.add_parser("run", help="run a diagram and save its results")
+    r.add_argument("diagram", help="diagram file (YAML)")
+    overrides(r)
+    r.add_argument("--out", help="output folder (default: results/<diagram name>)")
+    r.add_argument("--duration", type=float, help="run length in s (default: the diagram's)")
+    r.add_argument("--csv", action="store_true", help="also write results.csv")
+    r.add_argument("--plot", nargs="+", metavar="SIGNAL", help="also write plot.png of these signals")
+    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress line on stderr (default: when stderr is a terminal)")
+
+    c = sub.add_parser("check", help="validate a diagram and print its schedule")
+    c.add_argument("diagram")
+    overrides(c)
+
+    li = sub.add_parser("list", help="list block types, or describe one")
+    li.add_argument("type", nargs="?")
+
+    s = sub.add_parser("schema", help="print the JSON Schema of diagram files")
+    s.add_argument("--out", help="write to this file instead of stdout")
+
+    pl = sub.add_parser("plot", help="plot recorded signals of a results file to PNG")
+    pl.add_argument("results", help="results .npz written by 'blocks run'")
+    pl.add_argument("signals", nargs="+", metavar="SIGNAL")
+    pl.add_argument("--out", help="PNG path (default: next to the results file)")
+    pl.add_argument("--batch", type=int, help="plot only this batch row")
+
+    rp = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-2 and Figures 4-6")
+    rp.add_argument("--out", default="results/reproduce", help="output folder")
+    rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return {"run": cmd_run, "check": cmd_check, "list": cmd_list, "schema": cmd_schema,
+                "plot": cmd_plot, "reproduce": cmd_reproduce}[args.command](args)
+    except DiagramError as exc:
+        print(f"blocks: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BlocksError as exc:
+        print(f"blocks: error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print("blocks: interrupted", file=sys.stderr)
+        return 130
+
+
+def cmd_run(args) -> int:
+    from .core.simulator import Simulator
+    from .io import load_diagram
+
+    diagram = load_diagram(args.diagram, args.overrides)
+    spec = diagram.spec
+    duration = args.duration or spec.duration
+    if duration is None:
+        raise DiagramError("the diagram sets no 'duration'; pass --duration SECONDS",
+                           location=None)
+    out = Path(args.out or Path("results") / diagram.name)
+    meta = {"diagram_files": spec.files, "diagram_texts": spec.texts, "overrides": spec.overrides,
+            "duration": duration}
+    sim = Simulator(diagram, batch=spec.batch, seed=spec.seed, meta=meta)
+    code, results = EXIT_OK, None
+    try:
+        results = sim.run(duration, progress=args.progress)
+    except (DivergenceError, SimulationError) as exc:
+        results = exc.results
+        print(f"blocks: {exc}", file=sys.stderr)
+        code = EXIT_FAILURE
+    except KeyboardInterrupt:
+        results = sim.results()
+        results.meta["status"] = "interrupted"
+        print("blocks: interrupted; saving what was computed", file=sys.stderr)
+        code = 130
+    path = results.save(out / "results.npz")
+    if args.csv:
+        results.to_csv(out / "results.csv")
+    if args.plot:
+        for sig in args.plot:
+            if sig not in results:
+                raise DiagramError(f"--plot: '{sig}' is not recorded; recorded: {', '.join(results.names)}")
+        results.plot(args.plot, out / "plot.png")
+    print(f"{diagram.name}: {len(results)} steps of {diagram.T:g} s "
+          f"({results.status}); results in {path}")
+    for name in results.names:
+        last = results[name][-1, 0] if len(results) else []
+        print(f"  {name:24s} final " + " ".join(f"{v: .6g}" for v in last[:9]))
+    return code
+
+
+def cmd_check(args) -> int:
+    from .io import load_diagram
+
+    print(load_diagram(args.diagram, args.overrides).describe_schedule())
+    return EXIT_OK
+
+
+def cmd_list(args) -> int:
+    from . import catalog
+    from .describe import describe_type, summary_lines
+
+    reg = catalog.registry()
+    if args.type is None:
+        print("\n".join(summary_lines(reg)))
+        return EXIT_OK
+    if args.type not in reg:
+        raise DiagramError(f"unknown block type '{args.type}'; 'blocks list' shows them all")
+    print(describe_type(reg.get(args.type)))
+    return EXIT_OK
+
+
+def cmd_schema(args) -> int:
+    from . import catalog
+    from .io.schema import diagram_schema
+
+    text = json.dumps(diagram_schema(catalog.registry()), indent=2)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    else:
+        print(text)
+    return EXIT_OK
+
+
+def cmd_plot(args) -> int:
+    from .core.results import Results
+
+    path = Path(args.results)
+    if not path.is_file():
+        raise DiagramError(f"no such results file: {path}")
+    try:
+        res = Results.load(path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise DiagramError(f"cannot read results file {path}: {exc}") from None
+    for sig in args.signals:
+        if sig not in res:
+            raise DiagramError(f"'{sig}' is not in {path}; recorded: {', '.join(res.names)}")
+    out = Path(args.out) if args.out else path.with_name(path.stem + "_" +
+                                                          "_".join(s.replace(".", "-") for s in args.signals) + ".png")
+    res.plot(args.signals, out, batch=args.batch)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def cmd_reproduce(args) -> int:
+    from .experiments.reproduce import reproduce
+
+    reproduce(Path(args.out), progress=args.progress)
+    return EXIT_OK
+
+
+def entry() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    entry()

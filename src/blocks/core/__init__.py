@@ -1,0 +1,12 @@
+"""Core of blocks: the block contract, diagrams, the scheduler and results. Knows nothing of
+robots or neural networks."""
+from .block import ALL_INPUTS, REGISTRY, Block, Context, register
+from .diagram import Diagram, DiagramBuilder, build
+from .errors import BlocksError, DiagramError, DivergenceError, SimulationError, SourceLocation
+from .params import REQUIRED, Param, ParamError
+from .results import Results
+from .simulator import Simulator, simulate
+
+__all__ = ["ALL_INPUTS", "REGISTRY", "Block", "Context", "register", "Diagram", "DiagramBuilder",
+           "build", "BlocksError", "DiagramError", "DivergenceError", "SimulationError",
+           "SourceLocation", "REQUIRED", "Param", "ParamError", "Results", "Simulator", "simulate"]

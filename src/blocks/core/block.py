@@ -1,0 +1,261 @@
+"""The block contract: ports with fixed widths, typed parameters, discrete state.
+
+A block is a template. It declares, in :meth:`Block.setup`, its input and output ports, which
+inputs each output reads at the same tick (direct feedthrough, per port pair, as in Drake) and
+its discrete state. The values themselves live in a run's arrays, not in the block, so one
+block can be simulated many times, reset, batched or copied.
+
+Tick semantics (see :mod:`blocks.core.simulator`): at tick k, with t = k·T, every output is
+computed in dependency order from the state x[k] and the inputs; then every state is advanced
+to x[k+1]. A block only ever reads its own state and its inputs, so advancing states in place
+is the same as advancing them simultaneously.
+
+Every signal is a float64 array of shape (batch, width).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Iterable
+
+import numpy as np
+
+from .errors import DiagramError
+from .params import REQUIRED, Param, ParamError
+
+ALL_INPUTS = "*"
+RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every"})
+
+
+@dataclass
+class InputPort:
+    name: str
+    width: int | None
+    doc: str = ""
+    unit: str = ""
+
+
+@dataclass
+class OutputPort:
+    name: str
+    width: int | None
+    depends_on: tuple[str, ...]
+    like: str | None = None
+    doc: str = ""
+    unit: str = ""
+    compute: Callable[[float, Any], None] | None = None
+
+
+@dataclass
+class StateSpec:
+    name: str
+    width: int | None
+    initial: Any = 0.0
+    like: str | None = None
+    doc: str = ""
+
+
+class Context:
+    """Per-run, per-block namespace of array views.
+
+    Attributes: one per input, output and state (arrays (batch, width)), plus ``name``,
+    ``batch``, ``dt`` (this block's sample time, s), ``T`` (the diagram's base sample time, s)
+    and ``rngs`` (one ``numpy.random.Generator`` per batch row, fresh at every reset).
+    Blocks may store scratch arrays on it in :meth:`Block.init`.
+    """
+
+    def __repr__(self) -> str:
+        names = ", ".join(k for k in vars(self) if not k.startswith("_"))
+        return f"Context({names})"
+
+
+class Block:
+    """Base class of every block.
+
+    Subclasses declare parameters as class attributes (:class:`Param`), override :meth:`setup`
+    to declare ports and state, and implement :meth:`outputs` and, if stateful, :meth:`update`.
+    """
+
+    type_name: ClassVar[str] = ""
+    summary: ClassVar[str] = ""
+
+    every = Param(1, kind="int", minimum=1,
+                  doc="run at every n-th base sample (multirate); outputs are held in between")
+
+    def __init__(self, **params: Any):
+        self.name: str = "?"
+        self.location = None
+        self.param_locations: dict[str, Any] = {}
+        self._param_values: dict[str, Any] = {}
+        self.inputs: dict[str, InputPort] = {}
+        self.output_ports: dict[str, OutputPort] = {}
+        self.states: dict[str, StateSpec] = {}
+        self._given_params = dict(params)
+
+    # ------------------------------------------------------------------ declaration
+    @classmethod
+    def param_specs(cls) -> dict[str, Param]:
+        """All parameters of this block type, own ones first, then inherited."""
+        specs: dict[str, Param] = {}
+        for klass in cls.__mro__:
+            for key, value in vars(klass).items():
+                if isinstance(value, Param) and key not in specs:
+                    specs[key] = value
+        return specs
+
+    def _configure(self, name: str, location=None, param_locations: dict | None = None) -> None:
+        """Check the parameters and declare the ports. Raises DiagramError naming this block."""
+        self.name = name
+        self.location = location
+        self.param_locations = dict(param_locations or {})
+        specs = self.param_specs()
+        for key in self._given_params:
+            if key not in specs:
+                known = ", ".join(sorted(specs))
+                raise DiagramError(f"unknown parameter for {self.type_label()}; known: {known}",
+                                   block=name, param=key,
+                                   location=self.param_locations.get(key, location))
+        values = {}
+        for key, spec in specs.items():
+            if key in self._given_params:
+                try:
+                    values[key] = spec.coerce(self._given_params[key])
+                except ParamError as exc:
+                    raise DiagramError(str(exc), block=name, param=key,
+                                       location=self.param_locations.get(key, location)) from None
+            elif spec.required:
+                raise DiagramError(f"missing required parameter ({spec.describe_type()}"
+                                   f"{', ' + spec.unit if spec.unit else ''}: {spec.doc})",
+                                   block=name, param=key, location=location)
+            else:
+                values[key] = spec.default
+        self._param_values = values
+        self.inputs, self.output_ports, self.states = {}, {}, {}
+        try:
+            self.setup()
+        except ParamError as exc:
+            raise DiagramError(str(exc), block=name, location=location) from None
+        except DiagramError as exc:
+            raise exc.at(self.param_locations.get(exc.param, location)) from None
+
+    def param_error(self, param: str, message: str) -> DiagramError:
+        """A DiagramError about one of this block's parameters, located in the YAML if known."""
+        return DiagramError(message, block=self.name, param=param,
+                            location=self.param_locations.get(param, self.location))
+
+    def setup(self) -> None:
+        """Declare ports and state from the parameter values (override)."""
+
+    def _check_new_name(self, name: str) -> None:
+        if name in RESERVED_NAMES or name.startswith("_"):
+            raise ValueError(f"{type(self).__name__}: '{name}' is reserved and cannot name a port")
+        if name in self.inputs or name in self.output_ports or name in self.states:
+            raise ValueError(f"{type(self).__name__}: '{name}' is declared twice")
+
+    def add_input(self, name: str, width: int | None = None, *, doc: str = "", unit: str = "") -> None:
+        """Declare an input port. ``width=None`` takes the width of whatever drives it."""
+        self._check_new_name(name)
+        self.inputs[name] = InputPort(name, _check_width(width), doc, unit)
+
+    def add_output(self, name: str, width: int | None = None, *,
+                   depends_on: Iterable[str] | str = ALL_INPUTS, like: str | None = None,
+                   doc: str = "", unit: str = "",
+                   compute: Callable[[float, Any], None] | None = None) -> None:
+        """Declare an output port.
+
+        depends_on
+            Inputs this output reads at the same tick (direct feedthrough). Default: all of
+            them (safe); outputs computed from state only say ``depends_on=()``.
+        like
+            Input whose width this output takes when ``width`` is None.
+        compute
+            ``compute(t, ctx)`` filling just this port. Without it, :meth:`outputs` fills all
+            such ports together, and they are scheduled as one unit (union of dependencies).
+        """
+        self._check_new_name(name)
+        deps = tuple(self.inputs) if depends_on == ALL_INPUTS else tuple(depends_on)
+        for dep in deps:
+            if dep not in self.inputs:
+                raise ValueError(f"{type(self).__name__}.{name} depends on unknown input '{dep}'")
+        if width is None and like is None:
+            raise ValueError(f"{type(self).__name__}.{name}: give a width or an input it is 'like'")
+        self.output_ports[name] = OutputPort(name, _check_width(width), deps, like, doc, unit, compute)
+
+    def add_state(self, name: str, width: int | None = None, *, initial: Any = 0.0,
+                  like: str | None = None, doc: str = "") -> None:
+        """Declare a discrete state vector. ``initial`` is a scalar, a (width,) or a (batch, width)
+        array; blocks needing randomness or derived values set it in :meth:`reset` instead."""
+        self._check_new_name(name)
+        if width is None and like is None:
+            raise ValueError(f"{type(self).__name__}.{name}: give a width or an input it is 'like'")
+        self.states[name] = StateSpec(name, _check_width(width), initial, like, doc)
+
+    # ------------------------------------------------------------------ run time
+    def init(self, ctx: Context) -> None:
+        """Once per compiled run, after buffers exist: allocate scratch on ``ctx``."""
+
+    def reset(self, ctx: Context) -> None:
+        """Set the initial state x[0] (default: each state's declared ``initial``)."""
+        for spec in self.states.values():
+            getattr(ctx, spec.name)[...] = spec.initial
+
+    def outputs(self, t: float, ctx: Context) -> None:
+        """Write outputs at time t (s) from state x[k] and inputs, into the ``ctx`` views."""
+
+    def update(self, t: float, ctx: Context) -> None:
+        """Advance every state from x[k] to x[k+1], in place in the ``ctx`` views."""
+
+    # ------------------------------------------------------------------ reflection
+    @classmethod
+    def type_label(cls) -> str:
+        return cls.type_name or cls.__name__
+
+    @property
+    def is_stateful(self) -> bool:
+        return bool(self.states)
+
+    def __repr__(self) -> str:
+        return f"{self.type_label()}('{self.name}')"
+
+
+def _check_width(width: int | None) -> int | None:
+    if width is None:
+        return None
+    if isinstance(width, (bool, np.bool_)) or int(width) != width or width < 0:
+        raise ParamError(f"port width must be a non-negative integer, got {width!r}")
+    return int(width)
+
+
+# ---------------------------------------------------------------------- registry
+@dataclass
+class Registry:
+    """Block types a diagram file may name. YAML never imports code: it only looks here."""
+
+    types: dict[str, type[Block]] = field(default_factory=dict)
+
+    def register(self, cls: type[Block]) -> type[Block]:
+        name = cls.type_label()
+        if name in self.types and self.types[name] is not cls:
+            raise ValueError(f"block type '{name}' is registered twice")
+        self.types[name] = cls
+        return cls
+
+    def get(self, name: str) -> type[Block]:
+        return self.types[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.types
+
+    def __iter__(self):
+        return iter(sorted(self.types))
+
+
+REGISTRY = Registry()
+
+
+def register(cls: type[Block]) -> type[Block]:
+    """Class decorator: make a block type available to diagram files under its ``type_name``."""
+    return REGISTRY.register(cls)
+
+
+__all__ = ["Block", "Context", "InputPort", "OutputPort", "StateSpec", "Param", "REQUIRED",
+           "REGISTRY", "Registry", "register", "ALL_INPUTS"]

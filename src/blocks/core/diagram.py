@@ -1,0 +1,382 @@
+"""Wiring blocks into a checked signal-flow graph.
+
+:class:`DiagramBuilder` collects named blocks and wires ``src.port -> dst.port``;
+:meth:`DiagramBuilder.build` checks everything (ports, widths, drivers, algebraic loops) and
+returns an immutable :class:`Diagram` with a fixed execution order. Every problem is a
+:class:`DiagramError` naming block and port and, for diagrams read from YAML, file/line/column.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Any, Iterable
+
+from .block import Block
+from .errors import DiagramError, SourceLocation
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class Wire:
+    src_block: str
+    src_port: str
+    dst_block: str
+    dst_port: str
+    location: SourceLocation | None = None
+
+    def __str__(self) -> str:
+        return f"{self.src_block}.{self.src_port} -> {self.dst_block}.{self.dst_port}"
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One scheduled output computation: a block's shared ``outputs`` or one port's ``compute``."""
+
+    block: str
+    ports: tuple[str, ...]
+    own_compute: bool
+
+    def __str__(self) -> str:
+        return f"{self.block}.{self.ports[0]}" if self.own_compute else \
+            f"{self.block}[{', '.join(self.ports)}]"
+
+
+def split_signal(text: str, location: SourceLocation | None = None, what: str = "signal") -> tuple[str, str | None]:
+    """'block.port' -> (block, port); 'block' -> (block, None)."""
+    if not isinstance(text, str):
+        raise DiagramError(f"expected a {what} 'block.port', got {text!r}", location=location)
+    parts = text.strip().split(".")
+    if len(parts) > 2 or not all(_NAME.match(p) for p in parts):
+        raise DiagramError(f"malformed {what} {text!r}; expected 'block.port'", location=location)
+    return parts[0], (parts[1] if len(parts) == 2 else None)
+
+
+class DiagramBuilder:
+    """Collects blocks and wires, then builds a checked :class:`Diagram`.
+
+    >>> b = DiagramBuilder(T=0.01)
+    >>> b.add("src", Constant(value=[1.0]))   # doctest: +SKIP
+    >>> b.connect("src.y", "gain.u")           # doctest: +SKIP
+    """
+
+    def __init__(self, T: float, *, name: str = "diagram", source: str | None = None):
+        if not isinstance(T, (int, float)) or isinstance(T, bool) or not T > 0:
+            raise DiagramError(f"sample time T must be a positive number of seconds, got {T!r}")
+        self.T = float(T)
+        self.name = name
+        self.source = source
+        self.blocks: dict[str, Block] = {}
+        self.wires: list[Wire] = []
+        self.recorded: list[tuple[str, SourceLocation | None]] = []
+        self.limits: dict[str, tuple[float, SourceLocation | None]] = {}
+
+    def add(self, name: str, block: Block, *, location: SourceLocation | None = None,
+            param_locations: dict[str, SourceLocation] | None = None) -> Block:
+        """Add ``block`` under ``name``; checks its parameters and declares its ports now."""
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise DiagramError(f"block names must be identifiers, got {name!r}", location=location)
+        if name in self.blocks:
+            raise DiagramError("a block of this name already exists", block=name, location=location)
+        if not isinstance(block, Block):
+            raise DiagramError(f"expected a Block instance, got {type(block).__name__}",
+                               block=name, location=location)
+        block._configure(name, location, param_locations)
+        self.blocks[name] = block
+        return block
+
+    def connect(self, src: str, dst: str, *, location: SourceLocation | None = None) -> None:
+        """Wire output ``src`` ('block.port') to input ``dst`` ('block.port')."""
+        sb, sp = split_signal(src, location, "wire source")
+        db, dp = split_signal(dst, location, "wire destination")
+        if sp is None or dp is None:
+            raise DiagramError(f"a wire needs 'block.port' at both ends, got '{src} -> {dst}'",
+                               location=location)
+        self.wires.append(Wire(sb, sp, db, dp, location))
+
+    def record(self, *signals: str, location: SourceLocation | None = None) -> None:
+        """Record signals ('block.port', 'block.state' or 'block' for all its outputs)."""
+        for s in signals:
+            self.recorded.append((s, location))
+
+    def limit(self, signal: str, bound: float, *, location: SourceLocation | None = None) -> None:
+        """Stop the run with a DivergenceError when any |element| of ``signal`` exceeds ``bound``."""
+        if isinstance(bound, bool) or not isinstance(bound, (int, float)) or not bound > 0:
+            raise DiagramError(f"a limit must be a positive number, got {bound!r}",
+                               port=signal, location=location)
+        self.limits[signal] = (float(bound), location)
+
+    def build(self) -> "Diagram":
+        """Check the whole graph and fix the execution order. Raises :class:`DiagramError`."""
+        return Diagram(self)
+
+
+class Diagram:
+    """A checked, immutable signal-flow graph with its execution order.
+
+    Attributes: ``T`` (s), ``blocks`` (name -> Block), ``wires``, ``driver`` (input
+    (block, port) -> output (block, port)), ``widths`` ('block.port' -> width of every
+    output, input and state), ``order`` (list of :class:`Unit`), ``recorded`` (signal names),
+    ``limits`` (signal -> bound).
+    """
+
+    def __init__(self, builder: DiagramBuilder):
+        self.T = builder.T
+        self.name = builder.name
+        self.source = builder.source
+        self.blocks: dict[str, Block] = dict(builder.blocks)
+        self.wires: tuple[Wire, ...] = tuple(builder.wires)
+        if not self.blocks:
+            raise DiagramError("the diagram has no blocks")
+        self.driver: dict[tuple[str, str], tuple[str, str]] = {}
+        self._check_wires()
+        self.widths: dict[str, int] = {}
+        self._resolve_widths()
+        self.order: list[Unit] = self._schedule()
+        self.recorded: tuple[str, ...] = self._resolve_recorded(builder.recorded)
+        self.limits = {}
+        for sig, (bound, loc) in builder.limits.items():
+            self.limits[self._resolve_signal(sig, loc)[0]] = bound
+
+    # ------------------------------------------------------------------ checks
+    def _port_error(self, message: str, block: str, port: str | None, location) -> DiagramError:
+        return DiagramError(message, block=block, port=port, location=location)
+
+    def _check_wires(self) -> None:
+        wire_of: dict[tuple[str, str], Wire] = {}
+        for w in self.wires:
+            for bname, pname, side in ((w.src_block, w.src_port, "output"),
+                                       (w.dst_block, w.dst_port, "input")):
+                if bname not in self.blocks:
+                    known = ", ".join(sorted(self.blocks))
+                    raise DiagramError(f"wire '{w}' names an unknown block; blocks are: {known}",
+                                       block=bname, location=w.location)
+                ports = self.blocks[bname].output_ports if side == "output" else self.blocks[bname].inputs
+                if pname not in ports:
+                    known = ", ".join(ports) or "none"
+                    blk = self.blocks[bname]
+                    raise self._port_error(f"unknown {side} port of {blk.type_label()} in wire '{w}'; "
+                                           f"its {side}s are: {known}", bname, pname, w.location)
+            key = (w.dst_block, w.dst_port)
+            if key in wire_of:
+                first = wire_of[key]
+                raise self._port_error(f"input has two drivers: '{first.src_block}.{first.src_port}'"
+                                       f" (at {first.location}) and '{w.src_block}.{w.src_port}'",
+                                       w.dst_block, w.dst_port, w.location)
+            wire_of[key] = w
+            self.driver[key] = (w.src_block, w.src_port)
+        self._wire_of = wire_of
+        for bname, blk in self.blocks.items():
+            for pname in blk.inputs:
+                if (bname, pname) not in self.driver:
+                    raise self._port_error(f"input of {blk.type_label()} has no driver "
+                                           f"(wire something to '{bname}.{pname}')",
+                                           bname, pname, blk.location)
+
+    def _resolve_widths(self) -> None:
+        """Propagate widths along wires and through 'like' declarations until nothing changes."""
+        widths: dict[str, int | None] = {}
+        for bname, blk in self.blocks.items():
+            for p in blk.inputs.values():
+                widths[f"{bname}.{p.name}"] = p.width
+            for p in blk.output_ports.values():
+                widths[f"{bname}.{p.name}"] = p.width
+            for s in blk.states.values():
+                widths[f"{bname}.{s.name}"] = s.width
+        changed = True
+        while changed:
+            changed = False
+            for (db, dp), (sb, sp) in self.driver.items():
+                src_w, dst_w = widths[f"{sb}.{sp}"], widths[f"{db}.{dp}"]
+                if src_w is not None and dst_w is None:
+                    widths[f"{db}.{dp}"] = src_w
+                    changed = True
+                elif src_w is None and dst_w is not None and self._inherits(sb, sp):
+                    widths[f"{sb}.{sp}"] = dst_w
+                    changed = True
+            for bname, blk in self.blocks.items():
+                for item in list(blk.output_ports.values()) + list(blk.states.values()):
+                    key = f"{bname}.{item.name}"
+                    like = f"{bname}.{item.like}" if item.like else None
+                    if like is None:
+                        continue
+                    if widths[key] is None and widths[like] is not None:
+                        widths[key] = widths[like]
+                        changed = True
+                    elif widths[key] is not None and widths[like] is None and item.like in blk.inputs:
+                        widths[like] = widths[key]
+                        changed = True
+        for (db, dp), (sb, sp) in self.driver.items():
+            src_w, dst_w = widths[f"{sb}.{sp}"], widths[f"{db}.{dp}"]
+            if src_w is not None and dst_w is not None and src_w != dst_w:
+                raise self._port_error(f"width mismatch: '{sb}.{sp}' has width {src_w} but "
+                                       f"'{db}.{dp}' expects {dst_w}", db, dp,
+                                       self._wire_of[(db, dp)].location)
+        for key, w in widths.items():
+            if w is None:
+                bname, pname = key.split(".")
+                raise self._port_error("width cannot be inferred (nothing fixes it); give the block "
+                                       "a width parameter", bname, pname, self.blocks[bname].location)
+        self.widths = widths  # type: ignore[assignment]
+
+    def _inherits(self, block: str, port: str) -> bool:
+        return self.blocks[block].output_ports[port].like is not None
+
+    def units(self) -> list[Unit]:
+        """The output computations, one per block (shared outputs) plus one per own-compute port."""
+        out = []
+        for bname, blk in self.blocks.items():
+            shared = tuple(p.name for p in blk.output_ports.values() if p.compute is None)
+            if shared:
+                out.append(Unit(bname, shared, False))
+            out.extend(Unit(bname, (p.name,), True) for p in blk.output_ports.values()
+                       if p.compute is not None)
+        return out
+
+    def _schedule(self) -> list[Unit]:
+        units = self.units()
+        unit_of_port = {(u.block, p): i for i, u in enumerate(units) for p in u.ports}
+        deps: list[list[int]] = []
+        for u in units:
+            blk = self.blocks[u.block]
+            needed = []
+            for p in u.ports:
+                for inp in blk.output_ports[p].depends_on:
+                    needed.append(unit_of_port[self.driver[(u.block, inp)]])
+            deps.append(sorted(set(needed)))
+        # Kahn's algorithm, stable in declaration order so the schedule is reproducible.
+        indeg = [len(d) for d in deps]
+        users: list[list[int]] = [[] for _ in units]
+        for i, d in enumerate(deps):
+            for j in d:
+                users[j].append(i)
+        ready = [i for i, n in enumerate(indeg) if n == 0]
+        order: list[int] = []
+        while ready:
+            i = ready.pop(0)
+            order.append(i)
+            for j in users[i]:
+                indeg[j] -= 1
+                if indeg[j] == 0:
+                    ready.append(j)
+        if len(order) < len(units):
+            raise self._loop_error(units, unit_of_port, set(range(len(units))) - set(order))
+        return [units[i] for i in order]
+
+    def _loop_error(self, units, unit_of_port, stuck: set[int]) -> DiagramError:
+        """Find one cycle among the unschedulable outputs and describe it port by port."""
+        def successors(node):
+            # output port -> (input it drives, output of that block which reads the input)
+            for (db, dp), src in self.driver.items():
+                if src != node:
+                    continue
+                for q in self.blocks[db].output_ports:
+                    ui = unit_of_port[(db, q)]
+                    reads = {i for p in units[ui].ports for i in self.blocks[db].output_ports[p].depends_on}
+                    if ui in stuck and dp in reads:
+                        yield dp, (db, q)
+
+        nodes = [(units[i].block, p) for i in sorted(stuck) for p in units[i].ports]
+        state: dict = {}
+        for root in nodes:
+            if root in state:
+                continue
+            stack = [(root, None, successors(root))]
+            state[root] = "open"
+            while stack:
+                node, _, it = stack[-1]
+                nxt = next(it, None)
+                if nxt is None:
+                    state[node] = "done"
+                    stack.pop()
+                    continue
+                via, child = nxt
+                if state.get(child) == "open":
+                    idx = next(i for i, (n, _, _) in enumerate(stack) if n == child)
+                    cycle = [(n, v) for n, v, _ in stack[idx:]] + [(child, via)]
+                    return self._describe_loop(cycle)
+                if child not in state:
+                    state[child] = "open"
+                    stack.append((child, via, successors(child)))
+        raise AssertionError("unschedulable outputs without a cycle")  # pragma: no cover
+
+    def _describe_loop(self, cycle) -> DiagramError:
+        chain = [f"{cycle[0][0][0]}.{cycle[0][0][1]}"]
+        for (blk, port), via in cycle[1:]:
+            chain += [f"{blk}.{via}", f"{blk}.{port}"]
+        b0, p0 = cycle[0][0]
+        return DiagramError("algebraic loop (each output in it reads, at the same tick, an input "
+                            "that depends on itself; break it with a state such as UnitDelay): "
+                            + " -> ".join(chain), block=b0, port=p0,
+                            location=self.blocks[b0].location)
+
+    def _resolve_signal(self, text: str, location) -> list[str]:
+        bname, pname = split_signal(text, location)
+        if bname not in self.blocks:
+            raise DiagramError(f"unknown block in signal '{text}'", block=bname, location=location)
+        blk = self.blocks[bname]
+        if pname is None:
+            return [f"{bname}.{p}" for p in blk.output_ports]
+        if pname not in blk.output_ports and pname not in blk.states and pname not in blk.inputs:
+            known = ", ".join(list(blk.output_ports) + list(blk.states))
+            raise DiagramError(f"no output or state of this name; known: {known}",
+                               block=bname, port=pname, location=location)
+        if pname in blk.inputs:
+            src = self.driver[(bname, pname)]
+            return [f"{src[0]}.{src[1]}"]
+        return [f"{bname}.{pname}"]
+
+    def _resolve_recorded(self, recorded) -> tuple[str, ...]:
+        if not recorded:
+            return tuple(f"{b}.{p}" for b, blk in self.blocks.items() for p in blk.output_ports)
+        out: list[str] = []
+        for text, loc in recorded:
+            for sig in self._resolve_signal(text, loc):
+                if sig not in out:
+                    out.append(sig)
+        return tuple(out)
+
+    # ------------------------------------------------------------------ reflection
+    def is_state(self, signal: str) -> bool:
+        b, p = signal.split(".")
+        return p in self.blocks[b].states
+
+    def describe_schedule(self) -> str:
+        """Text for `blocks check`: the execution order, widths and the state updates."""
+        lines = [f"diagram '{self.name}': {len(self.blocks)} blocks, {len(self.wires)} wires, "
+                 f"T = {self.T:g} s"]
+        lines.append("outputs, in execution order:")
+        for i, u in enumerate(self.order, 1):
+            blk = self.blocks[u.block]
+            reads = sorted({i for p in u.ports for i in blk.output_ports[p].depends_on})
+            ports = ", ".join(f"{p}[{self.widths[f'{u.block}.{p}']}]" for p in u.ports)
+            rate = f"  every {blk.every}" if blk.every > 1 else ""
+            feed = f"  <- reads {', '.join(reads)}" if reads else ""
+            lines.append(f"  {i:3d}. {u.block} ({blk.type_label()}): {ports}{feed}{rate}")
+        stateful = [b for b, blk in self.blocks.items() if blk.states]
+        lines.append("states advanced after every tick: " + (", ".join(
+            f"{b}[{sum(self.widths[f'{b}.{s}'] for s in self.blocks[b].states)}]" for b in stateful)
+            or "none"))
+        lines.append("recorded: " + ", ".join(self.recorded))
+        return "\n".join(lines)
+
+    def signal_width(self, signal: str) -> int:
+        return self.widths[signal]
+
+
+def build(T: float, blocks: dict[str, Block], wires: Iterable[str], record: Iterable[str] = (),
+          *, name: str = "diagram") -> Diagram:
+    """Functional shortcut: ``build(0.01, {"g": Gain(K=2), ...}, ["src.y -> g.u"])``."""
+    b = DiagramBuilder(T, name=name)
+    for bname, blk in blocks.items():
+        b.add(bname, blk)
+    for w in wires:
+        src, _, dst = str(w).partition("->")
+        for d in dst.split(","):
+            b.connect(src.strip(), d.strip())
+    if record:
+        b.record(*record)
+    return b.build()
+
+
+__all__ = ["DiagramBuilder", "Diagram", "Wire", "Unit", "build", "split_signal"]

@@ -1,0 +1,165 @@
+"""Typed, documented block parameters.
+
+A block class declares its parameters as class attributes::
+
+    class Gain(Block):
+        K = Param(kind="array", ndim=(0, 2), doc="gain matrix (or scalar)")
+
+Values are checked and converted once, when the block is built; a bad value raises
+:class:`ParamError`, which the diagram turns into a ``DiagramError`` naming block and parameter.
+"""
+from __future__ import annotations
+
+import numbers
+from typing import Any, Sequence
+
+import numpy as np
+
+KINDS = ("float", "int", "bool", "str", "choice", "array", "int_list", "object")
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED = _Required()
+
+
+class ParamError(ValueError):
+    """A parameter value does not fit its declaration (message says what was expected)."""
+
+
+class Param:
+    """A block parameter: kind, default, unit and a one-line doc.
+
+    kind
+        ``float``, ``int``, ``bool``, ``str``, ``choice`` (one of ``choices``), ``array`` (float
+        array; ``ndim`` limits the allowed dimensions, ``shape`` fixes sizes, None = any),
+        ``int_list`` (list of non-negative integers) or ``object`` (any Python value; not settable
+        from YAML).
+    minimum
+        Smallest allowed value for ``int``/``float``.
+    """
+
+    def __init__(self, default: Any = REQUIRED, *, kind: str = "float", doc: str = "",
+                 unit: str = "", choices: Sequence[str] | None = None,
+                 ndim: int | Sequence[int] | None = None, shape: Sequence[int | None] | None = None,
+                 minimum: float | None = None, optional: bool = False):
+        if kind not in KINDS:
+            raise ValueError(f"unknown parameter kind {kind!r}; expected one of {KINDS}")
+        if kind == "choice" and not choices:
+            raise ValueError("a 'choice' parameter needs choices")
+        self.kind = kind
+        self.doc = doc
+        self.unit = unit
+        self.choices = tuple(choices) if choices else None
+        self.ndim = (ndim,) if isinstance(ndim, int) else (tuple(ndim) if ndim is not None else None)
+        self.shape = tuple(shape) if shape is not None else None
+        self.minimum = minimum
+        # optional: None is an accepted value meaning "not given / derive it"
+        self.optional = optional
+        self.name = "?"
+        self.default = default if default is REQUIRED or default is None else self.coerce(default)
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        return instance._param_values[self.name]
+
+    def __set__(self, instance, value) -> None:
+        raise AttributeError(f"parameter '{self.name}' is read-only once the block is built")
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+    def describe_type(self) -> str:
+        """Human text for the expected type, used in error messages and `blocks list`."""
+        if self.kind == "choice":
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "array":
+            if self.shape is not None:
+                return "array of shape (" + ", ".join("n" if s is None else str(s) for s in self.shape) + ")"
+            if self.ndim is not None:
+                names = {0: "number", 1: "list of numbers", 2: "matrix (list of lists)"}
+                return " or ".join(names.get(d, f"{d}-d array") for d in self.ndim)
+            return "number or array"
+        if self.kind == "int_list":
+            return "list of integers"
+        return {"float": "number", "int": "integer", "bool": "true/false", "str": "string",
+                "object": "Python object"}[self.kind]
+
+    def coerce(self, value: Any) -> Any:
+        """Return the checked, converted value or raise :class:`ParamError`."""
+        if value is None and self.optional:
+            return None
+        kind = self.kind
+        if kind == "object":
+            return value
+        if kind == "bool":
+            if isinstance(value, (bool, np.bool_)):
+                return bool(value)
+            raise ParamError(f"expected true/false, got {value!r}")
+        if kind == "str":
+            if isinstance(value, str):
+                return value
+            raise ParamError(f"expected a string, got {value!r}")
+        if kind == "choice":
+            if isinstance(value, str) and value in self.choices:
+                return value
+            raise ParamError(f"expected {self.describe_type()}, got {value!r}")
+        if kind == "int":
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+                if isinstance(value, float) and value.is_integer():
+                    value = int(value)
+                else:
+                    raise ParamError(f"expected an integer, got {value!r}")
+            value = int(value)
+            self._check_minimum(value)
+            return value
+        if kind == "float":
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ParamError(f"expected a number, got {value!r}")
+            value = float(value)
+            if not np.isfinite(value):
+                raise ParamError(f"expected a finite number, got {value!r}")
+            self._check_minimum(value)
+            return value
+        if kind == "int_list":
+            if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple, np.ndarray)):
+                raise ParamError(f"expected a list of integers, got {value!r}")
+            out = []
+            for item in value:
+                if isinstance(item, bool) or not isinstance(item, numbers.Integral) or item < 0:
+                    raise ParamError(f"expected a list of non-negative integers, got {value!r}")
+                out.append(int(item))
+            return tuple(out)
+        return self._coerce_array(value)
+
+    def _check_minimum(self, value: float) -> None:
+        if self.minimum is not None and value < self.minimum:
+            raise ParamError(f"must be >= {self.minimum}, got {value!r}")
+
+    def _coerce_array(self, value: Any) -> np.ndarray:
+        if isinstance(value, (str, bytes, dict)) or value is None:
+            raise ParamError(f"expected {self.describe_type()}, got {value!r}")
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ParamError(f"expected {self.describe_type()}, got {value!r}") from None
+        if arr.dtype == object:
+            raise ParamError(f"expected {self.describe_type()} (rows of equal length), got {value!r}")
+        if self.ndim is not None and arr.ndim not in self.ndim:
+            raise ParamError(f"expected {self.describe_type()}, got an array of shape {arr.shape}")
+        if self.shape is not None:
+            if arr.ndim != len(self.shape) or any(s is not None and s != a
+                                                   for s, a in zip(self.shape, arr.shape)):
+                raise ParamError(f"expected {self.describe_type()}, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ParamError("expected finite numbers")
+        arr.setflags(write=False)
+        return arr

@@ -1,0 +1,154 @@
+"""Recorded signals with their time vector and metadata: save/reload (.npz), CSV, plotting."""
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import platform
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+_META_KEY = "__meta__"
+_TIME_KEY = "__t__"
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python and the numerical packages, for the metadata of every result."""
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for pkg in ("blocks", "numpy", "scipy", "control", "fmpy", "PyYAML"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+class Results:
+    """Signals recorded by a run.
+
+    ``t``: (n,) times in s. ``signals``: name ('block.port') -> array (n, batch, width).
+    ``meta``: dict with the diagram text, overrides, seeds, T, status (``complete``,
+    ``diverged``, ``failed``, ``interrupted``), message and package versions.
+    """
+
+    def __init__(self, t: np.ndarray, signals: dict[str, np.ndarray], meta: dict[str, Any] | None = None):
+        self.t = np.asarray(t, dtype=float)
+        self.signals = dict(signals)
+        self.meta = dict(meta or {})
+        self.meta.setdefault("versions", package_versions())
+        self.meta.setdefault("created", _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+
+    # ------------------------------------------------------------------ access
+    @property
+    def names(self) -> list[str]:
+        return list(self.signals)
+
+    @property
+    def status(self) -> str:
+        return self.meta.get("status", "complete")
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.signals
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no recorded signal '{name}'; recorded: {', '.join(self.signals)}") from None
+
+    def get(self, name: str, batch: int = 0) -> np.ndarray:
+        """One batch row of a signal: array (n, width)."""
+        return self[name][:, batch, :]
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __repr__(self) -> str:
+        return (f"Results({len(self.t)} samples, {len(self.signals)} signals, "
+                f"status={self.status!r})")
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Write one ``.npz`` file with every signal, the time vector and the metadata (JSON)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {f"sig:{k}": v for k, v in self.signals.items()}
+        arrays[_TIME_KEY] = self.t
+        arrays[_META_KEY] = np.array(json.dumps(self.meta, default=_json_default))
+        tmp = path.with_name(path.name + ".part.npz")
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(path)  # never leave a half-written file under the real name
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Results":
+        """Read a file written by :meth:`save`."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            meta = json.loads(str(data[_META_KEY]))
+            signals = {k[4:]: data[k] for k in data.files if k.startswith("sig:")}
+            return cls(data[_TIME_KEY], signals, meta)
+
+    def to_csv(self, path: str | Path, signals: Iterable[str] | None = None) -> Path:
+        """Write a CSV: column ``t`` then ``block.port[i]`` (``block.port[b,i]`` for batch > 1)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = list(signals) if signals is not None else self.names
+        header, columns = ["t"], [self.t]
+        for name in names:
+            arr = self[name]
+            for b in range(arr.shape[1]):
+                for i in range(arr.shape[2]):
+                    header.append(f"{name}[{i}]" if arr.shape[1] == 1 else f"{name}[{b},{i}]")
+                    columns.append(arr[:, b, i])
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            writer.writerows(np.column_stack(columns).tolist() if columns else [])
+        return path
+
+    # ------------------------------------------------------------------ figures
+    def plot(self, signals: Sequence[str], path: str | Path | None = None, *, batch: int | None = None,
+             title: str | None = None):
+        """One subplot per signal against time; every element (and batch row) a line.
+        Writes a PNG if ``path`` is given; returns the matplotlib Figure."""
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(len(signals), 1, sharex=True, squeeze=False,
+                                 figsize=(8, 2.4 * len(signals) + 0.6))
+        for ax, name in zip(axes[:, 0], signals):
+            arr = self[name]
+            rows = range(arr.shape[1]) if batch is None else [batch]
+            for b in rows:
+                for i in range(arr.shape[2]):
+                    label = f"[{i}]" if arr.shape[1] == 1 else f"row {b} [{i}]"
+                    ax.plot(self.t, arr[:, b, i], lw=1.0, label=label)
+            ax.set_ylabel(name)
+            ax.grid(True, alpha=0.3)
+            if arr.shape[2] * len(rows) <= 12:
+                ax.legend(loc="upper right", fontsize="small", ncol=min(arr.shape[2], 6))
+        axes[-1, 0].set_xlabel("t (s)")
+        if title or self.meta.get("diagram_name"):
+            fig.suptitle(title or self.meta["diagram_name"])
+        fig.tight_layout()
+        if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
+        return fig
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.integer, np.floating)):
+        return obj.item()
+    return str(obj)

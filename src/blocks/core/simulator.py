@@ -1,0 +1,323 @@
+"""Compile a diagram into a fixed execution plan and run it at the base sample time.
+
+One tick k, at t = k·T::
+
+    for each output computation, in dependency order:  outputs(t, ctx)   # from x[k], u[k]
+    check every output and state is finite (and within its limits)       # else DivergenceError
+    record the recorded signals
+    for each stateful block due at k:                  update(t, ctx)    # x[k] -> x[k+1]
+
+All outputs and states live side by side in one (batch, n) float64 array, the *arena*; block
+inputs are views into the driving block's outputs. So the run loop does no graph work, copies
+nothing but the recorded slice, and checks finiteness with one dot product. A block only
+reads its own state, so updating states in place equals a simultaneous update.
+"""
+from __future__ import annotations
+
+import math
+import zlib
+from typing import Any, Sequence
+
+import numpy as np
+
+from .block import Block, Context
+from .diagram import Diagram
+from .errors import DiagramError, DivergenceError, SimulationError
+from .progress import Progress
+from .results import Results
+
+_MAX_RATE_PATTERN = 4096
+
+
+def _overrides(block: Block, method: str) -> bool:
+    return getattr(type(block), method) is not getattr(Block, method)
+
+
+class _Recorder:
+    """Growable (steps, batch, width) buffer of the arena's recorded columns."""
+
+    def __init__(self, source: np.ndarray):
+        self.source = source
+        # batch 1: copy a flat 1-D slice into a 2-D row, the cheapest copy numpy has
+        self._flat = source.shape[0] == 1
+        self.row_source = source.reshape(-1) if self._flat else source
+        self.n = 0
+        self._allocate(256)
+
+    def _allocate(self, capacity: int) -> None:
+        old = getattr(self, "buffer", None)
+        self.buffer = np.empty((capacity,) + self.source.shape)
+        if old is not None:
+            self.buffer[: self.n] = old[: self.n]
+        self.rows = self.buffer.reshape(capacity, -1) if self._flat else self.buffer
+
+    def reserve(self, extra: int) -> None:
+        need = self.n + extra
+        if need > len(self.buffer):
+            self._allocate(max(need, 2 * len(self.buffer)))
+
+
+class Simulator:
+    """Runs a :class:`Diagram` for ``batch`` configurations at once.
+
+    >>> sim = Simulator(diagram, seed=1)          # doctest: +SKIP
+    >>> res = sim.run(duration=2.0)               # doctest: +SKIP
+    >>> sim.step(); sim.signal("plant.y")         # doctest: +SKIP
+
+    ``seed`` is an int (every batch row uses it) or one int per batch row; each block draws
+    from its own generator per row, seeded by (row seed, block name), so results do not depend
+    on the order of blocks and a batched row equals an unbatched run with that row's seed.
+    """
+
+    def __init__(self, diagram: Diagram, *, batch: int = 1, seed: int | Sequence[int] = 0,
+                 meta: dict[str, Any] | None = None):
+        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise DiagramError(f"batch must be a positive integer, got {batch!r}")
+        self.diagram = diagram
+        self.batch = int(batch)
+        self.T = diagram.T
+        self.meta = dict(meta or {})
+        self._layout()
+        self._bind()
+        self._plan()
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ compile
+    def _layout(self) -> None:
+        d = self.diagram
+        outputs = [f"{b}.{p}" for b, blk in d.blocks.items() for p in blk.output_ports]
+        states = [f"{b}.{s}" for b, blk in d.blocks.items() for s in blk.states]
+        ordered = list(d.recorded) + [s for s in outputs + states if s not in d.recorded]
+        self.offsets: dict[str, tuple[int, int]] = {}
+        pos = 0
+        for sig in ordered:
+            w = d.widths[sig]
+            self.offsets[sig] = (pos, pos + w)
+            pos += w
+        self.arena = np.zeros((self.batch, pos))
+        self._flat = self.arena.reshape(-1)
+        self._zeros = np.zeros(self._flat.size)
+        n_rec = sum(d.widths[s] for s in d.recorded)
+        self._recorder = _Recorder(self.arena[:, :n_rec])
+        self._state_signals = states
+        self._output_signals = [f"{u.block}.{p}" for u in d.order for p in u.ports]
+
+    def view(self, signal: str) -> np.ndarray:
+        """The live (batch, width) array of an output or state: read it, do not keep it."""
+        a, b = self.offsets[signal]
+        return self.arena[:, a:b]
+
+    def _bind(self) -> None:
+        d = self.diagram
+        self.contexts: dict[str, Context] = {}
+        for bname, blk in d.blocks.items():
+            ctx = Context()
+            ctx.name, ctx.batch, ctx.T = bname, self.batch, self.T
+            ctx.dt = self.T * blk.every
+            ctx.rngs = []
+            for p in blk.output_ports:
+                setattr(ctx, p, self.view(f"{bname}.{p}"))
+            for s in blk.states:
+                setattr(ctx, s, self.view(f"{bname}.{s}"))
+            for p in blk.inputs:
+                src = d.driver[(bname, p)]
+                setattr(ctx, p, self.view(f"{src[0]}.{src[1]}"))
+            self.contexts[bname] = ctx
+        for bname, blk in d.blocks.items():
+            try:
+                blk.init(self.contexts[bname])
+            except DiagramError:
+                raise
+            except Exception as exc:  # a block that cannot run with these widths/params
+                raise DiagramError(f"cannot prepare {blk.type_label()}: {exc}", block=bname,
+                                   location=blk.location) from exc
+
+    def _plan(self) -> None:
+        d = self.diagram
+        rates = {blk.every for blk in d.blocks.values()}
+        period = 1
+        for r in rates:
+            period = period * r // math.gcd(period, r)
+        if period > _MAX_RATE_PATTERN:
+            raise DiagramError(f"the blocks' rates repeat only every {period} ticks; use rates "
+                               f"with a smaller common multiple (at most {_MAX_RATE_PATTERN})")
+        self._phases = []
+        self._owner: dict[int, str] = {}
+        for phase in range(period):
+            outs, upds = [], []
+            for u in d.order:
+                blk = d.blocks[u.block]
+                if phase % blk.every:
+                    continue
+                fn = blk.output_ports[u.ports[0]].compute if u.own_compute else blk.outputs
+                if u.own_compute or _overrides(blk, "outputs"):
+                    outs.append((fn, self.contexts[u.block]))
+                    self._owner[id(fn)] = u.block
+            for bname, blk in d.blocks.items():
+                if blk.states and not phase % blk.every and _overrides(blk, "update"):
+                    upds.append((blk.update, self.contexts[bname]))
+                    self._owner[id(blk.update)] = bname
+            self._phases.append((outs, upds))
+        self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
+
+    # ------------------------------------------------------------------ control
+    def reset(self, seed: int | Sequence[int] | None = None) -> None:
+        """Back to k = 0 with the initial state x[0]; same seed -> bit-identical rerun."""
+        if seed is not None:
+            seeds = [int(seed)] * self.batch if np.ndim(seed) == 0 else [int(s) for s in seed]
+            if len(seeds) != self.batch:
+                raise DiagramError(f"got {len(seeds)} seeds for a batch of {self.batch}")
+            self.seeds = seeds
+        self.k = 0
+        self.arena[...] = 0.0
+        self._recorder.n = 0
+        self.status, self.message = "running", ""
+        for bname, blk in self.diagram.blocks.items():
+            ctx = self.contexts[bname]
+            key = zlib.crc32(bname.encode())
+            ctx.rngs = [np.random.default_rng([s, key]) for s in self.seeds]
+            blk.reset(ctx)
+
+    @property
+    def t(self) -> float:
+        """Time of the next tick, s."""
+        return self.k * self.T
+
+    def signal(self, name: str) -> np.ndarray:
+        """A copy of an output or state as computed at the last tick, shape (batch, width)."""
+        if name not in self.offsets:
+            raise KeyError(f"no signal '{name}'; known: {', '.join(self.offsets)}")
+        return self.view(name).copy()
+
+    def set_input(self, name: str, value) -> None:
+        """Set the value an external input block (``Inport``) emits from the next tick on."""
+        bname = name.split(".")[0]
+        blk = self.diagram.blocks.get(bname)
+        if blk is None or not getattr(blk, "external_input", False):
+            raise KeyError(f"'{name}' is not an external input (Inport) of this diagram")
+        port = next(iter(blk.output_ports))
+        self.view(f"{bname}.{port}")[...] = value
+
+    def step(self, steps: int = 1) -> None:
+        """Advance ``steps`` ticks, recording as ``run`` does."""
+        self._advance(int(steps), None)
+
+    def run(self, duration: float | None = None, *, steps: int | None = None,
+            progress: bool | None = None, label: str | None = None) -> Results:
+        """Run ``steps`` ticks (or round(duration / T)) from the current tick; return everything
+        recorded since the last reset. Raises DivergenceError/SimulationError with the partial
+        results attached."""
+        if (duration is None) == (steps is None):
+            raise ValueError("give exactly one of duration (s) or steps")
+        n = int(round(duration / self.T)) if steps is None else int(steps)
+        if n < 0:
+            raise ValueError("cannot run a negative number of steps")
+        bar = Progress(n, label or self.diagram.name, enabled=progress)
+        self._advance(n, bar)
+        bar.close()
+        self.status = "complete"
+        return self.results()
+
+    def _advance(self, n: int, bar: Progress | None) -> None:
+        rec = self._recorder
+        rec.reserve(n)
+        chunk = 256 if bar is not None and bar.enabled else max(n, 1)
+        done = 0
+        while done < n:
+            m = min(chunk, n - done)
+            self._loop(self.k, self.k + m)
+            done += m
+            if bar is not None:
+                bar.update(done)
+
+    def _loop(self, k0: int, k1: int) -> None:
+        T, phases, n_phases = self.T, self._phases, len(self._phases)
+        flat, zeros, limits = self._flat, self._zeros, self._limits
+        buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
+        f = None
+        k = k0
+        try:
+            for k in range(k0, k1):
+                t = k * T
+                outs, upds = phases[k % n_phases]
+                for f, c in outs:
+                    f(t, c)
+                f = None
+                if flat.dot(zeros) != 0.0:
+                    buf[i] = src
+                    self._recorder.n = i + 1
+                    self._diverged(k, t)
+                for sig, view, bound in limits:
+                    if np.abs(view).max() > bound:
+                        buf[i] = src
+                        self._recorder.n = i + 1
+                        self._out_of_bounds(k, t, sig, view, bound)
+                buf[i] = src
+                i += 1
+                for f, c in upds:
+                    f(t, c)
+                f = None
+        except (DivergenceError, KeyboardInterrupt):
+            self.k = k + 1
+            raise
+        except Exception as exc:
+            self._recorder.n = i
+            self.k = k
+            owner = self._owner.get(id(f), "?") if f is not None else "?"
+            self.status = "failed"
+            self.message = f"block '{owner}' failed at t = {k * T:.6g} s: {type(exc).__name__}: {exc}"
+            err = SimulationError(self.message)
+            err.results = self.results()
+            raise err from exc
+        self._recorder.n = i
+        self.k = k1
+
+    # ------------------------------------------------------------------ divergence
+    def _diverged(self, k: int, t: float) -> None:
+        for sig in self._state_signals + self._output_signals:
+            view = self.view(sig)
+            bad = ~np.isfinite(view)
+            if bad.any():
+                row = int(np.argwhere(bad)[0][0])
+                col = int(np.argwhere(bad)[0][1])
+                kind = "state" if sig in self._state_signals else "output"
+                blk, port = sig.split(".")
+                msg = (f"diverged at t = {t:.6g} s (tick {k}): {kind} '{sig}' of block '{blk}' is "
+                       f"{view[row, col]} (element {col}, batch row {row})")
+                self._raise_divergence(msg, blk, sig, t, row, float(view[row, col]))
+        raise AssertionError("non-finite arena without a non-finite signal")  # pragma: no cover
+
+    def _out_of_bounds(self, k, t, sig, view, bound) -> None:
+        row, col = (int(x) for x in np.unravel_index(np.argmax(np.abs(view)), view.shape))
+        msg = (f"diverged at t = {t:.6g} s (tick {k}): |{sig}| = {abs(view[row, col]):.6g} exceeds "
+               f"its limit {bound:g} (element {col}, batch row {row})")
+        self._raise_divergence(msg, sig.split(".")[0], sig, t, row, float(view[row, col]))
+
+    def _raise_divergence(self, msg, blk, sig, t, row, value) -> None:
+        self.status, self.message = "diverged", msg
+        self.meta["diverged_at"] = t
+        err = DivergenceError(msg, block=blk, signal=sig, time=t, batch_index=row, value=value)
+        err.results = self.results()
+        raise err
+
+    # ------------------------------------------------------------------ results
+    def results(self) -> Results:
+        """Everything recorded since the last reset, as a :class:`Results` (copies)."""
+        n = self._recorder.n
+        data = self._recorder.buffer[:n]
+        signals = {}
+        col = 0
+        for sig in self.diagram.recorded:
+            w = self.diagram.widths[sig]
+            signals[sig] = data[:, :, col:col + w].copy()
+            col += w
+        meta = dict(self.meta)
+        meta.update(T=self.T, batch=self.batch, seeds=list(self.seeds), steps=n,
+                    diagram_name=self.diagram.name, status=self.status, message=self.message)
+        return Results(np.arange(n) * self.T, signals, meta)
+
+
+def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
+             batch: int = 1, seed: int | Sequence[int] = 0, progress: bool | None = None) -> Results:
+    """One-call run: ``simulate(diagram, 8.0)`` -> :class:`Results`."""
+    return Simulator(diagram, batch=batch, seed=seed).run(duration, steps=steps, progress=progress)

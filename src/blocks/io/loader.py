@@ -1,0 +1,25 @@
+"""Load diagram files into checked Diagrams (the one entry point the CLI and users need)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..core.diagram import Diagram
+from .spec import apply_overrides, build_diagram, load_spec, parse_text
+
+
+def load_diagram(path: str | Path, overrides: list[str] | None = None) -> Diagram:
+    """Read ``path`` (YAML, following ``extends``), apply ``key=value`` overrides, build and check.
+
+    The returned Diagram has a ``spec`` attribute with duration, seed, batch and source texts.
+    Raises :class:`blocks.DiagramError` naming block, port and file:line:column.
+    """
+    from .. import catalog
+
+    return build_diagram(apply_overrides(load_spec(path), overrides), catalog.registry())
+
+
+def diagram_from_text(text: str, overrides: list[str] | None = None, file: str = "<string>") -> Diagram:
+    """Same as :func:`load_diagram` for YAML given as a string."""
+    from .. import catalog
+
+    return build_diagram(apply_overrides(parse_text(text, file), overrides), catalog.registry())

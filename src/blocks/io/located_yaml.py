@@ -1,0 +1,121 @@
+"""Safe YAML loading that remembers where every key and value came from.
+
+Mappings load as :class:`LocatedDict`, sequences as :class:`LocatedList`; both carry the
+:class:`SourceLocation` of themselves and of each entry, so later checks can point at the exact
+line and column. Only YAML's plain types are constructed (``yaml.SafeLoader``): a diagram can
+never import or run code. Duplicate keys are an error rather than silently overwritten.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import yaml
+
+from ..core.errors import DiagramError, SourceLocation
+
+
+class LocatedDict(dict):
+    location: SourceLocation | None = None
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self.key_locations: dict = {}
+        self.value_locations: dict = {}
+
+    def loc(self, key) -> SourceLocation | None:
+        """Where the value of ``key`` is (or the mapping itself, if the key is absent)."""
+        return self.value_locations.get(key, self.key_locations.get(key, self.location))
+
+    def key_loc(self, key) -> SourceLocation | None:
+        return self.key_locations.get(key, self.location)
+
+
+class LocatedList(list):
+    location: SourceLocation | None = None
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.item_locations: list = []
+
+    def loc(self, index: int) -> SourceLocation | None:
+        return self.item_locations[index] if index < len(self.item_locations) else self.location
+
+
+def _mark(file: str, mark) -> SourceLocation:
+    return SourceLocation(file, mark.line + 1, mark.column + 1)
+
+
+# YAML 1.1 (PyYAML) reads 1e-3 and 1.0e3 as strings; engineers write them as numbers.
+_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                        |[-+]?\.(?:inf|Inf|INF)
+                        |\.(?:nan|NaN|NAN))$""", re.X)
+
+
+def _make_loader(file: str):
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+
+    def construct_mapping(loader, node):
+        loader.flatten_mapping(node)
+        out = LocatedDict()
+        out.location = _mark(file, node.start_mark)
+        for key_node, value_node in node.value:
+            key = loader.construct_object(key_node, deep=True)
+            where = _mark(file, key_node.start_mark)
+            try:
+                hash(key)
+            except TypeError:
+                raise DiagramError("a mapping key must be a plain value", location=where) from None
+            if key in out:
+                raise DiagramError(f"duplicate key '{key}' (first at line "
+                                   f"{out.key_locations[key].line})", location=where)
+            out[key] = loader.construct_object(value_node, deep=True)
+            out.key_locations[key] = where
+            out.value_locations[key] = _mark(file, value_node.start_mark)
+        return out
+
+    def construct_sequence(loader, node):
+        out = LocatedList(loader.construct_object(child, deep=True) for child in node.value)
+        out.location = _mark(file, node.start_mark)
+        out.item_locations = [_mark(file, child.start_mark) for child in node.value]
+        return out
+
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, construct_sequence)
+    return Loader
+
+
+def load_located(text: str, file: str = "<string>"):
+    """Parse YAML text into Located containers; syntax errors become located DiagramErrors."""
+    try:
+        return yaml.load(text, Loader=_make_loader(file))  # noqa: S506 - SafeLoader subclass
+    except DiagramError:
+        raise
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = _mark(file, mark) if mark is not None else SourceLocation(file)
+        problem = exc.problem or exc.context or "invalid YAML"
+        if "could not determine a constructor" in str(exc):
+            problem = "tags such as '!!python/...' are not allowed in diagram files"
+        raise DiagramError(f"YAML syntax: {problem}", location=where) from None
+    except yaml.YAMLError as exc:
+        raise DiagramError(f"YAML: {exc}", location=SourceLocation(file)) from None
+    except RecursionError:
+        raise DiagramError("YAML nesting too deep", location=SourceLocation(file)) from None
+
+
+def load_located_file(path: str | Path):
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DiagramError(f"no such diagram file: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DiagramError(f"cannot read diagram file {path}: {exc}") from None
+    return load_located(text, str(path)), text

@@ -1,0 +1,96 @@
+"""JSON Schema for diagram files, generated from the block registry (`blocks schema`)."""
+from __future__ import annotations
+
+from typing import Any
+
+from ..core.block import Registry
+from ..core.params import Param
+
+_NUMBER = {"type": "number"}
+_VECTOR = {"type": "array", "items": _NUMBER}
+_MATRIX = {"type": "array", "items": _VECTOR}
+_SIGNAL = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)?$"}
+_WIRE = {"type": "string",
+         "pattern": r"^\s*[A-Za-z_]\w*\.[A-Za-z_]\w*\s*->\s*[A-Za-z_]\w*\.[A-Za-z_]\w*"
+                    r"(\s*,\s*[A-Za-z_]\w*\.[A-Za-z_]\w*)*\s*$"}
+
+
+def param_schema(p: Param) -> dict[str, Any]:
+    """Schema of one parameter value."""
+    kind = p.kind
+    if kind == "float":
+        s: dict[str, Any] = dict(_NUMBER)
+    elif kind == "int":
+        s = {"type": "integer"}
+    elif kind == "bool":
+        s = {"type": "boolean"}
+    elif kind == "str":
+        s = {"type": "string"}
+    elif kind == "choice":
+        s = {"enum": list(p.choices)}
+    elif kind == "int_list":
+        s = {"type": "array", "items": {"type": "integer", "minimum": 0}}
+    else:  # array
+        options = {0: _NUMBER, 1: _VECTOR, 2: _MATRIX}
+        dims = p.ndim if p.ndim is not None else (0, 1, 2)
+        alts = [options[d] for d in dims if d in options]
+        s = alts[0] if len(alts) == 1 else {"anyOf": alts}
+        s = dict(s)
+    if p.minimum is not None and kind in ("int", "float"):
+        s["minimum"] = p.minimum
+    if p.optional:
+        s = {"anyOf": [s, {"type": "null"}]}
+    desc = p.doc + (f" [{p.unit}]" if p.unit else "")
+    if desc:
+        s["description"] = desc
+    if not p.required and p.default is not None:
+        d = p.default
+        s["default"] = d.tolist() if hasattr(d, "tolist") else d
+    return s
+
+
+def block_schema(type_name: str, cls) -> dict[str, Any]:
+    params = {name: param_schema(p) for name, p in cls.param_specs().items() if p.kind != "object"}
+    required = [name for name, p in cls.param_specs().items() if p.required and p.kind != "object"]
+    params_schema: dict[str, Any] = {"type": "object", "properties": params, "additionalProperties": False}
+    if required:
+        params_schema["required"] = required
+    doc = (cls.__doc__ or "").strip().splitlines()
+    return {
+        "type": "object",
+        "description": cls.summary or (doc[0] if doc else type_name),
+        "properties": {"type": {"const": type_name}, "params": params_schema,
+                       "every": {"type": "integer", "minimum": 1}, "doc": {"type": "string"}},
+        "required": ["type"] + (["params"] if required else []),
+        "additionalProperties": False,
+    }
+
+
+def diagram_schema(registry: Registry) -> dict[str, Any]:
+    """The whole schema (draft 2020-12). Block entries are discriminated by ``type``."""
+    types = list(registry)
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": "https://blocks.invalid/diagram.schema.json",
+        "title": "blocks diagram",
+        "type": "object",
+        "properties": {
+            "name": {"type": "string"},
+            "description": {"type": "string"},
+            "extends": {"type": "string", "description": "parent diagram file, relative path"},
+            "T": {"type": "number", "exclusiveMinimum": 0, "description": "base sample time [s]"},
+            "duration": {"type": "number", "exclusiveMinimum": 0, "description": "run length [s]"},
+            "seed": {"anyOf": [{"type": "integer", "minimum": 0},
+                               {"type": "array", "items": {"type": "integer", "minimum": 0}}]},
+            "batch": {"type": "integer", "minimum": 1},
+            "blocks": {"type": "object",
+                       "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
+                       "additionalProperties": {"oneOf": [{"$ref": f"#/$defs/{t}"} for t in types]}},
+            "wires": {"type": "array", "items": _WIRE},
+            "record": {"type": "array", "items": _SIGNAL},
+            "limits": {"type": "object", "additionalProperties": {"type": "number", "exclusiveMinimum": 0}},
+            "remove": {"type": "array", "items": {"type": "string"}},
+        },
+        "additionalProperties": False,
+        "$defs": {t: block_schema(t, registry.get(t)) for t in types},
+    }

@@ -1,0 +1,375 @@
+"""Diagram files: their format, ``extends`` and ``--set`` overrides, and building a Diagram.
+
+Format (every key but ``T`` and ``blocks`` optional)::
+
+    name: scheme_b               # default: the file name
+    description: one line
+    extends: base.yaml           # path relative to this file; see merge_specs
+    T: 0.005                     # base sample time, s
+    duration: 8.0                # default run length, s
+    seed: 0                      # int, or one int per batch row
+    batch: 1
+    blocks:
+      ref:  {type: Constant, params: {value: [1.0]}}
+      loop: {type: Gain, params: {K: 2.0}, every: 1}
+    wires:
+      - ref.y -> loop.u          # several destinations: 'a.y -> b.u, c.u'
+    record: [loop.y]             # default: every output
+    limits: {loop.y: 100.0}      # stop the run if |signal| exceeds the bound
+    remove: [old_block]          # with extends: drop a parent's block and its wires
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..core.block import REGISTRY, Registry
+from ..core.diagram import Diagram, DiagramBuilder
+from ..core.errors import DiagramError, SourceLocation
+from .located_yaml import LocatedDict, LocatedList, load_located, load_located_file
+
+TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "blocks", "wires",
+            "record", "limits", "remove")
+BLOCK_KEYS = ("type", "params", "every", "doc")
+_MAX_EXTENDS = 16
+
+
+@dataclass
+class BlockSpec:
+    name: str
+    type: str
+    params: dict[str, Any]
+    param_locations: dict[str, SourceLocation]
+    location: SourceLocation | None
+    type_location: SourceLocation | None
+
+
+@dataclass
+class WireSpec:
+    src: str
+    dst: str
+    location: SourceLocation | None
+
+
+@dataclass
+class DiagramSpec:
+    """A diagram file after parsing, ``extends`` and overrides, before building."""
+
+    name: str
+    T: float | None = None
+    duration: float | None = None
+    seed: Any = 0
+    batch: int = 1
+    description: str = ""
+    blocks: dict[str, BlockSpec] = field(default_factory=dict)
+    wires: list[WireSpec] = field(default_factory=list)
+    record: list[tuple[str, SourceLocation | None]] = field(default_factory=list)
+    limits: dict[str, tuple[float, SourceLocation | None]] = field(default_factory=dict)
+    locations: dict[str, SourceLocation | None] = field(default_factory=dict)
+    files: list[str] = field(default_factory=list)
+    texts: dict[str, str] = field(default_factory=dict)
+    overrides: list[str] = field(default_factory=list)
+    remove: list[tuple[str, SourceLocation | None]] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------- parsing
+def _expect(value, kind, what: str, where) -> Any:
+    if not isinstance(value, kind):
+        names = {dict: "a mapping", list: "a list", str: "a string"}
+        raise DiagramError(f"{what} must be {names.get(kind, kind)}, got {_short(value)}", location=where)
+    return value
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) < 60 else text[:57] + "..."
+
+
+def _number(value, what, where, *, positive=False, integer=False):
+    ok = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok or (positive and not value > 0) or value != value:
+        raise DiagramError(f"{what} must be a {'positive ' if positive else ''}"
+                           f"{'integer' if integer else 'number'}, got {_short(value)}", location=where)
+    return value
+
+
+def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "") -> tuple[DiagramSpec, str | None]:
+    """Turn one file's located YAML into a DiagramSpec. Returns (spec, extends-path or None)."""
+    file_loc = SourceLocation(file, 1, 1)
+    if data is None:
+        raise DiagramError("the diagram file is empty", location=file_loc)
+    if not isinstance(data, LocatedDict):
+        raise DiagramError(f"a diagram file must be a mapping of keys ({', '.join(TOP_KEYS)}), "
+                           f"got {_short(data)}", location=getattr(data, "location", file_loc))
+    for key in data:
+        if key not in TOP_KEYS:
+            raise DiagramError(f"unknown key '{key}'; a diagram has: {', '.join(TOP_KEYS)}",
+                               location=data.key_loc(key))
+    spec = DiagramSpec(name=name or Path(file).stem, files=[file], texts={file: text})
+    spec.locations = {k: data.loc(k) for k in data}
+    if "name" in data:
+        spec.name = _expect(data["name"], str, "'name'", data.loc("name"))
+    if "description" in data:
+        spec.description = _expect(data["description"], str, "'description'", data.loc("description"))
+    if "T" in data:
+        spec.T = float(_number(data["T"], "'T' (sample time, s)", data.loc("T"), positive=True))
+    if "duration" in data:
+        spec.duration = float(_number(data["duration"], "'duration' (s)", data.loc("duration"),
+                                      positive=True))
+    if "batch" in data:
+        spec.batch = _number(data["batch"], "'batch'", data.loc("batch"), positive=True, integer=True)
+    if "seed" in data:
+        spec.seed = _parse_seed(data["seed"], data.loc("seed"))
+    if "blocks" in data:
+        blocks = _expect(data["blocks"], dict, "'blocks'", data.loc("blocks"))
+        for bname, entry in blocks.items():
+            spec.blocks[bname] = _parse_block(bname, entry, blocks)
+    if "wires" in data:
+        spec.wires = _parse_wires(data["wires"], data.loc("wires"))
+    if "record" in data:
+        rec = _expect(data["record"], list, "'record'", data.loc("record"))
+        for i, sig in enumerate(rec):
+            spec.record.append((_expect(sig, str, "a recorded signal", rec.loc(i)), rec.loc(i)))
+    if "limits" in data:
+        lim = _expect(data["limits"], dict, "'limits'", data.loc("limits"))
+        for sig, bound in lim.items():
+            _expect(sig, str, "a limited signal", lim.key_loc(sig))
+            spec.limits[sig] = (float(_number(bound, f"the limit of '{sig}'", lim.loc(sig),
+                                              positive=True)), lim.loc(sig))
+    extends = None
+    if "extends" in data:
+        extends = _expect(data["extends"], str, "'extends'", data.loc("extends"))
+    if "remove" in data:
+        if extends is None:
+            raise DiagramError("'remove' only makes sense with 'extends'", location=data.key_loc("remove"))
+        rem = _expect(data["remove"], list, "'remove'", data.loc("remove"))
+        spec.remove = [(_expect(r, str, "a removed block name", rem.loc(i)), rem.loc(i))
+                                   for i, r in enumerate(rem)]
+    return spec, extends
+
+
+def _parse_seed(value, where):
+    if isinstance(value, list) and value and all(isinstance(v, int) and not isinstance(v, bool)
+                                                 and v >= 0 for v in value):
+        return [int(v) for v in value]
+    if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+        return value
+    raise DiagramError(f"'seed' must be a non-negative integer or a list of them, got {_short(value)}",
+                       location=where)
+
+
+def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
+    where = parent.key_loc(bname)
+    if not isinstance(bname, str):
+        raise DiagramError(f"block names must be strings, got {_short(bname)}", location=where)
+    if not isinstance(entry, LocatedDict):
+        raise DiagramError(f"a block entry must be a mapping with 'type' and 'params', got "
+                           f"{_short(entry)}", block=bname, location=parent.loc(bname))
+    for key in entry:
+        if key not in BLOCK_KEYS:
+            raise DiagramError(f"unknown key '{key}' in block entry; allowed: {', '.join(BLOCK_KEYS)}",
+                               block=bname, location=entry.key_loc(key))
+    btype = entry.get("type")
+    if btype is not None and not isinstance(btype, str):
+        raise DiagramError(f"'type' must be a block type name, got {_short(btype)}", block=bname,
+                           location=entry.loc("type"))
+    params = entry.get("params", {})
+    if params is None:
+        params = LocatedDict()
+    if not isinstance(params, LocatedDict):
+        raise DiagramError(f"'params' must be a mapping, got {_short(params)}", block=bname,
+                           location=entry.loc("params"))
+    values = {k: _plain(v) for k, v in params.items()}
+    locs = {k: params.loc(k) for k in params}
+    for k in values:
+        if not isinstance(k, str):
+            raise DiagramError(f"parameter names must be strings, got {_short(k)}", block=bname,
+                               location=params.key_loc(k))
+    if "every" in entry:
+        values["every"] = entry["every"]
+        locs["every"] = entry.loc("every")
+    return BlockSpec(bname, btype, values, locs, where, entry.loc("type") if "type" in entry else where)
+
+
+def _plain(value):
+    """Located containers -> plain lists/dicts for block parameters."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _parse_wires(value, where) -> list[WireSpec]:
+    wires = _expect(value, list, "'wires'", where)
+    out = []
+    for i, text in enumerate(wires):
+        loc = wires.loc(i)
+        if isinstance(text, LocatedDict) and len(text) == 1:
+            # 'a.y: b.u' written without quotes parses as a one-key mapping
+            (src, dst), = text.items()
+            text = f"{src} -> {dst}"
+        if not isinstance(text, str) or text.count("->") != 1:
+            raise DiagramError(f"a wire is written 'src.port -> dst.port', got {_short(text)}", location=loc)
+        src, dsts = (part.strip() for part in text.split("->"))
+        for dst in dsts.split(","):
+            out.append(WireSpec(src, dst.strip(), loc))
+    return out
+
+
+# ---------------------------------------------------------------------- extends / overrides
+def merge_specs(parent: DiagramSpec, child: DiagramSpec, child_data_keys) -> DiagramSpec:
+    """``child extends parent``.
+
+    Settings the child gives replace the parent's. A child block of the parent's name and type
+    (or with no type) updates the parent's parameters; with another type it replaces the block.
+    Child wires are added; a child wire into an input the parent already drives re-drives it.
+    ``record`` lists are joined, ``limits`` merged, and ``remove`` drops parent blocks with every
+    wire and record entry that names them.
+    """
+    out = copy.deepcopy(parent)
+    out.name = child.name
+    out.files = parent.files + child.files
+    out.texts = {**parent.texts, **child.texts}
+    for key in ("T", "duration", "seed", "batch", "description"):
+        if key in child_data_keys:
+            setattr(out, key, getattr(child, key))
+    out.locations.update(child.locations)
+    out.remove = []
+    for bname, where in child.remove:
+        if bname not in out.blocks:
+            raise DiagramError(f"cannot remove '{bname}': the parent has no such block", location=where)
+        del out.blocks[bname]
+        out.wires = [w for w in out.wires if bname not in (w.src.split(".")[0], w.dst.split(".")[0])]
+        out.record = [r for r in out.record if r[0].split(".")[0] != bname]
+        out.limits = {k: v for k, v in out.limits.items() if k.split(".")[0] != bname}
+    for bname, blk in child.blocks.items():
+        base = out.blocks.get(bname)
+        if base is None or (blk.type is not None and blk.type != base.type):
+            if blk.type is None:
+                raise DiagramError("a new block needs a 'type'", block=bname, location=blk.location)
+            out.blocks[bname] = copy.deepcopy(blk)
+        else:
+            base.params.update(blk.params)
+            base.param_locations.update(blk.param_locations)
+    redriven = {w.dst.replace(" ", "") for w in child.wires}
+    out.wires = [w for w in out.wires if w.dst.replace(" ", "") not in redriven] + list(child.wires)
+    known = {r[0] for r in out.record}
+    out.record += [r for r in child.record if r[0] not in known]
+    out.limits.update(child.limits)
+    return out
+
+
+def load_spec(path: str | Path, *, _depth: int = 0, _seen: tuple = ()) -> DiagramSpec:
+    """Read a diagram file, following ``extends`` chains."""
+    path = Path(path)
+    data, text = load_located_file(path)
+    spec, extends = parse_spec(data, str(path), text=text)
+    if extends is None:
+        return spec
+    parent_path = (path.parent / extends).resolve()
+    if parent_path in _seen or _depth >= _MAX_EXTENDS:
+        raise DiagramError(f"'extends' forms a cycle or is nested more than {_MAX_EXTENDS} deep "
+                           f"(at {extends})", location=data.loc("extends"))
+    if not parent_path.is_file():
+        raise DiagramError(f"extends a file that does not exist: {extends}", location=data.loc("extends"))
+    parent = load_spec(parent_path, _depth=_depth + 1, _seen=_seen + (path.resolve(),))
+    return merge_specs(parent, spec, set(data))
+
+
+def parse_text(text: str, file: str = "<string>") -> DiagramSpec:
+    """A DiagramSpec from YAML text (``extends`` resolved against the working directory)."""
+    data = load_located(text, file)
+    spec, extends = parse_spec(data, file, name="diagram" if file.startswith("<") else None, text=text)
+    if extends is not None:
+        parent = load_spec(Path(extends))
+        spec = merge_specs(parent, spec, set(data))
+    return spec
+
+
+def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSpec:
+    """Apply ``key=value`` overrides: ``T``, ``duration``, ``seed``, ``batch`` or
+    ``block.param`` (also ``block.every``); values are read as YAML (``1e-3``, ``[1, 2]``)."""
+    if not overrides:
+        return spec
+    spec = copy.deepcopy(spec)
+    for text in overrides:
+        where = SourceLocation(f"--set {text}")
+        key, sep, raw = text.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise DiagramError("an override is written key=value, e.g. plant.payload_mass=5",
+                               location=where)
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else None
+        except yaml.YAMLError:
+            raise DiagramError(f"cannot read the value {raw!r}", location=where) from None
+        if "." not in key:
+            if key == "seed":
+                spec.seed = _parse_seed(value, where)
+            elif key in ("T", "duration"):
+                setattr(spec, key, float(_number(value, f"'{key}'", where, positive=True)))
+            elif key == "batch":
+                spec.batch = _number(value, "'batch'", where, positive=True, integer=True)
+            else:
+                raise DiagramError(f"cannot override '{key}': use T, duration, seed, batch or "
+                                   f"block.param", location=where)
+        else:
+            bname, param = key.split(".", 1)
+            if bname not in spec.blocks:
+                raise DiagramError(f"override names an unknown block; blocks are: "
+                                   f"{', '.join(spec.blocks)}", block=bname, location=where)
+            blk = spec.blocks[bname]
+            blk.params[param] = value
+            blk.param_locations[param] = where
+        spec.overrides.append(text)
+    return spec
+
+
+def build_diagram(spec: DiagramSpec, registry: Registry = REGISTRY) -> Diagram:
+    """Build and check the Diagram a spec describes. Every problem is a located DiagramError."""
+    if spec.T is None:
+        raise DiagramError("the diagram needs a sample time 'T' (s)",
+                           location=SourceLocation(spec.files[-1] if spec.files else None, 1, 1))
+    if not spec.blocks:
+        raise DiagramError("the diagram has no 'blocks'",
+                           location=spec.locations.get("blocks") or SourceLocation(spec.files[-1], 1, 1))
+    builder = DiagramBuilder(spec.T, name=spec.name, source=spec.files[-1] if spec.files else None)
+    for bname, bspec in spec.blocks.items():
+        if bspec.type is None:
+            raise DiagramError("block entry has no 'type'", block=bname, location=bspec.location)
+        if bspec.type not in registry:
+            raise DiagramError(f"unknown block type '{bspec.type}'{_suggest(bspec.type, registry)}; "
+                               f"'blocks list' shows them all", block=bname, location=bspec.type_location)
+        cls = registry.get(bspec.type)
+        specs = cls.param_specs()
+        for pname in bspec.params:
+            if pname in specs and specs[pname].kind == "object":
+                raise DiagramError("this parameter takes a Python object and can only be given "
+                                   "from Python", block=bname, param=pname,
+                                   location=bspec.param_locations.get(pname))
+        try:
+            block = cls(**bspec.params)
+        except TypeError as exc:  # a block class with its own __init__ signature
+            raise DiagramError(str(exc), block=bname, location=bspec.location) from None
+        builder.add(bname, block, location=bspec.location, param_locations=bspec.param_locations)
+    for w in spec.wires:
+        builder.connect(w.src, w.dst, location=w.location)
+    for sig, loc in spec.record:
+        builder.record(sig, location=loc)
+    for sig, (bound, loc) in spec.limits.items():
+        builder.limit(sig, bound, location=loc)
+    diagram = builder.build()
+    diagram.spec = spec
+    return diagram
+
+
+def _suggest(name: str, registry: Registry) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(registry), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""

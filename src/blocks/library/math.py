@@ -1,0 +1,154 @@
+"""Memoryless maths: gain, sum, mux/demux, saturation."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import Block, Param, register
+
+
+def matmul_into(batch: int):
+    """np.dot is ~2x faster than np.matmul on tiny arrays but needs a C-contiguous ``out``,
+    which arena views only are for batch 1."""
+    return np.dot if batch == 1 else np.matmul
+
+
+@register
+class Gain(Block):
+    """y = K·u, with K a matrix (m×n) or a scalar."""
+
+    summary = "matrix or scalar gain"
+    K = Param(kind="array", ndim=(0, 1, 2), doc="gain: scalar, or m×n matrix (a vector is 1×n)")
+    width = Param(None, kind="int", optional=True, minimum=1,
+                  doc="input width for a scalar K (default: taken from the driver)")
+
+    def setup(self):
+        K = np.asarray(self.K)
+        if K.ndim == 0:
+            self.add_input("u", self.width, doc="input")
+            self.add_output("y", self.width, like="u", doc="K·u")
+        else:
+            K = np.atleast_2d(K)
+            if self.width is not None and self.width != K.shape[1]:
+                raise self.param_error("width", f"is {self.width} but K has {K.shape[1]} columns")
+            self.add_input("u", K.shape[1], doc="input")
+            self.add_output("y", K.shape[0], doc="K·u")
+        self._K = K
+
+    def init(self, ctx):
+        ctx._KT = np.ascontiguousarray(self._K.T) if self._K.ndim == 2 else float(self._K)
+        ctx._mul = matmul_into(ctx.batch) if self._K.ndim == 2 else np.multiply
+
+    def outputs(self, t, ctx):
+        ctx._mul(ctx.u, ctx._KT, out=ctx.y)
+
+
+@register
+class Sum(Block):
+    """y = ±u1 ± u2 ± …, signs from a string such as '+-'."""
+
+    summary = "signed sum of inputs"
+    signs = Param("++", kind="str", doc="one '+' or '-' per input, e.g. '+-' for u1 - u2")
+    width = Param(None, kind="int", optional=True, minimum=1,
+                  doc="signal width (default: taken from the drivers)")
+
+    def setup(self):
+        if not self.signs or set(self.signs) - {"+", "-"}:
+            raise self.param_error("signs", f"must be a string of '+' and '-', got {self.signs!r}")
+        for i in range(len(self.signs)):
+            self.add_input(f"u{i + 1}", self.width, doc=f"input {i + 1} ({self.signs[i]})")
+        self.add_output("y", self.width, like="u1", doc="signed sum")
+
+    def init(self, ctx):
+        ins = [getattr(ctx, f"u{i + 1}") for i in range(len(self.signs))]
+        widths = {a.shape[1] for a in ins}
+        if len(widths) > 1:
+            raise ValueError(f"inputs have different widths {sorted(widths)}")
+        ctx._ins = ins
+        s = self.signs
+        # the common two-input cases as one ufunc call
+        if s in ("++", "+-"):
+            ctx._ufunc = np.add if s == "++" else np.subtract
+            ctx._u1, ctx._u2 = ins
+        else:
+            ctx._ufunc = None
+
+            def general(y, ins=ins, signs=s):
+                if signs[0] == "+":
+                    np.copyto(y, ins[0])
+                else:
+                    np.negative(ins[0], out=y)
+                for sign, u in zip(signs[1:], ins[1:]):
+                    (np.add if sign == "+" else np.subtract)(y, u, out=y)
+            ctx._general = general
+
+    def outputs(self, t, ctx):
+        if ctx._ufunc is not None:
+            ctx._ufunc(ctx._u1, ctx._u2, out=ctx.y)
+        else:
+            ctx._general(ctx.y)
+
+
+@register
+class Mux(Block):
+    """Concatenate inputs u1, u2, … (widths given) into one vector y."""
+
+    summary = "concatenate vectors"
+    widths = Param(kind="int_list", doc="width of each input, e.g. [3, 3]")
+
+    def setup(self):
+        if not self.widths or 0 in self.widths:
+            raise self.param_error("widths", "needs at least one positive width")
+        for i, w in enumerate(self.widths):
+            self.add_input(f"u{i + 1}", w, doc=f"part {i + 1}")
+        self.add_output("y", sum(self.widths), doc="concatenation")
+
+    def init(self, ctx):
+        edges = np.cumsum((0,) + self.widths)
+        ctx._pairs = [(ctx.y[:, a:b], getattr(ctx, f"u{i + 1}"))
+                       for i, (a, b) in enumerate(zip(edges[:-1], edges[1:]))]
+
+    def outputs(self, t, ctx):
+        for dst, src in ctx._pairs:
+            np.copyto(dst, src)
+
+
+@register
+class Demux(Block):
+    """Split a vector u into parts y1, y2, … of the given widths."""
+
+    summary = "split a vector"
+    widths = Param(kind="int_list", doc="width of each output, e.g. [3, 3]")
+
+    def setup(self):
+        if not self.widths or 0 in self.widths:
+            raise self.param_error("widths", "needs at least one positive width")
+        self.add_input("u", sum(self.widths), doc="vector to split")
+        for i, w in enumerate(self.widths):
+            self.add_output(f"y{i + 1}", w, doc=f"part {i + 1}")
+
+    def init(self, ctx):
+        edges = np.cumsum((0,) + self.widths)
+        ctx._pairs = [(getattr(ctx, f"y{i + 1}"), ctx.u[:, a:b])
+                       for i, (a, b) in enumerate(zip(edges[:-1], edges[1:]))]
+
+    def outputs(self, t, ctx):
+        for dst, src in ctx._pairs:
+            np.copyto(dst, src)
+
+
+@register
+class Saturation(Block):
+    """y = min(max(u, lower), upper), element-wise."""
+
+    summary = "clip to bounds"
+    lower = Param(-1.0, kind="array", ndim=(0, 1), doc="lower bound")
+    upper = Param(1.0, kind="array", ndim=(0, 1), doc="upper bound")
+
+    def setup(self):
+        if np.any(np.asarray(self.lower) > np.asarray(self.upper)):
+            raise self.param_error("upper", "must be >= lower")
+        self.add_input("u", doc="input")
+        self.add_output("y", like="u", doc="clipped input")
+
+    def outputs(self, t, ctx):
+        np.clip(ctx.u, self.lower, self.upper, out=ctx.y)
