@@ -10,7 +10,7 @@ import importlib
 from .core.block import REGISTRY, Registry
 
 # Packages whose import registers block types; order is irrelevant.
-BLOCK_PACKAGES = ("blocks.library",)
+BLOCK_PACKAGES = ("blocks.library", "blocks.arm", "blocks.nn.block")
 
 
 def registry() -> Registry:

@@ -181,7 +181,13 @@ def cmd_reproduce(args) -> int:
 
 
 def entry() -> None:
-    sys.exit(main())
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:  # `blocks list | head`: the reader left, that is not an error
+        code = EXIT_OK
+        sys.stdout = None
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -198,6 +198,13 @@ class Block:
         for spec in self.states.values():
             getattr(ctx, spec.name)[...] = spec.initial
 
+    def initialize(self, ctx: Context) -> None:
+        """Optional: set x[0] from inputs (initial-condition ports, as Simulink's external IC).
+
+        Called after every block's :meth:`reset`, once the outputs at t = 0 have been computed,
+        so inputs hold their t = 0 values. Reading an input only here is not feedthrough.
+        """
+
     def outputs(self, t: float, ctx: Context) -> None:
         """Write outputs at time t (s) from state x[k] and inputs, into the ``ctx`` views."""
 

@@ -177,6 +177,14 @@ class Simulator:
             key = zlib.crc32(bname.encode())
             ctx.rngs = [np.random.default_rng([s, key]) for s in self.seeds]
             blk.reset(ctx)
+        initializers = [(b, blk) for b, blk in self.diagram.blocks.items()
+                        if _overrides(blk, "initialize")]
+        if initializers:
+            # one output pass at t = 0 so initial-condition inputs carry their values
+            for f, c in self._phases[0][0]:
+                f(0.0, c)
+            for bname, blk in initializers:
+                blk.initialize(self.contexts[bname])
 
     @property
     def t(self) -> float:
@@ -223,12 +231,15 @@ class Simulator:
         rec.reserve(n)
         chunk = 256 if bar is not None and bar.enabled else max(n, 1)
         done = 0
-        while done < n:
-            m = min(chunk, n - done)
-            self._loop(self.k, self.k + m)
-            done += m
-            if bar is not None:
-                bar.update(done)
+        # overflow and invalid operations are caught by the finiteness check, which names the
+        # signal; numpy's own warnings would only add noise without the place
+        with np.errstate(all="ignore"):
+            while done < n:
+                m = min(chunk, n - done)
+                self._loop(self.k, self.k + m)
+                done += m
+                if bar is not None:
+                    bar.update(done)
 
     def _loop(self, k0: int, k1: int) -> None:
         T, phases, n_phases = self.T, self._phases, len(self._phases)

@@ -177,7 +177,7 @@ def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
     if btype is not None and not isinstance(btype, str):
         raise DiagramError(f"'type' must be a block type name, got {_short(btype)}", block=bname,
                            location=entry.loc("type"))
-    params = entry.get("params", {})
+    params = entry.get("params")
     if params is None:
         params = LocatedDict()
     if not isinstance(params, LocatedDict):

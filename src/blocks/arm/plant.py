@@ -1,0 +1,85 @@
+"""The robot plant block: PUMA 560 links 1-3 with payload and friction, integrated by RK4."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import Block, Param, register
+from ..robot import forward_dynamics, puma560_true
+from ..robot.puma560 import PUMA560_WRIST_OFFSET
+
+
+@register
+class PumaPlant(Block):
+    """The true arm of Jung & Hsia (eq. 1): D(q)q̈ + C(q,q̇)q̇ + G(q) + F(q̇) = τ.
+
+    τ is held over each sample (zero-order hold) and the state integrated by classic RK4 with
+    ``substeps`` steps per sample. Outputs depend on the state only (no feedthrough): q̈ at
+    tick k is the acceleration at the end of the previous interval, under τ[k−1] (0 at k = 0).
+
+    The start state is q(0) = q0, q̇(0) = qd0 if given; otherwise the block has
+    initial-condition inputs ``q_init`` and ``qd_init``, read once at t = 0 (wire the
+    trajectory's q_d, qd_d there to start on the trajectory).
+    """
+
+    summary = "PUMA 560 links 1-3 with payload and friction (RK4, torque held per sample)"
+    payload_mass = Param(10.0, unit="kg", minimum=0.0, doc="point payload at payload_point")
+    payload_point = Param([0.0, 0.0, PUMA560_WRIST_OFFSET], kind="array", shape=(3,), unit="m",
+                          doc="payload position in DH frame 3 (default: the wrist centre)")
+    coulomb = Param(5.0, kind="array", ndim=(0, 1), unit="N·m", doc="Coulomb friction level per joint")
+    viscous = Param(8.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", doc="viscous friction per joint")
+    substeps = Param(5, kind="int", minimum=1, doc="RK4 steps per sample")
+    q0 = Param(None, kind="array", shape=(3,), optional=True, unit="rad",
+               doc="initial joint angles (unset: from input q_init)")
+    qd0 = Param(None, kind="array", shape=(3,), optional=True, unit="rad/s",
+                doc="initial joint velocities (unset: from input qd_init)")
+
+    def setup(self):
+        try:
+            self.model = puma560_true(self.payload_mass, self.payload_point, self.coulomb, self.viscous)
+        except ValueError as exc:
+            raise self.param_error("coulomb", str(exc)) from None
+        if (self.q0 is None) != (self.qd0 is None):
+            raise self.param_error("q0" if self.q0 is None else "qd0", "give both q0 and qd0, or neither")
+        self.add_input("tau", 3, unit="N·m", doc="joint torques, held over the sample")
+        if self.q0 is None:
+            self.add_input("q_init", 3, unit="rad", doc="q(0), read once at t = 0")
+            self.add_input("qd_init", 3, unit="rad/s", doc="q̇(0), read once at t = 0")
+        for name, unit, doc in (("q", "rad", "joint angles"), ("qd", "rad/s", "joint velocities"),
+                                ("qdd", "rad/s²", "acceleration at the end of the last interval")):
+            self.add_output(name, 3, depends_on=(), unit=unit, doc=doc)
+        self.add_state("x", 9, doc="q, q̇, q̈ (rad, rad/s, rad/s²)")
+
+    def reset(self, ctx):
+        ctx.x[...] = 0.0
+        if self.q0 is not None:
+            ctx.x[:, 0:3] = self.q0
+            ctx.x[:, 3:6] = self.qd0
+
+    def initialize(self, ctx):
+        if self.q0 is None:
+            ctx.x[:, 0:3] = ctx.q_init
+            ctx.x[:, 3:6] = ctx.qd_init
+
+    def outputs(self, t, ctx):
+        x = ctx.x
+        ctx.q[...] = x[:, 0:3]
+        ctx.qd[...] = x[:, 3:6]
+        ctx.qdd[...] = x[:, 6:9]
+
+    def update(self, t, ctx):
+        model, tau = self.model, ctx.tau
+        q, qd = ctx.x[:, 0:3].copy(), ctx.x[:, 3:6].copy()
+        h = ctx.dt / self.substeps
+        for _ in range(self.substeps):
+            a1 = forward_dynamics(model, q, qd, tau)
+            v2 = qd + 0.5 * h * a1
+            a2 = forward_dynamics(model, q + 0.5 * h * qd, v2, tau)
+            v3 = qd + 0.5 * h * a2
+            a3 = forward_dynamics(model, q + 0.5 * h * v2, v3, tau)
+            v4 = qd + h * a3
+            a4 = forward_dynamics(model, q + h * v3, v4, tau)
+            q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
+            qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        ctx.x[:, 0:3] = q
+        ctx.x[:, 3:6] = qd
+        ctx.x[:, 6:9] = forward_dynamics(model, q, qd, tau)

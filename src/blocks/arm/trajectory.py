@@ -1,0 +1,143 @@
+"""Desired-trajectory sources: q_d, q̇_d, q̈_d and the wrist position x_d."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..core import Block, Param, register
+from ..robot import Circle, Composite, JointQuintic, JointSine, wrist_position
+
+_CHUNK = 1024
+
+
+class _TrajectorySource(Block):
+    """Samples a trajectory object (robot.trajectories) at the block's ticks.
+
+    Samples are computed in vectorised chunks (or one period, for periodic paths) and then
+    looked up, so IK runs once per sample, not once per tick.
+    """
+
+    def make(self):  # -> callable t -> JointTrajectory
+        raise NotImplementedError
+
+    period: float | None = None
+
+    def setup(self):
+        try:
+            self.trajectory = self.make()
+        except ValueError as exc:
+            raise self.param_error(next(iter(self.param_specs())), str(exc)) from None
+        for name, unit, doc in (("q_d", "rad", "desired joint angles"),
+                                ("qd_d", "rad/s", "desired joint velocities"),
+                                ("qdd_d", "rad/s²", "desired joint accelerations"),
+                                ("x_d", "m", "desired wrist-centre position")):
+            self.add_output(name, 3, depends_on=(), unit=unit, doc=doc)
+
+    def init(self, ctx):
+        ctx._table, ctx._first = None, None
+        samples = None if self.period is None else self.period / ctx.dt
+        # a period that is a whole number of samples repeats the same table for ever
+        ctx._cycle = int(round(samples)) if samples and abs(samples - round(samples)) < 1e-9 else None
+
+    def _fill(self, ctx, first: int) -> None:
+        n = ctx._cycle or _CHUNK
+        t = (first + np.arange(n)) * ctx.dt
+        traj = self.trajectory(t)
+        ctx._table = np.concatenate([traj.q, traj.qd, traj.qdd, traj.x], axis=1)
+        ctx._first = first
+
+    def outputs(self, t, ctx):
+        k = int(round(t / ctx.dt))
+        if ctx._cycle:
+            if ctx._table is None:
+                self._fill(ctx, 0)
+            row = ctx._table[k % ctx._cycle]
+        else:
+            if ctx._table is None or not ctx._first <= k < ctx._first + _CHUNK:
+                self._fill(ctx, k)
+            row = ctx._table[k - ctx._first]
+        ctx.q_d[...] = row[0:3]
+        ctx.qd_d[...] = row[3:6]
+        ctx.qdd_d[...] = row[6:9]
+        ctx.x_d[...] = row[9:12]
+
+
+@register
+class CircleTrajectory(_TrajectorySource):
+    """The wrist centre goes round a vertical circle at constant speed (paper, Table 1):
+    x(t) = c + r(cos ωt·ŷ + sin ωt·ẑ), c = wrist position at q = (0, π/4, −π), ω = 2π/period.
+    Joint values by IK (elbow up), q̇ = J⁻¹ẋ, q̈ = J⁻¹(ẍ − J̇q̇)."""
+
+    summary = "the paper's circle (Table 1), joint values by IK"
+    radius = Param(0.15, unit="m", minimum=1e-6, doc="circle radius")
+    period = Param(4.0, unit="s", minimum=1e-6, doc="time per revolution")
+    centre = Param(None, kind="array", shape=(3,), optional=True, unit="m",
+                   doc="centre (unset: wrist position at q = (0, π/4, −π))")
+
+    def make(self):
+        return Circle(self.radius, self.period, None if self.centre is None else tuple(self.centre))
+
+
+@register
+class CompositeTrajectory(_TrajectorySource):
+    """Our definition of the paper's 'composite trajectory' (Table 2, never defined there):
+    in four equal quarters of the period, the circle once, then the three sides of the
+    inscribed equilateral triangle, each rest-to-rest with quintic time scaling (C² and
+    periodic)."""
+
+    summary = "circle once, then three rest-to-rest lines (Table 2; our definition)"
+    radius = Param(0.15, unit="m", minimum=1e-6, doc="circle radius")
+    period = Param(16.0, unit="s", minimum=1e-6, doc="time for the whole path")
+    centre = Param(None, kind="array", shape=(3,), optional=True, unit="m",
+                   doc="centre (unset: wrist position at q = (0, π/4, −π))")
+
+    def make(self):
+        return Composite(self.radius, self.period, None if self.centre is None else tuple(self.centre))
+
+
+@register
+class JointQuinticTrajectory(_TrajectorySource):
+    """Rest-to-rest joint-space quintic from q0 to q1 over ``duration``, then held."""
+
+    summary = "joint-space rest-to-rest quintic"
+    q0 = Param([0.0, math.pi / 4, -math.pi], kind="array", shape=(3,), unit="rad", doc="start")
+    q1 = Param(kind="array", shape=(3,), unit="rad", doc="end")
+    duration = Param(2.0, unit="s", minimum=1e-6, doc="move time")
+    example_params = {"q1": [0.5, 0.5, -2.5]}
+
+    def make(self):
+        return JointQuintic(self.q0, self.q1, self.duration)
+
+
+@register
+class JointSineTrajectory(_TrajectorySource):
+    """q_d = offset + amplitude·sin(2π·frequency·t + phase), per joint."""
+
+    summary = "joint-space sinusoids"
+    amplitude = Param(0.2, kind="array", ndim=(0, 1), unit="rad", doc="amplitude")
+    frequency = Param(0.25, kind="array", ndim=(0, 1), unit="Hz", doc="frequency")
+    offset = Param([0.0, math.pi / 4, -math.pi], kind="array", ndim=(0, 1), unit="rad", doc="offset")
+    phase = Param(0.0, kind="array", ndim=(0, 1), unit="rad", doc="phase")
+
+    def make(self):
+        return JointSine(self.amplitude, self.frequency, self.offset, self.phase)
+
+    @property
+    def period(self):
+        f = np.atleast_1d(self.frequency)
+        return 1.0 / f[0] if np.all(f == f[0]) and f[0] > 0 else None
+
+
+@register
+class WristPosition(Block):
+    """Forward kinematics: wrist-centre position x (m) of joint angles q (rad)."""
+
+    summary = "wrist-centre forward kinematics"
+
+    def setup(self):
+        self.add_input("q", 3, unit="rad", doc="joint angles")
+        self.add_output("x", 3, unit="m", doc="wrist-centre position, base frame")
+
+    def outputs(self, t, ctx):
+        ctx.x[...] = wrist_position(ctx.q)
