@@ -58,6 +58,7 @@ def _parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-2 and Figures 4-6")
     rp.add_argument("--out", default="results/reproduce", help="output folder")
+    rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
     rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     return p
 
@@ -176,7 +177,7 @@ def cmd_plot(args) -> int:
 def cmd_reproduce(args) -> int:
     from .experiments.reproduce import reproduce
 
-    reproduce(Path(args.out), progress=args.progress)
+    reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams)
     return EXIT_OK
 
 

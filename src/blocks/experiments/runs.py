@@ -1,0 +1,77 @@
+"""Named runs of diagram files with on-disk caching, so an interrupted sweep resumes.
+
+A run is (diagram file, overrides, seed). Its results and a small JSON summary are written
+under ``OUT/runs/`` with a key derived from everything that determines the numbers (the
+diagram texts after ``extends``, the overrides, the seed and the package version); a finished
+run with the same key is loaded instead of recomputed.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..core.errors import DivergenceError
+from ..core.results import Results
+from ..core.simulator import Simulator
+from ..io import load_diagram
+
+
+@dataclass
+class Run:
+    name: str
+    diagram: Path
+    overrides: list[str] = field(default_factory=list)
+    seed: int | None = None
+
+
+@dataclass
+class Outcome:
+    run: Run
+    results: Results
+    diverged_at: float | None
+    message: str
+    seconds: float
+    cached: bool
+
+
+def run_key(run: Run, diagram) -> str:
+    from .. import __version__
+
+    payload = json.dumps({"texts": diagram.spec.texts, "overrides": run.overrides, "seed": run.seed,
+                          "version": __version__}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def execute(run: Run, cache_dir: Path | None, *, progress: bool | None = None) -> Outcome:
+    """Run (or reload) one configuration. Divergence is an outcome, not an exception."""
+    diagram = load_diagram(run.diagram, run.overrides)
+    spec = diagram.spec
+    seed = spec.seed if run.seed is None else run.seed
+    key = run_key(run, diagram)
+    stem = f"{run.name.replace('/', '_')}-{key}"
+    if cache_dir is not None:
+        summary_path, results_path = cache_dir / f"{stem}.json", cache_dir / f"{stem}.npz"
+        if summary_path.is_file() and results_path.is_file():
+            summary = json.loads(summary_path.read_text())
+            return Outcome(run, Results.load(results_path), summary["diverged_at"],
+                           summary["message"], summary["seconds"], True)
+    start = time.perf_counter()
+    sim = Simulator(diagram, batch=spec.batch, seed=seed,
+                    meta={"diagram_files": spec.files, "diagram_texts": spec.texts,
+                          "overrides": spec.overrides, "run": run.name})
+    diverged_at, message = None, ""
+    try:
+        results = sim.run(spec.duration, progress=progress, label=run.name)
+    except DivergenceError as exc:
+        results, diverged_at, message = exc.results, exc.time, str(exc)
+    seconds = time.perf_counter() - start
+    if cache_dir is not None:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        results.save(results_path)
+        # the summary is written last: its presence marks the run as finished
+        summary_path.write_text(json.dumps({"run": run.name, "diverged_at": diverged_at,
+                                            "message": message, "seconds": seconds}))
+    return Outcome(run, results, diverged_at, message, seconds, False)
