@@ -44,6 +44,7 @@ def plan(diagrams: Path) -> list[Run]:
                         [f"nn.freeze_after={paper.CIRCLE_PERIOD}"]))
     runs += [Run(f"seeds/C/{seed}", diagrams / "scheme_c.yaml", seed=seed) for seed in SEEDS]
     runs += [Run(f"eta/C/{eta:g}", diagrams / "scheme_c.yaml", [f"nn.eta={eta}"]) for eta in ETAS_C]
+    runs.append(Run("eps_ddot/B", diagrams / "scheme_b_eps_ddot_differenced.yaml"))
     return runs
 
 
@@ -71,12 +72,12 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
         print(f"[{i:2d}/{len(runs)}] {run.name:14s} {state:>8s}  {status}", file=log, flush=True)
 
     metrics: dict = {"circle": {}, "composite": {}, "literal": {}, "frozen_after_cycle_1": {},
-                     "scheme_C_seeds": {}, "scheme_C_eta": {}}
+                     "scheme_C_seeds": {}, "scheme_C_eta": {}, "eps_ddot_differenced": {}}
     for name, o in outcomes.items():
         group, _, label = name.partition("/")
         period = paper.COMPOSITE_PERIOD if group == "composite" else paper.CIRCLE_PERIOD
         key = {"frozen": "frozen_after_cycle_1", "seeds": "scheme_C_seeds",
-               "eta": "scheme_C_eta"}.get(group, group)
+               "eta": "scheme_C_eta", "eps_ddot": "eps_ddot_differenced"}.get(group, group)
         metrics[key][label.split("/")[-1]] = summarise(o, period)
     metrics["seconds"] = round(time.perf_counter() - start, 2)
     metrics["computed_seconds"] = round(sum(o.seconds for o in outcomes.values() if not o.cached), 2)
@@ -136,4 +137,9 @@ def diagnostics(metrics: dict) -> str:
               "## Scheme C against η (seed 0), circle", "", "| η | E_p | E_v | E_c |", "|---|---|---|---|"]
     for eta, m in metrics["scheme_C_eta"].items():
         lines.append(f"| {eta} | {_cell(m, 'Ep')} | {_cell(m, 'Ev')} | {_cell(m, 'Ec')} |")
+    m, base = metrics["eps_ddot_differenced"]["B"], metrics["circle"]["B"]
+    lines += ["", "## Source of ε̈, Scheme B, circle", "", "| ε̈ from | E_p | E_v | E_c |",
+              "|---|---|---|---|",
+              f"| plant q̈ output (default) | {_cell(base, 'Ep')} | {_cell(base, 'Ev')} | {_cell(base, 'Ec')} |",
+              f"| Differencer on q̇ | {_cell(m, 'Ep')} | {_cell(m, 'Ev')} | {_cell(m, 'Ec')} |"]
     return "\n".join(lines) + "\n"
