@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
-from ..robot import dynamics_terms, puma560_true
+from ..robot import dynamics_terms
+from ._model import arm_model
 
 
 def diagonal_gain(value, name: str, block: Block) -> np.ndarray:
@@ -35,7 +36,7 @@ class ComputedTorque(Block):
     def setup(self):
         self._kp = diagonal_gain(self.K_P, "K_P", self)
         self._kd = diagonal_gain(self.K_D, "K_D", self)
-        self.model = puma560_true(self.payload_mass, coulomb=self.coulomb, viscous=self.viscous)
+        self.model = arm_model(self, self.payload_mass, coulomb=self.coulomb, viscous=self.viscous)
         for name, unit in (("q_r", "rad"), ("qd_r", "rad/s"), ("qdd_r", "rad/s²"),
                            ("q", "rad"), ("qd", "rad/s")):
             self.add_input(name, 3, unit=unit, doc="reference" if name.endswith("_r") else "measured")

@@ -4,8 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
-from ..robot import forward_dynamics, puma560_true
+from ..robot import forward_dynamics
 from ..robot.puma560 import PUMA560_WRIST_OFFSET
+from ._model import arm_model
 
 
 @register
@@ -34,10 +35,7 @@ class PumaPlant(Block):
                 doc="initial joint velocities (unset: from input qd_init)")
 
     def setup(self):
-        try:
-            self.model = puma560_true(self.payload_mass, self.payload_point, self.coulomb, self.viscous)
-        except ValueError as exc:
-            raise self.param_error("coulomb", str(exc)) from None
+        self.model = arm_model(self, self.payload_mass, self.payload_point, self.coulomb, self.viscous)
         if (self.q0 is None) != (self.qd0 is None):
             raise self.param_error("q0" if self.q0 is None else "qd0", "give both q0 and qd0, or neither")
         self.add_input("tau", 3, unit="N·m", doc="joint torques, held over the sample")
