@@ -2,11 +2,12 @@
 
 A run is (diagram file, overrides, seed). Its results and a small JSON summary are written
 under ``OUT/runs/`` with a key derived from everything that determines the numbers (the
-diagram texts after ``extends``, the overrides, the seed and the package version); a finished
-run with the same key is loaded instead of recomputed.
+diagram texts after ``extends``, the overrides, the seed and the source code of the package);
+a finished run with the same key is loaded instead of recomputed.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import time
@@ -37,11 +38,21 @@ class Outcome:
     cached: bool
 
 
-def run_key(run: Run, diagram) -> str:
-    from .. import __version__
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Hash of every module of the package: a code change that could move a number must not be
+    served from a cache written by older code."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
 
+
+def run_key(run: Run, diagram) -> str:
     payload = json.dumps({"texts": diagram.spec.texts, "overrides": run.overrides, "seed": run.seed,
-                          "version": __version__}, sort_keys=True)
+                          "code": code_fingerprint()}, sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
