@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -71,6 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as exc:  # an output folder that cannot be made, a file that cannot be written
+        print(f"blocks: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except BlocksError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
@@ -85,10 +89,12 @@ def cmd_run(args) -> int:
 
     diagram = load_diagram(args.diagram, args.overrides)
     spec = diagram.spec
-    duration = args.duration or spec.duration
+    duration = spec.duration if args.duration is None else args.duration
     if duration is None:
         raise DiagramError("the diagram sets no 'duration'; pass --duration SECONDS",
                            location=None)
+    if not (math.isfinite(duration) and duration > 0):
+        raise DiagramError(f"--duration must be a positive number of seconds, got {duration:g}")
     out = Path(args.out or Path("results") / diagram.name)
     meta = {"diagram_files": spec.files, "diagram_texts": spec.texts, "overrides": spec.overrides,
             "duration": duration}
@@ -162,11 +168,14 @@ def cmd_plot(args) -> int:
         raise DiagramError(f"no such results file: {path}")
     try:
         res = Results.load(path)
-    except (OSError, ValueError, KeyError) as exc:
-        raise DiagramError(f"cannot read results file {path}: {exc}") from None
+    except Exception as exc:  # not an .npz of ours: bad zip, missing keys, pickles, ...
+        raise DiagramError(f"cannot read results file {path}: {type(exc).__name__}: {exc}") from None
     for sig in args.signals:
         if sig not in res:
             raise DiagramError(f"'{sig}' is not in {path}; recorded: {', '.join(res.names)}")
+        rows = res[sig].shape[1]
+        if args.batch is not None and not 0 <= args.batch < rows:
+            raise DiagramError(f"--batch {args.batch}: '{sig}' has batch rows 0..{rows - 1}")
     out = Path(args.out) if args.out else path.with_name(path.stem + "_" +
                                                           "_".join(s.replace(".", "-") for s in args.signals) + ".png")
     res.plot(args.signals, out, batch=args.batch)

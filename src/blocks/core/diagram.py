@@ -61,7 +61,7 @@ class DiagramBuilder:
     """
 
     def __init__(self, T: float, *, name: str = "diagram", source: str | None = None):
-        if not isinstance(T, (int, float)) or isinstance(T, bool) or not T > 0:
+        if not isinstance(T, (int, float)) or isinstance(T, bool) or not 0 < T < float("inf"):
             raise DiagramError(f"sample time T must be a positive number of seconds, got {T!r}")
         self.T = float(T)
         self.name = name
@@ -136,7 +136,8 @@ class Diagram:
         self.recorded: tuple[str, ...] = self._resolve_recorded(builder.recorded)
         self.limits = {}
         for sig, (bound, loc) in builder.limits.items():
-            self.limits[self._resolve_signal(sig, loc)[0]] = bound
+            for resolved in self._resolve_signal(sig, loc):  # 'block' alone: all its outputs
+                self.limits[resolved] = bound
 
     # ------------------------------------------------------------------ checks
     def _port_error(self, message: str, block: str, port: str | None, location) -> DiagramError:
@@ -212,6 +213,19 @@ class Diagram:
                 raise self._port_error(f"width mismatch: '{sb}.{sp}' has width {src_w} but "
                                        f"'{db}.{dp}' expects {dst_w}", db, dp,
                                        self._wire_of[(db, dp)].location)
+        for bname, blk in self.blocks.items():
+            # an output or state declared 'like' an input has that input's width; propagation
+            # may have fixed both ends from different wires
+            for item in list(blk.output_ports.values()) + list(blk.states.values()):
+                if item.width is not None or item.like is None:
+                    continue
+                key, like = f"{bname}.{item.name}", f"{bname}.{item.like}"
+                if None not in (widths[key], widths[like]) and widths[key] != widths[like]:
+                    wire = next((w for w in self.wires if (w.src_block, w.src_port) == (bname, item.name)), None)
+                    raise self._port_error(f"width mismatch: '{key}' has the width of '{like}' "
+                                           f"({widths[like]}) but is wired where width "
+                                           f"{widths[key]} is expected", bname, item.name,
+                                           wire.location if wire else blk.location)
         for key, w in widths.items():
             if w is None:
                 bname, pname = key.split(".")
@@ -302,12 +316,20 @@ class Diagram:
 
     def _describe_loop(self, cycle) -> DiagramError:
         chain = [f"{cycle[0][0][0]}.{cycle[0][0][1]}"]
+        shared = []
         for (blk, port), via in cycle[1:]:
             chain += [f"{blk}.{via}", f"{blk}.{port}"]
+            if via not in self.blocks[blk].output_ports[port].depends_on:
+                # the hop exists only because the port shares the block's outputs() with one
+                # that reads the input: say so, or the chain looks wrong
+                shared.append(f"{blk}.{port} does not read {blk}.{via} but is computed in one "
+                              f"outputs() call with outputs that do")
         b0, p0 = cycle[0][0]
+        note = ("; note: " + "; ".join(shared) + " (give such ports their own compute= to "
+                "schedule them separately)") if shared else ""
         return DiagramError("algebraic loop (each output in it reads, at the same tick, an input "
                             "that depends on itself; break it with a state such as UnitDelay): "
-                            + " -> ".join(chain), block=b0, port=p0,
+                            + " -> ".join(chain) + note, block=b0, port=p0,
                             location=self.blocks[b0].location)
 
     def _resolve_signal(self, text: str, location) -> list[str]:

@@ -124,7 +124,10 @@ class Param:
         if kind == "float":
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParamError(f"expected a number, got {value!r}")
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # an integer too large for a float
+                raise ParamError(f"expected a finite number, got {value!r}") from None
             if not np.isfinite(value):
                 raise ParamError(f"expected a finite number, got {value!r}")
             self._check_minimum(value)
@@ -145,11 +148,11 @@ class Param:
             raise ParamError(f"must be >= {self.minimum}, got {value!r}")
 
     def _coerce_array(self, value: Any) -> np.ndarray:
-        if isinstance(value, (str, bytes, dict)) or value is None:
+        if isinstance(value, (str, bytes, dict)) or value is None or _has_bool(value):
             raise ParamError(f"expected {self.describe_type()}, got {value!r}")
         try:
             arr = np.array(value, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ParamError(f"expected {self.describe_type()}, got {value!r}") from None
         if arr.dtype == object:
             raise ParamError(f"expected {self.describe_type()} (rows of equal length), got {value!r}")
@@ -163,3 +166,14 @@ class Param:
             raise ParamError("expected finite numbers")
         arr.setflags(write=False)
         return arr
+
+
+def _has_bool(value: Any) -> bool:
+    """True/false inside a number or array value (numpy would silently read them as 1/0)."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype == bool
+    if isinstance(value, (list, tuple)):
+        return any(_has_bool(v) for v in value)
+    return False

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import datetime as _dt
+import functools
 import json
 import platform
 from pathlib import Path
@@ -16,6 +17,12 @@ _TIME_KEY = "__t__"
 
 def package_versions() -> dict[str, str]:
     """Versions of Python and the numerical packages, for the metadata of every result."""
+    return dict(_package_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _package_versions() -> dict[str, str]:
+    # looked up once per process: importlib.metadata costs ~15 ms, paid by every Results
     from importlib import metadata
 
     out = {"python": platform.python_version()}

@@ -94,11 +94,15 @@ class Simulator:
             w = d.widths[sig]
             self.offsets[sig] = (pos, pos + w)
             pos += w
-        self.arena = np.zeros((self.batch, pos))
-        self._flat = self.arena.reshape(-1)
-        self._zeros = np.zeros(self._flat.size)
         n_rec = sum(d.widths[s] for s in d.recorded)
-        self._recorder = _Recorder(self.arena[:, :n_rec])
+        try:
+            self.arena = np.zeros((self.batch, pos))
+            self._flat = self.arena.reshape(-1)
+            self._zeros = np.zeros(self._flat.size)
+            self._recorder = _Recorder(self.arena[:, :n_rec])
+        except (MemoryError, ValueError, OverflowError) as exc:  # absurd widths or batch
+            raise DiagramError(f"the signals of {self.batch} configuration(s) x {pos} values "
+                               f"do not fit in memory: {exc}") from None
         self._state_signals = states
         self._output_signals = [f"{u.block}.{p}" for u in d.order for p in u.ports]
 
@@ -155,8 +159,9 @@ class Simulator:
                     self._owner[id(fn)] = u.block
             for bname, blk in d.blocks.items():
                 if blk.states and not phase % blk.every and _overrides(blk, "update"):
-                    upds.append((blk.update, self.contexts[bname]))
-                    self._owner[id(blk.update)] = bname
+                    upd = blk.update  # one bound-method object: a second lookup has another id
+                    upds.append((upd, self.contexts[bname]))
+                    self._owner[id(upd)] = bname
             self._phases.append((outs, upds))
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
 
@@ -172,19 +177,40 @@ class Simulator:
         self.arena[...] = 0.0
         self._recorder.n = 0
         self.status, self.message = "running", ""
+        self.meta.pop("diverged_at", None)
         for bname, blk in self.diagram.blocks.items():
             ctx = self.contexts[bname]
             key = zlib.crc32(bname.encode())
             ctx.rngs = [np.random.default_rng([s, key]) for s in self.seeds]
-            blk.reset(ctx)
+            try:
+                blk.reset(ctx)
+            except DiagramError:
+                raise
+            except Exception as exc:  # e.g. an 'initial' of the wrong length for the port width
+                raise DiagramError(f"cannot set the initial state of {blk.type_label()}: {exc}",
+                                   block=bname, location=blk.location) from exc
         initializers = [(b, blk) for b, blk in self.diagram.blocks.items()
                         if _overrides(blk, "initialize")]
         if initializers:
             # one output pass at t = 0 so initial-condition inputs carry their values
             for f, c in self._phases[0][0]:
-                f(0.0, c)
+                self._preparing(c.name, "compute the outputs at t = 0 of", f, 0.0, c)
             for bname, blk in initializers:
-                blk.initialize(self.contexts[bname])
+                ctx = self.contexts[bname]
+                self._preparing(bname, "set the initial state of", blk.initialize, ctx)
+
+    def _preparing(self, bname: str, what: str, fn, *args) -> None:
+        """Run one block function while setting up x[0]; failures name the block (DiagramError:
+        no tick has run, so this is about the block's parameters or wiring)."""
+        blk = self.diagram.blocks[bname]
+        try:
+            with np.errstate(all="ignore"):
+                fn(*args)
+        except DiagramError:
+            raise
+        except Exception as exc:
+            raise DiagramError(f"cannot {what} {blk.type_label()}: {type(exc).__name__}: {exc}",
+                               block=bname, location=blk.location) from exc
 
     @property
     def t(self) -> float:
@@ -245,7 +271,8 @@ class Simulator:
         T, phases, n_phases = self.T, self._phases, len(self._phases)
         flat, zeros, limits = self._flat, self._zeros, self._limits
         buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
-        f = None
+        i0 = i
+        f = c = None
         k = k0
         try:
             for k in range(k0, k1):
@@ -268,16 +295,24 @@ class Simulator:
                 for f, c in upds:
                     f(t, c)
                 f = None
-        except (DivergenceError, KeyboardInterrupt):
+        except DivergenceError:
             self.k = k + 1
+            raise
+        except KeyboardInterrupt:
+            # keep the clock and the record in step: k = ticks recorded so far
+            self._recorder.n = i
+            self.k = k0 + (i - i0)
             raise
         except Exception as exc:
             self._recorder.n = i
-            self.k = k
-            owner = self._owner.get(id(f), "?") if f is not None else "?"
+            self.k = k0 + (i - i0)
+            # the context paired with the failing function names its block (ids of functions
+            # shared by several blocks, or of temporary bound methods, would not)
+            owner = (c.name if c is not None else self._owner.get(id(f), "?")) if f is not None else "?"
             self.status = "failed"
             self.message = f"block '{owner}' failed at t = {k * T:.6g} s: {type(exc).__name__}: {exc}"
             err = SimulationError(self.message)
+            err.block, err.time = owner, k * T
             err.results = self.results()
             raise err from exc
         self._recorder.n = i

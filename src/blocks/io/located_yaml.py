@@ -104,8 +104,16 @@ def load_located(text: str, file: str = "<string>"):
         if "could not determine a constructor" in str(exc):
             problem = "tags such as '!!python/...' are not allowed in diagram files"
         raise DiagramError(f"YAML syntax: {problem}", location=where) from None
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow, e.g. NUL
+        pos = max(int(exc.position), 0)
+        line = text.count("\n", 0, pos) + 1
+        column = pos - (text.rfind("\n", 0, pos) + 1) + 1
+        char = f"#x{exc.character:04x}" if isinstance(exc.character, int) else repr(exc.character)
+        raise DiagramError(f"YAML: unacceptable character {char}: {exc.reason}",
+                           location=SourceLocation(file, line, column)) from None
     except yaml.YAMLError as exc:
-        raise DiagramError(f"YAML: {exc}", location=SourceLocation(file)) from None
+        message = " ".join(str(exc).split())  # one line, as every DiagramError
+        raise DiagramError(f"YAML: {message}", location=SourceLocation(file)) from None
     except RecursionError:
         raise DiagramError("YAML nesting too deep", location=SourceLocation(file)) from None
 

@@ -66,9 +66,28 @@ def block_schema(type_name: str, cls) -> dict[str, Any]:
     }
 
 
+_PARTIAL = "partial_block_entry"
+
+
+def partial_block_schema() -> dict[str, Any]:
+    """A block entry without ``type`` (only in a file that ``extends`` another): it updates the
+    parameters of the parent's block of that name, whose type the schema cannot know."""
+    return {
+        "type": "object",
+        "description": "update of a parent block's parameters (files with 'extends' only)",
+        "properties": {"params": {"type": "object"}, "every": {"type": "integer", "minimum": 1},
+                       "doc": {"type": "string"}},
+        "not": {"required": ["type"]},
+        "additionalProperties": False,
+    }
+
+
 def diagram_schema(registry: Registry) -> dict[str, Any]:
-    """The whole schema (draft 2020-12). Block entries are discriminated by ``type``."""
+    """The whole schema (draft 2020-12). Block entries are discriminated by ``type``; entries
+    without one are allowed only in files that ``extends`` a parent."""
     types = list(registry)
+    defs = {t: block_schema(t, registry.get(t)) for t in types}
+    defs[_PARTIAL] = partial_block_schema()
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "$id": "https://blocks.invalid/diagram.schema.json",
@@ -81,16 +100,22 @@ def diagram_schema(registry: Registry) -> dict[str, Any]:
             "T": {"type": "number", "exclusiveMinimum": 0, "description": "base sample time [s]"},
             "duration": {"type": "number", "exclusiveMinimum": 0, "description": "run length [s]"},
             "seed": {"anyOf": [{"type": "integer", "minimum": 0},
-                               {"type": "array", "items": {"type": "integer", "minimum": 0}}]},
+                               {"type": "array", "items": {"type": "integer", "minimum": 0},
+                                "minItems": 1}]},
             "batch": {"type": "integer", "minimum": 1},
             "blocks": {"type": "object",
                        "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
-                       "additionalProperties": {"oneOf": [{"$ref": f"#/$defs/{t}"} for t in types]}},
+                       "additionalProperties": {"oneOf": [{"$ref": f"#/$defs/{t}"}
+                                                          for t in list(types) + [_PARTIAL]]}},
             "wires": {"type": "array", "items": _WIRE},
             "record": {"type": "array", "items": _SIGNAL},
             "limits": {"type": "object", "additionalProperties": {"type": "number", "exclusiveMinimum": 0}},
             "remove": {"type": "array", "items": {"type": "string"}},
         },
         "additionalProperties": False,
-        "$defs": {t: block_schema(t, registry.get(t)) for t in types},
+        "dependentRequired": {"remove": ["extends"]},
+        # without a parent every block entry needs its type
+        "if": {"not": {"required": ["extends"]}},
+        "then": {"properties": {"blocks": {"additionalProperties": {"required": ["type"]}}}},
+        "$defs": defs,
     }

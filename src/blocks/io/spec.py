@@ -21,6 +21,7 @@ Format (every key but ``T`` and ``blocks`` optional)::
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -91,6 +92,11 @@ def _short(value) -> str:
 
 def _number(value, what, where, *, positive=False, integer=False):
     ok = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if ok and not integer:  # .inf, .nan and integers too large for a float are no durations
+        try:
+            ok = math.isfinite(value)
+        except OverflowError:
+            ok = False
     if isinstance(value, bool) or not ok or (positive and not value > 0) or value != value:
         raise DiagramError(f"{what} must be a {'positive ' if positive else ''}"
                            f"{'integer' if integer else 'number'}, got {_short(value)}", location=where)
@@ -271,11 +277,15 @@ def load_spec(path: str | Path, *, _depth: int = 0, _seen: tuple = ()) -> Diagra
     spec, extends = parse_spec(data, str(path), text=text)
     if extends is None:
         return spec
-    parent_path = (path.parent / extends).resolve()
-    if parent_path in _seen or _depth >= _MAX_EXTENDS:
+    try:
+        parent_path = (path.parent / extends).resolve()
+        is_file = parent_path.is_file()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        parent_path, is_file = None, False
+    if parent_path is not None and (parent_path in _seen or _depth >= _MAX_EXTENDS):
         raise DiagramError(f"'extends' forms a cycle or is nested more than {_MAX_EXTENDS} deep "
                            f"(at {extends})", location=data.loc("extends"))
-    if not parent_path.is_file():
+    if not is_file:
         raise DiagramError(f"extends a file that does not exist: {extends}", location=data.loc("extends"))
     parent = load_spec(parent_path, _depth=_depth + 1, _seen=_seen + (path.resolve(),))
     return merge_specs(parent, spec, set(data))
@@ -305,8 +315,9 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
             raise DiagramError("an override is written key=value, e.g. plant.payload_mass=5",
                                location=where)
         try:
-            value = yaml.safe_load(raw) if raw.strip() else None
-        except yaml.YAMLError:
+            # the diagram files' own YAML reading, so 1e-3 is a number here too
+            value = _plain(load_located(raw, where.file)) if raw.strip() else None
+        except DiagramError:
             raise DiagramError(f"cannot read the value {raw!r}", location=where) from None
         if "." not in key:
             if key == "seed":

@@ -150,5 +150,12 @@ class Saturation(Block):
         self.add_input("u", doc="input")
         self.add_output("y", like="u", doc="clipped input")
 
+    def init(self, ctx):
+        width = ctx.u.shape[1]
+        for name in ("lower", "upper"):
+            size = np.size(getattr(self, name))
+            if size not in (1, width):
+                raise self.param_error(name, f"has {size} elements but the input has width {width}")
+
     def outputs(self, t, ctx):
         np.clip(ctx.u, self.lower, self.upper, out=ctx.y)
