@@ -40,15 +40,15 @@ def blocks_simulator(sysd, K, r):
 
 
 def numpy_loop(sysd, K, r, steps):
-    """What one would write by hand: preallocated records, 1-D arrays, ndarray.dot."""
-    A, B, C = sysd.A, sysd.B, sysd.C
+    """What one would write by hand for full-state feedback (y = x, so no C product):
+    preallocated records, 1-D arrays, ndarray.dot (about twice as fast as @ on tiny arrays)."""
+    A, B = sysd.A, sysd.B
     x = np.zeros(6)
     ys = np.empty((steps, 6))
     us = np.empty((steps, 3))
     for k in range(steps):
-        y = C.dot(x)
-        u = K.dot(r - y)
-        ys[k] = y
+        u = K.dot(r - x)
+        ys[k] = x
         us[k] = u
         x = A.dot(x) + B.dot(u)
     return ys, us

@@ -646,3 +646,16 @@ def test_failure_while_preparing_initial_conditions_names_the_block():
     with pytest.raises(DiagramError, match="cannot compute the outputs at t = 0 of Raises") as info:
         Simulator(d)
     assert info.value.block == "boom"
+
+
+def test_divergence_in_the_last_update_is_not_reported_complete():
+    b = DiagramBuilder(T)
+    b.add("s", BadState(tick=4))
+    d = b.build()
+    # the update of the final tick (k = 4) makes x[5] infinite; no tick 5 runs to see it
+    with pytest.raises(DivergenceError) as info:
+        Simulator(d).run(steps=5)
+    assert info.value.signal == "s.s" and info.value.time == pytest.approx(5 * T)
+    assert len(info.value.results) == 5
+    # one tick earlier everything is finite and the run completes
+    assert Simulator(d).run(steps=4).status == "complete"

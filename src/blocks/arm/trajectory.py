@@ -9,6 +9,7 @@ from ..core import Block, Param, register
 from ..robot import Circle, Composite, JointQuintic, JointSine, wrist_position
 
 _CHUNK = 1024
+_MAX_CYCLE = 1 << 16  # samples
 
 
 class _TrajectorySource(Block):
@@ -38,7 +39,9 @@ class _TrajectorySource(Block):
         ctx._table, ctx._first = None, None
         samples = None if self.period is None else self.period / ctx.dt
         # a period that is a whole number of samples repeats the same table for ever
-        ctx._cycle = int(round(samples)) if samples and abs(samples - round(samples)) < 1e-9 else None
+        whole = samples is not None and abs(samples - round(samples)) < 1e-9
+        # long periods are sampled chunk by chunk like aperiodic paths, not tabulated whole
+        ctx._cycle = int(round(samples)) if whole and round(samples) <= _MAX_CYCLE else None
 
     def _fill(self, ctx, first: int) -> None:
         n = ctx._cycle or _CHUNK

@@ -193,6 +193,18 @@ class Block:
     def init(self, ctx: Context) -> None:
         """Once per compiled run, after buffers exist: allocate scratch on ``ctx``."""
 
+    def kernels(self, ctx: Context) -> tuple[list | None, list | None]:
+        """Optional fast path for the run loop: ``(outputs, update)``, each a list of
+        zero-argument callables run in order instead of :meth:`outputs` / :meth:`update`
+        (None: use the method).
+
+        ``functools.partial(np.subtract, ctx.u1, ctx.u2, ctx.y)`` is called by the loop with
+        no Python frame at all, which is what makes small blocks cheap. They must compute
+        exactly what the methods do, and must not depend on t. Called once per compiled run,
+        after :meth:`init`.
+        """
+        return None, None
+
     def reset(self, ctx: Context) -> None:
         """Set the initial state x[0] (default: each state's declared ``initial``)."""
         for spec in self.states.values():

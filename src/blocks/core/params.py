@@ -11,6 +11,7 @@ Values are checked and converted once, when the block is built; a bad value rais
 from __future__ import annotations
 
 import numbers
+import reprlib
 from typing import Any, Sequence
 
 import numpy as np
@@ -24,6 +25,19 @@ class _Required:
 
 
 REQUIRED = _Required()
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = 6
+_REPR.maxlevel = 3
+_REPR.maxstring = _REPR.maxother = 60
+
+
+def brief_repr(value) -> str:
+    """A bounded repr for messages: a 10⁶-element parameter must not become a 10⁶-number line."""
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape}"
+    return _REPR.repr(value)
 
 
 class ParamError(ValueError):
@@ -103,59 +117,59 @@ class Param:
         if kind == "bool":
             if isinstance(value, (bool, np.bool_)):
                 return bool(value)
-            raise ParamError(f"expected true/false, got {value!r}")
+            raise ParamError(f"expected true/false, got {brief_repr(value)}")
         if kind == "str":
             if isinstance(value, str):
                 return value
-            raise ParamError(f"expected a string, got {value!r}")
+            raise ParamError(f"expected a string, got {brief_repr(value)}")
         if kind == "choice":
             if isinstance(value, str) and value in self.choices:
                 return value
-            raise ParamError(f"expected {self.describe_type()}, got {value!r}")
+            raise ParamError(f"expected {self.describe_type()}, got {brief_repr(value)}")
         if kind == "int":
             if isinstance(value, bool) or not isinstance(value, numbers.Integral):
                 if isinstance(value, float) and value.is_integer():
                     value = int(value)
                 else:
-                    raise ParamError(f"expected an integer, got {value!r}")
+                    raise ParamError(f"expected an integer, got {brief_repr(value)}")
             value = int(value)
             self._check_minimum(value)
             return value
         if kind == "float":
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
-                raise ParamError(f"expected a number, got {value!r}")
+                raise ParamError(f"expected a number, got {brief_repr(value)}")
             try:
                 value = float(value)
             except OverflowError:  # an integer too large for a float
-                raise ParamError(f"expected a finite number, got {value!r}") from None
+                raise ParamError(f"expected a finite number, got {brief_repr(value)}") from None
             if not np.isfinite(value):
-                raise ParamError(f"expected a finite number, got {value!r}")
+                raise ParamError(f"expected a finite number, got {brief_repr(value)}")
             self._check_minimum(value)
             return value
         if kind == "int_list":
             if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple, np.ndarray)):
-                raise ParamError(f"expected a list of integers, got {value!r}")
+                raise ParamError(f"expected a list of integers, got {brief_repr(value)}")
             out = []
             for item in value:
                 if isinstance(item, bool) or not isinstance(item, numbers.Integral) or item < 0:
-                    raise ParamError(f"expected a list of non-negative integers, got {value!r}")
+                    raise ParamError(f"expected a list of non-negative integers, got {brief_repr(value)}")
                 out.append(int(item))
             return tuple(out)
         return self._coerce_array(value)
 
     def _check_minimum(self, value: float) -> None:
         if self.minimum is not None and value < self.minimum:
-            raise ParamError(f"must be >= {self.minimum}, got {value!r}")
+            raise ParamError(f"must be >= {self.minimum}, got {brief_repr(value)}")
 
     def _coerce_array(self, value: Any) -> np.ndarray:
         if isinstance(value, (str, bytes, dict)) or value is None or _has_bool(value):
-            raise ParamError(f"expected {self.describe_type()}, got {value!r}")
+            raise ParamError(f"expected {self.describe_type()}, got {brief_repr(value)}")
         try:
             arr = np.array(value, dtype=float)
         except (TypeError, ValueError, OverflowError):
-            raise ParamError(f"expected {self.describe_type()}, got {value!r}") from None
+            raise ParamError(f"expected {self.describe_type()}, got {brief_repr(value)}") from None
         if arr.dtype == object:
-            raise ParamError(f"expected {self.describe_type()} (rows of equal length), got {value!r}")
+            raise ParamError(f"expected {self.describe_type()} (rows of equal length), got {brief_repr(value)}")
         if self.ndim is not None and arr.ndim not in self.ndim:
             raise ParamError(f"expected {self.describe_type()}, got an array of shape {arr.shape}")
         if self.shape is not None:

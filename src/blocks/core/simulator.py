@@ -57,6 +57,22 @@ class _Recorder:
             self._allocate(max(need, 2 * len(self.buffer)))
 
 
+class _Clock:
+    """The time of the current tick, read by blocks' methods through :func:`_at_clock`."""
+
+    __slots__ = ("t",)
+
+    def __init__(self):
+        self.t = 0.0
+
+
+def _at_clock(method, clock: _Clock, ctx: Context):
+    def call():
+        method(clock.t, ctx)
+
+    return call
+
+
 class Simulator:
     """Runs a :class:`Diagram` for ``batch`` configurations at once.
 
@@ -145,23 +161,39 @@ class Simulator:
         if period > _MAX_RATE_PATTERN:
             raise DiagramError(f"the blocks' rates repeat only every {period} ticks; use rates "
                                f"with a smaller common multiple (at most {_MAX_RATE_PATTERN})")
+        # The loop calls zero-argument callables only: a block's kernels (C-level partials,
+        # no Python frame) or a closure that passes the current time to its method.
+        self._clock = _Clock()
         self._phases = []
         self._owner: dict[int, str] = {}
+        kernels = {b: blk.kernels(self.contexts[b]) for b, blk in d.blocks.items()}
+        calls: dict[tuple, list] = {}
+
+        def steps(bname: str, which: str, method, port: str = "") -> list:
+            key = (bname, which, port)
+            if key not in calls:  # built once, shared by all phases: one id per callable
+                fast = kernels[bname][0 if which == "outputs" else 1] if which != "compute" else None
+                found = list(fast) if fast is not None else [_at_clock(method, self._clock,
+                                                                       self.contexts[bname])]
+                for f in found:
+                    self._owner[id(f)] = bname
+                calls[key] = found
+            return calls[key]
+
         for phase in range(period):
             outs, upds = [], []
             for u in d.order:
                 blk = d.blocks[u.block]
                 if phase % blk.every:
                     continue
-                fn = blk.output_ports[u.ports[0]].compute if u.own_compute else blk.outputs
-                if u.own_compute or _overrides(blk, "outputs"):
-                    outs.append((fn, self.contexts[u.block]))
-                    self._owner[id(fn)] = u.block
+                if u.own_compute:
+                    outs += steps(u.block, "compute", blk.output_ports[u.ports[0]].compute, u.ports[0])
+                elif _overrides(blk, "outputs"):
+                    outs += steps(u.block, "outputs", blk.outputs)
+                # else: outputs set once at reset (Constant, Inport)
             for bname, blk in d.blocks.items():
                 if blk.states and not phase % blk.every and _overrides(blk, "update"):
-                    upd = blk.update  # one bound-method object: a second lookup has another id
-                    upds.append((upd, self.contexts[bname]))
-                    self._owner[id(upd)] = bname
+                    upds += steps(bname, "update", blk.update)
             self._phases.append((outs, upds))
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
 
@@ -193,8 +225,9 @@ class Simulator:
                         if _overrides(blk, "initialize")]
         if initializers:
             # one output pass at t = 0 so initial-condition inputs carry their values
-            for f, c in self._phases[0][0]:
-                self._preparing(c.name, "compute the outputs at t = 0 of", f, 0.0, c)
+            self._clock.t = 0.0
+            for f in self._phases[0][0]:
+                self._preparing(self._owner[id(f)], "compute the outputs at t = 0 of", f)
             for bname, blk in initializers:
                 ctx = self.contexts[bname]
                 self._preparing(bname, "set the initial state of", blk.initialize, ctx)
@@ -266,34 +299,40 @@ class Simulator:
                 done += m
                 if bar is not None:
                     bar.update(done)
+            # the last tick's update is only checked by the next tick: check x[k] now
+            if n and self._flat.dot(self._zeros) != 0.0:
+                self._diverged(self.k, self.k * self.T)
 
     def _loop(self, k0: int, k1: int) -> None:
-        T, phases, n_phases = self.T, self._phases, len(self._phases)
+        T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
         flat, zeros, limits = self._flat, self._zeros, self._limits
         buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
         i0 = i
-        f = c = None
+        f = None
         k = k0
+        outs, upds = phases[0]
         try:
             for k in range(k0, k1):
-                t = k * T
-                outs, upds = phases[k % n_phases]
-                for f, c in outs:
-                    f(t, c)
+                clock.t = t = k * T
+                if n_phases > 1:
+                    outs, upds = phases[k % n_phases]
+                for f in outs:
+                    f()
                 f = None
                 if flat.dot(zeros) != 0.0:
                     buf[i] = src
                     self._recorder.n = i + 1
                     self._diverged(k, t)
-                for sig, view, bound in limits:
-                    if np.abs(view).max() > bound:
-                        buf[i] = src
-                        self._recorder.n = i + 1
-                        self._out_of_bounds(k, t, sig, view, bound)
+                if limits:
+                    for sig, view, bound in limits:
+                        if np.abs(view).max() > bound:
+                            buf[i] = src
+                            self._recorder.n = i + 1
+                            self._out_of_bounds(k, t, sig, view, bound)
                 buf[i] = src
                 i += 1
-                for f, c in upds:
-                    f(t, c)
+                for f in upds:
+                    f()
                 f = None
         except DivergenceError:
             self.k = k + 1
@@ -306,9 +345,8 @@ class Simulator:
         except Exception as exc:
             self._recorder.n = i
             self.k = k0 + (i - i0)
-            # the context paired with the failing function names its block (ids of functions
-            # shared by several blocks, or of temporary bound methods, would not)
-            owner = (c.name if c is not None else self._owner.get(id(f), "?")) if f is not None else "?"
+            # every callable in the plan is its own object, made for one block
+            owner = self._owner.get(id(f), "?") if f is not None else "?"
             self.status = "failed"
             self.message = f"block '{owner}' failed at t = {k * T:.6g} s: {type(exc).__name__}: {exc}"
             err = SimulationError(self.message)

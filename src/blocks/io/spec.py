@@ -31,6 +31,7 @@ import yaml
 from ..core.block import REGISTRY, Registry
 from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError, SourceLocation
+from ..core.params import brief_repr
 from .located_yaml import LocatedDict, LocatedList, load_located, load_located_file
 
 TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "blocks", "wires",
@@ -86,8 +87,7 @@ def _expect(value, kind, what: str, where) -> Any:
 
 
 def _short(value) -> str:
-    text = repr(value)
-    return text if len(text) < 60 else text[:57] + "..."
+    return brief_repr(value)
 
 
 def _number(value, what, where, *, positive=False, integer=False):
@@ -189,7 +189,13 @@ def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
     if not isinstance(params, LocatedDict):
         raise DiagramError(f"'params' must be a mapping, got {_short(params)}", block=bname,
                            location=entry.loc("params"))
-    values = {k: _plain(v) for k, v in params.items()}
+    values = {}
+    for k, v in params.items():
+        try:
+            values[k] = _plain(v)
+        except (ValueError, RecursionError) as exc:
+            raise DiagramError(f"value too large: {exc}", block=bname, param=str(k),
+                               location=params.loc(k)) from None
     locs = {k: params.loc(k) for k in params}
     for k in values:
         if not isinstance(k, str):
@@ -201,13 +207,36 @@ def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
     return BlockSpec(bname, btype, values, locs, where, entry.loc("type") if "type" in entry else where)
 
 
+_MAX_PARAM_ELEMENTS = 1_000_000
+
+
 def _plain(value):
-    """Located containers -> plain lists/dicts for block parameters."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return value
+    """Located containers -> plain lists/dicts for block parameters.
+
+    YAML aliases share one object; a file of nested aliases ("billion laughs") would expand
+    exponentially in anything that walks it (numpy, repr), so a value with more than
+    _MAX_PARAM_ELEMENTS elements once expanded is refused (ValueError)."""
+    sizes: dict[int, int] = {}
+
+    def expanded(v) -> int:
+        if not isinstance(v, (dict, list)):
+            return 1
+        if id(v) not in sizes:
+            sizes[id(v)] = 0  # a cycle counts once
+            sizes[id(v)] = sum(expanded(x) for x in (v.values() if isinstance(v, dict) else v))
+        return sizes[id(v)]
+
+    if expanded(value) > _MAX_PARAM_ELEMENTS:
+        raise ValueError(f"more than {_MAX_PARAM_ELEMENTS} elements (nested YAML aliases?)")
+
+    def convert(v):
+        if isinstance(v, dict):
+            return {k: convert(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [convert(x) for x in v]
+        return v
+
+    return convert(value)
 
 
 def _parse_wires(value, where) -> list[WireSpec]:
@@ -317,7 +346,7 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
         try:
             # the diagram files' own YAML reading, so 1e-3 is a number here too
             value = _plain(load_located(raw, where.file)) if raw.strip() else None
-        except DiagramError:
+        except (DiagramError, ValueError, RecursionError):
             raise DiagramError(f"cannot read the value {raw!r}", location=where) from None
         if "." not in key:
             if key == "seed":

@@ -1,6 +1,8 @@
 """Blocks with memory: unit delay, differencer (eq. 19 of Jung & Hsia), integrator."""
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..core import Block, Param, register
@@ -24,6 +26,9 @@ class UnitDelay(Block):
 
     def update(self, t, ctx):
         np.copyto(ctx.x, ctx.u)
+
+    def kernels(self, ctx):
+        return [partial(np.copyto, ctx.y, ctx.x)], [partial(np.copyto, ctx.x, ctx.u)]
 
 
 @register

@@ -1,6 +1,8 @@
 """Linear time-invariant systems from python-control as blocks."""
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..core import Block, Param, register
@@ -105,3 +107,15 @@ class LTISystem(Block):
         ctx._dot(ctx.x, ctx._AT, out=ctx._ax)
         ctx._dot(ctx.u, ctx._BT, out=ctx._bu)
         np.add(ctx._ax, ctx._bu, out=ctx.x)
+
+    def kernels(self, ctx):
+        x, u, y = ctx.x, ctx.u, ctx.y
+        if ctx._has_d:
+            outputs = None
+        elif ctx._CT.shape[0] == ctx._CT.shape[1] and np.array_equal(ctx._CT, np.eye(ctx._CT.shape[0])):
+            outputs = [partial(np.copyto, y, x)]  # full-state output: y = x
+        else:
+            outputs = [partial(ctx._dot, x, ctx._CT, y)]
+        update = [partial(ctx._dot, x, ctx._AT, ctx._ax), partial(ctx._dot, u, ctx._BT, ctx._bu),
+                  partial(np.add, ctx._ax, ctx._bu, x)]
+        return outputs, update

@@ -1,6 +1,8 @@
 """Memoryless maths: gain, sum, mux/demux, saturation."""
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..core import Block, Param, register
@@ -40,6 +42,9 @@ class Gain(Block):
 
     def outputs(self, t, ctx):
         ctx._mul(ctx.u, ctx._KT, out=ctx.y)
+
+    def kernels(self, ctx):
+        return [partial(ctx._mul, ctx.u, ctx._KT, ctx.y)], None
 
 
 @register
@@ -86,6 +91,11 @@ class Sum(Block):
             ctx._ufunc(ctx._u1, ctx._u2, out=ctx.y)
         else:
             ctx._general(ctx.y)
+
+    def kernels(self, ctx):
+        if ctx._ufunc is None:
+            return None, None
+        return [partial(ctx._ufunc, ctx._u1, ctx._u2, ctx.y)], None
 
 
 @register
