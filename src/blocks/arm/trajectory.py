@@ -66,37 +66,39 @@ class _TrajectorySource(Block):
         ctx.x_d[...] = row[9:12]
 
 
+class _CirclePath(_TrajectorySource):
+    """Paths on the paper's circle: its radius and centre, and a trajectory class to build."""
+
+    path: type = Circle
+    radius = Param(0.15, unit="m", minimum=1e-6, doc="circle radius")
+    centre = Param(None, kind="array", shape=(3,), optional=True, unit="m",
+                   doc="centre (unset: wrist position at q = (0, π/4, −π))")
+
+    def make(self):
+        return self.path(self.radius, self.period, None if self.centre is None else tuple(self.centre))
+
+
 @register
-class CircleTrajectory(_TrajectorySource):
+class CircleTrajectory(_CirclePath):
     """The wrist centre goes round a vertical circle at constant speed (paper, Table 1):
     x(t) = c + r(cos ωt·ŷ + sin ωt·ẑ), c = wrist position at q = (0, π/4, −π), ω = 2π/period.
     Joint values by IK (elbow up), q̇ = J⁻¹ẋ, q̈ = J⁻¹(ẍ − J̇q̇)."""
 
     summary = "the paper's circle (Table 1), joint values by IK"
-    radius = Param(0.15, unit="m", minimum=1e-6, doc="circle radius")
+    path = Circle
     period = Param(4.0, unit="s", minimum=1e-6, doc="time per revolution")
-    centre = Param(None, kind="array", shape=(3,), optional=True, unit="m",
-                   doc="centre (unset: wrist position at q = (0, π/4, −π))")
-
-    def make(self):
-        return Circle(self.radius, self.period, None if self.centre is None else tuple(self.centre))
 
 
 @register
-class CompositeTrajectory(_TrajectorySource):
+class CompositeTrajectory(_CirclePath):
     """Our definition of the paper's 'composite trajectory' (Table 2, never defined there):
     in four equal quarters of the period, the circle once, then the three sides of the
     inscribed equilateral triangle, each rest-to-rest with quintic time scaling (C² and
     periodic)."""
 
     summary = "circle once, then three rest-to-rest lines (Table 2; our definition)"
-    radius = Param(0.15, unit="m", minimum=1e-6, doc="circle radius")
+    path = Composite
     period = Param(16.0, unit="s", minimum=1e-6, doc="time for the whole path")
-    centre = Param(None, kind="array", shape=(3,), optional=True, unit="m",
-                   doc="centre (unset: wrist position at q = (0, π/4, −π))")
-
-    def make(self):
-        return Composite(self.radius, self.period, None if self.centre is None else tuple(self.centre))
 
 
 @register
