@@ -118,7 +118,7 @@ def test_list_and_list_type():
 
 
 def test_schema_prints_valid_json(tmp_path):
-    jsonschema = pytest.importorskip("jsonschema")
+    import jsonschema
     proc = blocks("schema")
     assert proc.returncode == 0, proc.stderr
     schema = json.loads(proc.stdout)

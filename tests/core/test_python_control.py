@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-control = pytest.importorskip("control")
+import control
 
 from blocks.core import DiagramBuilder, Simulator  # noqa: E402
 from blocks.io import diagram_from_text  # noqa: E402

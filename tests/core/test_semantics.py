@@ -238,7 +238,7 @@ def test_multirate_holds_outputs_and_updates_on_hits():
 
 
 def test_multirate_lti_uses_n_times_T():
-    control = pytest.importorskip("control")
+    import control
     sysc = control.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
     b = DiagramBuilder(T)
     b.add("u", Step(time=0.0, after=1.0))

@@ -329,7 +329,7 @@ def test_python_tags_are_refused_never_constructed(tmp_path, tag):
 
 def test_python_tag_would_have_run_with_an_unsafe_loader(tmp_path):
     """The marker check above can fail: an unsafe YAML loader really runs the tag."""
-    yaml = pytest.importorskip("yaml")
+    import yaml
     marker = tmp_path / "constructed"
     yaml.unsafe_load(f"K: !!python/object/apply:os.mkdir [{marker}]")
     assert marker.exists()

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-jsonschema = pytest.importorskip("jsonschema")
+import jsonschema
 
 from blocks import catalog  # noqa: E402
 from blocks.core import DiagramError  # noqa: E402

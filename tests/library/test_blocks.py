@@ -143,8 +143,10 @@ def test_sum_errors():
     b.add("s", Sum())
     b.connect("a.y", "s.u1")
     b.connect("c.y", "s.u2")
-    with pytest.raises(DiagramError, match="different widths"):
-        Simulator(b.build())
+    # found when the diagram is built (not when it runs), naming the port and its width
+    with pytest.raises(DiagramError, match="'s.u2' must have the width of 's.u1' \\(2\\)") as info:
+        b.build()
+    assert info.value.port == "u2"
 
 
 def test_mux_demux():
@@ -174,8 +176,10 @@ def test_saturation():
     np.testing.assert_array_equal(y, expected)
     with pytest.raises(DiagramError, match="must be >= lower"):
         DiagramBuilder(T).add("s", Saturation(lower=1.0, upper=0.0))
-    with pytest.raises(DiagramError, match="has 2 elements but the input has width 3"):
+    with pytest.raises(DiagramError, match="width mismatch: .* has width 3 but 'blk.u' expects 2"):
         run(Saturation(lower=[-1.0, -2.0]), {"u": u}, n=2)
+    with pytest.raises(DiagramError, match="parameter 'upper': has 3 elements but 'lower' has 2"):
+        DiagramBuilder(T).add("s", Saturation(lower=[-1.0, -2.0], upper=[1.0, 1.0, 1.0]))
 
 
 # ---------------------------------------------------------------------- memory

@@ -26,7 +26,9 @@ TOL = 1e-10
 
 @pytest.fixture(scope="module")
 def rtb():
-    return pytest.importorskip("roboticstoolbox")
+    import roboticstoolbox  # a declared test dependency: missing means failing, not skipping
+
+    return roboticstoolbox
 
 
 def _rtb_arm(rtb, payload=None):

@@ -32,6 +32,7 @@ class InputPort:
     width: int | None
     doc: str = ""
     unit: str = ""
+    like: str | None = None
 
 
 @dataclass
@@ -151,10 +152,14 @@ class Block:
         if name in self.inputs or name in self.output_ports or name in self.states:
             raise ValueError(f"{type(self).__name__}: '{name}' is declared twice")
 
-    def add_input(self, name: str, width: int | None = None, *, doc: str = "", unit: str = "") -> None:
-        """Declare an input port. ``width=None`` takes the width of whatever drives it."""
+    def add_input(self, name: str, width: int | None = None, *, like: str | None = None,
+                  doc: str = "", unit: str = "") -> None:
+        """Declare an input port. ``width=None`` takes the width of whatever drives it;
+        ``like`` names an earlier input that must have the same width (checked when built)."""
         self._check_new_name(name)
-        self.inputs[name] = InputPort(name, _check_width(width), doc, unit)
+        if like is not None and like not in self.inputs:
+            raise ValueError(f"{type(self).__name__}.{name} is 'like' unknown input '{like}'")
+        self.inputs[name] = InputPort(name, _check_width(width), doc, unit, like)
 
     def add_output(self, name: str, width: int | None = None, *,
                    depends_on: Iterable[str] | str = ALL_INPUTS, like: str | None = None,

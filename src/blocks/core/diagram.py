@@ -196,7 +196,7 @@ class Diagram:
                     widths[f"{sb}.{sp}"] = dst_w
                     changed = True
             for bname, blk in self.blocks.items():
-                for item in list(blk.output_ports.values()) + list(blk.states.values()):
+                for item in self._alike(blk):
                     key = f"{bname}.{item.name}"
                     like = f"{bname}.{item.like}" if item.like else None
                     if like is None:
@@ -214,24 +214,34 @@ class Diagram:
                                        f"'{db}.{dp}' expects {dst_w}", db, dp,
                                        self._wire_of[(db, dp)].location)
         for bname, blk in self.blocks.items():
-            # an output or state declared 'like' an input has that input's width; propagation
+            # a port or state declared 'like' an input has that input's width; propagation
             # may have fixed both ends from different wires
-            for item in list(blk.output_ports.values()) + list(blk.states.values()):
+            for item in self._alike(blk):
                 if item.width is not None or item.like is None:
                     continue
                 key, like = f"{bname}.{item.name}", f"{bname}.{item.like}"
                 if None not in (widths[key], widths[like]) and widths[key] != widths[like]:
-                    wire = next((w for w in self.wires if (w.src_block, w.src_port) == (bname, item.name)), None)
-                    raise self._port_error(f"width mismatch: '{key}' has the width of '{like}' "
-                                           f"({widths[like]}) but is wired where width "
-                                           f"{widths[key]} is expected", bname, item.name,
-                                           wire.location if wire else blk.location)
+                    if item.name in blk.inputs:
+                        wire = self._wire_of.get((bname, item.name))
+                        text = (f"width mismatch: '{key}' must have the width of '{like}' "
+                                f"({widths[like]}) but is driven with width {widths[key]}")
+                    else:
+                        wire = next((w for w in self.wires if (w.src_block, w.src_port) == (bname, item.name)), None)
+                        text = (f"width mismatch: '{key}' has the width of '{like}' "
+                                f"({widths[like]}) but is wired where width "
+                                f"{widths[key]} is expected")
+                    raise self._port_error(text, bname, item.name, wire.location if wire else blk.location)
         for key, w in widths.items():
             if w is None:
                 bname, pname = key.split(".")
                 raise self._port_error("width cannot be inferred (nothing fixes it); give the block "
                                        "a width parameter", bname, pname, self.blocks[bname].location)
         self.widths = widths  # type: ignore[assignment]
+
+    @staticmethod
+    def _alike(blk: Block) -> list:
+        """Ports and states whose width may follow another input's ('like')."""
+        return list(blk.inputs.values()) + list(blk.output_ports.values()) + list(blk.states.values())
 
     def _inherits(self, block: str, port: str) -> bool:
         return self.blocks[block].output_ports[port].like is not None

@@ -60,7 +60,8 @@ class Sum(Block):
         if not self.signs or set(self.signs) - {"+", "-"}:
             raise self.param_error("signs", f"must be a string of '+' and '-', got {self.signs!r}")
         for i in range(len(self.signs)):
-            self.add_input(f"u{i + 1}", self.width, doc=f"input {i + 1} ({self.signs[i]})")
+            self.add_input(f"u{i + 1}", self.width, like="u1" if i else None,
+                           doc=f"input {i + 1} ({self.signs[i]})")
         self.add_output("y", self.width, like="u1", doc="signed sum")
 
     def init(self, ctx):
@@ -155,17 +156,15 @@ class Saturation(Block):
     upper = Param(1.0, kind="array", ndim=(0, 1), doc="upper bound")
 
     def setup(self):
+        sizes = {np.size(self.lower), np.size(self.upper)} - {1}
+        if len(sizes) > 1:
+            raise self.param_error("upper", f"has {np.size(self.upper)} elements but 'lower' has "
+                                   f"{np.size(self.lower)}")
         if np.any(np.asarray(self.lower) > np.asarray(self.upper)):
             raise self.param_error("upper", "must be >= lower")
-        self.add_input("u", doc="input")
+        # vector bounds fix the width, so a mismatch is found when the diagram is built
+        self.add_input("u", sizes.pop() if sizes else None, doc="input")
         self.add_output("y", like="u", doc="clipped input")
-
-    def init(self, ctx):
-        width = ctx.u.shape[1]
-        for name in ("lower", "upper"):
-            size = np.size(getattr(self, name))
-            if size not in (1, width):
-                raise self.param_error(name, f"has {size} elements but the input has width {width}")
 
     def outputs(self, t, ctx):
         np.clip(ctx.u, self.lower, self.upper, out=ctx.y)
