@@ -254,3 +254,33 @@ def test_unwritable_output_exit_2(tmp_path):
     proc = blocks("run", LQR, "--out", blocker / "sub", "--duration", "0.05")
     assert proc.returncode == 2
     assert_one_line_error(proc)
+
+
+def test_durations_that_make_no_sense_are_bad_input(tmp_path):
+    lqr = str(ROOT / "diagrams/example_lqr.yaml")
+    proc = blocks("run", lqr, "--out", str(tmp_path), "--set", "duration=0.001")
+    assert_one_line_error(proc, "less than one sample")
+    proc = blocks("run", lqr, "--out", str(tmp_path), "--duration", "1e12")
+    assert_one_line_error(proc, "GiB", "fewer steps")
+
+
+def test_check_finds_rates_that_never_repeat():
+    proc = blocks("check", str(ROOT / "diagrams/example_lqr.yaml"), "--set", "K.every=4099",
+                  "--set", "plant.every=4097")
+    assert_one_line_error(proc, "rates repeat only every", "block 'K'")
+
+
+def test_a_closed_pipe_is_not_an_error():
+    # `blocks list | head -1`: the reader leaves early
+    proc = subprocess.run(f"{sys.executable} -m blocks list | head -1", shell=True, cwd=ROOT,
+                          capture_output=True, text=True, timeout=60, executable="/bin/bash")
+    assert proc.stdout.count("\n") == 1
+    assert proc.stderr.strip() == ""
+
+
+def test_plot_of_a_file_that_is_not_ours(tmp_path):
+    bad = tmp_path / "bad.npz"
+    np.save(tmp_path / "arr.npy", np.zeros(3))
+    (tmp_path / "arr.npy").rename(bad)
+    proc = blocks("plot", str(bad), "x.y")
+    assert_one_line_error(proc, "not a results file written by blocks")

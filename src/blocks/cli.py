@@ -72,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader of our output left: handled in entry()
+        raise
     except OSError as exc:  # an output folder that cannot be made, a file that cannot be written
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -95,10 +97,14 @@ def cmd_run(args) -> int:
                            location=None)
     if not (math.isfinite(duration) and duration > 0):
         raise DiagramError(f"--duration must be a positive number of seconds, got {duration:g}")
+    if round(duration / diagram.T) < 1:
+        raise DiagramError(f"a duration of {duration:g} s is less than one sample (T = {diagram.T:g} s)")
+    for sig in args.plot or ():
+        if sig not in diagram.recorded:
+            raise DiagramError(f"--plot: '{sig}' is not recorded; recorded: {', '.join(diagram.recorded)}")
     out = Path(args.out or Path("results") / diagram.name)
-    meta = {"diagram_files": spec.files, "diagram_texts": spec.texts, "overrides": spec.overrides,
-            "duration": duration}
-    sim = Simulator(diagram, batch=spec.batch, seed=spec.seed, meta=meta)
+    out.mkdir(parents=True, exist_ok=True)  # before the run: a bad folder must not cost the results
+    sim = Simulator(diagram, batch=spec.batch, seed=spec.seed, meta=spec.metadata(duration=duration))
     code, results = EXIT_OK, None
     try:
         results = sim.run(duration, progress=args.progress)
@@ -115,9 +121,6 @@ def cmd_run(args) -> int:
     if args.csv:
         results.to_csv(out / "results.csv")
     if args.plot:
-        for sig in args.plot:
-            if sig not in results:
-                raise DiagramError(f"--plot: '{sig}' is not recorded; recorded: {', '.join(results.names)}")
         results.plot(args.plot, out / "plot.png")
     print(f"{diagram.name}: {len(results)} steps of {diagram.T:g} s "
           f"({results.status}); results in {path}")

@@ -161,7 +161,7 @@ def test_diagnostics_formats_divergence():
         "circle": {"CT": ok(61.9), "A": ok(0.0105), "B": ok(0.00625), "C": div(5.075)},
         "scheme_C_seeds": {"0": div(5.075), "1": ok(0.01), "2": div(7.25)},
         "scheme_C_eta": {"0.05": div(5.075), "0.02": ok(0.027)},
-        "eps_ddot_differenced": {"B": div(1.5)},
+        "eps_ddot_differenced": {"B": div(1.5), "B_literal": ok(2.0)},
     }
     md = diagnostics(metrics)
     lines = md.splitlines()
@@ -175,6 +175,7 @@ def test_diagnostics_formats_divergence():
     assert cells(md, "0.02") == ["0.027", "0.27", "0.0027"]
     assert cells(md, "plant q̈ output (default)") == ["0.00625", "0.0625", "0.000625"]
     assert cells(md, "Differencer on q̇") == ["diverged at t = 1.5 s"] * 3
+    assert cells(md, "Differencer on q̇, literal form") == ["2", "20", "0.2"]
 
 
 # ---------------------------------------------------------------------- figures
@@ -224,9 +225,14 @@ def circle_runs(tmp_path_factory):
 
 @pytest.mark.slow
 def test_table1_ordering(circle_runs):
+    """Table 1's E_p ordering B < A < C. At the paper's η = 0.05 our Scheme C diverges (seed 0;
+    see diagnostics.md), so there the ordering holds only with C's E_p = inf; the real check is
+    with C at η = 0.02, where it converges."""
     ep = {k: ep_or_inf(o) for k, o in circle_runs.items()}
     for o in circle_runs.values():
         assert o.diverged_at is not None or len(o.results) == round(8.0 / paper.T)
+    assert circle_runs["A"].diverged_at is None and circle_runs["B"].diverged_at is None
+    assert circle_runs["C"].diverged_at is not None  # if this changes, README's findings must
     assert ep["B"] < ep["A"] < ep["C"]
     assert circle_runs["C@0.02"].diverged_at is None
     assert ep["B"] < ep["A"] < ep["C@0.02"] < math.inf
@@ -266,6 +272,10 @@ def test_blocks_reproduce_cli(tmp_path):
                 assert isinstance(m["diverged_at"], float)
             else:
                 assert {"Ep", "Ev", "Ec"} <= set(m) and all(v >= 0 for v in m.values())
+    for group in ("circle", "composite"):
+        for label in ("A", "B"):
+            assert "diverged_at" not in metrics[group][label], (group, label)
+    assert all("diverged_at" in metrics["literal"][s] for s in "ABC")
     # the tables show what metrics.json holds
     t1 = (out / "table1.md").read_text()
     b = metrics["circle"]["B"]

@@ -451,7 +451,7 @@ def test_object_parameter_from_yaml(tmp_path):
     ("T: 1\nblocks: {g: {type: Sine}}\nlimits: {g.y: 0}\n", "0}", "the limit of 'g.y' must be a positive"),
     ("T: 1\nblocks: {g: {type: Sine}}\nlimits: {g.z: 3}\n", "3}", "no output or state"),
     ("T: 1\nblocks: {g: {type: Sine}}\nremove: [g]\n", "remove", "only makes sense with 'extends'"),
-    ("T: 1\nblocks: {g: {type: Sine, every: 5000}}\n", None, "rates repeat only every"),
+    ("T: 1\nblocks: {g: {type: Sine, every: 5000}}\n", "5000", "rates repeat only every"),
 ])
 def test_other_file_level_errors(tmp_path, text, needle, fragment):
     path = tmp_path / "d.yaml"

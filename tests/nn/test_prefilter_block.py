@@ -282,3 +282,15 @@ def test_block_step_descends_E_of_its_linear_plant_model(phi, form):
         expected = -fd(W)
         assert np.max(np.abs(expected)) > 1e-3
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6 * np.max(np.abs(expected)))
+
+
+@pytest.mark.parametrize("param, value, fragment", [("eta", -0.1, "learning rate must be >= 0"),
+                                                    ("alpha", 1.0, "momentum must be in [0, 1)"),
+                                                    ("K_P", [100.0, 0.0, 100.0], "must be positive")])
+def test_prefilter_rejects_meaningless_learning_settings(param, value, fragment):
+    from blocks import DiagramBuilder, DiagramError
+    from blocks.nn.block import NNPrefilter
+
+    with pytest.raises(DiagramError) as info:
+        DiagramBuilder(0.005).add("nn", NNPrefilter(**{param: value}))
+    assert info.value.param == param and fragment in str(info.value)

@@ -8,16 +8,6 @@ from ..robot import dynamics_terms
 from ._model import arm_model
 
 
-def diagonal_gain(value, name: str, block: Block) -> np.ndarray:
-    """A gain given as a scalar or a per-joint vector -> (3,) vector of the diagonal."""
-    v = np.broadcast_to(np.asarray(value, dtype=float), (3,)) if np.ndim(value) == 0 else np.asarray(value)
-    if v.shape != (3,):
-        raise block.param_error(name, f"must be a scalar or 3 values (a diagonal), got shape {v.shape}")
-    if np.any(v <= 0):
-        raise block.param_error(name, "must be positive")
-    return np.array(v, dtype=float)
-
-
 @register
 class ComputedTorque(Block):
     """τ = D̂(q)u + Ĥ(q, q̇), u = q̈_r + K_D(q̇_r − q̇) + K_P(q_r − q)   (eq. 2-3).
@@ -34,8 +24,8 @@ class ComputedTorque(Block):
     viscous = Param(0.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", doc="viscous friction the model compensates")
 
     def setup(self):
-        self._kp = diagonal_gain(self.K_P, "K_P", self)
-        self._kd = diagonal_gain(self.K_D, "K_D", self)
+        self._kp = self.positive_vector("K_P", 3)
+        self._kd = self.positive_vector("K_D", 3)
         self.model = arm_model(self, self.payload_mass, coulomb=self.coulomb, viscous=self.viscous)
         for name, unit in (("q_r", "rad"), ("qd_r", "rad/s"), ("qdd_r", "rad/s²"),
                            ("q", "rad"), ("qd", "rad/s")):

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from ..core import Block, Param, register
+from ..core import Block, DiagramError, Param, register
 from ..robot import Circle, Composite, JointQuintic, JointSine, wrist_position
 
 _CHUNK = 1024
@@ -22,13 +22,19 @@ class _TrajectorySource(Block):
     def make(self):  # -> callable t -> JointTrajectory
         raise NotImplementedError
 
-    period: float | None = None
+    def repeats_every(self) -> float | None:
+        """The path's period in s, if it is periodic (then one period is tabulated)."""
+        return None
 
     def setup(self):
         try:
             self.trajectory = self.make()
         except ValueError as exc:
-            raise self.param_error(next(iter(self.param_specs())), str(exc)) from None
+            # robot.trajectories names the argument at fault in its message
+            named = [p for p in self.param_specs() if p in str(exc)]
+            if named:
+                raise self.param_error(named[0], str(exc)) from None
+            raise DiagramError(str(exc), block=self.name, location=self.location) from None
         for name, unit, doc in (("q_d", "rad", "desired joint angles"),
                                 ("qd_d", "rad/s", "desired joint velocities"),
                                 ("qdd_d", "rad/s²", "desired joint accelerations"),
@@ -37,7 +43,8 @@ class _TrajectorySource(Block):
 
     def init(self, ctx):
         ctx._table, ctx._first = None, None
-        samples = None if self.period is None else self.period / ctx.dt
+        period = self.repeats_every()
+        samples = None if period is None else period / ctx.dt
         # a period that is a whole number of samples repeats the same table for ever
         whole = samples is not None and abs(samples - round(samples)) < 1e-9
         # long periods are sampled chunk by chunk like aperiodic paths, not tabulated whole
@@ -76,6 +83,9 @@ class _CirclePath(_TrajectorySource):
 
     def make(self):
         return self.path(self.radius, self.period, None if self.centre is None else tuple(self.centre))
+
+    def repeats_every(self):
+        return self.period
 
 
 @register
@@ -128,8 +138,7 @@ class JointSineTrajectory(_TrajectorySource):
     def make(self):
         return JointSine(self.amplitude, self.frequency, self.offset, self.phase)
 
-    @property
-    def period(self):
+    def repeats_every(self):
         f = np.atleast_1d(self.frequency)
         return 1.0 / f[0] if np.all(f == f[0]) and f[0] > 0 else None
 

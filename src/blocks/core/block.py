@@ -143,6 +143,17 @@ class Block:
         return DiagramError(message, block=self.name, param=param,
                             location=self.param_locations.get(param, self.location))
 
+    def positive_vector(self, param: str, n: int) -> np.ndarray:
+        """Parameter ``param`` (a scalar or n values, e.g. a diagonal gain) as an (n,) array of
+        positive numbers; otherwise a DiagramError naming the parameter."""
+        v = np.asarray(getattr(self, param), dtype=float)
+        v = np.full(n, float(v)) if v.ndim == 0 else v
+        if v.shape != (n,):
+            raise self.param_error(param, f"must be a scalar or {n} values, got shape {v.shape}")
+        if np.any(v <= 0):
+            raise self.param_error(param, "must be positive")
+        return v
+
     def setup(self) -> None:
         """Declare ports and state from the parameter values (override)."""
 

@@ -7,6 +7,7 @@ returns an immutable :class:`Diagram` with a fixed execution order. Every proble
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import Any, Iterable
@@ -14,6 +15,7 @@ from typing import Any, Iterable
 from .block import Block
 from .errors import DiagramError, SourceLocation
 
+MAX_RATE_PERIOD = 4096  # ticks: one call list per phase of the multirate pattern
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -133,6 +135,7 @@ class Diagram:
         self.widths: dict[str, int] = {}
         self._resolve_widths()
         self.order: list[Unit] = self._schedule()
+        self.rate_period = self._rate_period()
         self.recorded: tuple[str, ...] = self._resolve_recorded(builder.recorded)
         self.limits = {}
         for sig, (bound, loc) in builder.limits.items():
@@ -237,6 +240,19 @@ class Diagram:
                 raise self._port_error("width cannot be inferred (nothing fixes it); give the block "
                                        "a width parameter", bname, pname, self.blocks[bname].location)
         self.widths = widths  # type: ignore[assignment]
+
+    def _rate_period(self) -> int:
+        """Ticks after which the pattern of multirate hits repeats (lcm of every 'every')."""
+        period = 1
+        for blk in self.blocks.values():
+            period = period * blk.every // math.gcd(period, blk.every)
+            if period > MAX_RATE_PERIOD:
+                slowest = max(self.blocks, key=lambda b: self.blocks[b].every)
+                raise DiagramError(f"the blocks' rates repeat only every {period} or more ticks; "
+                                   f"use rates with a common multiple of at most {MAX_RATE_PERIOD}",
+                                   block=slowest, param="every",
+                                   location=self.blocks[slowest].param_locations.get("every"))
+        return period
 
     @staticmethod
     def _alike(blk: Block) -> list:
@@ -369,10 +385,6 @@ class Diagram:
         return tuple(out)
 
     # ------------------------------------------------------------------ reflection
-    def is_state(self, signal: str) -> bool:
-        b, p = signal.split(".")
-        return p in self.blocks[b].states
-
     def describe_schedule(self) -> str:
         """Text for `blocks check`: the execution order, widths and the state updates."""
         lines = [f"diagram '{self.name}': {len(self.blocks)} blocks, {len(self.wires)} wires, "
@@ -391,10 +403,6 @@ class Diagram:
             or "none"))
         lines.append("recorded: " + ", ".join(self.recorded))
         return "\n".join(lines)
-
-    def signal_width(self, signal: str) -> int:
-        return self.widths[signal]
-
 
 def build(T: float, blocks: dict[str, Block], wires: Iterable[str], record: Iterable[str] = (),
           *, name: str = "diagram") -> Diagram:

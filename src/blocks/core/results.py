@@ -95,11 +95,25 @@ class Results:
 
     @classmethod
     def load(cls, path: str | Path) -> "Results":
-        """Read a file written by :meth:`save`."""
-        with np.load(Path(path), allow_pickle=False) as data:
-            meta = json.loads(str(data[_META_KEY]))
-            signals = {k[4:]: data[k] for k in data.files if k.startswith("sig:")}
-            return cls(data[_TIME_KEY], signals, meta)
+        """Read a file written by :meth:`save` (ValueError if it is not one)."""
+        not_ours = f"{path} is not a results file written by blocks"
+        try:
+            data = np.load(Path(path), allow_pickle=False)
+        except (ValueError, EOFError, OSError) as exc:
+            if isinstance(exc, FileNotFoundError):
+                raise
+            raise ValueError(f"{not_ours} (not an .npz archive)") from None
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError(f"{not_ours} (a single array, not an .npz archive)")
+        with data:
+            if _META_KEY not in data.files or _TIME_KEY not in data.files:
+                raise ValueError(f"{not_ours} (no blocks metadata in it)")
+            try:
+                meta = json.loads(str(data[_META_KEY]))
+                signals = {k[4:]: data[k] for k in data.files if k.startswith("sig:")}
+                return cls(data[_TIME_KEY], signals, meta)
+            except (ValueError, KeyError) as exc:
+                raise ValueError(f"{not_ours} ({exc})") from None
 
     def to_csv(self, path: str | Path, signals: Iterable[str] | None = None) -> Path:
         """Write a CSV: column ``t`` then ``block.port[i]`` (``block.port[b,i]`` for batch > 1)."""

@@ -14,7 +14,6 @@ reads its own state, so updating states in place equals a simultaneous update.
 """
 from __future__ import annotations
 
-import math
 import zlib
 from typing import Any, Sequence
 
@@ -26,7 +25,6 @@ from .errors import DiagramError, DivergenceError, SimulationError
 from .progress import Progress
 from .results import Results
 
-_MAX_RATE_PATTERN = 4096
 
 
 def _overrides(block: Block, method: str) -> bool:
@@ -82,7 +80,9 @@ class Simulator:
 
     ``seed`` is an int (every batch row uses it) or one int per batch row; each block draws
     from its own generator per row, seeded by (row seed, block name), so results do not depend
-    on the order of blocks and a batched row equals an unbatched run with that row's seed.
+    on the order of blocks and a batched row draws what an unbatched run with that row's seed
+    draws. Its numbers agree to round-off, not always bit for bit: numpy's batched matrix
+    kernels sum in another order than the batch-1 ones, and a chaotic run amplifies that.
     """
 
     def __init__(self, diagram: Diagram, *, batch: int = 1, seed: int | Sequence[int] = 0,
@@ -154,13 +154,7 @@ class Simulator:
 
     def _plan(self) -> None:
         d = self.diagram
-        rates = {blk.every for blk in d.blocks.values()}
-        period = 1
-        for r in rates:
-            period = period * r // math.gcd(period, r)
-        if period > _MAX_RATE_PATTERN:
-            raise DiagramError(f"the blocks' rates repeat only every {period} ticks; use rates "
-                               f"with a smaller common multiple (at most {_MAX_RATE_PATTERN})")
+        period = d.rate_period
         # The loop calls zero-argument callables only: a block's kernels (C-level partials,
         # no Python frame) or a closure that passes the current time to its method.
         self._clock = _Clock()
@@ -251,7 +245,8 @@ class Simulator:
         return self.k * self.T
 
     def signal(self, name: str) -> np.ndarray:
-        """A copy of an output or state as computed at the last tick, shape (batch, width)."""
+        """A copy of an output or state, shape (batch, width). After ``step()``/``run()``
+        outputs hold the last tick's values (k − 1) and states the next tick's (x[k])."""
         if name not in self.offsets:
             raise KeyError(f"no signal '{name}'; known: {', '.join(self.offsets)}")
         return self.view(name).copy()
@@ -287,7 +282,12 @@ class Simulator:
 
     def _advance(self, n: int, bar: Progress | None) -> None:
         rec = self._recorder
-        rec.reserve(n)
+        try:
+            rec.reserve(n)
+        except (MemoryError, ValueError, OverflowError):
+            need = n * rec.source.size * 8 / 2**30
+            raise DiagramError(f"recording {n} steps of {rec.source.size} values needs "
+                               f"{need:.3g} GiB; run fewer steps or record fewer signals") from None
         chunk = 256 if bar is not None and bar.enabled else max(n, 1)
         done = 0
         # overflow and invalid operations are caught by the finiteness check, which names the

@@ -16,7 +16,8 @@ TABLE2 = {  # composite trajectory, second cycle; only E_p is printed
 }
 
 
-def second_period(period: float) -> tuple[int, int]:
-    """First and last sample index of the second period (inclusive), e.g. 800 … 1599."""
-    n = int(round(period / T))
+def second_period(period: float, sample_time: float = T) -> tuple[int, int]:
+    """First and last sample index of the second period (inclusive), e.g. 800 … 1599 for the
+    4 s circle at T = 5 ms; ``sample_time`` in s."""
+    n = int(round(period / sample_time))
     return n, 2 * n - 1

@@ -45,11 +45,14 @@ def plan(diagrams: Path) -> list[Run]:
     runs += [Run(f"seeds/C/{seed}", diagrams / "scheme_c.yaml", seed=seed) for seed in SEEDS]
     runs += [Run(f"eta/C/{eta:g}", diagrams / "scheme_c.yaml", [f"nn.eta={eta}"]) for eta in ETAS_C]
     runs.append(Run("eps_ddot/B", diagrams / "scheme_b_eps_ddot_differenced.yaml"))
+    # does the literal form fail because of eq. 16 itself or the one-step q̈ loop? (see README)
+    runs.append(Run("eps_ddot/B_literal", diagrams / "scheme_b_eps_ddot_differenced.yaml",
+                    ["nn.gradient=literal"]))
     return runs
 
 
 def summarise(outcome: Outcome, period: float) -> dict:
-    first, last = paper.second_period(period)
+    first, last = paper.second_period(period, outcome.results.meta.get("T", paper.T))
     if outcome.diverged_at is not None:
         return {"diverged_at": outcome.diverged_at, "message": outcome.message}
     return tracking_metrics(outcome.results, first, last)
@@ -85,7 +88,7 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     (out / "table1.md").write_text(table(metrics["circle"], paper.TABLE1, ("Ep", "Ev", "Ec"),
                                          "Table 1: circular tracking errors, second cycle"))
-    (out / "table2.md").write_text(table(metrics["composite"], paper.TABLE2, ("Ep", "Ev"),
+    (out / "table2.md").write_text(table(metrics["composite"], paper.TABLE2, ("Ep", "Ev", "Ec"),
                                          "Table 2: composite tracking errors, second cycle"))
     (out / "diagnostics.md").write_text(diagnostics(metrics))
     figures.fig4_circle({s: outcomes[f"circle/{s}"].results for s in ("A", "B")}, out / "fig4.png")
@@ -142,4 +145,7 @@ def diagnostics(metrics: dict) -> str:
               "|---|---|---|---|",
               f"| plant q̈ output (default) | {_cell(base, 'Ep')} | {_cell(base, 'Ev')} | {_cell(base, 'Ec')} |",
               f"| Differencer on q̇ | {_cell(m, 'Ep')} | {_cell(m, 'Ev')} | {_cell(m, 'Ec')} |"]
+    lit = metrics["eps_ddot_differenced"]["B_literal"]
+    lines += [f"| Differencer on q̇, literal form | {_cell(lit, 'Ep')} | {_cell(lit, 'Ev')} | "
+              f"{_cell(lit, 'Ec')} |"]
     return "\n".join(lines) + "\n"

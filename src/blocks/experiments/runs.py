@@ -70,9 +70,7 @@ def execute(run: Run, cache_dir: Path | None, *, progress: bool | None = None) -
             return Outcome(run, Results.load(results_path), summary["diverged_at"],
                            summary["message"], summary["seconds"], True)
     start = time.perf_counter()
-    sim = Simulator(diagram, batch=spec.batch, seed=seed,
-                    meta={"diagram_files": spec.files, "diagram_texts": spec.texts,
-                          "overrides": spec.overrides, "run": run.name})
+    sim = Simulator(diagram, batch=spec.batch, seed=seed, meta=spec.metadata(run=run.name))
     diverged_at, message = None, ""
     try:
         results = sim.run(spec.duration, progress=progress, label=run.name)

@@ -77,17 +77,18 @@ class DiagramSpec:
     overrides: list[str] = field(default_factory=list)
     remove: list[tuple[str, SourceLocation | None]] = field(default_factory=list)
 
+    def metadata(self, **extra) -> dict[str, Any]:
+        """What a run's Results should remember of this spec: files, their texts, overrides."""
+        return {"diagram_files": self.files, "diagram_texts": self.texts,
+                "overrides": self.overrides, **extra}
+
 
 # ---------------------------------------------------------------------- parsing
 def _expect(value, kind, what: str, where) -> Any:
     if not isinstance(value, kind):
         names = {dict: "a mapping", list: "a list", str: "a string"}
-        raise DiagramError(f"{what} must be {names.get(kind, kind)}, got {_short(value)}", location=where)
+        raise DiagramError(f"{what} must be {names.get(kind, kind)}, got {brief_repr(value)}", location=where)
     return value
-
-
-def _short(value) -> str:
-    return brief_repr(value)
 
 
 def _number(value, what, where, *, positive=False, integer=False):
@@ -99,7 +100,7 @@ def _number(value, what, where, *, positive=False, integer=False):
             ok = False
     if isinstance(value, bool) or not ok or (positive and not value > 0) or value != value:
         raise DiagramError(f"{what} must be a {'positive ' if positive else ''}"
-                           f"{'integer' if integer else 'number'}, got {_short(value)}", location=where)
+                           f"{'integer' if integer else 'number'}, got {brief_repr(value)}", location=where)
     return value
 
 
@@ -110,7 +111,7 @@ def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "")
         raise DiagramError("the diagram file is empty", location=file_loc)
     if not isinstance(data, LocatedDict):
         raise DiagramError(f"a diagram file must be a mapping of keys ({', '.join(TOP_KEYS)}), "
-                           f"got {_short(data)}", location=getattr(data, "location", file_loc))
+                           f"got {brief_repr(data)}", location=getattr(data, "location", file_loc))
     for key in data:
         if key not in TOP_KEYS:
             raise DiagramError(f"unknown key '{key}'; a diagram has: {', '.join(TOP_KEYS)}",
@@ -164,30 +165,30 @@ def _parse_seed(value, where):
         return [int(v) for v in value]
     if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
         return value
-    raise DiagramError(f"'seed' must be a non-negative integer or a list of them, got {_short(value)}",
+    raise DiagramError(f"'seed' must be a non-negative integer or a list of them, got {brief_repr(value)}",
                        location=where)
 
 
 def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
     where = parent.key_loc(bname)
     if not isinstance(bname, str):
-        raise DiagramError(f"block names must be strings, got {_short(bname)}", location=where)
+        raise DiagramError(f"block names must be strings, got {brief_repr(bname)}", location=where)
     if not isinstance(entry, LocatedDict):
         raise DiagramError(f"a block entry must be a mapping with 'type' and 'params', got "
-                           f"{_short(entry)}", block=bname, location=parent.loc(bname))
+                           f"{brief_repr(entry)}", block=bname, location=parent.loc(bname))
     for key in entry:
         if key not in BLOCK_KEYS:
             raise DiagramError(f"unknown key '{key}' in block entry; allowed: {', '.join(BLOCK_KEYS)}",
                                block=bname, location=entry.key_loc(key))
     btype = entry.get("type")
     if btype is not None and not isinstance(btype, str):
-        raise DiagramError(f"'type' must be a block type name, got {_short(btype)}", block=bname,
+        raise DiagramError(f"'type' must be a block type name, got {brief_repr(btype)}", block=bname,
                            location=entry.loc("type"))
     params = entry.get("params")
     if params is None:
         params = LocatedDict()
     if not isinstance(params, LocatedDict):
-        raise DiagramError(f"'params' must be a mapping, got {_short(params)}", block=bname,
+        raise DiagramError(f"'params' must be a mapping, got {brief_repr(params)}", block=bname,
                            location=entry.loc("params"))
     values = {}
     for k, v in params.items():
@@ -199,7 +200,7 @@ def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
     locs = {k: params.loc(k) for k in params}
     for k in values:
         if not isinstance(k, str):
-            raise DiagramError(f"parameter names must be strings, got {_short(k)}", block=bname,
+            raise DiagramError(f"parameter names must be strings, got {brief_repr(k)}", block=bname,
                                location=params.key_loc(k))
     if "every" in entry:
         values["every"] = entry["every"]
@@ -249,7 +250,7 @@ def _parse_wires(value, where) -> list[WireSpec]:
             (src, dst), = text.items()
             text = f"{src} -> {dst}"
         if not isinstance(text, str) or text.count("->") != 1:
-            raise DiagramError(f"a wire is written 'src.port -> dst.port', got {_short(text)}", location=loc)
+            raise DiagramError(f"a wire is written 'src.port -> dst.port', got {brief_repr(text)}", location=loc)
         src, dsts = (part.strip() for part in text.split("->"))
         for dst in dsts.split(","):
             out.append(WireSpec(src, dst.strip(), loc))

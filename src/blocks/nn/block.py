@@ -38,8 +38,10 @@ class NNPrefilter(Block):
     alpha = Param(0.9, kind="array", ndim=(0, 1), doc="momentum α (scalar, or one per batch row)")
     gradient = Param("residual", kind="choice", choices=FORMS,
                      doc="output error: literal Jᵀℰ (eq. 16 as printed) or residual Jℰ")
-    K_P = Param(100.0, kind="array", ndim=(0, 1), unit="1/s²", doc="position gain of the CT law (for J)")
-    K_D = Param(20.0, kind="array", ndim=(0, 1), unit="1/s", doc="velocity gain of the CT law (for J)")
+    K_P = Param(100.0, kind="array", ndim=(0, 1), unit="1/s²",
+                doc="position gain J assumes (eq. 17); keep it equal to the CT law's K_P")
+    K_D = Param(20.0, kind="array", ndim=(0, 1), unit="1/s",
+                doc="velocity gain J assumes (eq. 17); keep it equal to the CT law's K_D")
     joints = Param(3, kind="int", minimum=1, doc="number of joints n")
     input_scale = Param(None, kind="array", ndim=(0, 1), optional=True,
                         doc="multiplies the 3n inputs before the network (unset: unscaled)")
@@ -51,8 +53,12 @@ class NNPrefilter(Block):
         n = self.joints
         self._blocks = 3 if self.phi == "pda" else 2
         self.shape = NetShape(3 * n, self.hidden, self._blocks * n, self.activation)
-        self._kp = self._gain("K_P")
-        self._kd = self._gain("K_D")
+        self._kp = self.positive_vector("K_P", n)
+        self._kd = self.positive_vector("K_D", n)
+        if np.any(np.asarray(self.eta) < 0):
+            raise self.param_error("eta", "a learning rate must be >= 0")
+        if np.any(np.asarray(self.alpha) < 0) or np.any(np.asarray(self.alpha) >= 1):
+            raise self.param_error("alpha", "momentum must be in [0, 1)")
         if self.input_scale is not None and np.size(self.input_scale) not in (1, 3 * n):
             raise self.param_error("input_scale", f"needs 1 or {3 * n} values")
         for name, unit in (("q_d", "rad"), ("qd_d", "rad/s"), ("qdd_d", "rad/s²")):
@@ -72,13 +78,6 @@ class NNPrefilter(Block):
         self.add_state("x_prev", 3 * n, doc="inputs of the last forward pass")
         self.add_state("h_prev", self.hidden, doc="hidden activations of the last forward pass")
         self.add_state("primed", 1, doc="1 once a forward pass exists to train")
-
-    def _gain(self, name):
-        v = np.asarray(getattr(self, name), dtype=float)
-        v = np.full(self.joints, float(v)) if v.ndim == 0 else v
-        if v.shape != (self.joints,) or np.any(v <= 0):
-            raise self.param_error(name, f"must be positive, a scalar or {self.joints} values")
-        return v
 
     def _per_row(self, ctx, name):
         v = np.asarray(getattr(self, name), dtype=float)
