@@ -14,7 +14,7 @@ diagram = blocks.load_diagram("diagrams/scheme_b.yaml", [f"nn.eta={ETAS}"])
 results = Simulator(diagram, batch=len(ETAS), seed=0).run(diagram.spec.duration)
 metrics = tracking_metrics(results, 800, 1599)
 for i, eta in enumerate(ETAS):
-    print(f"eta = {eta:<5}  E_p = {metrics['Ep'][i]:.4g} rad^2   E_v = {metrics['Ev'][i]:.4g}   "
+    print(f"eta = {eta:<5}  E_p = {metrics['Ep'][i]:.8g} rad^2   E_v = {metrics['Ev'][i]:.4g}   "
           f"E_c = {metrics['Ec'][i]:.4g} m^2")
 best = int(np.argmin(metrics["Ep"]))
 print(f"lowest E_p at eta = {ETAS[best]}")

@@ -33,4 +33,5 @@ def test_batched_eta_sweep_matches_separate_runs():
     d = blocks.load_diagram(ROOT / "diagrams/scheme_b.yaml")
     single = tracking_metrics(blocks.Simulator(d).run(d.spec.duration), 800, 1599)["Ep"]
     batched = float(lines[2].split("E_p =")[1].split()[0])
-    np.testing.assert_allclose(batched, single, rtol=1e-3)
+    # equal to round-off: batched numpy kernels sum in another order than batch-1 ones
+    np.testing.assert_allclose(batched, single, rtol=1e-7)
