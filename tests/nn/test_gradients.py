@@ -7,6 +7,7 @@ from hypothesis.extra.numpy import arrays
 
 from blocks.nn.gradients import output_error, plant_jacobian
 from blocks.nn.network import NetShape, backward, forward, init_weights, momentum_step
+from finite_differences import central_diff
 
 N = 3  # joints
 PAPER_KP = np.full(N, 100.0)  # 1/s²
@@ -38,19 +39,6 @@ def _gains(kind):
 def _split(E, nb):
     eps, eps_dot = E[:, :N], E[:, N:2 * N]
     return eps, eps_dot, (E[:, 2 * N:] if nb == 3 else None)
-
-
-def _central_diff(fun, W, h=1e-6):
-    grad = np.empty_like(W)
-    for idx in np.ndindex(W.shape):
-        saved = W[idx]
-        W[idx] = saved + h
-        fp = fun()
-        W[idx] = saved - h
-        fm = fun()
-        W[idx] = saved
-        grad[idx] = (fp - fm) / (2 * h)
-    return grad
 
 
 def _rel_err(a, b):
@@ -212,8 +200,8 @@ def test_descent_direction_is_exact_gradient_of_its_plant_model(scheme, nb, kind
     W1, W2, E, descent, J = _chain(scheme, nb, _gains(kind))
     M = J if form == "literal" else J.T
     d1, d2 = descent(form, M)
-    fd1 = -_central_diff(lambda: E(M), W1)
-    fd2 = -_central_diff(lambda: E(M), W2)
+    fd1 = -central_diff(lambda: E(M), W1)
+    fd2 = -central_diff(lambda: E(M), W2)
     assert _rel_err(d1, fd1) < 1e-7
     assert _rel_err(d2, fd2) < 1e-7
 
@@ -221,7 +209,7 @@ def test_descent_direction_is_exact_gradient_of_its_plant_model(scheme, nb, kind
 @pytest.mark.parametrize("nb", [3, 2])
 def test_the_two_forms_differ_for_the_paper_gains(nb):
     W1, W2, E, descent, J = _chain("B", nb, (PAPER_KP, PAPER_KD))
-    fd1 = -_central_diff(lambda: E(J), W1)
+    fd1 = -central_diff(lambda: E(J), W1)
     lit1, lit2 = descent("literal", J)
     res1, res2 = descent("residual", J)
     assert _rel_err(lit1, fd1) < 1e-7

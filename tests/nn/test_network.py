@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from blocks.nn.network import NetShape, backward, forward, init_weights, momentum_step
+from finite_differences import central_diff
 
 ACTS = ["tanh", "sigmoid"]
 
@@ -27,20 +28,6 @@ def _reference_forward(W1, W2, x, activation, scale=None):
         ys.append(W2[b, :, :-1] @ h + W2[b, :, -1])
         hs.append(h)
     return np.array(ys), np.array(hs)
-
-
-def _central_diff(fun, W, h=1e-6):
-    """∂fun/∂W by central differences, one entry at a time."""
-    grad = np.empty_like(W)
-    for idx in np.ndindex(W.shape):
-        saved = W[idx]
-        W[idx] = saved + h
-        fp = fun()
-        W[idx] = saved - h
-        fm = fun()
-        W[idx] = saved
-        grad[idx] = (fp - fm) / (2 * h)
-    return grad
 
 
 def _assert_close_rel(actual, expected, rel=1e-7):
@@ -120,8 +107,8 @@ def test_backward_matches_finite_differences(activation, use_scale):
 
     y, h = forward(W1, W2, x, activation, scale)
     dW1, dW2 = backward(W2, x, h, target - y, activation, scale)
-    _assert_close_rel(dW1, -_central_diff(E, W1))
-    _assert_close_rel(dW2, -_central_diff(E, W2))
+    _assert_close_rel(dW1, -central_diff(E, W1))
+    _assert_close_rel(dW2, -central_diff(E, W2))
 
 
 def test_backward_out_arrays_are_filled_and_returned():

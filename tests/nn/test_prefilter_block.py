@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from blocks.core import DiagramError, Simulator, build
+from finite_differences import central_diff
 from blocks.library import Inport
 from blocks.nn.block import NNPrefilter
 from blocks.nn.gradients import output_error
@@ -266,20 +267,8 @@ def test_block_step_descends_E_of_its_linear_plant_model(phi, form):
     dW1 = (sim.signal("nn.W1").reshape(W1.shape) - W1) / eta
     dW2 = (sim.signal("nn.W2").reshape(W2.shape) - W2) / eta
 
-    def fd(W, h=1e-6):
-        grad = np.empty_like(W)
-        for idx in np.ndindex(W.shape):
-            saved = W[idx]
-            W[idx] = saved + h
-            fp = E()
-            W[idx] = saved - h
-            fm = E()
-            W[idx] = saved
-            grad[idx] = (fp - fm) / (2 * h)
-        return grad
-
     for got, W in ((dW1, W1), (dW2, W2)):
-        expected = -fd(W)
+        expected = -central_diff(E, W)
         assert np.max(np.abs(expected)) > 1e-3
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6 * np.max(np.abs(expected)))
 
