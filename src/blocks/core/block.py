@@ -244,10 +244,6 @@ class Block:
     def type_label(cls) -> str:
         return cls.type_name or cls.__name__
 
-    @property
-    def is_stateful(self) -> bool:
-        return bool(self.states)
-
     def __repr__(self) -> str:
         return f"{self.type_label()}('{self.name}')"
 

@@ -98,7 +98,32 @@ def _circle_point(centre, radius, angle, rate, accel):
 
 
 @dataclass(frozen=True)
-class Circle:
+class _OnCircle:
+    """Fields, checks and IK mapping shared by the paths built on the paper's circle."""
+
+    radius: float = 0.15
+    period: float = 4.0
+    centre: tuple | None = None
+    model: ArmModel | None = field(default=None, repr=False)
+    _c: np.ndarray = field(init=False, repr=False, compare=False)  # the resolved centre
+
+    def __post_init__(self):
+        if self.radius <= 0 or self.period <= 0:
+            raise ValueError(f"{type(self).__name__}: radius and period must be positive")
+        if self.centre is not None:  # a tuple keeps the object hashable and comparable
+            object.__setattr__(self, "centre", tuple(_centre(self.centre, None).tolist()))
+        object.__setattr__(self, "_c", _centre(self.centre, self.model))
+
+    def cartesian(self, t):  # pragma: no cover - every path defines it
+        raise NotImplementedError
+
+    def __call__(self, t) -> JointTrajectory:
+        t, scalar = _times(t)
+        return _finish(_joint_from_cartesian(*self.cartesian(t), self.model), scalar)
+
+
+@dataclass(frozen=True)
+class Circle(_OnCircle):
     """The paper's circle: the wrist centre goes round a vertical circle at constant speed.
 
     x(t) = c + r (cos wt y^ + sin wt z^), w = 2 pi / period, in the base frame's y-z plane,
@@ -111,19 +136,6 @@ class Circle:
         model: arm whose kinematics map the path to joints (None: nominal PUMA 560).
     """
 
-    radius: float = 0.15
-    period: float = 4.0
-    centre: tuple | None = None
-    model: ArmModel | None = field(default=None, repr=False)
-    _c: np.ndarray = field(init=False, repr=False, compare=False)  # the resolved centre
-
-    def __post_init__(self):
-        if self.radius <= 0 or self.period <= 0:
-            raise ValueError("Circle: radius and period must be positive")
-        if self.centre is not None:  # a tuple keeps the object hashable and comparable
-            object.__setattr__(self, "centre", tuple(_centre(self.centre, None).tolist()))
-        object.__setattr__(self, "_c", _centre(self.centre, self.model))
-
     def cartesian(self, t):
         """Wrist position, velocity and acceleration (m, m/s, m/s^2), each (n, 3), at t (s)."""
         t, _ = _times(t)
@@ -132,13 +144,9 @@ class Circle:
             self._c, self.radius, w * t, np.full_like(t, w), 0.0 * t
         )
 
-    def __call__(self, t) -> JointTrajectory:
-        t, scalar = _times(t)
-        return _finish(_joint_from_cartesian(*self.cartesian(t), self.model), scalar)
-
 
 @dataclass(frozen=True)
-class Composite:
+class Composite(_OnCircle):
     """A periodic composite path (our definition; the paper's Table 2 does not give one).
 
     The period P is split into four equal segments of duration P/4, each traversed with the
@@ -163,19 +171,11 @@ class Composite:
         model: arm whose kinematics map the path to joints (None: nominal PUMA 560).
     """
 
-    radius: float = 0.15
     period: float = 16.0
-    centre: tuple | None = None
-    model: ArmModel | None = field(default=None, repr=False)
-    _c: np.ndarray = field(init=False, repr=False, compare=False)  # the resolved centre
     _vertices: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if self.radius <= 0 or self.period <= 0:
-            raise ValueError("Composite: radius and period must be positive")
-        if self.centre is not None:  # a tuple keeps the object hashable and comparable
-            object.__setattr__(self, "centre", tuple(_centre(self.centre, None).tolist()))
-        object.__setattr__(self, "_c", _centre(self.centre, self.model))
+        super().__post_init__()
         angles = 2.0 * math.pi * np.arange(3) / 3.0
         verts = self._c + self.radius * (np.cos(angles)[:, None] * _Y
                                          + np.sin(angles)[:, None] * _Z)
@@ -206,10 +206,6 @@ class Composite:
         xd[line] = (chord * ds[:, None])[line]
         xdd[line] = (chord * dds[:, None])[line]
         return x, xd, xdd
-
-    def __call__(self, t) -> JointTrajectory:
-        t, scalar = _times(t)
-        return _finish(_joint_from_cartesian(*self.cartesian(t), self.model), scalar)
 
 
 def _vector3(value, name) -> np.ndarray:
