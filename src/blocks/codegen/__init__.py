@@ -1,14 +1,11 @@
-"""C code generated from the robot model (one source of truth for the compiled engine and the FMU).
+"""One source of truth for the robot dynamics in C, shared by the FMU and the compiled engine.
 
-Work in progress: :func:`puma_sources` will return the generated ``puma_dynamics.h`` and
-``puma_dynamics.c`` (see the contract in the module :mod:`blocks.codegen.puma`).
+:func:`puma_sources` generates ``puma_dynamics.h`` and ``puma_dynamics.c`` from
+``blocks.robot``'s model (contract: :mod:`blocks.codegen.puma`); :mod:`blocks.codegen.build`
+compiles C into a cache folder and loads it with ctypes.
 """
-
 from __future__ import annotations
 
+from .puma import puma_sources
+
 __all__ = ["puma_sources"]
-
-
-def puma_sources() -> dict:
-    """{"puma_dynamics.h": ..., "puma_dynamics.c": ...} generated from blocks.robot (not yet)."""
-    raise NotImplementedError("blocks.codegen.puma_sources is being written on branch codegen")

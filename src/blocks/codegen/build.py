@@ -1,0 +1,91 @@
+"""Compile generated C into a shared library in a cache folder, and load it with ctypes.
+
+The library's file name carries a hash of everything that goes into it (sources, compiler,
+flags, platform), so a changed model or compiler builds a new file and never loads a stale
+one.  Two processes compiling at once are safe: each compiles into its own temporary folder
+and renames the result into place atomically, so a reader sees either no file or a whole one.
+
+The compiler is ``$CC`` (default ``gcc``); the cache folder is ``$BLOCKS_CACHE``, else
+``$XDG_CACHE_HOME/blocks``, else ``~/.cache/blocks``.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+__all__ = ["BuildError", "cache_dir", "compiler", "build_library", "load_library", "CFLAGS"]
+
+#: the flags the FMU is built with too: warnings are errors, so generated C stays clean
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
+
+
+class BuildError(RuntimeError):
+    """The C could not be compiled or loaded (no compiler, a compile error, a bad library)."""
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries are kept (created if missing)."""
+    root = os.environ.get("BLOCKS_CACHE")
+    if not root:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(base, "blocks")
+    path = Path(root)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def compiler() -> list[str]:
+    """The C compiler command: ``$CC`` split as a shell would, default ``gcc``."""
+    return shlex.split(os.environ.get("CC") or "gcc")
+
+
+def _suffix() -> str:
+    return ".dll" if sys.platform == "win32" else ".dylib" if sys.platform == "darwin" else ".so"
+
+
+def build_library(name: str, sources: dict[str, str], compile_files: list[str],
+                  flags: tuple[str, ...] = CFLAGS) -> Path:
+    """Path of the shared library built from ``sources`` ({file name: text}), compiling the
+    files named in ``compile_files`` with ``flags``; built once per content hash.
+
+    Raises :class:`BuildError` with the compiler's message when it cannot be built.
+    """
+    cc = compiler()
+    key = hashlib.sha256()
+    for part in (*cc, *flags, *compile_files, platform.machine(), sys.platform):
+        key.update(part.encode() + b"\0")
+    for fname in sorted(sources):
+        key.update(fname.encode() + b"\0" + sources[fname].encode() + b"\0")
+    target = cache_dir() / f"{name}-{key.hexdigest()[:20]}{_suffix()}"
+    if target.exists():
+        return target
+    with tempfile.TemporaryDirectory(dir=target.parent, prefix=f".{name}-") as tmp:
+        for fname, text in sources.items():
+            Path(tmp, fname).write_text(text)
+        out = Path(tmp, "lib" + _suffix())
+        cmd = [*cc, *flags, "-o", str(out), *compile_files, "-lm"]
+        try:
+            proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, timeout=300)
+        except (OSError, subprocess.SubprocessError) as exc:
+            raise BuildError(f"cannot run the C compiler '{cc[0]}' (set CC to one): {exc}") from None
+        if proc.returncode != 0 or not out.exists():
+            message = (proc.stderr or proc.stdout).strip().splitlines()
+            first = next((line for line in message if "error" in line), message[0] if message else "")
+            raise BuildError(f"compiling {name} with '{cc[0]}' failed: {first}")
+        os.replace(out, target)  # atomic: another process sees no file or the whole one
+    return target
+
+
+def load_library(path: Path) -> ctypes.CDLL:
+    """ctypes handle of a built library; :class:`BuildError` if it does not load."""
+    try:
+        return ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise BuildError(f"cannot load the compiled library {path}: {exc}") from None
