@@ -22,6 +22,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}\n")
 
 
+def engine_option(sp) -> None:
+    """--engine: which implementation blocks with a compiled path use (Simulator's engine)."""
+    from .core.simulator import ENGINES
+    sp.add_argument("--engine", choices=ENGINES, default="auto",
+                    help="numpy (the reference), compiled (generated C, needs a C compiler at "
+                         "first use) or auto (compiled where it can be had; default)")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -40,6 +48,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", nargs="+", metavar="SIGNAL", help="also write plot.png of these signals")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress line on stderr (default: when stderr is a terminal)")
+    engine_option(r)
 
     c = sub.add_parser("check", help="validate a diagram and print its schedule")
     c.add_argument("diagram")
@@ -104,7 +113,8 @@ def cmd_run(args) -> int:
             raise DiagramError(f"--plot: '{sig}' is not recorded; recorded: {', '.join(diagram.recorded)}")
     out = Path(args.out or Path("results") / diagram.name)
     out.mkdir(parents=True, exist_ok=True)  # before the run: a bad folder must not cost the results
-    sim = Simulator(diagram, batch=spec.batch, seed=spec.seed, meta=spec.metadata(duration=duration))
+    sim = Simulator(diagram, batch=spec.batch, seed=spec.seed, meta=spec.metadata(duration=duration),
+                    engine=args.engine)
     code, results = EXIT_OK, None
     try:
         results = sim.run(duration, progress=args.progress)

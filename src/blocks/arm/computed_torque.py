@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..codegen.engine import torque_kernel, wants_compiled
 from ..core import Block, Param, register
 from ..robot import dynamics_terms
 from ._model import arm_model
@@ -31,6 +32,12 @@ class ComputedTorque(Block):
                            ("q", "rad"), ("qd", "rad/s")):
             self.add_input(name, 3, unit=unit, doc="reference" if name.endswith("_r") else "measured")
         self.add_output("tau", 3, unit="N·m", doc="joint torques")
+
+    def kernels(self, ctx):
+        # the compiled engine: the generated C of the same model, all rows in one call
+        if wants_compiled(ctx):
+            return torque_kernel(ctx, self.model, self._kp, self._kd), None
+        return None, None
 
     def outputs(self, t, ctx):
         u = ctx.qdd_r + self._kd * (ctx.qd_r - ctx.qd) + self._kp * (ctx.q_r - ctx.q)

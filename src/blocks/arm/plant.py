@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..codegen.engine import plant_kernels, wants_compiled
 from ..core import Block, Param, register
 from ..robot import forward_dynamics
 from ..robot.puma560 import PUMA560_WRIST_OFFSET
@@ -63,6 +64,12 @@ class PumaPlant(Block):
         ctx.q[...] = x[:, 0:3]
         ctx.qd[...] = x[:, 3:6]
         ctx.qdd[...] = x[:, 6:9]
+
+    def kernels(self, ctx):
+        # the compiled engine: the generated C of the same model, all rows in one call
+        if wants_compiled(ctx):
+            return plant_kernels(ctx, self.model, self.substeps)
+        return None, None
 
     def update(self, t, ctx):
         model, tau = self.model, ctx.tau

@@ -23,7 +23,7 @@ from .errors import DiagramError
 from .params import REQUIRED, Param, ParamError
 
 ALL_INPUTS = "*"
-RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every"})
+RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every", "engine"})
 
 
 @dataclass
@@ -59,8 +59,9 @@ class Context:
     """Per-run, per-block namespace of array views.
 
     Attributes: one per input, output and state (arrays (batch, width)), plus ``name``,
-    ``batch``, ``dt`` (this block's sample time, s), ``T`` (the diagram's base sample time, s)
-    and ``rngs`` (one ``numpy.random.Generator`` per batch row, fresh at every reset).
+    ``batch``, ``dt`` (this block's sample time, s), ``T`` (the diagram's base sample time, s),
+    ``engine`` (the run's choice of implementation, see ``simulator.ENGINES``) and ``rngs``
+    (one ``numpy.random.Generator`` per batch row, fresh at every reset).
     Blocks may store scratch arrays on it in :meth:`Block.init`.
     """
 

@@ -25,6 +25,9 @@ from .errors import DiagramError, DivergenceError, SimulationError
 from .progress import Progress
 from .results import Results
 
+#: implementations a run may ask blocks for: "numpy" (the reference), "compiled" (C, where a
+#: block has it) or "auto" (compiled where it can be had; blocks fall back to numpy with a notice)
+ENGINES = ("auto", "numpy", "compiled")
 
 
 def _overrides(block: Block, method: str) -> bool:
@@ -83,16 +86,23 @@ class Simulator:
     on the order of blocks and a batched row draws what an unbatched run with that row's seed
     draws. Its numbers agree to round-off, not always bit for bit: numpy's batched matrix
     kernels sum in another order than the batch-1 ones, and a chaotic run amplifies that.
+
+    ``engine`` (one of :data:`ENGINES`) picks the implementation of blocks that have a compiled
+    one (the robot plant and computed-torque law): ``"numpy"``, ``"compiled"`` or ``"auto"``.
     """
 
     def __init__(self, diagram: Diagram, *, batch: int = 1, seed: int | Sequence[int] = 0,
-                 meta: dict[str, Any] | None = None):
+                 meta: dict[str, Any] | None = None, engine: str = "auto"):
         if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
             raise DiagramError(f"batch must be a positive integer, got {batch!r}")
+        if engine not in ENGINES:
+            raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+        self.engine = engine
         self.diagram = diagram
         self.batch = int(batch)
         self.T = diagram.T
         self.meta = dict(meta or {})
+        self.meta["engine"] = engine
         self._layout()
         self._bind()
         self._plan()
@@ -132,7 +142,7 @@ class Simulator:
         self.contexts: dict[str, Context] = {}
         for bname, blk in d.blocks.items():
             ctx = Context()
-            ctx.name, ctx.batch, ctx.T = bname, self.batch, self.T
+            ctx.name, ctx.batch, ctx.T, ctx.engine = bname, self.batch, self.T, self.engine
             ctx.dt = self.T * blk.every
             ctx.rngs = []
             for p in blk.output_ports:
@@ -402,6 +412,9 @@ class Simulator:
 
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
-             batch: int = 1, seed: int | Sequence[int] = 0, progress: bool | None = None) -> Results:
-    """One-call run: ``simulate(diagram, 8.0)`` -> :class:`Results`."""
-    return Simulator(diagram, batch=batch, seed=seed).run(duration, steps=steps, progress=progress)
+             batch: int = 1, seed: int | Sequence[int] = 0, progress: bool | None = None,
+             engine: str = "auto") -> Results:
+    """One-call run: ``simulate(diagram, 8.0)`` -> :class:`Results`; ``engine`` as for
+    :class:`Simulator`."""
+    return Simulator(diagram, batch=batch, seed=seed, engine=engine).run(duration, steps=steps,
+                                                                       progress=progress)

@@ -1,0 +1,182 @@
+"""The compiled engine: the robot blocks' batched C kernels, bound with ctypes.
+
+A run picks its engine by name (``Simulator(..., engine=...)``, ``blocks run --engine``):
+
+* ``"numpy"``: the blocks' numpy code, the checked reference;
+* ``"compiled"``: the generated C (:mod:`blocks.codegen.puma`, :mod:`blocks.codegen.batch`),
+  compiled with ``$CC`` at first use into the cache (:mod:`blocks.codegen.build`);
+* ``"auto"`` (the default): compiled where it can be had.
+
+Where the C cannot be built or loaded (no compiler, a failing build), ``compiled`` and
+``auto`` fall back to numpy and say so once per process in one line on stderr.
+
+Why ctypes on generated C rather than numba: it is the FMU's code (one source of truth), it
+needs nothing beyond the standard library and a C compiler, it has no JIT warm-up (a cached
+build loads in milliseconds), and a one-argument foreign call costs about a microsecond,
+which is small against the ~21 dynamics evaluations of one plant sample.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import sys
+
+import numpy as np
+
+from ..robot.dynamics import _coefficients
+from .batch import ENGINE_FILES, engine_sources
+from .build import BuildError, build_library, load_library
+from .puma import NCOLS, NPAIRS, coefficient_pattern
+
+__all__ = ["ENGINES", "check_engine", "compiled_library", "wants_compiled", "PumaModel",
+           "model_array", "plant_kernels", "torque_kernel"]
+
+ENGINES = ("auto", "numpy", "compiled")
+
+_c_long, _c_double = ctypes.c_long, ctypes.c_double
+_p_double = ctypes.POINTER(ctypes.c_double)
+
+
+class PumaModel(ctypes.Structure):
+    """The C ``PumaModel``: row-major (64, 39) coefficients and the friction (N·m, N·m·s/rad)."""
+
+    _fields_ = [("coef", _c_double * (NPAIRS * NCOLS)), ("coulomb", _c_double * 3),
+                ("viscous", _c_double * 3)]
+
+
+class _PlantRows(ctypes.Structure):
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_step", _c_long), ("rows", _c_long),
+                ("x", _p_double), ("x_step", _c_long), ("tau", _p_double), ("tau_step", _c_long),
+                ("q", _p_double), ("q_step", _c_long), ("qd", _p_double), ("qd_step", _c_long),
+                ("qdd", _p_double), ("qdd_step", _c_long), ("dt", _c_double), ("substeps", _c_long)]
+
+
+class _TorqueRows(ctypes.Structure):
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_step", _c_long),
+                ("kp", _p_double), ("kd", _p_double), ("gain_step", _c_long), ("rows", _c_long)]
+    _fields_ += [(name, _p_double if i % 2 == 0 else _c_long)
+                 for name in ("q_r", "qd_r", "qdd_r", "q", "qd", "tau")
+                 for i, name in enumerate((name, name + "_step"))]
+
+
+def check_engine(engine: str) -> str:
+    """``engine`` if it names an engine, else a ValueError listing them."""
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    return engine
+
+
+_notice_given = False
+
+
+def _notice(reason: str) -> None:
+    global _notice_given
+    if not _notice_given:
+        _notice_given = True
+        print(f"blocks: compiled engine unavailable, using numpy ({reason})", file=sys.stderr)
+
+
+@functools.lru_cache(maxsize=None)
+def _load(cc_key: tuple):
+    """The engine's library for a compiler setting, or the BuildError that stopped it."""
+    try:
+        lib = load_library(build_library("blocks_engine", engine_sources(), ENGINE_FILES))
+    except BuildError as exc:
+        return exc
+    for name, job in (("puma_plant_rows", _PlantRows), ("puma_plant_outputs", _PlantRows),
+                      ("puma_torque_rows", _TorqueRows)):
+        fn = getattr(lib, name)
+        fn.argtypes, fn.restype = [ctypes.POINTER(job)], None
+    return lib
+
+
+def compiled_library():
+    """The loaded engine library; raises :class:`BuildError` when it cannot be had."""
+    import os
+    found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
+    if isinstance(found, BuildError):
+        raise found
+    return found
+
+
+def wants_compiled(ctx) -> bool:
+    """True when the run asks for (or allows) the compiled engine and it can be had; the
+    fallback notice is printed here."""
+    engine = getattr(ctx, "engine", "auto")
+    if engine == "numpy":
+        return False
+    try:
+        compiled_library()
+    except BuildError as exc:
+        _notice(str(exc))
+        return False
+    return True
+
+
+def model_array(models, batch: int) -> tuple:
+    """(ctypes array of PumaModel, row step): one model for all rows (step 0) or one per row.
+
+    ``models`` is an ArmModel or a sequence of them (1 or ``batch``).  Each C model is filled with exactly the
+    coefficients the numpy path uses, so the two engines differ by round-off only.  Raises
+    ValueError for a model the generated evaluation does not cover (a non-PUMA arm whose
+    coefficients are non-zero where the PUMA's are structurally zero).
+    """
+    many = isinstance(models, (list, tuple))
+    seq = list(models) if many else [models]
+    if len(seq) not in (1, batch):
+        raise ValueError(f"got {len(seq)} arm models for a batch of {batch} rows")
+    out = (PumaModel * len(seq))()
+    outside = ~coefficient_pattern()
+    for m, model in zip(out, seq):
+        coef = _coefficients(model).all
+        if np.any(coef[outside] != 0):
+            raise ValueError("this arm model has coefficients the generated C does not evaluate")
+        np.ctypeslib.as_array(m.coef)[:] = coef.ravel()
+        m.coulomb[:] = [float(v) for v in model.coulomb]
+        m.viscous[:] = [float(v) for v in model.viscous]
+    return out, (1 if many and len(seq) > 1 else 0)
+
+
+def _rows(view: np.ndarray, width: int, name: str):
+    """(pointer, row step in doubles) of a (batch, width) float64 view with unit column step."""
+    if view.dtype != np.float64 or view.ndim != 2 or view.shape[1] != width or (
+            view.shape[1] > 1 and view.strides[1] != 8) or view.strides[0] % 8:
+        raise ValueError(f"{name}: expected a (batch, {width}) float64 row view, got "
+                         f"{view.shape} {view.dtype} strides {view.strides}")
+    return view.ctypes.data_as(_p_double), view.strides[0] // 8
+
+
+def plant_kernels(ctx, models, substeps: int) -> tuple[list, list]:
+    """(outputs, update) kernels of :class:`blocks.arm.PumaPlant` for this run's views."""
+    lib = compiled_library()
+    table, step = model_array(models, ctx.batch)
+    job = _PlantRows(model=table, model_step=step, rows=ctx.batch, dt=ctx.dt, substeps=substeps)
+    for name, width in (("x", 9), ("tau", 3), ("q", 3), ("qd", 3), ("qdd", 3)):
+        ptr, row_step = _rows(getattr(ctx, name), width, f"{ctx.name}.{name}")
+        setattr(job, name, ptr)
+        setattr(job, name + "_step", row_step)
+    job._keep = (table, ctx)  # the views and the models must outlive the job
+    ref = ctypes.byref(job)
+    ctx._compiled_job = job
+    return ([functools.partial(lib.puma_plant_outputs, ref)],
+            [functools.partial(lib.puma_plant_rows, ref)])
+
+
+def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
+    """The outputs kernel of :class:`blocks.arm.ComputedTorque`; ``kp``, ``kd`` are diagonal
+    gains (1/s², 1/s), shape (3,) for all rows or (batch, 3)."""
+    lib = compiled_library()
+    table, step = model_array(models, ctx.batch)
+    kp, kd = (np.ascontiguousarray(g, dtype=float) for g in (kp, kd))
+    if kp.shape not in ((3,), (ctx.batch, 3)) or kd.shape != kp.shape:
+        raise ValueError(f"gains must have shape (3,) or ({ctx.batch}, 3), got {kp.shape}, {kd.shape}")
+    job = _TorqueRows(model=table, model_step=step, rows=ctx.batch,
+                      kp=kp.ctypes.data_as(_p_double), kd=kd.ctypes.data_as(_p_double),
+                      gain_step=0 if kp.ndim == 1 else 3)
+    for name in ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"):
+        ptr, row_step = _rows(getattr(ctx, name), 3, f"{ctx.name}.{name}")
+        setattr(job, name, ptr)
+        setattr(job, name + "_step", row_step)
+    job._keep = (table, kp, kd, ctx)
+    ctx._compiled_job = job
+    return [functools.partial(lib.puma_torque_rows, ctypes.byref(job))]

@@ -1,0 +1,168 @@
+"""The compiled engine equals the numpy reference over whole runs, and falls back cleanly."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blocks.codegen import engine
+from blocks.codegen.build import build_library, cache_dir
+from blocks.core import DiagramBuilder, DiagramError, DivergenceError, Simulator
+from blocks.io import load_diagram
+from blocks.library import Constant
+
+ROOT = Path(__file__).resolve().parents[2]
+DIAGRAMS = ROOT / "diagrams"
+TOL = 1e-12
+
+
+def _run(name, engine_name, steps=None, batch=1, seed=0):
+    diagram = load_diagram(DIAGRAMS / f"{name}.yaml")
+    sim = Simulator(diagram, engine=engine_name, batch=batch, seed=seed)
+    n = round(diagram.spec.duration / diagram.T) if steps is None else steps
+    return sim, sim.run(steps=n, progress=False)
+
+
+def _assert_same_run(a, b):
+    assert a.names == b.names and len(a) == len(b)
+    for name in a.names:
+        scale = max(1.0, float(np.abs(b[name]).max()))
+        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=TOL * scale, err_msg=name)
+
+
+@pytest.mark.parametrize("name, steps", [("ct_only", None), ("scheme_a", None), ("scheme_b", None),
+                                         ("scheme_c", 200)])  # C is chaotic: its first second
+def test_compiled_equals_numpy_over_a_run(name, steps):
+    sim, compiled = _run(name, "compiled", steps)
+    assert sim.contexts["plant"]._compiled_job is not None  # the C did run
+    assert hasattr(sim.contexts["ct"], "_compiled_job")
+    _, reference = _run(name, "numpy", steps)
+    assert len(compiled) == (steps or 1600)
+    _assert_same_run(compiled, reference)
+
+
+def test_batched_rows_equal_numpy():
+    _, compiled = _run("scheme_b", "compiled", steps=300, batch=3, seed=[0, 1, 2])
+    _, reference = _run("scheme_b", "numpy", steps=300, batch=3, seed=[0, 1, 2])
+    _assert_same_run(compiled, reference)
+    assert np.abs(compiled["plant.q"][:, 0] - compiled["plant.q"][:, 1]).max() > 1e-6  # rows differ
+
+
+def _plant_models(batch):
+    from blocks.robot import puma560_true
+    return [puma560_true(payload_mass=5.0 * i, coulomb=float(i), viscous=2.0 * i) for i in range(batch)]
+
+
+def test_one_model_per_row_equals_each_model_alone():
+    """The batched kernels take one model per row (for per-row payload and friction)."""
+    from blocks.arm import PumaPlant
+    models = _plant_models(3)
+
+    def run(eng, models_per_row):
+        b = DiagramBuilder(0.005)
+        plant = b.add("plant", PumaPlant(q0=[0.1, 0.6, -2.8], qd0=[0.2, -0.1, 0.3]))
+        b.add("tau", Constant(value=[5.0, -20.0, 3.0]))
+        b.connect("tau.y", "plant.tau")
+        b.record("plant.q", "plant.qd", "plant.qdd")
+        plant.model = models_per_row
+        return Simulator(b.build(), batch=len(models), engine=eng).run(steps=100)
+
+    together = run("compiled", models)
+    for i, model in enumerate(models):
+        alone = run("numpy", model)
+        for name in together.names:
+            np.testing.assert_allclose(together[name][:, i], alone[name][:, i], rtol=0,
+                                       atol=TOL * max(1.0, np.abs(alone[name]).max()))
+    assert np.abs(together["plant.q"][-1, 0] - together["plant.q"][-1, 2]).max() > 1e-3
+
+
+def _blow_up(engine_name):
+    b = DiagramBuilder(0.005)
+    b.add("plant", _plant(q0=[0.1, 0.6, -2.8], qd0=[0.0, 0.0, 0.0]))
+    b.add("tau", Constant(value=[1e308, 1e308, 1e308]))
+    b.connect("tau.y", "plant.tau")
+    b.record("plant.q")
+    with pytest.raises(DivergenceError) as info:
+        Simulator(b.build(), engine=engine_name).run(steps=10)
+    return info.value
+
+
+def _plant(**params):
+    from blocks.arm import PumaPlant
+    return PumaPlant(**params)
+
+
+def test_divergence_is_reported_at_the_same_tick():
+    compiled, reference = _blow_up("compiled"), _blow_up("numpy")
+    assert compiled.time == reference.time and compiled.block == reference.block == "plant"
+    assert len(compiled.results) == len(reference.results)
+
+
+def test_unknown_engine_is_a_diagram_error():
+    diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
+    with pytest.raises(DiagramError, match="engine must be one of auto, numpy, compiled"):
+        Simulator(diagram, engine="fortran")
+
+
+def test_missing_compiler_falls_back_to_numpy_with_one_line(monkeypatch, tmp_path, capsys):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "cache"))  # nothing built there yet
+    monkeypatch.setattr(engine, "_notice_given", False)
+    for eng in ("compiled", "auto"):
+        sim, fallback = _run("ct_only", eng, steps=50)
+        assert not hasattr(sim.contexts["plant"], "_compiled_job")
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err
+    assert "no-such-cc" in err
+    _, reference = _run("ct_only", "numpy", steps=50)
+    for name in reference.names:
+        assert np.array_equal(fallback[name], reference[name])
+
+
+def test_failing_build_names_the_compiler_error(monkeypatch, tmp_path):
+    monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
+    with pytest.raises(engine.BuildError, match="failed: .*error"):
+        build_library("broken", {"x.c": "int f(void) { return }\n"}, ["x.c"])
+
+
+def test_cli_engine_option(tmp_path):
+    out = {}
+    for eng in ("numpy", "compiled"):
+        proc = subprocess.run([sys.executable, "-m", "blocks", "run", str(DIAGRAMS / "ct_only.yaml"),
+                               "--duration", "0.5", "--engine", eng, "--out", str(tmp_path / eng),
+                               "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        from blocks.core.results import Results
+        out[eng] = Results.load(tmp_path / eng / "results.npz")
+        assert out[eng].meta["engine"] == eng
+    _assert_same_run(out["compiled"], out["numpy"])
+    bad = subprocess.run([sys.executable, "-m", "blocks", "run", str(DIAGRAMS / "ct_only.yaml"),
+                          "--engine", "fortran"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "invalid choice: 'fortran'" in bad.stderr
+
+
+_RACE = """
+import sys
+from blocks.codegen.batch import ENGINE_FILES, engine_sources
+from blocks.codegen.build import build_library, load_library
+load_library(build_library("race", engine_sources(), ENGINE_FILES)).puma_plant_rows
+print("ok")
+"""
+
+
+def test_two_processes_compiling_at_once(tmp_path):
+    env = {**__import__("os").environ, "BLOCKS_CACHE": str(tmp_path)}
+    procs = [subprocess.Popen([sys.executable, "-c", _RACE], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    for p in procs:
+        stdout, stderr = p.communicate(timeout=120)
+        assert p.returncode == 0 and stdout.strip() == "ok", stderr
+    assert [f.name for f in tmp_path.iterdir()] == [next(tmp_path.glob("race-*")).name]  # no temp left
+
+
+def test_cache_dir_follows_blocks_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "here"))
+    assert cache_dir() == tmp_path / "here" and cache_dir().is_dir()
