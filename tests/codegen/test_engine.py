@@ -26,6 +26,12 @@ def _run(name, engine_name, steps=None, batch=1, seed=0):
     return sim, sim.run(steps=n, progress=False)
 
 
+def _first(results, n):
+    """The first n ticks of a Results, as a Results."""
+    from blocks.core.results import Results
+    return Results(results.t[:n], {k: results[k][:n] for k in results.names}, dict(results.meta))
+
+
 def _assert_same_run(a, b):
     assert a.names == b.names and len(a) == len(b)
     for name in a.names:
@@ -37,8 +43,10 @@ def _assert_same_run(a, b):
                                          ("scheme_c", 200)])  # C is chaotic: its first second
 def test_compiled_equals_numpy_over_a_run(name, steps):
     sim, compiled = _run(name, "compiled", steps)
-    assert sim.contexts["plant"]._compiled_job is not None  # the C did run
-    assert hasattr(sim.contexts["ct"], "_compiled_job")
+    for block in ("plant", "ct", "wrist"):  # the C did run
+        assert hasattr(sim.contexts[block], "_compiled_job"), block
+    if "nn" in sim.contexts:
+        assert sim.contexts["nn"]._compiled is not None
     _, reference = _run(name, "numpy", steps)
     assert len(compiled) == (steps or 1600)
     _assert_same_run(compiled, reference)
@@ -49,6 +57,53 @@ def test_batched_rows_equal_numpy():
     _, reference = _run("scheme_b", "numpy", steps=300, batch=3, seed=[0, 1, 2])
     _assert_same_run(compiled, reference)
     assert np.abs(compiled["plant.q"][:, 0] - compiled["plant.q"][:, 1]).max() > 1e-6  # rows differ
+
+
+@pytest.mark.parametrize("overrides", [
+    ["nn.activation=sigmoid", "nn.eta=0.02"],
+    ["nn.gradient=literal"],
+    ["nn.input_scale=[1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1]", "nn.freeze_after=0.5"],
+    ["nn.train=false", "nn.hidden=3"],
+])
+def test_compiled_nn_variants_equal_numpy(overrides):
+    runs, diverged = {}, {}
+    for eng in ("compiled", "numpy"):
+        sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml", overrides), engine=eng)
+        assert (getattr(sim.contexts["nn"], "_compiled", None) is not None) == (eng == "compiled")
+        try:
+            runs[eng], diverged[eng] = sim.run(steps=300, progress=False), None
+        except DivergenceError as exc:
+            runs[eng], diverged[eng] = exc.results, exc.time
+    assert diverged["compiled"] == diverged["numpy"]
+    if diverged["numpy"] is None:
+        _assert_same_run(runs["compiled"], runs["numpy"])
+    else:  # the literal gradient diverges within 0.1 s, multiplying any round-off ~30x a tick
+        assert diverged["numpy"] < 0.1
+        _assert_same_run(_first(runs["compiled"], 4), _first(runs["numpy"], 4))
+
+
+def test_compiled_nn_per_row_learning_rates():
+    """eta and alpha may take one value per batch row (the sweep's η axis)."""
+    overrides = ["nn.eta=[0.01, 0.06, 0.1]", "nn.alpha=[0.9, 0.5, 0.0]"]
+    runs = {eng: Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml", overrides), batch=3,
+                           engine=eng).run(steps=300, progress=False) for eng in ("compiled", "numpy")}
+    _assert_same_run(runs["compiled"], runs["numpy"])
+    phi = runs["compiled"]["nn.phi_p"][-1]
+    assert np.abs(phi[0] - phi[1]).max() > 1e-6  # the rows did learn differently
+
+
+def test_wrist_kernel_equals_forward_kinematics():
+    from blocks.arm import WristPosition
+    from blocks.robot import wrist_position
+    q = np.random.default_rng(5).uniform(-4, 4, (200, 3))
+    b = DiagramBuilder(0.01)
+    b.add("q", Constant(value=[0.0, 0.0, 0.0]))
+    b.add("wrist", WristPosition())
+    b.connect("q.y", "wrist.q")
+    sim = Simulator(b.build(), batch=len(q), engine="compiled")
+    sim.view("q.y")[...] = q
+    sim.step()
+    np.testing.assert_allclose(sim.signal("wrist.x"), wrist_position(q), rtol=0, atol=1e-15)
 
 
 def _plant_models(batch):

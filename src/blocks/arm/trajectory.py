@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from ..codegen.engine import wants_compiled, wrist_kernel
 from ..core import Block, DiagramError, Param, register
 from ..robot import Circle, Composite, JointQuintic, JointSine, wrist_position
 
@@ -152,6 +153,10 @@ class WristPosition(Block):
     def setup(self):
         self.add_input("q", 3, unit="rad", doc="joint angles")
         self.add_output("x", 3, unit="m", doc="wrist-centre position, base frame")
+
+    def kernels(self, ctx):
+        # the compiled engine: the same formula in C, all rows in one call
+        return (wrist_kernel(ctx), None) if wants_compiled(ctx) else (None, None)
 
     def outputs(self, t, ctx):
         ctx.x[...] = wrist_position(ctx.q)

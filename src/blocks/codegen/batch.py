@@ -1,5 +1,8 @@
 """Batched C entry points of the compiled engine: one call runs every batch row of a block.
 
+The plant and the computed-torque law, and the wrist-centre forward kinematics (a second
+implementation of ``blocks.robot.kinematics.wrist_position``, checked against it).
+
 They add no dynamics of their own: each row calls the contract functions of
 ``puma_dynamics.c`` (:mod:`blocks.codegen.puma`).  Every array argument is a pointer to row 0
 and a row step in doubles, so the engine hands the simulator's (batch, width) arena views to
@@ -9,6 +12,7 @@ one foreign call with one argument.  Field order must match :mod:`blocks.codegen
 """
 from __future__ import annotations
 
+from .nn import NN_C
 from .puma import puma_sources
 
 __all__ = ["engine_sources", "ENGINE_FILES"]
@@ -41,7 +45,15 @@ typedef struct {
     double *tau; long tau_step;
 } PumaTorqueRows;
 
+typedef struct {
+    double a1, a2, a3, d1, z_offset, d4;      /* geometry, m (blocks.robot.kinematics) */
+    long rows;
+    const double *q; long q_step;             /* rad (3) */
+    double *x; long x_step;                   /* wrist centre, base frame, m (3) */
+} PumaWristRows;
+
 PUMA_API void puma_plant_rows(const PumaPlantRows *job);
+PUMA_API void puma_wrist_rows(const PumaWristRows *job);
 PUMA_API void puma_plant_outputs(const PumaPlantRows *job);
 PUMA_API void puma_torque_rows(const PumaTorqueRows *job);
 
@@ -68,6 +80,23 @@ PUMA_API void puma_plant_outputs(const PumaPlantRows *job)
         double *q = job->q + r * job->q_step, *qd = job->qd + r * job->qd_step;
         double *qdd = job->qdd + r * job->qdd_step;
         for (i = 0; i < 3; ++i) { q[i] = x[i]; qd[i] = x[3 + i]; qdd[i] = x[6 + i]; }
+    }
+}
+
+/* forward kinematics of the wrist centre, summed as blocks.robot.kinematics.wrist_position */
+PUMA_API void puma_wrist_rows(const PumaWristRows *job)
+{
+    long r;
+    for (r = 0; r < job->rows; ++r) {
+        const double *q = job->q + r * job->q_step;
+        double *x = job->x + r * job->x_step;
+        const double c1 = cos(q[0]), s1 = sin(q[0]), c2 = cos(q[1]), s2 = sin(q[1]);
+        const double c23 = cos(q[1] + q[2]), s23 = sin(q[1] + q[2]);
+        const double u = job->a3 * c23 - job->d4 * s23, v = job->a3 * s23 + job->d4 * c23;
+        const double X = job->a1 + job->a2 * c2 + u, Y = job->a2 * s2 + v;
+        x[0] = c1 * X + s1 * job->z_offset;
+        x[1] = s1 * X - c1 * job->z_offset;
+        x[2] = job->d1 + Y;
     }
 }
 
@@ -99,9 +128,10 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
 """
 
 #: the files compiled into the engine's library
-ENGINE_FILES = ["puma_dynamics.c", "puma_batch.c"]
+ENGINE_FILES = ["puma_dynamics.c", "puma_batch.c", "nn_batch.c"]
 
 
 def engine_sources() -> dict[str, str]:
-    """All C of the compiled engine: the contract files plus ``puma_batch.c``."""
-    return {**puma_sources(), "puma_batch.c": _BATCH_C}
+    """All C of the compiled engine: the contract files, ``puma_batch.c`` and the NN
+    prefilter's ``nn_batch.c``."""
+    return {**puma_sources(), "puma_batch.c": _BATCH_C, "nn_batch.c": NN_C}

@@ -29,7 +29,7 @@ from .build import BuildError, build_library, load_library
 from .puma import NCOLS, NPAIRS, coefficient_pattern
 
 __all__ = ["ENGINES", "check_engine", "compiled_library", "wants_compiled", "PumaModel",
-           "model_array", "plant_kernels", "torque_kernel"]
+           "model_array", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
 
 ENGINES = ("auto", "numpy", "compiled")
 
@@ -59,6 +59,28 @@ class _TorqueRows(ctypes.Structure):
                  for i, name in enumerate((name, name + "_step"))]
 
 
+class _WristRows(ctypes.Structure):
+    _fields_ = [(name, _c_double) for name in ("a1", "a2", "a3", "d1", "z_offset", "d4")] + [
+        ("rows", _c_long), ("q", _p_double), ("q_step", _c_long), ("x", _p_double), ("x_step", _c_long)]
+
+
+class _Rows(ctypes.Structure):
+    _fields_ = [("p", _p_double), ("step", _c_long)]
+
+
+_NN_ROWS = ("eta", "alpha")
+_NN_PORTS = ("q_d", "qd_d", "qdd_d", "eps", "eps_dot", "eps_ddot", "phi_p", "phi_d", "phi_a")
+_NN_STATES = ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "primed")
+_NN_SCRATCH = ("W1n", "W2n", "D1", "D2", "x", "h")
+
+
+class _NNRows(ctypes.Structure):
+    _fields_ = ([(name, _c_long) for name in ("rows", "n", "n_hidden", "n_out", "sigmoid", "literal")]
+                + [("kp", _p_double), ("kd", _p_double)]
+                + [(name, _Rows) for name in _NN_ROWS] + [("scale", _p_double)]
+                + [(name, _Rows) for name in _NN_PORTS + _NN_STATES + _NN_SCRATCH])
+
+
 def check_engine(engine: str) -> str:
     """``engine`` if it names an engine, else a ValueError listing them."""
     if engine not in ENGINES:
@@ -84,9 +106,11 @@ def _load(cc_key: tuple):
     except BuildError as exc:
         return exc
     for name, job in (("puma_plant_rows", _PlantRows), ("puma_plant_outputs", _PlantRows),
-                      ("puma_torque_rows", _TorqueRows)):
+                      ("puma_torque_rows", _TorqueRows), ("nn_update", _NNRows),
+                      ("puma_wrist_rows", _WristRows)):
         fn = getattr(lib, name)
         fn.argtypes, fn.restype = [ctypes.POINTER(job)], None
+    lib.nn_outputs.argtypes, lib.nn_outputs.restype = [ctypes.POINTER(_NNRows), _c_long], None
     return lib
 
 
@@ -180,3 +204,69 @@ def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
     job._keep = (table, kp, kd, ctx)
     ctx._compiled_job = job
     return [functools.partial(lib.puma_torque_rows, ctypes.byref(job))]
+
+
+def wrist_kernel(ctx, model=None) -> list:
+    """The outputs kernel of :class:`blocks.arm.WristPosition` (geometry of ``model``, default
+    the nominal PUMA 560, as ``blocks.robot.wrist_position``)."""
+    from ..robot.kinematics import _geometry
+    lib = compiled_library()
+    a1, a2, a3, d1, z_offset, d4 = (float(v) for v in _geometry(model))
+    job = _WristRows(a1=a1, a2=a2, a3=a3, d1=d1, z_offset=z_offset, d4=d4, rows=ctx.batch)
+    for name in ("q", "x"):
+        ptr, row_step = _rows(getattr(ctx, name), 3, f"{ctx.name}.{name}")
+        setattr(job, name, ptr)
+        setattr(job, name + "_step", row_step)
+    job._keep = ctx
+    ctx._compiled_job = job
+    return [functools.partial(lib.puma_wrist_rows, ctypes.byref(job))]
+
+
+# the C keeps a few per-row vectors on its stack
+_NN_MAX_INPUTS, _NN_MAX_HIDDEN = 64, 256
+
+
+class NNJob:
+    """The compiled tick of one NNPrefilter in one run: ``outputs(learning)`` and ``update()``
+    do what the block's numpy ``outputs`` and ``update`` do, for every row in one call."""
+
+    def __init__(self, lib, job, keep):
+        self._job, self._keep = job, keep
+        ref = ctypes.byref(job)
+        self.outputs = functools.partial(lib.nn_outputs, ref)  # (learning: bool)
+        self.update = functools.partial(lib.nn_update, ref)
+
+
+def nn_job(ctx, block) -> NNJob | None:
+    """The compiled tick of :class:`blocks.nn.NNPrefilter` ``block`` for this run's context,
+    or None where the C does not cover it (full gain matrices, very large networks)."""
+    s = block.shape
+    kp, kd = (np.ascontiguousarray(g, dtype=float) for g in (block._kp, block._kd))
+    if kp.shape != (block.joints,) or s.n_in > _NN_MAX_INPUTS or s.n_hidden > _NN_MAX_HIDDEN:
+        return None
+    lib = compiled_library()
+    job = _NNRows(rows=ctx.batch, n=block.joints, n_hidden=s.n_hidden, n_out=s.n_out,
+                  sigmoid=int(s.activation == "sigmoid"), literal=int(block.gradient == "literal"),
+                  kp=kp.ctypes.data_as(_p_double), kd=kd.ctypes.data_as(_p_double))
+    keep = [kp, kd, ctx]
+    for name in _NN_ROWS:
+        value = np.ascontiguousarray(np.atleast_1d(getattr(ctx, "_" + name)), dtype=float)
+        keep.append(value)
+        setattr(job, name, _Rows(value.ctypes.data_as(_p_double), 0 if value.size == 1 else 1))
+    if ctx._scale is not None:
+        scale = np.ascontiguousarray(ctx._scale, dtype=float)
+        keep.append(scale)
+        job.scale = scale.ctypes.data_as(_p_double)
+    for name in _NN_PORTS + _NN_STATES:
+        view = getattr(ctx, name, None)
+        if view is not None:
+            ptr, step = _rows(view, view.shape[1], f"{ctx.name}.{name}")
+            setattr(job, name, _Rows(ptr, step))
+    for name in _NN_SCRATCH:
+        buf = getattr(ctx, "_" + name)
+        view = buf.reshape(ctx.batch, -1)
+        if not view.flags.c_contiguous:
+            return None
+        ptr, step = _rows(view, view.shape[1], f"{ctx.name}._{name}")
+        setattr(job, name, _Rows(ptr, step))
+    return NNJob(lib, job, keep)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..codegen.engine import nn_job, wants_compiled
 from ..core import Block, Param, register
 from .gradients import FORMS, output_error
 from .network import ACTIVATIONS, NetShape, backward, forward, init_weights, momentum_step
@@ -108,6 +109,12 @@ class NNPrefilter(Block):
                         for i, name in enumerate(("phi_p", "phi_d", "phi_a")[: self._blocks])]
         ctx._eddot = ctx.eps_ddot if self._blocks == 3 else None
 
+    def kernels(self, ctx):
+        # the compiled engine: one C call per tick for all rows (the learning switch depends
+        # on t, so outputs() stays a method that hands it to the C)
+        ctx._compiled = nn_job(ctx, self) if wants_compiled(ctx) else None
+        return None, (None if ctx._compiled is None else [ctx._compiled.update])
+
     def reset(self, ctx):
         for name in ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "primed"):
             getattr(ctx, name)[...] = 0.0
@@ -120,6 +127,10 @@ class NNPrefilter(Block):
                 and (self.freeze_after is None or t < self.freeze_after - 1e-9 * ctx.T))
 
     def outputs(self, t, ctx):
+        compiled = getattr(ctx, "_compiled", None)
+        if compiled is not None:
+            compiled.outputs(1 if self._learning(t, ctx) else 0)
+            return
         for dst, src in ctx._x_parts:
             np.copyto(dst, src)
         np.copyto(ctx._W1n, ctx._W1)

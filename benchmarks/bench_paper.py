@@ -1,0 +1,69 @@
+"""The paper loop, one configuration: Scheme B on the circle, 1600 samples (8 s at T = 5 ms).
+
+Times the same diagram with the compiled engine and with the numpy engine in the same run
+(best of N, the simulator built and the C compiled beforehand), checks that both give the
+same numbers, and prints microseconds per sample, the real-time factor (T / time per sample)
+and the speedup numpy / compiled.  Goal: compiled <= 33 us per sample (>= 150x real time).
+
+Usage: python benchmarks/bench_paper.py [--json PATH] [--repeat N]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from blocks import Simulator
+from blocks.io import load_diagram
+
+DIAGRAM = Path(__file__).resolve().parents[1] / "diagrams" / "scheme_b.yaml"
+STEPS = 1600
+GOAL_US = 33.0
+
+
+def timed_engine(engine: str, repeat: int):
+    """(best µs per sample, results of the last run) of Scheme B on ``engine``."""
+    sim = Simulator(load_diagram(DIAGRAM), engine=engine)
+    if engine == "compiled" and "_compiled_job" not in vars(sim.contexts["plant"]):
+        raise SystemExit("bench_paper: the compiled engine is not available here (see the notice)")
+    best, results = float("inf"), None
+    for _ in range(repeat):
+        sim.reset()
+        t0 = time.perf_counter()
+        results = sim.run(steps=STEPS, progress=False)
+        best = min(best, time.perf_counter() - t0)
+    return best / STEPS * 1e6, results, sim.T
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", help="write the figures to this JSON file")
+    ap.add_argument("--repeat", type=int, default=5, help="best of N runs per engine (default 5)")
+    args = ap.parse_args(argv)
+
+    compiled_us, compiled, T = timed_engine("compiled", args.repeat)
+    numpy_us, reference, _ = timed_engine("numpy", max(1, args.repeat // 2))
+    for name in reference.names:  # same numbers, or the comparison means nothing
+        np.testing.assert_allclose(compiled[name], reference[name], rtol=0,
+                                   atol=1e-12 * max(1.0, np.abs(reference[name]).max()), err_msg=name)
+    out = {"compiled_us_per_sample": round(compiled_us, 3), "numpy_us_per_sample": round(numpy_us, 3),
+           "speedup": round(numpy_us / compiled_us, 2),
+           "compiled_realtime_factor": round(T * 1e6 / compiled_us, 1),
+           "numpy_realtime_factor": round(T * 1e6 / numpy_us, 2),
+           "samples": STEPS, "goal_us_per_sample": GOAL_US}
+    print(f"Scheme B, circle, {STEPS} samples of {T * 1e3:g} ms, batch 1")
+    print(f"{'engine':10s} {'us/sample':>10s} {'x real time':>12s}")
+    print(f"{'compiled':10s} {compiled_us:10.2f} {out['compiled_realtime_factor']:12.1f}")
+    print(f"{'numpy':10s} {numpy_us:10.2f} {out['numpy_realtime_factor']:12.2f}")
+    print(f"speedup {out['speedup']:.1f}x; goal compiled <= {GOAL_US:g} us/sample: "
+          f"{'met' if compiled_us <= GOAL_US else 'not met'}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    main()
