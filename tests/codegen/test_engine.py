@@ -112,26 +112,28 @@ def _plant_models(batch):
 
 
 def test_one_model_per_row_equals_each_model_alone():
-    """The batched kernels take one model per row (for per-row payload and friction)."""
+    """The batched kernels take a model per group of rows, as the blocks' ``models`` holds them
+    for per-row payload and friction: [(row indices, ArmModel)]."""
     from blocks.arm import PumaPlant
-    models = _plant_models(3)
+    models = _plant_models(2)
 
-    def run(eng, models_per_row):
+    def run(eng, models_per_row, batch):
         b = DiagramBuilder(0.005)
         plant = b.add("plant", PumaPlant(q0=[0.1, 0.6, -2.8], qd0=[0.2, -0.1, 0.3]))
         b.add("tau", Constant(value=[5.0, -20.0, 3.0]))
         b.connect("tau.y", "plant.tau")
         b.record("plant.q", "plant.qd", "plant.qdd")
-        plant.model = models_per_row
-        return Simulator(b.build(), batch=len(models), engine=eng).run(steps=100)
+        plant.model, plant.models = models_per_row[0][1], models_per_row
+        return Simulator(b.build(), batch=batch, engine=eng).run(steps=100)
 
-    together = run("compiled", models)
-    for i, model in enumerate(models):
-        alone = run("numpy", model)
+    # rows 0 and 2 share a model, row 1 has its own
+    together = run("compiled", [(np.array([0, 2]), models[0]), (np.array([1]), models[1])], 3)
+    for i, model in enumerate([models[0], models[1], models[0]]):
+        alone = run("numpy", [(None, model)], 1)
         for name in together.names:
-            np.testing.assert_allclose(together[name][:, i], alone[name][:, i], rtol=0,
+            np.testing.assert_allclose(together[name][:, i], alone[name][:, 0], rtol=0,
                                        atol=TOL * max(1.0, np.abs(alone[name]).max()))
-    assert np.abs(together["plant.q"][-1, 0] - together["plant.q"][-1, 2]).max() > 1e-3
+    assert np.abs(together["plant.q"][-1, 0] - together["plant.q"][-1, 1]).max() > 1e-3
 
 
 def _blow_up(engine_name):

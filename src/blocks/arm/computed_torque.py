@@ -36,7 +36,8 @@ class ComputedTorque(Block):
     def kernels(self, ctx):
         # the compiled engine: the generated C of the same model, all rows in one call
         if wants_compiled(ctx):
-            return torque_kernel(ctx, self.model, self._kp, self._kd), None
+            models = getattr(self, "models", None) or self.model  # per-row models, if any
+            return torque_kernel(ctx, models, self._kp, self._kd), None
         return None, None
 
     def outputs(self, t, ctx):

@@ -68,7 +68,8 @@ class PumaPlant(Block):
     def kernels(self, ctx):
         # the compiled engine: the generated C of the same model, all rows in one call
         if wants_compiled(ctx):
-            return plant_kernels(ctx, self.model, self.substeps)
+            models = getattr(self, "models", None) or self.model  # per-row models, if any
+            return plant_kernels(ctx, models, self.substeps)
         return None, None
 
     def update(self, t, ctx):

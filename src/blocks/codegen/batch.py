@@ -6,8 +6,9 @@ implementation of ``blocks.robot.kinematics.wrist_position``, checked against it
 They add no dynamics of their own: each row calls the contract functions of
 ``puma_dynamics.c`` (:mod:`blocks.codegen.puma`).  Every array argument is a pointer to row 0
 and a row step in doubles, so the engine hands the simulator's (batch, width) arena views to
-C without copying; the model and the gains have a row step too (0: one for all rows), so
-payload, friction and gains may differ per row.  A job struct holds all of it, so a tick costs
+C without copying.  Models come as a table of the distinct ones and an index per row (NULL:
+one model for all rows), gains with a row step (0: one for all rows), so payload, friction
+and gains may differ per row.  A job struct holds all of it, so a tick costs
 one foreign call with one argument.  Field order must match :mod:`blocks.codegen.engine`.
 """
 from __future__ import annotations
@@ -22,7 +23,8 @@ _BATCH_C = r"""/* puma_batch.c: batched entry points of blocks' compiled engine 
 #include "puma_dynamics.h"
 
 typedef struct {
-    const PumaModel *model; long model_step;  /* model of row r: model[r * model_step] */
+    const PumaModel *model; const long *model_of_row;  /* row r: model[model_of_row[r]], or
+                                                          model[0] for every row if NULL */
     long rows;
     double *x; long x_step;                   /* q, qd, qdd (9) */
     const double *tau; long tau_step;         /* N m (3) */
@@ -34,7 +36,7 @@ typedef struct {
 } PumaPlantRows;
 
 typedef struct {
-    const PumaModel *model; long model_step;
+    const PumaModel *model; const long *model_of_row;
     const double *kp; const double *kd; long gain_step;  /* diagonal gains, 3 per row */
     long rows;
     const double *q_r; long q_r_step;
@@ -65,7 +67,7 @@ PUMA_API void puma_plant_rows(const PumaPlantRows *job)
     int i;
     for (r = 0; r < job->rows; ++r) {
         double *x = job->x + r * job->x_step;
-        if (puma_plant_step(job->model + r * job->model_step, x, job->tau + r * job->tau_step,
+        if (puma_plant_step(job->model + (job->model_of_row ? job->model_of_row[r] : 0), x, job->tau + r * job->tau_step,
                             job->dt, (int)job->substeps) != job->substeps)
             for (i = 0; i < 9; ++i) x[i] = NAN;
     }
@@ -107,7 +109,7 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
     long r;
     int i;
     for (r = 0; r < job->rows; ++r) {
-        const PumaModel *m = job->model + r * job->model_step;
+        const PumaModel *m = job->model + (job->model_of_row ? job->model_of_row[r] : 0);
         const double *kp = job->kp + r * job->gain_step, *kd = job->kd + r * job->gain_step;
         const double *q_r = job->q_r + r * job->q_r_step, *qd_r = job->qd_r + r * job->qd_r_step;
         const double *qdd_r = job->qdd_r + r * job->qdd_r_step;

@@ -29,7 +29,7 @@ from .build import BuildError, build_library, load_library
 from .puma import NCOLS, NPAIRS, coefficient_pattern
 
 __all__ = ["ENGINES", "check_engine", "compiled_library", "wants_compiled", "PumaModel",
-           "model_array", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
+           "model_table", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
 
 ENGINES = ("auto", "numpy", "compiled")
 
@@ -44,15 +44,18 @@ class PumaModel(ctypes.Structure):
                 ("viscous", _c_double * 3)]
 
 
+_p_long = ctypes.POINTER(_c_long)
+
+
 class _PlantRows(ctypes.Structure):
-    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_step", _c_long), ("rows", _c_long),
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long), ("rows", _c_long),
                 ("x", _p_double), ("x_step", _c_long), ("tau", _p_double), ("tau_step", _c_long),
                 ("q", _p_double), ("q_step", _c_long), ("qd", _p_double), ("qd_step", _c_long),
                 ("qdd", _p_double), ("qdd_step", _c_long), ("dt", _c_double), ("substeps", _c_long)]
 
 
 class _TorqueRows(ctypes.Structure):
-    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_step", _c_long),
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long),
                 ("kp", _p_double), ("kd", _p_double), ("gain_step", _c_long), ("rows", _c_long)]
     _fields_ += [(name, _p_double if i % 2 == 0 else _c_long)
                  for name in ("q_r", "qd_r", "qdd_r", "q", "qd", "tau")
@@ -137,28 +140,43 @@ def wants_compiled(ctx) -> bool:
     return True
 
 
-def model_array(models, batch: int) -> tuple:
-    """(ctypes array of PumaModel, row step): one model for all rows (step 0) or one per row.
+def model_table(models, batch: int) -> tuple:
+    """(ctypes array of the distinct PumaModels, index array of each row's model or None).
 
-    ``models`` is an ArmModel or a sequence of them (1 or ``batch``).  Each C model is filled with exactly the
-    coefficients the numpy path uses, so the two engines differ by round-off only.  Raises
-    ValueError for a model the generated evaluation does not cover (a non-PUMA arm whose
-    coefficients are non-zero where the PUMA's are structurally zero).
+    ``models`` is one ArmModel for every row, or a list of ``(rows, ArmModel)`` with ``rows``
+    an index array (or None: every row), as the blocks' ``models`` attribute holds them for
+    per-row payload and friction.  Each C model is filled with exactly the coefficients the
+    numpy path uses, so the two engines differ by round-off only.  Raises ValueError for a
+    model the generated evaluation does not cover (a non-PUMA arm whose coefficients are
+    non-zero where the PUMA's are structurally zero) or rows left without a model.
     """
-    many = isinstance(models, (list, tuple))
-    seq = list(models) if many else [models]
-    if len(seq) not in (1, batch):
-        raise ValueError(f"got {len(seq)} arm models for a batch of {batch} rows")
-    out = (PumaModel * len(seq))()
+    groups = [(None, models)] if not isinstance(models, (list, tuple)) else list(models)
+    table = (PumaModel * len(groups))()
     outside = ~coefficient_pattern()
-    for m, model in zip(out, seq):
+    index = None
+    if len(groups) > 1 or groups[0][0] is not None:
+        index = np.full(batch, -1, dtype=np.int64 if ctypes.sizeof(_c_long) == 8 else np.int32)
+    for i, ((rows, model), m) in enumerate(zip(groups, table)):
         coef = _coefficients(model).all
         if np.any(coef[outside] != 0):
             raise ValueError("this arm model has coefficients the generated C does not evaluate")
         np.ctypeslib.as_array(m.coef)[:] = coef.ravel()
         m.coulomb[:] = [float(v) for v in model.coulomb]
         m.viscous[:] = [float(v) for v in model.viscous]
-    return out, (1 if many and len(seq) > 1 else 0)
+        if index is not None:
+            index[slice(None) if rows is None else np.asarray(rows)] = i
+    if index is not None and np.any(index < 0):
+        raise ValueError(f"rows {np.flatnonzero(index < 0).tolist()} have no arm model")
+    return table, index
+
+
+def _model_fields(job, models, batch: int) -> list:
+    """Set the job's model table and row index; returns what must stay alive with it."""
+    table, index = model_table(models, batch)
+    job.model = table
+    if index is not None:
+        job.model_of_row = index.ctypes.data_as(_p_long)
+    return [table, index]
 
 
 def _rows(view: np.ndarray, width: int, name: str):
@@ -171,15 +189,16 @@ def _rows(view: np.ndarray, width: int, name: str):
 
 
 def plant_kernels(ctx, models, substeps: int) -> tuple[list, list]:
-    """(outputs, update) kernels of :class:`blocks.arm.PumaPlant` for this run's views."""
+    """(outputs, update) kernels of :class:`blocks.arm.PumaPlant` for this run's views;
+    ``models`` as for :func:`model_table`."""
     lib = compiled_library()
-    table, step = model_array(models, ctx.batch)
-    job = _PlantRows(model=table, model_step=step, rows=ctx.batch, dt=ctx.dt, substeps=substeps)
+    job = _PlantRows(rows=ctx.batch, dt=ctx.dt, substeps=substeps)
+    keep = _model_fields(job, models, ctx.batch)
     for name, width in (("x", 9), ("tau", 3), ("q", 3), ("qd", 3), ("qdd", 3)):
         ptr, row_step = _rows(getattr(ctx, name), width, f"{ctx.name}.{name}")
         setattr(job, name, ptr)
         setattr(job, name + "_step", row_step)
-    job._keep = (table, ctx)  # the views and the models must outlive the job
+    job._keep = (keep, ctx)  # the views and the models must outlive the job
     ref = ctypes.byref(job)
     ctx._compiled_job = job
     return ([functools.partial(lib.puma_plant_outputs, ref)],
@@ -187,21 +206,20 @@ def plant_kernels(ctx, models, substeps: int) -> tuple[list, list]:
 
 
 def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
-    """The outputs kernel of :class:`blocks.arm.ComputedTorque`; ``kp``, ``kd`` are diagonal
-    gains (1/s², 1/s), shape (3,) for all rows or (batch, 3)."""
+    """The outputs kernel of :class:`blocks.arm.ComputedTorque`; ``models`` as for
+    :func:`model_table`, ``kp``, ``kd`` diagonal gains (1/s², 1/s), (3,) or (batch, 3)."""
     lib = compiled_library()
-    table, step = model_array(models, ctx.batch)
     kp, kd = (np.ascontiguousarray(g, dtype=float) for g in (kp, kd))
     if kp.shape not in ((3,), (ctx.batch, 3)) or kd.shape != kp.shape:
         raise ValueError(f"gains must have shape (3,) or ({ctx.batch}, 3), got {kp.shape}, {kd.shape}")
-    job = _TorqueRows(model=table, model_step=step, rows=ctx.batch,
-                      kp=kp.ctypes.data_as(_p_double), kd=kd.ctypes.data_as(_p_double),
-                      gain_step=0 if kp.ndim == 1 else 3)
+    job = _TorqueRows(rows=ctx.batch, kp=kp.ctypes.data_as(_p_double),
+                      kd=kd.ctypes.data_as(_p_double), gain_step=0 if kp.ndim == 1 else 3)
+    keep = _model_fields(job, models, ctx.batch)
     for name in ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"):
         ptr, row_step = _rows(getattr(ctx, name), 3, f"{ctx.name}.{name}")
         setattr(job, name, ptr)
         setattr(job, name + "_step", row_step)
-    job._keep = (table, kp, kd, ctx)
+    job._keep = (keep, kp, kd, ctx)
     ctx._compiled_job = job
     return [functools.partial(lib.puma_torque_rows, ctypes.byref(job))]
 
