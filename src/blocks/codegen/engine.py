@@ -1,6 +1,7 @@
 """The compiled engine: the robot blocks' batched C kernels, bound with ctypes.
 
-A run picks its engine by name (``Simulator(..., engine=...)``, ``blocks run --engine``):
+A run picks its engine by name (``Simulator(..., engine=...)``, ``blocks run --engine``;
+the names are ``blocks.core.simulator.ENGINES``):
 
 * ``"numpy"``: the blocks' numpy code, the checked reference;
 * ``"compiled"``: the generated C (:mod:`blocks.codegen.puma`, :mod:`blocks.codegen.batch`),
@@ -10,15 +11,19 @@ A run picks its engine by name (``Simulator(..., engine=...)``, ``blocks run --e
 Where the C cannot be built or loaded (no compiler, a failing build), ``compiled`` and
 ``auto`` fall back to numpy and say so once per process in one line on stderr.
 
-Why ctypes on generated C rather than numba: it is the FMU's code (one source of truth), it
-needs nothing beyond the standard library and a C compiler, it has no JIT warm-up (a cached
-build loads in milliseconds), and a one-argument foreign call costs about a microsecond,
-which is small against the ~21 dynamics evaluations of one plant sample.
+Why ctypes on generated C rather than numba (measured on this shared 2-core machine, load ~5):
+the C is the FMU's code (one source of truth) and needs only the standard library and a C
+compiler; a cached build loads in milliseconds and a one-argument foreign call costs about a
+microsecond, so one plant sample (21 dynamics evaluations) costs 13-18 µs.  numba 0.68 with
+llvmlite installs 208 MB, imports in 0.7 s, spent 24 s compiling a direct port of the plant
+step at its first call, which then ran at 212 µs per sample, and would still have to be
+checked against the C the FMU uses.  cffi would add nothing ctypes lacks here.
 """
 from __future__ import annotations
 
 import ctypes
 import functools
+import os
 import sys
 
 import numpy as np
@@ -28,10 +33,8 @@ from .batch import ENGINE_FILES, engine_sources
 from .build import BuildError, build_library, load_library
 from .puma import NCOLS, NPAIRS, coefficient_pattern
 
-__all__ = ["ENGINES", "check_engine", "compiled_library", "wants_compiled", "PumaModel",
+__all__ = ["compiled_library", "wants_compiled", "PumaModel",
            "model_table", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
-
-ENGINES = ("auto", "numpy", "compiled")
 
 _c_long, _c_double = ctypes.c_long, ctypes.c_double
 _p_double = ctypes.POINTER(ctypes.c_double)
@@ -84,13 +87,6 @@ class _NNRows(ctypes.Structure):
                 + [(name, _Rows) for name in _NN_PORTS + _NN_STATES + _NN_SCRATCH])
 
 
-def check_engine(engine: str) -> str:
-    """``engine`` if it names an engine, else a ValueError listing them."""
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
-    return engine
-
-
 _notice_given = False
 
 
@@ -119,7 +115,6 @@ def _load(cc_key: tuple):
 
 def compiled_library():
     """The loaded engine library; raises :class:`BuildError` when it cannot be had."""
-    import os
     found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
     if isinstance(found, BuildError):
         raise found
