@@ -223,3 +223,11 @@ def test_two_processes_compiling_at_once(tmp_path):
 def test_cache_dir_follows_blocks_cache(monkeypatch, tmp_path):
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "here"))
     assert cache_dir() == tmp_path / "here" and cache_dir().is_dir()
+
+
+def test_unwritable_cache_is_a_build_error(monkeypatch, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("BLOCKS_CACHE", str(blocker / "cache"))
+    with pytest.raises(engine.BuildError, match="cache folder"):
+        build_library("x", {"x.c": "int f(void) { return 0; }\n"}, ["x.c"])

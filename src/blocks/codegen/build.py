@@ -57,6 +57,13 @@ def build_library(name: str, sources: dict[str, str], compile_files: list[str],
 
     Raises :class:`BuildError` with the compiler's message when it cannot be built.
     """
+    try:
+        return _build(name, sources, compile_files, flags)
+    except OSError as exc:  # an unwritable cache folder, a full disk
+        raise BuildError(f"cannot build {name} in the cache folder: {exc}") from None
+
+
+def _build(name: str, sources: dict[str, str], compile_files: list[str], flags: tuple[str, ...]) -> Path:
     cc = compiler()
     key = hashlib.sha256()
     for part in (*cc, *flags, *compile_files, platform.machine(), sys.platform):
