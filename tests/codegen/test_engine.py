@@ -39,8 +39,11 @@ def _assert_same_run(a, b):
         np.testing.assert_allclose(a[name], b[name], rtol=0, atol=TOL * scale, err_msg=name)
 
 
-@pytest.mark.parametrize("name, steps", [("ct_only", None), ("scheme_a", None), ("scheme_b", None),
-                                         ("scheme_c", 200)])  # C is chaotic: its first second
+@pytest.mark.parametrize("name, steps", [
+    pytest.param("ct_only", None, marks=pytest.mark.slow),
+    pytest.param("scheme_a", None, marks=pytest.mark.slow),
+    pytest.param("scheme_b", None, marks=pytest.mark.slow),
+    ("scheme_c", 200)])  # C is chaotic: its first second
 def test_compiled_equals_numpy_over_a_run(name, steps):
     sim, compiled = _run(name, "compiled", steps)
     for block in ("plant", "ct", "wrist"):  # the C did run

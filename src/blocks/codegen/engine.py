@@ -183,16 +183,22 @@ def _rows(view: np.ndarray, width: int, name: str):
     return view.ctypes.data_as(_p_double), view.strides[0] // 8
 
 
+def _bind_views(job, ctx, names, width: int) -> None:
+    """Point the job's ``name`` / ``name_step`` fields at the context's (batch, width) views."""
+    for name in names:
+        ptr, row_step = _rows(getattr(ctx, name), width, f"{ctx.name}.{name}")
+        setattr(job, name, ptr)
+        setattr(job, name + "_step", row_step)
+
+
 def plant_kernels(ctx, models, substeps: int) -> tuple[list, list]:
     """(outputs, update) kernels of :class:`blocks.arm.PumaPlant` for this run's views;
     ``models`` as for :func:`model_table`."""
     lib = compiled_library()
     job = _PlantRows(rows=ctx.batch, dt=ctx.dt, substeps=substeps)
     keep = _model_fields(job, models, ctx.batch)
-    for name, width in (("x", 9), ("tau", 3), ("q", 3), ("qd", 3), ("qdd", 3)):
-        ptr, row_step = _rows(getattr(ctx, name), width, f"{ctx.name}.{name}")
-        setattr(job, name, ptr)
-        setattr(job, name + "_step", row_step)
+    _bind_views(job, ctx, ("x",), 9)
+    _bind_views(job, ctx, ("tau", "q", "qd", "qdd"), 3)
     job._keep = (keep, ctx)  # the views and the models must outlive the job
     ref = ctypes.byref(job)
     ctx._compiled_job = job
@@ -210,10 +216,7 @@ def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
     job = _TorqueRows(rows=ctx.batch, kp=kp.ctypes.data_as(_p_double),
                       kd=kd.ctypes.data_as(_p_double), gain_step=0 if kp.ndim == 1 else 3)
     keep = _model_fields(job, models, ctx.batch)
-    for name in ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"):
-        ptr, row_step = _rows(getattr(ctx, name), 3, f"{ctx.name}.{name}")
-        setattr(job, name, ptr)
-        setattr(job, name + "_step", row_step)
+    _bind_views(job, ctx, ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"), 3)
     job._keep = (keep, kp, kd, ctx)
     ctx._compiled_job = job
     return [functools.partial(lib.puma_torque_rows, ctypes.byref(job))]
@@ -226,10 +229,7 @@ def wrist_kernel(ctx, model=None) -> list:
     lib = compiled_library()
     a1, a2, a3, d1, z_offset, d4 = (float(v) for v in _geometry(model))
     job = _WristRows(a1=a1, a2=a2, a3=a3, d1=d1, z_offset=z_offset, d4=d4, rows=ctx.batch)
-    for name in ("q", "x"):
-        ptr, row_step = _rows(getattr(ctx, name), 3, f"{ctx.name}.{name}")
-        setattr(job, name, ptr)
-        setattr(job, name + "_step", row_step)
+    _bind_views(job, ctx, ("q", "x"), 3)
     job._keep = ctx
     ctx._compiled_job = job
     return [functools.partial(lib.puma_wrist_rows, ctypes.byref(job))]
