@@ -86,28 +86,24 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_run(args) -> int:
+    from .core.settings import steps_for
     from .core.simulator import Simulator
     from .io import load_diagram
 
     diagram = load_diagram(args.diagram, args.overrides)
-    spec = diagram.spec
-    duration = spec.duration if args.duration is None else args.duration
-    if duration is None:
-        raise DiagramError("the diagram sets no 'duration'; pass --duration SECONDS",
-                           location=None)
-    if not (math.isfinite(duration) and duration > 0):
-        raise DiagramError(f"--duration must be a positive number of seconds, got {duration:g}")
-    if round(duration / diagram.T) < 1:
-        raise DiagramError(f"a duration of {duration:g} s is less than one sample (T = {diagram.T:g} s)")
+    if args.duration is not None:
+        steps_for(args.duration, diagram.T, what="--duration")
+    elif diagram.duration is None:
+        raise DiagramError("the diagram sets no 'duration'; pass --duration SECONDS")
     for sig in args.plot or ():
         if sig not in diagram.recorded:
             raise DiagramError(f"--plot: '{sig}' is not recorded; recorded: {', '.join(diagram.recorded)}")
     out = Path(args.out or Path("results") / diagram.name)
     out.mkdir(parents=True, exist_ok=True)  # before the run: a bad folder must not cost the results
-    sim = Simulator(diagram, batch=spec.batch, seed=spec.seed, meta=spec.metadata(duration=duration))
+    sim = Simulator(diagram)  # the diagram's batch and seed, as blocks.simulate(diagram)
     code, results = EXIT_OK, None
     try:
-        results = sim.run(duration, progress=args.progress)
+        results = sim.run(args.duration, progress=args.progress)
     except (DivergenceError, SimulationError) as exc:
         results = exc.results
         print(f"blocks: {exc}", file=sys.stderr)

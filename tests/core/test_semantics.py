@@ -641,11 +641,44 @@ def test_initial_condition_inputs():
 
 
 def test_failure_while_preparing_initial_conditions_names_the_block():
-    d = build(T, {"c": Sine(), "boom": Raises(tick=0), "p": FromIC(), "m": Constant(value=[1, 1])},
-              ["c.y -> boom.u", "m.y -> p.x0"])
+    d = build(T, {"c": Sine(amplitude=[1.0, 2.0]), "boom": Raises(tick=0), "p": FromIC()},
+              ["c.y -> boom.u", "boom.y -> p.x0"])
     with pytest.raises(DiagramError, match="cannot compute the outputs at t = 0 of Raises") as info:
         Simulator(d)
     assert info.value.block == "boom"
+
+
+# ---------------------------------------------------------------------- initialisation at t = 0
+def test_chained_initial_conditions_see_initialised_values():
+    """Each of three initial-condition blocks starts from the one before; declared in reverse
+    so that declaration order alone would read stale zeros."""
+    d = build(T, {"p3": FromIC(), "p2": FromIC(), "p1": FromIC(), "five": Constant(value=[5.0, -5.0])},
+              ["five.y -> p1.x0", "p1.y -> p2.x0", "p2.y -> p3.x0"])
+    res = Simulator(d).run(steps=2)
+    for name in ("p1.y", "p2.y", "p3.y"):
+        np.testing.assert_array_equal(res[name][:, 0], [[5.0, -5.0], [6.0, -4.0]])
+    from blocks.core.simulator import initialization_order
+    assert [b for b, _ in initialization_order(d)] == ["p1", "p2", "p3"]
+
+
+def test_initial_conditions_that_read_each_other_are_an_error():
+    d = build(T, {"a": FromIC(), "b": FromIC()}, ["a.y -> b.x0", "b.y -> a.x0"])
+    with pytest.raises(DiagramError, match="initial conditions form a loop"):
+        Simulator(d)
+
+
+def test_initialisation_draws_no_random_numbers():
+    """A noise source's sequence is the same with or without a block initialised from it."""
+    alone = Simulator(build(T, {"n": Noise(width=2)}, []), batch=2, seed=7).run(steps=5)["n.y"]
+    d = build(T, {"n": Noise(width=2), "p": FromIC(), "q": FromIC(), "c": Constant(value=[1.0, 2.0])},
+              ["n.y -> p.x0", "c.y -> q.x0"])
+    sim = Simulator(d, batch=2, seed=7)
+    res = sim.run(steps=5)
+    np.testing.assert_array_equal(res["n.y"], alone)
+    # p started from the noise value at t = 0, the same draw the run recorded
+    np.testing.assert_array_equal(res["p.y"][0], alone[0])
+    sim.reset()
+    np.testing.assert_array_equal(sim.run(steps=5)["n.y"], alone)
 
 
 def test_divergence_in_the_last_update_is_not_reported_complete():

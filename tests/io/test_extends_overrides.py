@@ -217,7 +217,7 @@ def test_set_block_param_and_settings(parent):
     ("T=1e-3", lambda d: d.T == 0.001),                                 # YAML 1.2 float
     ("T=5.0e-3", lambda d: d.T == 0.005),
     ("duration=2", lambda d: d.spec.duration == 2.0 and isinstance(d.spec.duration, float)),
-    ("seed=[3, 4]", lambda d: d.spec.seed == [3, 4]),
+    ("seed=[3, 4]", lambda d: d.seed == (3, 4) and d.batch == 2),
     ("g.K=[[0, 1], [2, 0]]", lambda d: np.array_equal(d.blocks["g"].K, [[0, 1], [2, 0]])),
     ("src.value=[1e-3, -2]", lambda d: np.array_equal(d.blocks["src"].value, [0.001, -2.0])),
     ("sat.upper=1.5e0", lambda d: float(d.blocks["sat"].upper) == 1.5),

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import Block, Param, register
+from ..core import Block, Param, positive_vector, register
 from ..robot import dynamics_terms
 from ._model import arm_model
 
@@ -24,8 +24,8 @@ class ComputedTorque(Block):
     viscous = Param(0.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", doc="viscous friction the model compensates")
 
     def setup(self):
-        self._kp = self.positive_vector("K_P", 3)
-        self._kd = self.positive_vector("K_D", 3)
+        self._kp = positive_vector(self, "K_P", 3)
+        self._kd = positive_vector(self, "K_D", 3)
         self.model = arm_model(self, self.payload_mass, coulomb=self.coulomb, viscous=self.viscous)
         for name, unit in (("q_r", "rad"), ("qd_r", "rad/s"), ("qdd_r", "rad/s²"),
                            ("q", "rad"), ("qd", "rad/s")):

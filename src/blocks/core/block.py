@@ -33,6 +33,7 @@ class InputPort:
     doc: str = ""
     unit: str = ""
     like: str | None = None
+    initial_condition: bool = False  # read by Block.initialize at t = 0
 
 
 @dataclass
@@ -78,12 +79,18 @@ class Block:
 
     type_name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
+    #: An external input (``Inport``): its one output holds whatever
+    #: :meth:`Simulator.set_input <blocks.core.simulator.Simulator.set_input>` last wrote, so
+    #: the block may not compute it (no :meth:`outputs`, no output kernels).
+    external_input: ClassVar[bool] = False
 
     every = Param(1, kind="int", minimum=1,
                   doc="run at every n-th base sample (multirate); outputs are held in between")
 
     def __init__(self, **params: Any):
         self.name: str = "?"
+        self._owner: str | None = None  # the diagram (builder) this instance belongs to
+        self.sample_time: float | None = None
         self.location = None
         self.param_locations: dict[str, Any] = {}
         self._param_values: dict[str, Any] = {}
@@ -103,8 +110,12 @@ class Block:
                     specs[key] = value
         return specs
 
-    def _configure(self, name: str, location=None, param_locations: dict | None = None) -> None:
-        """Check the parameters and declare the ports. Raises DiagramError naming this block."""
+    def _configure(self, name: str, location=None, param_locations: dict | None = None, *,
+                   sample_time: float | None = None) -> None:
+        """Check the parameters and declare the ports. Raises DiagramError naming this block.
+
+        ``sample_time`` is the diagram's base sample time T (s); :meth:`setup` sees this
+        block's own sample time, T·every, as ``self.sample_time`` (None outside a diagram)."""
         self.name = name
         self.location = location
         self.param_locations = dict(param_locations or {})
@@ -130,6 +141,7 @@ class Block:
             else:
                 values[key] = spec.default
         self._param_values = values
+        self.sample_time = None if sample_time is None else sample_time * values["every"]
         self.inputs, self.output_ports, self.states = {}, {}, {}
         try:
             self.setup()
@@ -143,17 +155,6 @@ class Block:
         return DiagramError(message, block=self.name, param=param,
                             location=self.param_locations.get(param, self.location))
 
-    def positive_vector(self, param: str, n: int) -> np.ndarray:
-        """Parameter ``param`` (a scalar or n values, e.g. a diagonal gain) as an (n,) array of
-        positive numbers; otherwise a DiagramError naming the parameter."""
-        v = np.asarray(getattr(self, param), dtype=float)
-        v = np.full(n, float(v)) if v.ndim == 0 else v
-        if v.shape != (n,):
-            raise self.param_error(param, f"must be a scalar or {n} values, got shape {v.shape}")
-        if np.any(v <= 0):
-            raise self.param_error(param, "must be positive")
-        return v
-
     def setup(self) -> None:
         """Declare ports and state from the parameter values (override)."""
 
@@ -164,13 +165,16 @@ class Block:
             raise ValueError(f"{type(self).__name__}: '{name}' is declared twice")
 
     def add_input(self, name: str, width: int | None = None, *, like: str | None = None,
-                  doc: str = "", unit: str = "") -> None:
+                  doc: str = "", unit: str = "", initial_condition: bool = False) -> None:
         """Declare an input port. ``width=None`` takes the width of whatever drives it;
-        ``like`` names an earlier input that must have the same width (checked when built)."""
+        ``like`` names an earlier input that must have the same width (checked when built).
+        ``initial_condition=True`` says :meth:`initialize` reads this input (if no input says
+        so, :meth:`initialize` is taken to read them all)."""
         self._check_new_name(name)
         if like is not None and like not in self.inputs:
             raise ValueError(f"{type(self).__name__}.{name} is 'like' unknown input '{like}'")
-        self.inputs[name] = InputPort(name, _check_width(width), doc, unit, like)
+        self.inputs[name] = InputPort(name, _check_width(width), doc, unit, like,
+                                      bool(initial_condition))
 
     def add_output(self, name: str, width: int | None = None, *,
                    depends_on: Iterable[str] | str = ALL_INPUTS, like: str | None = None,
@@ -229,12 +233,22 @@ class Block:
     def initialize(self, ctx: Context) -> None:
         """Optional: set x[0] from inputs (initial-condition ports, as Simulink's external IC).
 
-        Called after every block's :meth:`reset`, once the outputs at t = 0 have been computed,
-        so inputs hold their t = 0 values. Reading an input only here is not feedthrough.
+        Called after every block's :meth:`reset`. Initialisers run in schedule order: one
+        whose inputs are driven (directly or through feedthrough) by another initialiser's
+        outputs runs after it, and just before each call the outputs upstream of its
+        initial-condition inputs are computed at t = 0 from the states as they then are, so
+        chained initial conditions see initialised values. Reading an input only here is not
+        feedthrough. Random draws made by those upstream outputs are undone (the generators are
+        restored), so the initialisation pass never shifts a noise sequence; draws made here, on
+        this block's own generators, are part of its x[0].
         """
 
     def outputs(self, t: float, ctx: Context) -> None:
-        """Write outputs at time t (s) from state x[k] and inputs, into the ``ctx`` views."""
+        """Write outputs at time t (s) from state x[k] and inputs, into the ``ctx`` views.
+
+        Must be pure, as in Drake: no change to any state, and no random draws other than this
+        block's own ``ctx.rngs`` for this tick's values. The scheduler may call it more than
+        once at t = 0 (initialisation) and restores the generators afterwards."""
 
     def update(self, t: float, ctx: Context) -> None:
         """Advance every state from x[k] to x[k+1], in place in the ``ctx`` views."""

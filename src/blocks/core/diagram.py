@@ -10,10 +10,12 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import Any, Iterable
+from types import MappingProxyType
+from typing import Any, Iterable, Mapping, Sequence
 
 from .block import Block
 from .errors import DiagramError, SourceLocation
+from .settings import check_batch, check_seed, steps_for
 
 MAX_RATE_PERIOD = 4096  # ticks: one call list per phase of the multirate pattern
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -62,12 +64,32 @@ class DiagramBuilder:
     >>> b.connect("src.y", "gain.u")           # doctest: +SKIP
     """
 
-    def __init__(self, T: float, *, name: str = "diagram", source: str | None = None):
+    def __init__(self, T: float, *, name: str = "diagram", source: str | None = None,
+                 duration: float | None = None, seed: int | Sequence[int] = 0,
+                 batch: int | None = None,
+                 texts: Mapping[str, str] | None = None, overrides: Iterable[str] = (),
+                 spec: Any = None):
+        """``T``: base sample time (s). ``duration`` (s), ``seed`` and ``batch`` are the run
+        settings :class:`~blocks.core.simulator.Simulator` uses when not told otherwise
+        (``batch`` defaults to the number of seeds given, else 1).
+        ``texts`` (file -> text), ``overrides`` and ``spec`` record where a diagram read from
+        files came from (set by :mod:`blocks.io`)."""
         if not isinstance(T, (int, float)) or isinstance(T, bool) or not 0 < T < float("inf"):
             raise DiagramError(f"sample time T must be a positive number of seconds, got {T!r}")
         self.T = float(T)
         self.name = name
         self.source = source
+        if batch is None:
+            batch = len(seed) if isinstance(seed, (list, tuple)) else 1
+        self.batch = check_batch(batch)
+        self.seed = check_seed(seed, self.batch)
+        if duration is not None:
+            steps_for(duration, self.T)
+            duration = float(duration)
+        self.duration = duration
+        self.texts = dict(texts or {})
+        self.overrides = tuple(overrides)
+        self.spec = spec
         self.blocks: dict[str, Block] = {}
         self.wires: list[Wire] = []
         self.recorded: list[tuple[str, SourceLocation | None]] = []
@@ -83,7 +105,13 @@ class DiagramBuilder:
         if not isinstance(block, Block):
             raise DiagramError(f"expected a Block instance, got {type(block).__name__}",
                                block=name, location=location)
-        block._configure(name, location, param_locations)
+        owner = getattr(block, "_owner", None)
+        if owner is not None:
+            raise DiagramError(f"this {block.type_label()} instance already belongs to "
+                               f"{owner} as '{block.name}'; a block belongs to one diagram, so "
+                               f"make a new one", block=name, location=location)
+        block._configure(name, location, param_locations, sample_time=self.T)
+        block._owner = f"diagram '{self.name}'"
         self.blocks[name] = block
         return block
 
@@ -114,19 +142,32 @@ class DiagramBuilder:
 
 
 class Diagram:
-    """A checked, immutable signal-flow graph with its execution order.
+    """A checked, read-only signal-flow graph with its execution order and run settings.
 
-    Attributes: ``T`` (s), ``blocks`` (name -> Block), ``wires``, ``driver`` (input
-    (block, port) -> output (block, port)), ``widths`` ('block.port' -> width of every
-    output, input and state), ``order`` (list of :class:`Unit`), ``recorded`` (signal names),
-    ``limits`` (signal -> bound).
+    Attributes (all read-only; mappings are read-only views): ``T`` (base sample time, s),
+    ``name``, ``blocks`` (name -> Block), ``wires``, ``driver`` (input (block, port) -> output
+    (block, port)), ``widths`` ('block.port' -> width of every output, input and state),
+    ``order`` (tuple of :class:`Unit`), ``recorded`` (signal names), ``limits`` (signal ->
+    bound), ``rate_period`` (ticks).
+
+    Run settings, the defaults of :class:`~blocks.core.simulator.Simulator`: ``duration``
+    (s, or None), ``seed`` (int or one per batch row), ``batch``. Provenance: ``source``
+    (file), ``files`` and ``texts`` (file -> text, parents of ``extends`` first),
+    ``overrides`` (the ``key=value`` texts applied), ``spec`` (the parsed file, or None).
     """
 
     def __init__(self, builder: DiagramBuilder):
         self.T = builder.T
         self.name = builder.name
         self.source = builder.source
-        self.blocks: dict[str, Block] = dict(builder.blocks)
+        self.duration = builder.duration
+        self.seed = tuple(builder.seed) if isinstance(builder.seed, list) else builder.seed
+        self.batch = builder.batch
+        self.texts = MappingProxyType(dict(builder.texts))
+        self.files = tuple(builder.texts)
+        self.overrides = builder.overrides
+        self.spec = builder.spec
+        self.blocks = dict(builder.blocks)
         self.wires: tuple[Wire, ...] = tuple(builder.wires)
         if not self.blocks:
             raise DiagramError("the diagram has no blocks")
@@ -134,13 +175,48 @@ class Diagram:
         self._check_wires()
         self.widths: dict[str, int] = {}
         self._resolve_widths()
-        self.order: list[Unit] = self._schedule()
+        self.order = tuple(self._schedule())
         self.rate_period = self._rate_period()
         self.recorded: tuple[str, ...] = self._resolve_recorded(builder.recorded)
         self.limits = {}
         for sig, (bound, loc) in builder.limits.items():
             for resolved in self._resolve_signal(sig, loc):  # 'block' alone: all its outputs
                 self.limits[resolved] = bound
+        for name in ("blocks", "driver", "widths", "limits"):
+            object.__setattr__(self, name, MappingProxyType(getattr(self, name)))
+        self._wire_of = MappingProxyType(self._wire_of)
+        for blk in self.blocks.values():
+            blk._owner = f"diagram '{self.name}'"
+        self._frozen = True
+
+    def __setattr__(self, name: str, value) -> None:
+        if getattr(self, "_frozen", False):
+            raise AttributeError(f"a built Diagram is read-only (cannot set '{name}'); build a "
+                                 f"new one, e.g. with overrides")
+        object.__setattr__(self, name, value)
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"a built Diagram is read-only (cannot delete '{name}')")
+
+    # read-only views do not pickle: ship plain dicts (to worker processes) and wrap them again
+    _VIEWS = ("blocks", "driver", "widths", "limits", "texts", "_wire_of")
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        for name in self._VIEWS:
+            state[name] = dict(state[name])
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        for name in self._VIEWS:
+            state[name] = MappingProxyType(state[name])
+        self.__dict__.update(state)
+
+    def metadata(self) -> dict[str, Any]:
+        """What the Results of a run remember of this diagram: its files, their texts and the
+        overrides applied (the same from Python and from the CLI)."""
+        return {"diagram_files": list(self.files), "diagram_texts": dict(self.texts),
+                "overrides": list(self.overrides)}
 
     # ------------------------------------------------------------------ checks
     def _port_error(self, message: str, block: str, port: str | None, location) -> DiagramError:

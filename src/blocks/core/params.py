@@ -191,3 +191,15 @@ def _has_bool(value: Any) -> bool:
     if isinstance(value, (list, tuple)):
         return any(_has_bool(v) for v in value)
     return False
+
+
+def positive_vector(block, param: str, n: int) -> np.ndarray:
+    """Parameter ``param`` of ``block`` (a scalar or n values, e.g. a diagonal gain) as an
+    (n,) array of positive numbers; otherwise a DiagramError naming block and parameter."""
+    v = np.asarray(getattr(block, param), dtype=float)
+    v = np.full(n, float(v)) if v.ndim == 0 else v
+    if v.shape != (n,):
+        raise block.param_error(param, f"must be a scalar or {n} values, got shape {v.shape}")
+    if np.any(v <= 0):
+        raise block.param_error(param, "must be positive")
+    return v

@@ -24,6 +24,7 @@ from .diagram import Diagram
 from .errors import DiagramError, DivergenceError, SimulationError
 from .progress import Progress
 from .results import Results
+from .settings import check_batch, seeds_per_row, steps_for
 
 
 
@@ -85,18 +86,27 @@ class Simulator:
     kernels sum in another order than the batch-1 ones, and a chaotic run amplifies that.
     """
 
-    def __init__(self, diagram: Diagram, *, batch: int = 1, seed: int | Sequence[int] = 0,
-                 meta: dict[str, Any] | None = None):
-        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
-            raise DiagramError(f"batch must be a positive integer, got {batch!r}")
+    def __init__(self, diagram: Diagram, *, batch: int | None = None,
+                 seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None):
+        """``batch`` and ``seed`` default to the diagram's (``diagram.batch``, ``diagram.seed``;
+        a list of seeds alone sets the batch to its length). ``meta`` is added to the
+        metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`)."""
+        if batch is None:
+            batch = len(seed) if seed is not None and np.ndim(seed) == 1 else diagram.batch
         self.diagram = diagram
-        self.batch = int(batch)
+        self.batch = check_batch(batch)
+        if seed is None:
+            seed = diagram.seed
+            if np.ndim(seed) == 1 and len(seed) != self.batch:
+                raise DiagramError(f"the diagram gives {len(seed)} seeds (one per batch row) but "
+                                   f"the batch is {self.batch}; give seed= as well")
         self.T = diagram.T
-        self.meta = dict(meta or {})
+        self.meta = {**diagram.metadata(), **dict(meta or {})}
+        self.seeds = seeds_per_row(seed, self.batch)
         self._layout()
         self._bind()
         self._plan()
-        self.reset(seed)
+        self.reset()
 
     # ------------------------------------------------------------------ compile
     def _layout(self) -> None:
@@ -174,31 +184,53 @@ class Simulator:
                 calls[key] = found
             return calls[key]
 
+        def unit_steps(u) -> list:
+            blk = d.blocks[u.block]
+            if u.own_compute:
+                return steps(u.block, "compute", blk.output_ports[u.ports[0]].compute, u.ports[0])
+            if _overrides(blk, "outputs"):
+                return steps(u.block, "outputs", blk.outputs)
+            return []  # outputs set once at reset (Constant) or from outside (Inport)
+
+        self._check_contract(kernels)
         for phase in range(period):
             outs, upds = [], []
             for u in d.order:
-                blk = d.blocks[u.block]
-                if phase % blk.every:
-                    continue
-                if u.own_compute:
-                    outs += steps(u.block, "compute", blk.output_ports[u.ports[0]].compute, u.ports[0])
-                elif _overrides(blk, "outputs"):
-                    outs += steps(u.block, "outputs", blk.outputs)
-                # else: outputs set once at reset (Constant, Inport)
+                if not phase % d.blocks[u.block].every:
+                    outs += unit_steps(u)
             for bname, blk in d.blocks.items():
                 if blk.states and not phase % blk.every and _overrides(blk, "update"):
                     upds += steps(bname, "update", blk.update)
             self._phases.append((outs, upds))
+        self._init_plan = [(bname, [f for u in units for f in unit_steps(u)])
+                           for bname, units in initialization_order(d)]
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
+
+    def _check_contract(self, kernels) -> None:
+        """Kernels are a fast path for methods, never a replacement; an external input's
+        output is written from outside only."""
+        for bname, blk in self.diagram.blocks.items():
+            for which, (fast, method) in (("outputs", (kernels[bname][0], "outputs")),
+                                          ("update", (kernels[bname][1], "update"))):
+                if fast is not None and not _overrides(blk, method):
+                    raise DiagramError(f"{blk.type_label()} gives {which} kernels() but no "
+                                       f"{method}() method; kernels are a fast path for the "
+                                       f"method, which must exist", block=bname, location=blk.location)
+            if blk.external_input and (len(blk.output_ports) != 1 or _overrides(blk, "outputs")
+                                       or kernels[bname][0] is not None):
+                raise DiagramError(f"{blk.type_label()} is an external input: it needs exactly one "
+                                   f"output and no outputs() or output kernels()",
+                                   block=bname, location=blk.location)
 
     # ------------------------------------------------------------------ control
     def reset(self, seed: int | Sequence[int] | None = None) -> None:
-        """Back to k = 0 with the initial state x[0]; same seed -> bit-identical rerun."""
+        """Back to k = 0 with the initial state x[0]; same seed -> bit-identical rerun.
+
+        ``seed``: an int, or one per batch row (default: the seeds in use). Then, in
+        :func:`initialization_order`, every block's ``initialize`` runs after the outputs
+        upstream of its initial-condition inputs are computed at t = 0."""
         if seed is not None:
-            seeds = [int(seed)] * self.batch if np.ndim(seed) == 0 else [int(s) for s in seed]
-            if len(seeds) != self.batch:
-                raise DiagramError(f"got {len(seeds)} seeds for a batch of {self.batch}")
-            self.seeds = seeds
+            self.seeds = seeds_per_row(seed, self.batch)
         self.k = 0
         self.arena[...] = 0.0
         self._recorder.n = 0
@@ -215,16 +247,17 @@ class Simulator:
             except Exception as exc:  # e.g. an 'initial' of the wrong length for the port width
                 raise DiagramError(f"cannot set the initial state of {blk.type_label()}: {exc}",
                                    block=bname, location=blk.location) from exc
-        initializers = [(b, blk) for b, blk in self.diagram.blocks.items()
-                        if _overrides(blk, "initialize")]
-        if initializers:
-            # one output pass at t = 0 so initial-condition inputs carry their values
-            self._clock.t = 0.0
-            for f in self._phases[0][0]:
+        self._clock.t = 0.0
+        for bname, upstream in self._init_plan:
+            # upstream outputs are computed for their values only: undo their random draws
+            owners = {self._owner[id(f)] for f in upstream}
+            saved = [(r, r.bit_generator.state) for b in owners for r in self.contexts[b].rngs]
+            for f in upstream:
                 self._preparing(self._owner[id(f)], "compute the outputs at t = 0 of", f)
-            for bname, blk in initializers:
-                ctx = self.contexts[bname]
-                self._preparing(bname, "set the initial state of", blk.initialize, ctx)
+            for rng, state in saved:
+                rng.bit_generator.state = state
+            self._preparing(bname, "set the initial state of", self.diagram.blocks[bname].initialize,
+                            self.contexts[bname])
 
     def _preparing(self, bname: str, what: str, fn, *args) -> None:
         """Run one block function while setting up x[0]; failures name the block (DiagramError:
@@ -255,7 +288,7 @@ class Simulator:
         """Set the value an external input block (``Inport``) emits from the next tick on."""
         bname = name.split(".")[0]
         blk = self.diagram.blocks.get(bname)
-        if blk is None or not getattr(blk, "external_input", False):
+        if blk is None or not blk.external_input:
             raise KeyError(f"'{name}' is not an external input (Inport) of this diagram")
         port = next(iter(blk.output_ports))
         self.view(f"{bname}.{port}")[...] = value
@@ -266,14 +299,26 @@ class Simulator:
 
     def run(self, duration: float | None = None, *, steps: int | None = None,
             progress: bool | None = None, label: str | None = None) -> Results:
-        """Run ``steps`` ticks (or round(duration / T)) from the current tick; return everything
-        recorded since the last reset. Raises DivergenceError/SimulationError with the partial
-        results attached."""
-        if (duration is None) == (steps is None):
-            raise ValueError("give exactly one of duration (s) or steps")
-        n = int(round(duration / self.T)) if steps is None else int(steps)
-        if n < 0:
-            raise ValueError("cannot run a negative number of steps")
+        """Run ``duration`` seconds (default: the diagram's ``duration``) or ``steps`` ticks
+        from the current tick; return everything recorded since the last reset.
+
+        A duration must be a whole number of samples (:func:`~blocks.core.settings.steps_for`,
+        the rule the CLI uses). From tick k the run computes ticks k … k + n − 1: the end
+        time (k + n)·T is *not* included; it is the next tick, whose state ``signal`` shows.
+        Raises DivergenceError/SimulationError with the partial results attached."""
+        if duration is not None and steps is not None:
+            raise ValueError("give duration (s) or steps, not both")
+        if steps is None:
+            if duration is None:
+                duration = self.diagram.duration
+                if duration is None:
+                    raise DiagramError(f"diagram '{self.diagram.name}' sets no duration; give "
+                                       f"run(duration=seconds) or run(steps=n)")
+            n = steps_for(duration, self.T)
+        else:
+            if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+                raise ValueError(f"steps must be a non-negative integer, got {steps!r}")
+            n = int(steps)
         bar = Progress(n, label or self.diagram.name, enabled=progress)
         self._advance(n, bar)
         bar.close()
@@ -396,12 +441,58 @@ class Simulator:
             signals[sig] = data[:, :, col:col + w].copy()
             col += w
         meta = dict(self.meta)
-        meta.update(T=self.T, batch=self.batch, seeds=list(self.seeds), steps=n,
+        meta.update(T=self.T, batch=self.batch, seeds=list(self.seeds), steps=n, duration=n * self.T,
                     diagram_name=self.diagram.name, status=self.status, message=self.message)
         return Results(np.arange(n) * self.T, signals, meta)
 
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
-             batch: int = 1, seed: int | Sequence[int] = 0, progress: bool | None = None) -> Results:
-    """One-call run: ``simulate(diagram, 8.0)`` -> :class:`Results`."""
+             batch: int | None = None, seed: int | Sequence[int] | None = None,
+             progress: bool | None = None) -> Results:
+    """One-call run: ``simulate(diagram)`` runs the diagram's duration, batch and seed (as
+    ``blocks run`` does); each may be given to override it. Returns :class:`Results`."""
     return Simulator(diagram, batch=batch, seed=seed).run(duration, steps=steps, progress=progress)
+
+
+def initialization_order(diagram: Diagram) -> list[tuple[str, list]]:
+    """The t = 0 initialisation plan: ``(block, upstream units)`` for every block with an
+    ``initialize``, in the order they run.
+
+    The upstream units of a block are the output computations its initial-condition inputs
+    read at t = 0: their drivers and, through feedthrough, theirs, in schedule order. A block
+    runs after every other initialiser whose outputs are among them (a chain of initial
+    conditions is set from the source down); otherwise in schedule order. Initialisers that
+    read each other's outputs are a DiagramError (their x[0] would be undefined)."""
+    d = diagram
+    position = {(u.block, p): i for i, u in enumerate(d.order) for p in u.ports}
+    inits = [b for b, blk in d.blocks.items() if _overrides(blk, "initialize")]
+    upstream: dict[str, list[int]] = {}
+    for bname in inits:
+        blk = d.blocks[bname]
+        wanted = [p for p, port in blk.inputs.items() if port.initial_condition] or list(blk.inputs)
+        seen: set[int] = set()
+        todo = [position[d.driver[(bname, p)]] for p in wanted]
+        while todo:
+            i = todo.pop()
+            if i in seen:
+                continue
+            seen.add(i)
+            u = d.order[i]
+            ublk = d.blocks[u.block]
+            for p in u.ports:
+                todo += [position[d.driver[(u.block, q)]] for q in ublk.output_ports[p].depends_on]
+        upstream[bname] = sorted(seen)
+    first = {b: min((position[(b, p)] for p in d.blocks[b].output_ports), default=len(position))
+             for b in inits}
+    after = {b: {d.order[i].block for i in upstream[b]} & set(inits) - {b} for b in inits}
+    done: list[str] = []
+    while len(done) < len(inits):
+        ready = [b for b in inits if b not in done and after[b] <= set(done)]
+        if not ready:
+            stuck = [b for b in inits if b not in done]
+            raise DiagramError("initial conditions form a loop: " + ", ".join(
+                f"{b} reads {', '.join(sorted(after[b] - set(done)))}" for b in stuck)
+                + " at t = 0 (declare the inputs initialize() reads with initial_condition=True)",
+                block=stuck[0], location=d.blocks[stuck[0]].location)
+        done.append(min(ready, key=lambda b: first[b]))
+    return [(b, [d.order[i] for i in upstream[b]]) for b in done]

@@ -59,8 +59,6 @@ def run_key(run: Run, diagram) -> str:
 def execute(run: Run, cache_dir: Path | None, *, progress: bool | None = None) -> Outcome:
     """Run (or reload) one configuration. Divergence is an outcome, not an exception."""
     diagram = load_diagram(run.diagram, run.overrides)
-    spec = diagram.spec
-    seed = spec.seed if run.seed is None else run.seed
     key = run_key(run, diagram)
     stem = f"{run.name.replace('/', '_')}-{key}"
     if cache_dir is not None:
@@ -70,10 +68,10 @@ def execute(run: Run, cache_dir: Path | None, *, progress: bool | None = None) -
             return Outcome(run, Results.load(results_path), summary["diverged_at"],
                            summary["message"], summary["seconds"], True)
     start = time.perf_counter()
-    sim = Simulator(diagram, batch=spec.batch, seed=seed, meta=spec.metadata(run=run.name))
+    sim = Simulator(diagram, seed=run.seed, meta={"run": run.name})
     diverged_at, message = None, ""
     try:
-        results = sim.run(spec.duration, progress=progress, label=run.name)
+        results = sim.run(progress=progress, label=run.name)
     except DivergenceError as exc:
         results, diverged_at, message = exc.results, exc.time, str(exc)
     seconds = time.perf_counter() - start

@@ -10,16 +10,13 @@ from .spec import apply_overrides, build_diagram, load_spec, parse_text
 def load_diagram(path: str | Path, overrides: list[str] | None = None) -> Diagram:
     """Read ``path`` (YAML, following ``extends``), apply ``key=value`` overrides, build and check.
 
-    The returned Diagram has a ``spec`` attribute with duration, seed, batch and source texts.
+    The Diagram carries the file's ``duration``, ``seed``, ``batch``, ``texts`` and
+    ``overrides``, which :class:`blocks.Simulator` and :func:`blocks.simulate` default to.
     Raises :class:`blocks.DiagramError` naming block, port and file:line:column.
     """
-    from .. import catalog
-
-    return build_diagram(apply_overrides(load_spec(path), overrides), catalog.registry())
+    return build_diagram(apply_overrides(load_spec(path), overrides))
 
 
 def diagram_from_text(text: str, overrides: list[str] | None = None, file: str = "<string>") -> Diagram:
     """Same as :func:`load_diagram` for YAML given as a string."""
-    from .. import catalog
-
-    return build_diagram(apply_overrides(parse_text(text, file), overrides), catalog.registry())
+    return build_diagram(apply_overrides(parse_text(text, file), overrides))

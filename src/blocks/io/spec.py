@@ -28,10 +28,11 @@ from typing import Any
 
 import yaml
 
-from ..core.block import REGISTRY, Registry
+from ..core.block import Registry
 from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError, SourceLocation
 from ..core.params import brief_repr
+from ..core.settings import check_batch, check_seed, steps_for
 from .located_yaml import LocatedDict, LocatedList, load_located, load_located_file
 
 TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "blocks", "wires",
@@ -76,11 +77,6 @@ class DiagramSpec:
     texts: dict[str, str] = field(default_factory=dict)
     overrides: list[str] = field(default_factory=list)
     remove: list[tuple[str, SourceLocation | None]] = field(default_factory=list)
-
-    def metadata(self, **extra) -> dict[str, Any]:
-        """What a run's Results should remember of this spec: files, their texts, overrides."""
-        return {"diagram_files": self.files, "diagram_texts": self.texts,
-                "overrides": self.overrides, **extra}
 
 
 # ---------------------------------------------------------------------- parsing
@@ -160,13 +156,10 @@ def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "")
 
 
 def _parse_seed(value, where):
-    if isinstance(value, list) and value and all(isinstance(v, int) and not isinstance(v, bool)
-                                                 and v >= 0 for v in value):
-        return [int(v) for v in value]
-    if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
-        return value
-    raise DiagramError(f"'seed' must be a non-negative integer or a list of them, got {brief_repr(value)}",
-                       location=where)
+    if not isinstance(value, (int, list)) or isinstance(value, bool):
+        raise DiagramError(f"'seed' must be a non-negative integer or a list of them, got "
+                           f"{brief_repr(value)}", location=where)
+    return check_seed(value, location=where)
 
 
 def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
@@ -203,6 +196,10 @@ def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
             raise DiagramError(f"parameter names must be strings, got {brief_repr(k)}", block=bname,
                                location=params.key_loc(k))
     if "every" in entry:
+        if "every" in values:
+            raise DiagramError(f"'every' is given twice: here and in 'params' (line "
+                               f"{params.key_loc('every').line}); give it once",
+                               block=bname, param="every", location=entry.key_loc("every"))
         values["every"] = entry["every"]
         locs["every"] = entry.loc("every")
     return BlockSpec(bname, btype, values, locs, where, entry.loc("type") if "type" in entry else where)
@@ -356,6 +353,8 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
                 setattr(spec, key, float(_number(value, f"'{key}'", where, positive=True)))
             elif key == "batch":
                 spec.batch = _number(value, "'batch'", where, positive=True, integer=True)
+            if key in ("seed", "T", "duration", "batch"):
+                spec.locations[key] = where
             else:
                 raise DiagramError(f"cannot override '{key}': use T, duration, seed, batch or "
                                    f"block.param", location=where)
@@ -371,15 +370,35 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
     return spec
 
 
-def build_diagram(spec: DiagramSpec, registry: Registry = REGISTRY) -> Diagram:
-    """Build and check the Diagram a spec describes. Every problem is a located DiagramError."""
+def build_diagram(spec: DiagramSpec, registry: Registry | None = None) -> Diagram:
+    """Build and check the Diagram a spec describes. Every problem is a located DiagramError.
+
+    ``registry``: the block types the file may name (default: every shipped type,
+    :func:`blocks.catalog.registry`). The Diagram carries the spec's duration, seed, batch,
+    texts and overrides."""
+    if registry is None:
+        from .. import catalog
+
+        registry = catalog.registry()
     if spec.T is None:
         raise DiagramError("the diagram needs a sample time 'T' (s)",
                            location=SourceLocation(spec.files[-1] if spec.files else None, 1, 1))
     if not spec.blocks:
         raise DiagramError("the diagram has no 'blocks'",
                            location=spec.locations.get("blocks") or SourceLocation(spec.files[-1], 1, 1))
-    builder = DiagramBuilder(spec.T, name=spec.name, source=spec.files[-1] if spec.files else None)
+    file_loc = SourceLocation(spec.files[-1] if spec.files else None, 1, 1)
+    batch_loc = spec.locations.get("batch") or file_loc
+    seed_loc = spec.locations.get("seed") or file_loc
+    if spec.duration is not None:
+        steps_for(spec.duration, spec.T, what="'duration'",
+                  location=spec.locations.get("duration") or file_loc)
+    # without a 'batch' of its own, a list of seeds sets the batch (one row per seed)
+    batch = spec.batch if "batch" in spec.locations or not isinstance(spec.seed, list) \
+        else len(spec.seed)
+    check_seed(spec.seed, check_batch(batch, location=batch_loc), location=seed_loc)
+    builder = DiagramBuilder(spec.T, name=spec.name, source=spec.files[-1] if spec.files else None,
+                             duration=spec.duration, seed=spec.seed, batch=batch,
+                             texts=spec.texts, overrides=spec.overrides, spec=spec)
     for bname, bspec in spec.blocks.items():
         if bspec.type is None:
             raise DiagramError("block entry has no 'type'", block=bname, location=bspec.location)
@@ -404,9 +423,7 @@ def build_diagram(spec: DiagramSpec, registry: Registry = REGISTRY) -> Diagram:
         builder.record(sig, location=loc)
     for sig, (bound, loc) in spec.limits.items():
         builder.limit(sig, bound, location=loc)
-    diagram = builder.build()
-    diagram.spec = spec
-    return diagram
+    return builder.build()
 
 
 def _suggest(name: str, registry: Registry) -> str:

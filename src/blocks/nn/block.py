@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import Block, Param, register
+from ..core import Block, Param, positive_vector, register
 from .gradients import FORMS, output_error
 from .network import ACTIVATIONS, NetShape, backward, forward, init_weights, momentum_step
 
@@ -53,8 +53,8 @@ class NNPrefilter(Block):
         n = self.joints
         self._blocks = 3 if self.phi == "pda" else 2
         self.shape = NetShape(3 * n, self.hidden, self._blocks * n, self.activation)
-        self._kp = self.positive_vector("K_P", n)
-        self._kd = self.positive_vector("K_D", n)
+        self._kp = positive_vector(self, "K_P", n)
+        self._kd = positive_vector(self, "K_D", n)
         if np.any(np.asarray(self.eta) < 0):
             raise self.param_error("eta", "a learning rate must be >= 0")
         if np.any(np.asarray(self.alpha) < 0) or np.any(np.asarray(self.alpha) >= 1):
