@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks.core import Block, DiagramBuilder, DiagramError, Param, Simulator
+from blocks.core import Block, DiagramBuilder, DiagramError, Param, Simulator, build
 from blocks.library import (Constant, Demux, Differencer, Gain, Inport, Integrator, LTISystem, Mux,
                             Saturation, Sine, Step, Sum, UnitDelay)
 
@@ -253,12 +253,31 @@ def test_integrator_general_input_matches_sums(method):
     if method == "forward":
         expected = x0 + T * before
     elif method == "backward":
-        expected = x0 + T * (before + u)
+        expected = x0 + T * (before + u - u[0])                           # Σ_{0<j≤k} u[j]
     else:
-        # trapezoids between samples, u[−1] = 0: Σ_{j≤k} (u[j−1] + u[j]) / 2
-        prev = np.vstack([np.zeros((1, 2)), u[:-1]])
-        expected = x0 + T * np.cumsum((prev + u) / 2, axis=0)
+        # trapezoids between samples: Σ_{0<j≤k} (u[j−1] + u[j]) / 2, so y[0] = initial
+        trapezoids = np.vstack([np.zeros((1, 2)), (u[:-1] + u[1:]) / 2])
+        expected = x0 + T * np.cumsum(trapezoids, axis=0)
     np.testing.assert_allclose(y, expected, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(y[0], x0)  # the output at t = 0 is `initial`
+
+
+@pytest.mark.parametrize("method, order", [("forward", 1), ("backward", 1), ("trapezoidal", 2)])
+def test_integrator_order_of_accuracy(method, order):
+    """∫₀ᵗ cos 2πs ds = sin(2πt)/2π with u(0) = 1 ≠ 0: halving T divides the largest error on
+    [0, 1] s by 2 (forward, backward) or 4 (trapezoidal); no O(T) offset from y[0]."""
+    errors = []
+    for dt in (0.01, 0.005):
+        n = int(round(1.0 / dt)) + 1
+        d = build(dt, {"u": Sine(frequency=1.0, phase=np.pi / 2),
+                       "i": Integrator(method=method, initial=0.5)}, ["u.y -> i.u"])
+        res = Simulator(d).run(steps=n)
+        exact = 0.5 + np.sin(2 * np.pi * res.t) / (2 * np.pi)
+        assert res["i.y"][0, 0, 0] == 0.5
+        errors.append(np.max(np.abs(res["i.y"][:, 0, 0] - exact)))
+    assert np.log2(errors[0] / errors[1]) == pytest.approx(order, abs=0.05)
+    if method == "trapezoidal":
+        assert errors[0] < 2e-4  # the issue's old offset was 5.0e-3 at T = 0.01
 
 
 def test_integrator_feedthrough_by_method():

@@ -72,31 +72,39 @@ class Differencer(Block):
 
 @register
 class Integrator(Block):
-    """Discrete integrator of u over time (units of u·s).
+    """Discrete integrator of u over time (units of u·s), with y[0] = ``initial`` for every rule.
 
-    forward:     y[k] = x[k],            x[k+1] = x[k] + dt·u[k]  (no feedthrough)
-    backward:    y[k] = x[k] + dt·u[k],  x[k+1] = y[k]
-    trapezoidal: y[k] = x[k] + dt/2·u[k], x[k+1] = y[k] + dt/2·u[k]
+    forward:     y[k] = y[k−1] + dt·u[k−1]              (no feedthrough; first order)
+    backward:    y[k] = y[k−1] + dt·u[k]                (first order)
+    trapezoidal: y[k] = y[k−1] + dt/2·(u[k−1] + u[k])   (second order)
+
+    ``initial`` is the *output* at t = 0, as Simulink's Discrete-Time Integrator with
+    "Initial condition setting: Output"; Simulink's default ("State") instead gives
+    y[0] = initial + dt·u[0] (backward) or initial + dt/2·u[0] (trapezoidal), a constant
+    O(dt) offset that would make the trapezoidal rule first-order accurate.
     """
 
     summary = "discrete-time integrator"
     method = Param("forward", kind="choice", choices=("forward", "backward", "trapezoidal"),
                    doc="integration rule")
-    initial = Param(0.0, kind="array", ndim=(0, 1), doc="initial value of the integral")
+    initial = Param(0.0, kind="array", ndim=(0, 1), doc="output at t = 0 (units of u·s)")
     width = Param(None, kind="int", optional=True, minimum=1, doc="width (default: from the driver)")
 
     def setup(self):
         self.add_input("u", self.width, doc="integrand")
         deps = () if self.method == "forward" else ("u",)
         self.add_output("y", self.width, like="u", depends_on=deps, doc="integral")
+        # forward: x = y[k]; backward: x = y[k−1]; trapezoidal: x = y[k−1] + dt/2·u[k−1]
         self.add_state("x", self.width, like="u", initial=self.initial, doc="integral so far")
+        if self.method != "forward":
+            self.add_state("primed", 1, doc="0 at t = 0 (y = initial), 1 from the next tick on")
 
     def init(self, ctx):
         ctx._gain = {"forward": 0.0, "backward": ctx.dt, "trapezoidal": 0.5 * ctx.dt}[self.method]
 
     def outputs(self, t, ctx):
         if ctx._gain:
-            np.multiply(ctx.u, ctx._gain, out=ctx.y)
+            np.multiply(ctx.u, ctx._gain * ctx.primed, out=ctx.y)
             ctx.y += ctx.x
         else:
             np.copyto(ctx.y, ctx.x)
@@ -104,8 +112,8 @@ class Integrator(Block):
     def update(self, t, ctx):
         if self.method == "forward":
             ctx.x += ctx.dt * ctx.u
-        elif self.method == "backward":
-            np.copyto(ctx.x, ctx.y)
-        else:
-            np.multiply(ctx.u, ctx._gain, out=ctx.x)
-            ctx.x += ctx.y
+            return
+        np.copyto(ctx.x, ctx.y)
+        if self.method == "trapezoidal":
+            ctx.x += ctx._gain * ctx.u
+        ctx.primed[...] = 1.0
