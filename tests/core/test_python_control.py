@@ -198,3 +198,84 @@ wires: [ref.y -> err.u1, plant.y -> err.u2, err.y -> K.u, K.y -> plant.u]
     y_ref = control.forced_response(closed, T=t, U=np.ones(n)).outputs
     np.testing.assert_allclose(res.get("plant.y")[:, 0], y_ref, rtol=0, atol=ATOL)
     assert y_ref[-1] == pytest.approx(1.0, abs=0.05)
+
+
+# ---------------------------------------------------------------------- x0 and c2d methods
+OSCILLATOR = control.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+X0 = [1.0, 0.5]
+
+
+@pytest.mark.parametrize("method, tolerance", [("zoh", 1e-10), ("foh", 1e-10), ("tustin", 5e-4),
+                                               ("bilinear", 5e-4), ("euler", 0.03),
+                                               ("backward_diff", 0.03), ("impulse", None)])
+def test_x0_is_the_continuous_initial_state_for_every_method(method, tolerance):
+    """Constant input 0.7 from t = 0 (so u(0) ≠ 0) and x0 ≠ 0: the run starts at
+    y(0) = C x0 + D u(0) and follows the continuous response (exact for a held input, which
+    python-control's continuous forced_response computes) to the method's accuracy."""
+    n = 50
+    b = DiagramBuilder(T)
+    b.add("u", Constant(value=[0.7]))
+    b.add("p", LTISystem(sys=OSCILLATOR, method=method, x0=X0))
+    b.connect("u.y", "p.u")
+    y = Simulator(b.build()).run(steps=n)["p.y"][:, 0, 0]
+    t = np.arange(n) * T
+    exact = control.forced_response(OSCILLATOR, T=t, U=np.full(n, 0.7), X0=X0).outputs
+    if method == "impulse":  # impulse invariance: x[0] = x(0−), y[0] includes the impulse
+        np.testing.assert_allclose(y[0], 1.0 + 0.7 * T * (OSCILLATOR.C @ OSCILLATOR.B)[0, 0], rtol=1e-12)
+        return
+    assert y[0] == pytest.approx(1.0, rel=1e-12)
+    assert np.max(np.abs(y - exact)) < tolerance * np.max(np.abs(exact))
+
+
+def test_tustin_free_response_of_a_first_order_lag():
+    """The issue's case: 1/(s+1) from x0 = 1 under tustin at T = 0.1 s started at 0.952."""
+    b = DiagramBuilder(0.1)
+    b.add("u", Constant(value=[0.0]))
+    b.add("p", LTISystem(sys=control.tf([1.0], [1.0, 1.0]), method="tustin", x0=1.0))
+    b.connect("u.y", "p.u")
+    y = Simulator(b.build()).run(steps=11)["p.y"][:, 0, 0]
+    assert y[0] == pytest.approx(1.0, rel=1e-12)
+    assert y[10] == pytest.approx(np.exp(-1.0), rel=1e-3)  # was 4.8 % off
+
+
+def test_matched_needs_x0_zero():
+    from blocks.core import DiagramError
+
+    with pytest.raises(DiagramError, match="parameter 'x0'.*matched"):
+        DiagramBuilder(T).add("p", LTISystem(sys=control.tf([1.0], [1.0, 1.0]), method="matched", x0=1.0))
+    blk = LTISystem(sys=control.tf([1.0], [1.0, 1.0]), method="matched")
+    DiagramBuilder(T).add("p", blk)
+    assert blk.discrete(T).dt == T
+
+
+def test_matrices_are_read_as_control_ss_reads_them():
+    from blocks.core import DiagramError
+
+    A, B1, C1 = [[0.0, 1.0], [-2.0, -0.3]], [0.0, 1.0], [1.0, 0.0]
+    ours = LTISystem(A=A, B=B1, C=C1)
+    DiagramBuilder(T).add("p", ours)
+    reference = control.c2d(control.ss(A, B1, C1, 0), T)      # a 1-D B is a column
+    np.testing.assert_allclose(ours.discrete(T).B, reference.B, rtol=1e-12)
+    for params, name in ((dict(A=A, B=[0.0, 1.0, 2.0], C=C1), "B"),
+                         (dict(A=A, B=B1, C=[1.0]), "C"),
+                         (dict(A=A, B=B1, C=C1, D=[[1.0, 2.0]]), "D"),
+                         (dict(A=[[0.0, 1.0]], B=B1, C=C1), "A")):
+        with pytest.raises(DiagramError, match=f"parameter '{name}'"):
+            DiagramBuilder(T).add("p", LTISystem(**params))
+
+
+def test_feedthrough_comes_from_the_discretised_d():
+    """A discrete system with D = 0 has no feedthrough whatever 'method' says, so a loop
+    through it is no algebraic loop; a continuous one under tustin gets a D and has one."""
+    sysd = control.ss(0.9, 1.0, 1.0, 0.0, T)
+    for sys, method, deps in ((sysd, "tustin", ()), (control.tf([1.0], [1.0, 1.0]), "tustin", ("u",)),
+                              (control.tf([1.0], [1.0, 1.0]), "zoh", ())):
+        b = DiagramBuilder(T)
+        b.add("err", Sum(signs="+-"))
+        b.add("r", Constant(value=[1.0]))
+        b.add("p", LTISystem(sys=sys, method=method))
+        assert b.blocks["p"].output_ports["y"].depends_on == deps
+        if not deps:  # the feedback loop builds
+            for src, dst in (("r.y", "err.u1"), ("p.y", "err.u2"), ("err.y", "p.u")):
+                b.connect(src, dst)
+            assert len(Simulator(b.build()).run(steps=3)) == 3

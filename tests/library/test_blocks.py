@@ -361,7 +361,7 @@ def test_lti_parameter_errors(params, fragment):
 
 
 def test_lti_x0_of_wrong_length():
-    with pytest.raises(DiagramError, match="cannot set the initial state"):
+    with pytest.raises(DiagramError, match="parameter 'x0': has 3 values but the system has 2"):
         run(LTISystem(A=[[1, 0], [0, 1]], B=[[1], [0]], C=[[1, 0]], x0=[1, 2, 3]),
             {"u": np.ones(3)}, n=3)
 

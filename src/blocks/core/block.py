@@ -230,6 +230,12 @@ class Block:
         for spec in self.states.values():
             getattr(ctx, spec.name)[...] = spec.initial
 
+    @property
+    def initializes(self) -> bool:
+        """Whether :meth:`initialize` must run at t = 0 (default: the class overrides it; a
+        block may say False for configurations that need no input at t = 0)."""
+        return type(self).initialize is not Block.initialize
+
     def initialize(self, ctx: Context) -> None:
         """Optional: set x[0] from inputs (initial-condition ports, as Simulink's external IC).
 

@@ -465,7 +465,7 @@ def initialization_order(diagram: Diagram) -> list[tuple[str, list]]:
     read each other's outputs are a DiagramError (their x[0] would be undefined)."""
     d = diagram
     position = {(u.block, p): i for i, u in enumerate(d.order) for p in u.ports}
-    inits = [b for b, blk in d.blocks.items() if _overrides(blk, "initialize")]
+    inits = [b for b, blk in d.blocks.items() if blk.initializes]
     upstream: dict[str, list[int]] = {}
     for bname in inits:
         blk = d.blocks[bname]

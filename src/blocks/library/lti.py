@@ -11,79 +11,168 @@ from .math import matmul_into
 C2D_METHODS = ("zoh", "foh", "tustin", "bilinear", "euler", "backward_diff", "impulse", "matched")
 
 
+# control.c2d methods that are scipy's generalised bilinear transform, with their alpha
+_GBT_ALPHA = {"euler": 0.0, "tustin": 0.5, "bilinear": 0.5, "backward_diff": 1.0}
+
+
 @register
 class LTISystem(Block):
     """x[k+1] = A x[k] + B u[k],  y[k] = C x[k] + D u[k].
 
     Give a python-control system as ``sys`` (``control.ss``/``control.tf``; from Python) or its
-    matrices ``A, B, C, D`` or a SISO ``num, den`` (from YAML). Continuous systems are
-    discretised with ``control.c2d`` at the block's sample time; discrete ones must have that
-    sample time. No direct feedthrough when D = 0.
+    matrices ``A, B, C, D`` or a SISO ``num, den`` (from YAML); shapes as ``control.ss``
+    accepts them (a 1-D B is a column, a 1-D C a row). Continuous systems are discretised with
+    ``control.c2d`` at the block's sample time; discrete ones must have that sample time. The
+    output reads u at the same tick (direct feedthrough) exactly when the *discretised* D is
+    nonzero.
+
+    ``x0`` is the continuous system's state at t = 0 for every method: the discrete state
+    starts at the method's image of it, so y[0] = C x0 + D u[0] and the free response matches
+    the continuous one as closely as the method can (zoh, impulse: x[0] = x0; euler,
+    tustin/bilinear, backward_diff: x[0] = (I − αTA) x0 − αT B u[0]; foh: x[0] = x0 − M u[0]
+    with M from its matrix exponential). With ``matched`` (SISO only) there is no such map and
+    x0 must be 0. For a system given as discrete, x0 is its own state.
     """
 
     summary = "python-control state-space or transfer function"
     sys = Param(None, kind="object", optional=True, doc="control.StateSpace or TransferFunction")
     A = Param(None, kind="array", ndim=(0, 2), optional=True, doc="state matrix")
-    B = Param(None, kind="array", ndim=(0, 1, 2), optional=True, doc="input matrix")
-    C = Param(None, kind="array", ndim=(0, 1, 2), optional=True, doc="output matrix")
+    B = Param(None, kind="array", ndim=(0, 1, 2), optional=True, doc="input matrix (1-D: a column)")
+    C = Param(None, kind="array", ndim=(0, 1, 2), optional=True, doc="output matrix (1-D: a row)")
     D = Param(None, kind="array", ndim=(0, 1, 2), optional=True, doc="feedthrough matrix (default 0)")
     num = Param(None, kind="array", ndim=(0, 1), optional=True, doc="numerator coefficients (SISO)")
     den = Param(None, kind="array", ndim=(0, 1), optional=True, doc="denominator coefficients (SISO)")
     domain = Param("continuous", kind="choice", choices=("continuous", "discrete"),
                    doc="for A,B,C,D or num/den given in YAML: continuous (s) or discrete (z) at T")
     method = Param("zoh", kind="choice", choices=C2D_METHODS, doc="control.c2d method")
-    x0 = Param(0.0, kind="array", ndim=(0, 1), doc="initial state")
+    x0 = Param(0.0, kind="array", ndim=(0, 1),
+               doc="initial state of the system as given (continuous: mapped by the method)")
 
     def setup(self):
-        self._source = self._system()
-        n_in = self._source.ninputs
-        n_out = self._source.noutputs
+        self._given = self._system()
+        try:
+            self._source = _control().ss(self._given)
+        except ValueError as exc:  # a non-proper transfer function
+            raise self.param_error("sys" if self.sys is not None else "num", str(exc)) from None
+        n_in, n_out, n_x = self._source.ninputs, self._source.noutputs, self._source.nstates
         self.add_input("u", n_in, doc="input")
-        # Feedthrough is only known after discretisation, which needs the sample time, so decide
-        # it from the continuous D as well: ZOH keeps D; other methods may create one.
-        self._feedthrough = self.method != "zoh" or bool(np.any(self._source.D != 0))
-        deps = ("u",) if self._feedthrough else ()
-        self.add_output("y", n_out, depends_on=deps, doc="output")
-        self.add_state("x", self._source.nstates, initial=self.x0, doc="state")
+        if self.sample_time is None:  # configured outside a diagram: assume the worst
+            self._sysd = None
+            feedthrough = True
+        else:
+            try:
+                self._sysd = self.discrete(self.sample_time)
+            except ValueError as exc:
+                raise self.param_error("sys" if self.sys is not None else "method", str(exc)) from None
+            feedthrough = bool(np.any(self._sysd.D != 0))
+        self._feedthrough = feedthrough
+        self.add_output("y", n_out, depends_on=("u",) if feedthrough else (), doc="output")
+        x0 = np.asarray(self.x0, dtype=float)
+        if x0.ndim == 1 and x0.size != n_x:
+            raise self.param_error("x0", f"has {x0.size} values but the system has {n_x} states")
+        self._x0 = np.broadcast_to(x0, (n_x,)).copy()
+        self._state_map = self._initial_state_map() if self._sysd is not None else None
+        self.add_state("x", n_x, initial=0.0, doc="state of the discretised system")
 
+    # ------------------------------------------------------------------ the system
     def _system(self):
-        import control
-
+        control = _control()
         given = [k for k in ("sys", "A", "num") if getattr(self, k) is not None]
         if len(given) != 1:
             raise self.param_error("sys", "give exactly one of: sys, A/B/C/D, num/den")
         if self.sys is not None:
             if not isinstance(self.sys, (control.StateSpace, control.TransferFunction)):
                 raise self.param_error("sys", f"expected a python-control system, got {type(self.sys).__name__}")
-            return control.ss(self.sys)
+            return self.sys
         dt = True if self.domain == "discrete" else 0
+        if self.A is not None:
+            if self.B is None or self.C is None:
+                raise self.param_error("B" if self.B is None else "C", "A needs B and C as well")
+            A, B, C, D = self._matrices()
+            return control.ss(A, B, C, D, dt)
+        if self.den is None:
+            raise self.param_error("den", "num needs den")
         try:
-            if self.A is not None:
-                A = np.atleast_2d(self.A)
-                if self.B is None or self.C is None:
-                    raise self.param_error("B", "A needs B and C as well")
-                B, C = np.atleast_2d(self.B), np.atleast_2d(self.C)
-                D = np.zeros((C.shape[0], B.shape[1])) if self.D is None else np.atleast_2d(self.D)
-                return control.ss(A, B, C, D, dt)
-            if self.den is None:
-                raise self.param_error("den", "num needs den")
-            return control.ss(control.tf(np.atleast_1d(self.num), np.atleast_1d(self.den), dt))
+            return control.tf(np.atleast_1d(self.num), np.atleast_1d(self.den), dt)
         except ValueError as exc:
-            raise self.param_error("A" if self.A is not None else "num", str(exc)) from None
+            raise self.param_error("num", str(exc)) from None
+
+    def _matrices(self):
+        """A, B, C, D as 2-D arrays, shaped as control.ss reads them; errors name the matrix."""
+        A = np.atleast_2d(self.A)
+        if A.shape[0] != A.shape[1]:
+            raise self.param_error("A", f"must be square, got shape {A.shape}")
+        n = A.shape[0]
+        B = np.asarray(self.B)
+        B = B.reshape(-1, 1) if B.ndim < 2 else B
+        if B.shape[0] != n:
+            raise self.param_error("B", f"needs {n} rows (one per state), got shape {B.shape}")
+        C = np.asarray(self.C)
+        C = C.reshape(1, -1) if C.ndim < 2 else C
+        if C.shape[1] != n:
+            raise self.param_error("C", f"needs {n} columns (one per state), got shape {C.shape}")
+        p, m = C.shape[0], B.shape[1]
+        if self.D is None:
+            return A, B, C, np.zeros((p, m))
+        D = np.asarray(self.D)
+        if D.ndim == 0 and (D == 0 or (p, m) == (1, 1)):
+            D = np.full((p, m), float(D))
+        elif D.ndim == 1 and D.size == p * m and 1 in (p, m):
+            D = D.reshape(p, m)
+        if D.shape != (p, m):
+            raise self.param_error("D", f"must be {p}×{m} (outputs × inputs), got shape {D.shape}")
+        return A, B, C, D
 
     def discrete(self, dt: float):
         """The system as run at sample time dt (s): c2d of a continuous one, or itself."""
-        import control
-
+        control = _control()
+        if self._source.isctime(strict=True):
+            if self.method == "matched":
+                if not isinstance(self._given, control.TransferFunction) and \
+                        (self._source.ninputs, self._source.noutputs) != (1, 1):
+                    raise ValueError("method 'matched' needs a SISO system")
+                tf = self._given if isinstance(self._given, control.TransferFunction) \
+                    else control.tf(self._source)
+                return control.ss(control.c2d(tf, dt, method="matched"))
+            return control.c2d(self._source, dt, method=self.method)
         sysd = self._source
-        if sysd.isctime(strict=True):
-            return control.c2d(sysd, dt, method=self.method)
         if sysd.dt is not True and not np.isclose(sysd.dt, dt, rtol=1e-9, atol=0):
             raise ValueError(f"the system's sample time is {sysd.dt} s but the block runs every {dt} s")
         return sysd
 
+    def _initial_state_map(self):
+        """(P, Q) with x[0] = P x0 − Q u[0]: the image of the continuous state x0 under the
+        discretisation's change of state (None: x[0] = x0)."""
+        sysc = self._source
+        if not sysc.isctime(strict=True) or self.method in ("zoh", "impulse"):
+            return None
+        n, m = sysc.nstates, sysc.ninputs
+        dt = self.sample_time
+        if self.method == "matched":
+            if np.any(self._x0 != 0):
+                raise self.param_error("x0", "method 'matched' has no map from the continuous "
+                                       "state; x0 must be 0 (or use zoh, foh, tustin, ...)")
+            return None
+        if self.method == "foh":
+            # scipy's foh: x_c = x_d + M u with M the third block of expm([[A, B, 0], [0, 0, I], 0]·dt)
+            from scipy.linalg import expm
+
+            em = np.zeros((n + 2 * m, n + 2 * m))
+            em[:n, :n], em[:n, n:n + m] = sysc.A * dt, sysc.B * dt
+            em[n:n + m, n + m:] = np.eye(m)
+            return np.eye(n), expm(em)[:n, n + m:]
+        # generalised bilinear: x_c = (I − αTA)⁻¹ (x_d + αT B u)
+        alpha = _GBT_ALPHA[self.method]
+        return np.eye(n) - alpha * dt * sysc.A, alpha * dt * sysc.B
+
+    # ------------------------------------------------------------------ run time
+    @property
+    def initializes(self) -> bool:
+        # only methods whose discrete state mixes in u[0] need it at t = 0
+        return self._state_map is not None and bool(np.any(self._state_map[1] != 0))
+
     def init(self, ctx):
-        sysd = self.discrete(ctx.dt)
+        sysd = self._sysd if self._sysd is not None else self.discrete(ctx.dt)
         ctx.system = sysd
         ctx._AT = np.ascontiguousarray(sysd.A.T)
         ctx._BT = np.ascontiguousarray(sysd.B.T)
@@ -96,6 +185,13 @@ class LTISystem(Block):
         ctx._ax = np.empty_like(ctx.x)
         ctx._bu = np.empty_like(ctx.x)
         ctx._du = np.empty_like(ctx.y)
+
+    def reset(self, ctx):
+        ctx.x[...] = self._x0 if self._state_map is None else self._state_map[0] @ self._x0
+
+    def initialize(self, ctx):
+        if self.initializes:
+            ctx.x -= ctx.u @ self._state_map[1].T
 
     def outputs(self, t, ctx):
         ctx._dot(ctx.x, ctx._CT, out=ctx.y)
@@ -119,3 +215,9 @@ class LTISystem(Block):
         update = [partial(ctx._dot, x, ctx._AT, ctx._ax), partial(ctx._dot, u, ctx._BT, ctx._bu),
                   partial(np.add, ctx._ax, ctx._bu, x)]
         return outputs, update
+
+
+def _control():
+    import control
+
+    return control

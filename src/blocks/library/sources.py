@@ -46,7 +46,8 @@ class Inport(Block):
 
 @register
 class Step(Block):
-    """y = before for t < time, after from t >= time."""
+    """y = before for t < time, after from t >= time: the step lands on the block's first tick
+    at or after ``time`` (with ``every: n``, the first multiple of n·T)."""
 
     summary = "step at a given time"
     time = Param(0.0, unit="s", doc="step time")
@@ -61,7 +62,7 @@ class Step(Block):
         self.add_output("y", self._before.size, depends_on=(), doc="stepped value")
 
     def outputs(self, t, ctx):
-        # the tiny tolerance makes the step land on the tick nearest 'time', not one late
+        # the tiny tolerance absorbs round-off in k·T, so a step at time = k·T lands on tick k
         ctx.y[...] = self._after if t >= self.time - 1e-9 * ctx.T else self._before
 
 
