@@ -75,8 +75,8 @@ def main(argv=None):
     res = sim.run(steps=STEPS)
     ys, us = numpy_loop(sysd, K, r, STEPS)
     # same numbers, or the comparison means nothing
-    np.testing.assert_allclose(res.get("plant.y"), ys, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(res.get("K.y"), us, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.row("plant.y"), ys, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.row("K.y"), us, rtol=0, atol=1e-12)
 
     def run_blocks():
         sim.reset()

@@ -22,7 +22,7 @@ def main(out: Path) -> None:
         b.connect(src, dst)
     sim = Simulator(b.build())
     res = sim.run(duration=3.0)
-    final = res.get("plant.y")[-1, 0]
+    final = res.row("plant.y")[-1, 0]
     print(f"plant.y after 3 s: {final:.4f} (P control leaves 1/(1+K) = {1 / 5:.2f} of the error)")
     res.save(out / "p_control.npz")
     res.plot(["plant.y", "K.y"], out / "p_control.png")

@@ -11,7 +11,7 @@ from blocks.experiments.metrics import tracking_metrics
 ETAS = [0.01, 0.03, 0.06]
 
 diagram = blocks.load_diagram("diagrams/scheme_b.yaml", [f"nn.eta={ETAS}"])
-results = Simulator(diagram, batch=len(ETAS), seed=0).run(diagram.spec.duration)
+results = Simulator(diagram, batch=len(ETAS)).run()  # the file's duration and seed
 metrics = tracking_metrics(results, 800, 1599)
 for i, eta in enumerate(ETAS):
     print(f"eta = {eta:<5}  E_p = {metrics['Ep'][i]:.8g} rad^2   E_v = {metrics['Ev'][i]:.4g}   "

@@ -49,13 +49,13 @@ def test_run_writes_results(lqr_run):
     assert res.meta["duration"] == 8.0 and res.meta["overrides"] == []
     assert res.meta["diagram_texts"][str(LQR)] == LQR.read_text()
     # the reference steps at 0.5 s and the loop follows it
-    np.testing.assert_array_equal(res.get("ref.y")[99], np.zeros(6))
-    np.testing.assert_array_equal(res.get("ref.y")[100], [1, 0, -0.5, 0, 0.25, 0])
-    np.testing.assert_allclose(res.get("plant.y")[-1], [1, 0, -0.5, 0, 0.25, 0], atol=0.02)
+    np.testing.assert_array_equal(res.row("ref.y")[99], np.zeros(6))
+    np.testing.assert_array_equal(res.row("ref.y")[100], [1, 0, -0.5, 0, 0.25, 0])
+    np.testing.assert_allclose(res.row("plant.y")[-1], [1, 0, -0.5, 0, 0.25, 0], atol=0.02)
     # the printed final values are the recorded ones
     line = next(ln for ln in proc.stdout.splitlines() if ln.strip().startswith("plant.y"))
     printed = np.array(line.split("final")[1].split(), dtype=float)
-    np.testing.assert_allclose(printed, res.get("plant.y")[-1], rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(printed, res.row("plant.y")[-1], rtol=1e-5, atol=1e-9)
 
 
 def test_run_also_writes_csv_and_plot(lqr_run):
@@ -82,7 +82,7 @@ def test_run_with_set_and_duration(tmp_path):
     res = Results.load(tmp_path / "results.npz")
     assert len(res) == 50 and res.meta["T"] == 0.01
     assert res.meta["overrides"] == ["T=1e-2", "ref.time=0.1"]
-    assert res.get("ref.y")[9, 0] == 0.0 and res.get("ref.y")[10, 0] == 1.0
+    assert res.row("ref.y")[9, 0] == 0.0 and res.row("ref.y")[10, 0] == 1.0
 
 
 def test_check_prints_schedule():
@@ -207,7 +207,7 @@ limits: {i.y: 1.0e6}
     while abs(x) <= 1e6:
         x, k = 1.5 * x + 0.01, k + 1
     assert len(res) == k + 1
-    assert res.get("i.y")[-1, 0] == pytest.approx(x)
+    assert res.row("i.y")[-1, 0] == pytest.approx(x)
     assert "(diverged)" in proc.stdout
 
 

@@ -16,7 +16,7 @@ def test_closed_loop_example_runs_and_saves(tmp_path):
     assert out.returncode == 0, out.stderr
     res = Results.load(tmp_path / "p_control.npz")
     # P control of 1/(s+1) with K = 4 settles at K/(1+K)
-    assert abs(res.get("plant.y")[-1, 0] - 0.8) < 1e-3
+    assert abs(res.row("plant.y")[-1, 0] - 0.8) < 1e-3
     assert (tmp_path / "p_control.png").stat().st_size > 1000
 
 
@@ -31,7 +31,7 @@ def test_batched_eta_sweep_matches_separate_runs():
     from blocks.experiments.metrics import tracking_metrics
 
     d = blocks.load_diagram(ROOT / "diagrams/scheme_b.yaml")
-    single = tracking_metrics(blocks.Simulator(d).run(d.spec.duration), 800, 1599)["Ep"]
+    single = tracking_metrics(blocks.simulate(d), 800, 1599, batch=0)["Ep"]
     batched = float(lines[2].split("E_p =")[1].split()[0])
     # equal to round-off: batched numpy kernels sum in another order than batch-1 ones
     np.testing.assert_allclose(batched, single, rtol=1e-7)

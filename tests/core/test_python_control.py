@@ -38,13 +38,13 @@ def test_closed_loop_siso_equals_control_feedback():
 
     t = np.arange(n) * T
     r = np.where(t >= 0.4 - 1e-9 * T, 1.5, 0.0)
-    np.testing.assert_array_equal(res.get("ref.y")[:, 0], r)
+    np.testing.assert_array_equal(res.row("ref.y")[:, 0], r)
     plant_d = control.c2d(plant, T, method="zoh")
     closed = control.feedback(kp * plant_d, 1)                 # r -> y
     y_ref = control.forced_response(closed, T=t, U=r).outputs
-    np.testing.assert_allclose(res.get("plant.y")[:, 0], y_ref, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("plant.y")[:, 0], y_ref, rtol=0, atol=ATOL)
     # and the control effort u = K (r - y)
-    np.testing.assert_allclose(res.get("K.y")[:, 0], kp * (r - y_ref), rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("K.y")[:, 0], kp * (r - y_ref), rtol=0, atol=ATOL)
     assert np.max(np.abs(y_ref)) > 0.5            # the comparison is not of zeros
 
 
@@ -81,11 +81,11 @@ def test_closed_loop_mimo_equals_control_interconnect():
     U = np.tile(ref[:, None], (1, n))
     # the interconnect's state is the plant's state (the gain and the sum have none)
     y_ref = control.forced_response(closed, T=t, U=U, X0=[0.1, 0.0, -0.2, 0.05]).outputs
-    np.testing.assert_allclose(res.get("plant.y").T, y_ref, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("plant.y").T, y_ref, rtol=0, atol=ATOL)
     # the same closed loop from control.feedback
     y_fb = control.forced_response(control.feedback(plant_d * Kmat, np.eye(2)), T=t, U=U,
                                    X0=[0.1, 0.0, -0.2, 0.05]).outputs
-    np.testing.assert_allclose(res.get("plant.y").T, y_fb, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("plant.y").T, y_fb, rtol=0, atol=ATOL)
     assert np.max(np.abs(y_ref)) > 0.2
 
 
@@ -105,7 +105,7 @@ def test_lti_from_continuous_tf(method):
     t = np.arange(n) * T
     u = np.where(t >= 0.1 - 1e-9 * T, 1.0, 0.0)
     y_ref = control.forced_response(control.c2d(sys, T, method=method), T=t, U=u).outputs
-    np.testing.assert_allclose(res.get("p.y")[:, 0], y_ref, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("p.y")[:, 0], y_ref, rtol=0, atol=ATOL)
     assert np.max(np.abs(y_ref)) > 0.3
 
 
@@ -116,7 +116,7 @@ def test_lti_from_discrete_tf_with_feedthrough():
     t = np.arange(n) * T
     u = np.where(t >= 0.1 - 1e-9 * T, 2.0, 0.0)
     y_ref = control.forced_response(sysd, T=t, U=u).outputs
-    np.testing.assert_allclose(res.get("p.y")[:, 0], y_ref, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("p.y")[:, 0], y_ref, rtol=0, atol=ATOL)
 
 
 def test_lti_with_other_sample_time_is_refused():
@@ -153,8 +153,8 @@ def test_lti_from_yaml_abcd():
     t = np.arange(n) * T
     u = np.where(t >= 0.1 - 1e-9 * T, 1.0, 0.0)[None, :] * np.array([[1.0], [-0.5]])
     out = control.forced_response(sysd, T=t, U=u, X0=[0.2, -0.1], return_x=True)
-    np.testing.assert_allclose(res.get("p.y").T, out.outputs, rtol=0, atol=ATOL)
-    np.testing.assert_allclose(res.get("p.x").T, out.states, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("p.y").T, out.outputs, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("p.x").T, out.states, rtol=0, atol=ATOL)
     # D != 0: the output reads u at the same tick
     assert d.blocks["p"].output_ports["y"].depends_on == ("u",)
 
@@ -176,7 +176,7 @@ wires: [u.y -> p.u]
     t = np.arange(n) * T
     u = np.where(t >= 0.1 - 1e-9 * T, 1.0, 0.0)
     y_ref = control.forced_response(sysd, T=t, U=u).outputs
-    np.testing.assert_allclose(res.get("p.y")[:, 0], y_ref, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("p.y")[:, 0], y_ref, rtol=0, atol=ATOL)
     assert np.max(np.abs(y_ref)) > 0.1
 
 
@@ -196,7 +196,7 @@ wires: [ref.y -> err.u1, plant.y -> err.u2, err.y -> K.u, K.y -> plant.u]
     closed = control.feedback(4.0 * plant_d, 1)
     t = np.arange(n) * T
     y_ref = control.forced_response(closed, T=t, U=np.ones(n)).outputs
-    np.testing.assert_allclose(res.get("plant.y")[:, 0], y_ref, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(res.row("plant.y")[:, 0], y_ref, rtol=0, atol=ATOL)
     assert y_ref[-1] == pytest.approx(1.0, abs=0.05)
 
 

@@ -27,7 +27,7 @@ def make_results(batch=1, steps=25):
 def test_results_shape_and_access():
     res = make_results(batch=2)
     assert len(res) == 25 and res.names == ["s.y", "g.y", "i.x", "c.y"]
-    assert res["s.y"].shape == (25, 2, 2) and res.get("g.y", 1).shape == (25, 1)
+    assert res["s.y"].shape == (25, 2, 2) and res.row("g.y", 1).shape == (25, 1)
     np.testing.assert_allclose(res.t, np.arange(25) * 0.02)
     assert "s.y" in res and "nope" not in res
     with pytest.raises(KeyError, match="recorded: s.y"):
@@ -86,7 +86,7 @@ def test_csv_columns_batch1(tmp_path):
     assert header == ["t", "s.y[0]", "s.y[1]", "g.y[0]", "i.x[0]", "c.y[0]"]
     assert data.shape == (25, 6)
     np.testing.assert_allclose(data[:, 0], res.t)
-    np.testing.assert_allclose(data[:, 1:3], res.get("s.y"))
+    np.testing.assert_allclose(data[:, 1:3], res.row("s.y"))
     np.testing.assert_allclose(data[:, 5], 3.0)
 
 
@@ -113,3 +113,32 @@ def test_plot_writes_png(tmp_path):
     np.testing.assert_allclose(fig2.axes[0].lines[1].get_ydata(), res["s.y"][:, 1, 1])
     with pytest.raises(KeyError):
         res.plot(["nope"], tmp_path / "x.png")
+
+
+def test_row_is_one_batch_row_and_get_is_gone():
+    res = make_results(batch=2)
+    np.testing.assert_array_equal(res.row("s.y", 1), res["s.y"][:, 1, :])
+    np.testing.assert_array_equal(res.row("s.y"), res["s.y"][:, 0, :])
+    with pytest.raises(IndexError, match="batch rows 0..1"):
+        res.row("s.y", 2)
+    assert not hasattr(res, "get")  # no dict-like get with another meaning
+
+
+def test_plot_leaves_the_matplotlib_backend_alone(tmp_path):
+    """A Jupyter user's backend (here svg, set before the call) survives Results.plot, and
+    pyplot is never imported."""
+    import subprocess
+    import sys
+    import os
+
+    code = ("import sys, matplotlib\n"
+            "from blocks.core import Results\n"
+            "import numpy as np\n"
+            "res = Results(np.arange(5) * 0.1, {'a.y': np.ones((5, 1, 2))})\n"
+            f"fig = res.plot(['a.y'], {str(tmp_path / 'p.png')!r})\n"
+            "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules, type(fig).__name__)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "MPLBACKEND": "svg"})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["svg", "False", "Figure"]
+    assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -146,8 +146,9 @@ def loop_reference(n):
         e = r - z + f
         u = K @ e
         yp = C @ xp + D @ u
-        w = xw + T * yp
-        tr = xt + T / 2 * yp
+        started = k > 0  # integrators output their 'initial' at t = 0
+        w = xw + T * yp * started
+        tr = xt + T / 2 * yp * started
         for key, v in (("r.y", r), ("e.y", e), ("g.y", u), ("plant.y", yp), ("w.y", w),
                        ("z.y", z), ("f.y", f), ("trap.y", tr), ("plant.x", xp), ("z.x", xz)):
             out[key].append(v.copy())
@@ -165,9 +166,9 @@ def test_feedback_loop_matches_numpy_loop():
     np.testing.assert_allclose(res.t, np.arange(n) * T, rtol=0, atol=1e-15)
     for name, expected in ref.items():
         assert res[name].shape == (n, 1, 2), name
-        np.testing.assert_allclose(res.get(name), expected, rtol=1e-12, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(res.row(name), expected, rtol=1e-12, atol=1e-12, err_msg=name)
     # the loop really moves: not a trivially zero comparison
-    assert np.ptp(res.get("plant.y")) > 0.1
+    assert np.ptp(res.row("plant.y")) > 0.1
 
 
 def test_schedule_respects_feedthrough_and_breaks_loop_at_delay():
@@ -217,7 +218,7 @@ def test_multirate_holds_outputs_and_updates_on_hits():
         if k % 2 == 0:
             y_d = (u - prev) / (2 * T) if primed else 0.0
         if k % 4 == 0:
-            y_t = xt + 4 * T / 2 * u
+            y_t = xt + 4 * T / 2 * u * (k > 0)
         exp["slow.y"].append(y_slow)
         exp["slow.x"].append(xs)
         exp["dslow.y"].append(y_d)
@@ -230,9 +231,9 @@ def test_multirate_holds_outputs_and_updates_on_hits():
         if k % 4 == 0:
             xt = y_t + 4 * T / 2 * u
     for name, values in exp.items():
-        np.testing.assert_allclose(res.get(name)[:, 0], values, rtol=1e-12, atol=1e-13, err_msg=name)
+        np.testing.assert_allclose(res.row(name)[:, 0], values, rtol=1e-12, atol=1e-13, err_msg=name)
     # held between hits: exactly constant over each window
-    y = res.get("slow.y")[:, 0]
+    y = res.row("slow.y")[:, 0]
     for k in range(n):
         assert y[k] == y[k - k % n_every]
 
@@ -246,7 +247,7 @@ def test_multirate_lti_uses_n_times_T():
     b.connect("u.y", "p.u")
     d = b.build()
     n = 200
-    y = Simulator(d).run(steps=n).get("p.y")[:, 0]
+    y = Simulator(d).run(steps=n).row("p.y")[:, 0]
     sysd = control.c2d(sysc, 5 * T, method="zoh")
     m = n // 5
     ref = control.forced_response(sysd, T=np.arange(m) * 5 * T, U=np.ones(m)).outputs
@@ -390,8 +391,8 @@ def test_set_input_on_inport():
         exp_i.append(x.copy())
         x = x + T * 2.0 * u
     res = sim.results()
-    np.testing.assert_allclose(res.get("g.y"), exp_g, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(res.get("i.y"), exp_i, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(res.row("g.y"), exp_g, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res.row("i.y"), exp_i, rtol=1e-13, atol=1e-15)
     sim.set_input("inp.y", [9.0, 9.0])                 # 'block.port' form works too
     sim.step()
     np.testing.assert_array_equal(sim.signal("g.y"), [[18.0, 18.0]])
@@ -470,7 +471,7 @@ def test_divergence_on_nonfinite_state():
     assert "state 's.s'" in str(err) and "batch row 2" in str(err) and "element 2" in str(err)
     res = err.results
     assert len(res) == 6
-    np.testing.assert_allclose(res.get("s.s", 0)[:, 0], np.arange(6))
+    np.testing.assert_allclose(res.row("s.s", 0)[:, 0], np.arange(6))
     assert res["s.s"][5, 2, 2] == np.inf
     assert np.all(np.isfinite(res["s.s"][:5]))
 
@@ -512,7 +513,7 @@ def test_block_raising_in_outputs_gives_simulation_error():
     assert isinstance(err.__cause__, ZeroDivisionError)
     res = err.results
     assert res.status == "failed" and len(res) == 4
-    np.testing.assert_allclose(res.get("g.y")[:, 0], 2 * np.sin(2 * np.pi * np.arange(4) * T))
+    np.testing.assert_allclose(res.row("g.y")[:, 0], 2 * np.sin(2 * np.pi * np.arange(4) * T))
 
 
 def test_block_raising_in_update_is_named():
@@ -586,7 +587,7 @@ def test_interrupt_keeps_clock_and_record_in_step():
     sim.run(steps=3)                                  # tick 5 again, then 6 and 7
     res = sim.results()
     np.testing.assert_allclose(res.t, np.arange(8) * T)
-    np.testing.assert_allclose(res.get("s.y")[:, 0], np.sin(2 * np.pi * np.arange(8) * T), atol=1e-15)
+    np.testing.assert_allclose(res.row("s.y")[:, 0], np.sin(2 * np.pi * np.arange(8) * T), atol=1e-15)
 
 
 def test_simulation_error_in_update_keeps_clock_and_record_in_step():
@@ -612,7 +613,7 @@ def test_simulation_error_in_update_keeps_clock_and_record_in_step():
     assert len(info.value.results) == 3 and sim.k == 3
     res = sim.run(steps=2)
     np.testing.assert_allclose(res.t, np.arange(5) * T)
-    np.testing.assert_array_equal(res.get("o.y")[:, 0], [0, 1, 2, 3, 4])
+    np.testing.assert_array_equal(res.row("o.y")[:, 0], [0, 1, 2, 3, 4])
 
 
 class FromIC(Block):

@@ -104,8 +104,9 @@ def test_tracking_metrics_against_numpy():
         assert isinstance(one, float) and one == pytest.approx(direct(a, b, 1), rel=1e-12)
     single = synthetic_results(batch=1, seed=1)
     m1 = tracking_metrics(single, 0, 59)
-    assert isinstance(m1["Ep"], float)
-    assert m1["Ep"] == pytest.approx(float(np.sum((single["traj.q_d"] - single["plant.q"]) ** 2)))
+    assert isinstance(m1["Ep"], list) and len(m1["Ep"]) == 1  # one type whatever the batch
+    assert m1["Ep"][0] == pytest.approx(float(np.sum((single["traj.q_d"] - single["plant.q"]) ** 2)))
+    assert tracking_metrics(single, 0, 59, batch=0)["Ep"] == m1["Ep"][0]
 
 
 def test_tracking_metrics_options_and_errors():
@@ -210,7 +211,7 @@ def test_figures_write_pngs(short_runs, tmp_path):
 def ep_or_inf(outcome) -> float:
     if outcome.diverged_at is not None:
         return math.inf
-    return tracking_metrics(outcome.results, *paper.second_period(paper.CIRCLE_PERIOD))["Ep"]
+    return tracking_metrics(outcome.results, *paper.second_period(paper.CIRCLE_PERIOD), batch=0)["Ep"]
 
 
 @pytest.fixture(scope="module")

@@ -513,3 +513,11 @@ def test_huge_widths_are_a_diagram_error(tmp_path):
     path.write_text(text.replace("  - src.y -> g.u\n", "  - src.y -> g.u\n  - g.y -> m.u1\n"))
     with pytest.raises(DiagramError):
         Simulator(load_diagram(path))
+
+
+def test_every_given_at_block_level_and_in_params(tmp_path):
+    text = "T: 0.01\nblocks:\n  g:\n    type: Sine\n    params: {every: 3}\n    every: 2\n"
+    err, path = load_error(tmp_path, text)
+    assert "'every' is given twice" in str(err) and "line 5" in str(err)
+    assert err.block == "g" and err.param == "every"
+    assert_at(err, path, text, "every: 2")

@@ -75,7 +75,7 @@ def test_param_merge_keeps_other_params(tmp_path, parent):
     assert d.blocks["g"].param_locations["K"].file == str(tmp_path / "child.yaml")
     assert d.blocks["g"].param_locations["width"].file == str(parent)
     res = Simulator(d).run(steps=2)
-    np.testing.assert_allclose(res.get("sat.y")[0], [3.0, 4.0])
+    np.testing.assert_allclose(res.row("sat.y")[0], [3.0, 4.0])
 
 
 def test_every_can_be_merged(tmp_path, parent):
@@ -123,7 +123,7 @@ def test_child_wire_redrives_an_input(tmp_path, parent):
     assert d.driver[("g", "u")] == ("src", "y")                 # the rest stays
     assert sum(1 for w in d.wires if (w.dst_block, w.dst_port) == ("sat", "u")) == 1
     res = Simulator(d).run(steps=2)
-    np.testing.assert_allclose(res.get("sat.y")[0], [5.0, -5.0])
+    np.testing.assert_allclose(res.row("sat.y")[0], [5.0, -5.0])
     # two child wires into one input are still two drivers
     with pytest.raises(DiagramError, match="two drivers"):
         load_diagram(child(tmp_path, "extends: parent.yaml\nwires:\n  - src.y -> sat.u\n"
@@ -237,9 +237,9 @@ def test_set_string_values(tmp_path):
                            "wires: [a.y -> s.u1, b.y -> s.u2]\n", "sum.yaml")
     d = load_diagram(path, ["s.signs=+-"])
     assert d.blocks["s"].signs == "+-"
-    assert Simulator(d).run(steps=1).get("s.y")[0, 0] == -1.0
+    assert Simulator(d).run(steps=1).row("s.y")[0, 0] == -1.0
     d = load_diagram(path, ["s.signs='-+'"])
-    assert Simulator(d).run(steps=1).get("s.y")[0, 0] == 1.0
+    assert Simulator(d).run(steps=1).row("s.y")[0, 0] == 1.0
 
 
 def test_set_later_override_wins_and_applies_after_extends(tmp_path, parent):

@@ -24,3 +24,34 @@ def test_aliases_inside_params_are_shared_not_copied():
     assert "parameter 'value'" in str(info.value)
     assert len(str(info.value)) < 2000  # the message shows a short form, not 10**9 numbers
     assert time.perf_counter() - start < 5.0
+
+
+# ---------------------------------------------------------------------- YAML 1.2 core schema
+@pytest.mark.parametrize("text, value", [
+    ("1:30", "1:30"),          # YAML 1.1: sexagesimal 90
+    ("017", 17),               # YAML 1.1: octal 15
+    ("0o17", 15), ("0x1F", 31),
+    ("on", "on"), ("no", "no"), ("yes", "yes"), ("off", "off"),   # YAML 1.1: booleans
+    ("true", True), ("False", False),
+    ("1e-3", 0.001), ("1.0e3", 1000.0), (".5", 0.5), ("-.inf", float("-inf")),
+    ("1_000", "1_000"),        # YAML 1.1: 1000
+    ("2024-01-01", "2024-01-01"),  # YAML 1.1: a date
+    ("~", None), ("null", None),
+])
+def test_plain_scalars_are_read_as_yaml_1_2_core(text, value):
+    from blocks.io.located_yaml import load_located
+
+    got = load_located(f"v: {text}")["v"]
+    assert got == value and type(got) is type(value)
+
+
+def test_yaml_1_2_values_reach_parameters_and_overrides():
+    text = "T: 0.01\nblocks:\n  c: {type: Constant, params: {value: [017, 1e-3]}}\n"
+    d = diagram_from_text(text)
+    assert list(d.blocks["c"].value) == [17.0, 0.001]
+    with pytest.raises(DiagramError, match="parameter 'value'"):
+        diagram_from_text(text, ["c.value=1:30"])  # a string, not 90
+    with pytest.raises(DiagramError, match="parameter 'train'.*true/false"):
+        from blocks.io import load_diagram
+        from pathlib import Path
+        load_diagram(Path(__file__).resolve().parents[2] / "diagrams" / "scheme_a.yaml", ["nn.train=no"])

@@ -373,3 +373,14 @@ def test_blocks_are_registered():
     for name in ("Constant", "Inport", "Step", "Sine", "Gain", "Sum", "Mux", "Demux",
                  "Saturation", "UnitDelay", "Differencer", "Integrator", "LTISystem"):
         assert name in reg
+
+
+def test_step_lands_on_the_first_tick_at_or_after_its_time():
+    # 0.0125 s is nearer tick 1 (0.01) than tick 2 (0.02): the step still waits for tick 2
+    y = run(Step(time=0.0125, before=0.0, after=1.0), n=4)["y"][:, 0]
+    np.testing.assert_array_equal(y, [0.0, 0.0, 1.0, 1.0])
+    # a time that is a whole number of ticks in decimal round-off lands on that tick
+    y = run(Step(time=0.03, before=0.0, after=1.0), n=5)["y"][:, 0]
+    np.testing.assert_array_equal(y, [0.0, 0.0, 0.0, 1.0, 1.0])
+    y = run(Step(time=0.0125, before=0.0, after=1.0, every=3), n=5)["y"][:, 0]
+    np.testing.assert_array_equal(y, [0.0, 0.0, 0.0, 1.0, 1.0])

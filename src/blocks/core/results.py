@@ -67,9 +67,12 @@ class Results:
         except KeyError:
             raise KeyError(f"no recorded signal '{name}'; recorded: {', '.join(self.signals)}") from None
 
-    def get(self, name: str, batch: int = 0) -> np.ndarray:
-        """One batch row of a signal: array (n, width)."""
-        return self[name][:, batch, :]
+    def row(self, name: str, index: int = 0) -> np.ndarray:
+        """Batch row ``index`` of a signal: array (n, width). (``res[name]`` is every row.)"""
+        arr = self[name]
+        if not -arr.shape[1] <= index < arr.shape[1]:
+            raise IndexError(f"'{name}' has batch rows 0..{arr.shape[1] - 1}, not {index}")
+        return arr[:, index, :]
 
     def __len__(self) -> int:
         return len(self.t)
@@ -137,14 +140,12 @@ class Results:
     def plot(self, signals: Sequence[str], path: str | Path | None = None, *, batch: int | None = None,
              title: str | None = None):
         """One subplot per signal against time; every element (and batch row) a line.
-        Writes a PNG if ``path`` is given; returns the matplotlib Figure."""
-        import matplotlib
+        Writes a PNG if ``path`` is given; returns the matplotlib Figure.
 
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        fig, axes = plt.subplots(len(signals), 1, sharex=True, squeeze=False,
-                                 figsize=(8, 2.4 * len(signals) + 0.6))
+        Drawn on a :class:`matplotlib.figure.Figure` with its own Agg canvas: the process's
+        backend and pyplot's figure list are left alone (Jupyter shows the returned Figure)."""
+        fig = new_figure(figsize=(8, 2.4 * len(signals) + 0.6))
+        axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)
         for ax, name in zip(axes[:, 0], signals):
             arr = self[name]
             rows = range(arr.shape[1]) if batch is None else [batch]
@@ -163,8 +164,18 @@ class Results:
         if path is not None:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             fig.savefig(path, dpi=120)
-            plt.close(fig)
         return fig
+
+
+def new_figure(**kwargs):
+    """A matplotlib Figure on its own Agg canvas (no pyplot, no backend switch); kwargs go to
+    :class:`matplotlib.figure.Figure` (figsize in inches, ...)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def _json_default(obj):

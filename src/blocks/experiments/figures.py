@@ -5,24 +5,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.results import Results
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+from ..core.results import Results, new_figure
 
 
 def fig4_circle(results: dict[str, Results], path: Path) -> Path:
     """End-point tracking of the circle in the y-z plane, Schemes A and B (two cycles)."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 5))
+    fig = new_figure(figsize=(10, 5))
+    axes = fig.subplots(1, 2)
     for ax, (label, res) in zip(axes, results.items()):
-        xd, x = res.get("traj.x_d"), res.get("wrist.x")
+        xd, x = res.row("traj.x_d"), res.row("wrist.x")
         ax.plot(xd[:, 1], xd[:, 2], "k--", lw=1.2, label="desired")
         ax.plot(x[:, 1], x[:, 2], lw=1.0, label="actual (2 cycles)")
         ax.plot(x[0, 1], x[0, 2], "o", ms=4, color="C1", label="start")
@@ -35,18 +26,17 @@ def fig4_circle(results: dict[str, Results], path: Path) -> Path:
     fig.suptitle("Fig. 4: end-point tracking of the circular trajectory")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 
 def fig5_joint_errors(results: dict[str, Results], path: Path) -> Path:
     """Joint position and velocity errors e_p = q_d − q, e_v = q̇_d − q̇ over two cycles, A vs B."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, len(results), figsize=(11, 6), sharex=True, sharey="row")
+    fig = new_figure(figsize=(11, 6))
+    axes = fig.subplots(2, len(results), sharex=True, sharey="row", squeeze=False)
     for col, (label, res) in enumerate(results.items()):
         for row, (sig, name, unit) in enumerate((("e_p.y", "e_p", "rad"), ("e_v.y", "e_v", "rad/s"))):
             ax = axes[row, col]
-            e = res.get(sig)
+            e = res.row(sig)
             for j in range(e.shape[1]):
                 ax.plot(res.t, e[:, j], lw=0.9, label=f"joint {j + 1}")
             ax.grid(True, alpha=0.3)
@@ -58,13 +48,12 @@ def fig5_joint_errors(results: dict[str, Results], path: Path) -> Path:
                 ax.set_xlabel("t (s)")
     axes[0, 0].legend(fontsize="small")
     for ax in axes[0]:  # the first samples of Scheme A are large; show the converged scale
-        ax.set_ylim(*_robust_limits([r.get("e_p.y") for r in results.values()]))
+        ax.set_ylim(*_robust_limits([r.row("e_p.y") for r in results.values()]))
     for ax in axes[1]:
-        ax.set_ylim(*_robust_limits([r.get("e_v.y") for r in results.values()]))
+        ax.set_ylim(*_robust_limits([r.row("e_v.y") for r in results.values()]))
     fig.suptitle("Fig. 5: joint tracking errors on the circle (2 cycles)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 
@@ -77,10 +66,9 @@ def _robust_limits(arrays, skip: int = 40) -> tuple[float, float]:
 
 def fig6_composite(res: Results, path: Path, label: str = "B") -> Path:
     """Composite trajectory: end-point tracking (y-z) and joint errors, Scheme B."""
-    plt = _plt()
-    fig = plt.figure(figsize=(11, 5))
+    fig = new_figure(figsize=(11, 5))
     ax = fig.add_subplot(1, 2, 1)
-    xd, x = res.get("traj.x_d"), res.get("wrist.x")
+    xd, x = res.row("traj.x_d"), res.row("wrist.x")
     ax.plot(xd[:, 1], xd[:, 2], "k--", lw=1.2, label="desired")
     ax.plot(x[:, 1], x[:, 2], lw=1.0, label="actual (2 cycles)")
     ax.set_xlabel("y (m)")
@@ -90,7 +78,7 @@ def fig6_composite(res: Results, path: Path, label: str = "B") -> Path:
     ax.legend(fontsize="small")
     ax.set_title(f"(a) end-point tracking, Scheme {label}")
     ax2 = fig.add_subplot(1, 2, 2)
-    e = res.get("e_p.y")
+    e = res.row("e_p.y")
     for j in range(e.shape[1]):
         ax2.plot(res.t, e[:, j], lw=0.9, label=f"joint {j + 1}")
     ax2.set_ylim(*_robust_limits([e]))
@@ -102,5 +90,4 @@ def fig6_composite(res: Results, path: Path, label: str = "B") -> Path:
     fig.suptitle("Fig. 6: composite trajectory, Scheme B")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path

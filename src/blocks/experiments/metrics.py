@@ -12,8 +12,9 @@ def tracking_metrics(results: Results, first: int, last: int, *, batch: int | No
     """E_p = Σ‖q_d − q‖² (rad²), E_v = Σ‖q̇_d − q̇‖² (rad²/s²), E_c = Σ‖x_d − x‖² (m²) over
     samples first … last inclusive (the circle's second period at T = 5 ms: 800 … 1599).
 
-    Returns a dict of floats, or of lists (one per batch row) when ``batch`` is None and the
-    results have several rows. Raises ValueError if the results stop before ``last``."""
+    Returns a dict of floats for batch row ``batch``, or with ``batch=None`` a dict of lists
+    of floats, one per batch row (also for a batch of one). Raises ValueError if the results
+    stop before ``last``."""
     if len(results) <= last:
         raise ValueError(f"results have {len(results)} samples; the window ends at sample {last}")
     window = slice(first, last + 1)
@@ -21,9 +22,7 @@ def tracking_metrics(results: Results, first: int, last: int, *, batch: int | No
     def total(a, b):
         diff = results[a][window] - results[b][window]
         per_row = np.einsum("kbi,kbi->b", diff, diff)
-        if batch is not None:
-            return float(per_row[batch])
-        return float(per_row[0]) if per_row.size == 1 else per_row.tolist()
+        return per_row.tolist() if batch is None else float(per_row[batch])
 
     out = {"Ep": total(q_d, q), "Ev": total(qd_d, qd)}
     if x_d in results and x in results:

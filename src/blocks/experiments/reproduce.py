@@ -55,7 +55,7 @@ def summarise(outcome: Outcome, period: float) -> dict:
     first, last = paper.second_period(period, outcome.results.meta.get("T", paper.T))
     if outcome.diverged_at is not None:
         return {"diverged_at": outcome.diverged_at, "message": outcome.message}
-    return tracking_metrics(outcome.results, first, last)
+    return tracking_metrics(outcome.results, first, last, batch=0)
 
 
 def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path | None = None,

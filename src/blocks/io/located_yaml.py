@@ -3,7 +3,7 @@
 Mappings load as :class:`LocatedDict`, sequences as :class:`LocatedList`; both carry the
 :class:`SourceLocation` of themselves and of each entry, so later checks can point at the exact
 line and column. Only YAML's plain types are constructed (``yaml.SafeLoader``): a diagram can
-never import or run code. Duplicate keys are an error rather than silently overwritten.
+never import or run code. Plain scalars are typed by the YAML 1.2 core schema. Duplicate keys are an error rather than silently overwritten.
 """
 from __future__ import annotations
 
@@ -46,20 +46,47 @@ def _mark(file: str, mark) -> SourceLocation:
     return SourceLocation(file, mark.line + 1, mark.column + 1)
 
 
-# YAML 1.1 (PyYAML) reads 1e-3 and 1.0e3 as strings; engineers write them as numbers.
-_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-                        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-                        |[-+]?\.(?:inf|Inf|INF)
-                        |\.(?:nan|NaN|NAN))$""", re.X)
+# Plain scalars are typed by the YAML 1.2 core schema (https://yaml.org/spec/1.2.2/#103-core-schema),
+# not PyYAML's YAML 1.1 rules: 1e-3 is a number, 017 is 17, while 1:30, on, no, yes, 1_000 and
+# 2024-01-01 stay strings. Only '<<' merge keys are kept from 1.1 (an extension 1.2 parsers share).
+_CORE_12 = {
+    "tag:yaml.org,2002:null": (r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
+    "tag:yaml.org,2002:bool": (r"^(?:true|True|TRUE|false|False|FALSE)$", list("tTfF")),
+    "tag:yaml.org,2002:int": (r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", list("-+0123456789")),
+    "tag:yaml.org,2002:float": (r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+                                r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+                                list("-+0123456789.")),
+    "tag:yaml.org,2002:merge": (r"^(?:<<)$", ["<"]),
+}
+
+
+def _construct_int_12(loader, node):
+    text = loader.construct_scalar(node)
+    if text.startswith("0o"):
+        return int(text[2:], 8)
+    if text.startswith("0x"):
+        return int(text[2:], 16)
+    return int(text, 10)  # 017 is 17: no octal without 0o
+
+
+def _construct_float_12(loader, node):
+    text = loader.construct_scalar(node).lower()
+    if text.endswith(".inf"):
+        return float("-inf") if text.startswith("-") else float("inf")
+    if text == ".nan":
+        return float("nan")
+    return float(text)
 
 
 def _make_loader(file: str):
     class Loader(yaml.SafeLoader):
         pass
 
-    Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-    Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+    Loader.yaml_implicit_resolvers = {}
+    for tag, (pattern, first) in _CORE_12.items():
+        Loader.add_implicit_resolver(tag, re.compile(pattern), first)
+    Loader.add_constructor("tag:yaml.org,2002:int", _construct_int_12)
+    Loader.add_constructor("tag:yaml.org,2002:float", _construct_float_12)
 
     def construct_mapping(loader, node):
         loader.flatten_mapping(node)
