@@ -131,3 +131,45 @@ def test_durations_follow_one_rule_in_python_and_cli(tmp_path, capsys):
     # whole numbers of samples in decimal round-off are fine; the end time is not a tick
     res = Simulator(d).run(8.0)
     assert len(res) == 1600 and res.t[-1] == pytest.approx(8.0 - 0.005)
+
+
+def test_build_diagram_of_a_spec_knows_every_shipped_block_type():
+    from blocks.io import build_diagram, load_spec
+
+    for path in DIAGRAMS:  # robot, NN and generic blocks, no catalog import needed
+        d = build_diagram(load_spec(path))
+        assert d.blocks.keys() == blocks.load_diagram(path).blocks.keys()
+
+
+def test_kernels_without_the_method_are_an_error():
+    from functools import partial
+
+    class FastOnly(blocks.Block):
+        def setup(self):
+            self.add_input("u", 1)
+            self.add_output("y", 1)
+
+        def kernels(self, ctx):
+            return [partial(np.multiply, ctx.u, 2.0, ctx.y)], None
+
+    from blocks.library import Constant
+    d = blocks.build(0.1, {"c": Constant(value=[1.0]), "f": FastOnly()}, ["c.y -> f.u"])
+    with pytest.raises(DiagramError, match="kernels.*no outputs\\(\\) method") as info:
+        Simulator(d)
+    assert info.value.block == "f"
+
+
+def test_an_external_input_is_written_from_outside_only():
+    from blocks.library import Inport
+
+    class Computed(Inport):
+        type_name = "ComputedInport"
+
+        def outputs(self, t, ctx):
+            ctx.y[...] = t
+
+    with pytest.raises(DiagramError, match="external input"):
+        Simulator(blocks.build(0.1, {"i": Computed()}, []))
+    sim = Simulator(blocks.build(0.1, {"i": Inport(width=2)}, []))
+    sim.set_input("i", [1.0, 2.0])
+    np.testing.assert_array_equal(sim.run(steps=2)["i.y"][:, 0], [[1.0, 2.0], [1.0, 2.0]])

@@ -282,3 +282,41 @@ def test_blocks_reproduce_cli(tmp_path):
     b = metrics["circle"]["B"]
     assert cells(t1, "E_p")[3] == (f"{b['Ep']:.4g}" if "Ep" in b else f"diverged at t = {b['diverged_at']:g} s")
     assert "Table 2" in (out / "table2.md").read_text()
+
+
+# ---------------------------------------------------------------------- cache key
+def test_run_key_changes_with_source_parent_diagram_and_versions(tmp_path, monkeypatch):
+    """What the README claims: editing the package's source or a parent diagram is another
+    run, and so are other numpy/scipy/control versions."""
+    import shutil
+
+    from blocks.core import results as results_module
+    from blocks.experiments import runs
+
+    parent, child = tmp_path / "parent.yaml", tmp_path / "child.yaml"
+    shutil.copy(DIAGRAMS / "scheme_a.yaml", parent)
+    child.write_text("extends: parent.yaml\nblocks:\n  nn: {params: {eta: 0.06}}\n")
+    run = Run("x", child)
+    key = runs.run_key(run, load_diagram(child))
+    assert runs.run_key(run, load_diagram(child)) == key  # deterministic
+
+    parent.write_text(parent.read_text().replace("eta: 0.006", "eta: 0.007"))
+    assert runs.run_key(run, load_diagram(child)) != key
+    parent.write_text((DIAGRAMS / "scheme_a.yaml").read_text())
+    assert runs.run_key(run, load_diagram(child)) == key
+
+    src = tmp_path / "src"
+    shutil.copytree(Path(runs.__file__).resolve().parents[1], src / "blocks",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    code = runs.code_fingerprint(src / "blocks")
+    assert code == runs.code_fingerprint()  # the copy is the package
+    target = src / "blocks" / "library" / "math.py"
+    target.write_text(target.read_text() + "\n# an edit\n")
+    runs._fingerprint.cache_clear()
+    edited = runs.code_fingerprint(src / "blocks")
+    assert edited != code
+    assert runs.run_key(run, load_diagram(child), code=edited) != key
+
+    versions = dict(results_module.package_versions(), scipy="0.0.1")
+    monkeypatch.setattr(runs, "package_versions", lambda: versions)
+    assert runs.run_key(run, load_diagram(child)) != key

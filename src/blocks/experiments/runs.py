@@ -2,8 +2,9 @@
 
 A run is (diagram file, overrides, seed). Its results and a small JSON summary are written
 under ``OUT/runs/`` with a key derived from everything that determines the numbers (the
-diagram texts after ``extends``, the overrides, the seed and the source code of the package);
-a finished run with the same key is loaded instead of recomputed.
+diagram texts after ``extends``, the overrides, the seed, the source code of the package and
+the versions of Python, numpy, scipy and python-control); a finished run with the same key is
+loaded instead of recomputed.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.errors import DivergenceError
-from ..core.results import Results
+from ..core.results import Results, package_versions
 from ..core.simulator import Simulator
 from ..io import load_diagram
 
@@ -38,11 +39,14 @@ class Outcome:
     cached: bool
 
 
-@functools.lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """Hash of every module of the package: a code change that could move a number must not be
-    served from a cache written by older code."""
-    root = Path(__file__).resolve().parents[1]
+def code_fingerprint(root: Path | None = None) -> str:
+    """Hash of every module of the package (or of the ``*.py`` under ``root``): a code change
+    that could move a number must not be served from a cache written by older code."""
+    return _fingerprint(Path(root).resolve() if root is not None else Path(__file__).resolve().parents[1])
+
+
+@functools.lru_cache(maxsize=4)
+def _fingerprint(root: Path) -> str:
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         digest.update(path.relative_to(root).as_posix().encode())
@@ -50,9 +54,17 @@ def code_fingerprint() -> str:
     return digest.hexdigest()
 
 
-def run_key(run: Run, diagram) -> str:
-    payload = json.dumps({"texts": diagram.spec.texts, "overrides": run.overrides, "seed": run.seed,
-                          "code": code_fingerprint()}, sort_keys=True)
+_NUMERICAL = ("python", "numpy", "scipy", "control")
+
+
+def run_key(run: Run, diagram, *, code: str | None = None) -> str:
+    """The cache key of ``run`` with its loaded ``diagram``: a hash of the diagram's texts
+    (every file of its ``extends`` chain), the overrides, the seed, the package source
+    (``code``: default :func:`code_fingerprint`) and the numerical packages' versions."""
+    versions = {k: v for k, v in package_versions().items() if k in _NUMERICAL}
+    payload = json.dumps({"texts": dict(diagram.texts), "overrides": run.overrides, "seed": run.seed,
+                          "code": code if code is not None else code_fingerprint(),
+                          "versions": versions}, sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
