@@ -208,6 +208,8 @@ def test_figures_write_pngs(short_runs, tmp_path):
 
 
 # ---------------------------------------------------------------------- slow: the paper
+# These read the session's one reproduction (conftest.py); its numbers are pinned in
+# test_headline_numbers.py.
 def ep_or_inf(outcome) -> float:
     if outcome.diverged_at is not None:
         return math.inf
@@ -215,13 +217,16 @@ def ep_or_inf(outcome) -> float:
 
 
 @pytest.fixture(scope="module")
-def circle_runs(tmp_path_factory):
-    cache = tmp_path_factory.mktemp("circle_runs")
-    runs = {"A": Run("circle/A", DIAGRAMS / "scheme_a.yaml"),
+def circle_runs(reproduction):
+    cache = reproduction[0] / "runs"
+    runs = {"CT": Run("circle/CT", DIAGRAMS / "ct_only.yaml"),
+            "A": Run("circle/A", DIAGRAMS / "scheme_a.yaml"),
             "B": Run("circle/B", DIAGRAMS / "scheme_b.yaml"),
             "C": Run("circle/C", DIAGRAMS / "scheme_c.yaml"),
             "C@0.02": Run("eta/C/0.02", DIAGRAMS / "scheme_c.yaml", ["nn.eta=0.02"])}
-    return {k: execute(r, cache) for k, r in runs.items()}
+    outcomes = {k: execute(r, cache) for k, r in runs.items()}
+    assert all(o.cached for o in outcomes.values())  # the reproduction's own runs
+    return outcomes
 
 
 @pytest.mark.slow
@@ -239,26 +244,29 @@ def test_table1_ordering(circle_runs):
     assert ep["B"] < ep["A"] < ep["C@0.02"] < math.inf
     # the paper's measures are sums over 800 samples: all three NN schemes track to a few
     # milliradians, far below computed torque alone
-    ct = execute(Run("circle/CT", DIAGRAMS / "ct_only.yaml"), None)
-    assert ep_or_inf(ct) > 100 * ep["C@0.02"]
+    assert ep["CT"] > 100 * ep["C@0.02"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", ["A", "B"])
-def test_literal_gradient_diverges_at_once_residual_does_not(scheme, circle_runs):
-    lit = execute(Run(f"literal/{scheme}", DIAGRAMS / f"scheme_{scheme.lower()}.yaml",
-                      ["nn.gradient=literal"]), None)
-    assert lit.diverged_at is not None and lit.diverged_at < 0.1
-    residual = circle_runs[scheme]
-    assert residual.diverged_at is None and len(residual.results) == round(8.0 / paper.T)
+def test_literal_gradient_diverges_at_once_residual_does_not(reproduction, circle_runs):
+    for scheme in "AB":
+        assert reproduction[1]["literal"][scheme]["diverged_at"] < 0.1
+        residual = circle_runs[scheme]
+        assert residual.diverged_at is None and len(residual.results) == round(8.0 / paper.T)
 
 
 @pytest.mark.slow
-def test_blocks_reproduce_cli(tmp_path):
-    out = tmp_path / "reproduce"
+def test_blocks_reproduce_cli(reproduction):
+    """The command itself, on the session's reproduction folder: every run is served from the
+    cache (the same key from a fresh process), the tables and figures are written again."""
+    out = reproduction[0]
+    for name in ("table1.md", "fig4.png"):
+        (out / name).unlink()
     proc = subprocess.run([sys.executable, "-m", "blocks", "reproduce", "--out", str(out),
                            "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
+    progress = [l for l in proc.stdout.splitlines() if l.startswith("[")]
+    assert len(progress) == 30 and all("cached" in l for l in progress), proc.stdout
     for name in ("table1.md", "table2.md", "diagnostics.md", "metrics.json",
                  "fig4.png", "fig5.png", "fig6.png"):
         assert (out / name).is_file(), name
@@ -273,14 +281,12 @@ def test_blocks_reproduce_cli(tmp_path):
                 assert isinstance(m["diverged_at"], float)
             else:
                 assert {"Ep", "Ev", "Ec"} <= set(m) and all(v >= 0 for v in m.values())
-    for group in ("circle", "composite"):
-        for label in ("A", "B"):
-            assert "diverged_at" not in metrics[group][label], (group, label)
-    assert all("diverged_at" in metrics["literal"][s] for s in "ABC")
+            # the command's numbers are the in-process reproduction's
+            assert m == reproduction[1][group][label]
     # the tables show what metrics.json holds
     t1 = (out / "table1.md").read_text()
     b = metrics["circle"]["B"]
-    assert cells(t1, "E_p")[3] == (f"{b['Ep']:.4g}" if "Ep" in b else f"diverged at t = {b['diverged_at']:g} s")
+    assert cells(t1, "E_p")[3] == f"{b['Ep']:.4g}"
     assert "Table 2" in (out / "table2.md").read_text()
 
 
