@@ -26,12 +26,8 @@ def test_batched_eta_sweep_matches_separate_runs():
     assert out.returncode == 0, out.stderr
     lines = [l for l in out.stdout.splitlines() if l.startswith("eta =")]
     assert len(lines) == 3
-    # the batched row with the paper's eta equals an unbatched run of scheme_b
-    import blocks
-    from blocks.experiments.metrics import tracking_metrics
-
-    d = blocks.load_diagram(ROOT / "diagrams/scheme_b.yaml")
-    single = tracking_metrics(blocks.simulate(d), 800, 1599, batch=0)["Ep"]
+    # the batched row with the paper's eta is Scheme B's headline E_p (an unbatched run,
+    # pinned in tests/experiments/test_headline_numbers.py), to round-off: batched numpy
+    # kernels sum in another order than batch-1 ones
     batched = float(lines[2].split("E_p =")[1].split()[0])
-    # equal to round-off: batched numpy kernels sum in another order than batch-1 ones
-    np.testing.assert_allclose(batched, single, rtol=1e-7)
+    np.testing.assert_allclose(batched, 0.006252845611022085, rtol=1e-7)  # PINNED circle/B

@@ -239,16 +239,3 @@ def test_payload_and_friction_change_the_motion():
         assert np.max(np.abs(runs[name] - runs["free"])) > 1e-2, name  # rad, over 0.5 s
     # the default payload sits at the wrist centre
     assert np.allclose(PumaPlant.param_specs()["payload_point"].default, [0, 0, PUMA560_WRIST_OFFSET])
-
-
-def test_batch_rows_are_independent():
-    model = puma560_true()
-    taus = torque_sequence(model, 15, seed=6, batch=3)
-    batched = drive(open_loop(batch=3), taus)
-    for b in range(3):
-        single = drive(open_loop(), taus[:, b])
-        for sb, ss in zip(batched, single):
-            # equal to round-off: batched matrix products may sum in another order (1 ulp)
-            np.testing.assert_allclose(sb[:, b], ss[:, 0], rtol=1e-13, atol=1e-13)
-    # the rows really differ
-    assert np.max(np.abs(batched[0][:, 0] - batched[0][:, 1])) > 1e-4

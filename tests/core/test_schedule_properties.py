@@ -9,7 +9,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from blocks.core import Block, DiagramBuilder, DiagramError, Param, Simulator
@@ -143,8 +143,8 @@ def check_values(diagram, blocks, wires):
 @given(graphs())
 def test_schedule_puts_outputs_after_what_they_read(g):
     blocks, wires, _ = g
-    if any(n_in and not wires for n_in, _ in blocks.values()):
-        return  # inputs without any output to drive them: not a buildable diagram
+    # inputs without any output to drive them: not a buildable diagram
+    assume(not any(n_in and not wires for n_in, _ in blocks.values()))
     d = build_graph(blocks, wires)
     check_order(d, blocks, wires)
     check_values(d, blocks, wires)

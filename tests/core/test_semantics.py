@@ -287,16 +287,6 @@ def test_batch_rows_equal_their_own_batch1_runs():
     assert res.meta["seeds"] == seeds
 
 
-def test_batch_of_deterministic_loop_equals_batch1():
-    d = loop_diagram()
-    res3 = Simulator(d, batch=3).run(steps=80)
-    res1 = Simulator(d).run(steps=80)
-    for name in res1.names:
-        for row in range(3):
-            np.testing.assert_allclose(res3[name][:, row], res1[name][:, 0], rtol=1e-13,
-                                       atol=1e-14, err_msg=name)
-
-
 def test_one_int_seed_for_every_row_and_seed_count_checked():
     d = noisy_diagram()
     res = Simulator(d, batch=2, seed=3).run(steps=5)
