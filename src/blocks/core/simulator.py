@@ -9,12 +9,14 @@ One tick k, at t = k·T::
 
 All outputs and states live side by side in one (batch, n) float64 array, the *arena*; block
 inputs are views into the driving block's outputs. So the run loop does no graph work, copies
-nothing but the recorded slice, and checks finiteness with one dot product. A block only
+nothing but the recorded slice, and checks finiteness with one dot product (element-wise for
+large batches, see _DOT_CHECK_MAX). A block only
 reads its own state, so updating states in place equals a simultaneous update.
 """
 from __future__ import annotations
 
 import zlib
+from functools import partial
 from typing import Any, Sequence
 
 import numpy as np
@@ -29,6 +31,17 @@ from .settings import check_batch, seeds_per_row, steps_for
 #: implementations a run may ask blocks for: "numpy" (the reference), "compiled" (C, where a
 #: block has it) or "auto" (compiled where it can be had; blocks fall back to numpy with a notice)
 ENGINES = ("auto", "numpy", "compiled")
+
+#: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
+#: finite x, NaN otherwise); BLAS runs larger dots on several threads, which stalls on a busy
+#: machine (2-25 ms for 325,000 values on two shared cores, 0.3 ms on one), so larger arenas
+#: are checked element-wise
+_DOT_CHECK_MAX = 10_000
+
+
+def _nonfinite_flag(values: np.ndarray) -> float:
+    """0.0 if every value is finite, else 1.0 (what the dot check returns, but thread-free)."""
+    return 0.0 if np.isfinite(values).all() else 1.0
 
 
 def _overrides(block: Block, method: str) -> bool:
@@ -134,7 +147,10 @@ class Simulator:
         try:
             self.arena = np.zeros((self.batch, pos))
             self._flat = self.arena.reshape(-1)
-            self._zeros = np.zeros(self._flat.size)
+            # nonzero when the arena holds a non-finite value
+            self._nonfinite = (partial(self._flat.dot, np.zeros(self._flat.size))
+                               if self._flat.size <= _DOT_CHECK_MAX else
+                               partial(_nonfinite_flag, self._flat))
             self._recorder = _Recorder(self.arena[:, :n_rec])
         except (MemoryError, ValueError, OverflowError) as exc:  # absurd widths or batch
             raise DiagramError(f"the signals of {self.batch} configuration(s) x {pos} values "
@@ -355,12 +371,12 @@ class Simulator:
                 if bar is not None:
                     bar.update(done)
             # the last tick's update is only checked by the next tick: check x[k] now
-            if n and self._flat.dot(self._zeros) != 0.0:
+            if n and self._nonfinite() != 0.0:
                 self._diverged(self.k, self.k * self.T)
 
     def _loop(self, k0: int, k1: int) -> None:
         T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
-        flat, zeros, limits = self._flat, self._zeros, self._limits
+        nonfinite, limits = self._nonfinite, self._limits
         buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
         i0 = i
         f = None
@@ -374,7 +390,7 @@ class Simulator:
                 for f in outs:
                     f()
                 f = None
-                if flat.dot(zeros) != 0.0:
+                if nonfinite() != 0.0:
                     buf[i] = src
                     self._recorder.n = i + 1
                     self._diverged(k, t)
