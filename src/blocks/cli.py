@@ -25,9 +25,9 @@ class _Parser(argparse.ArgumentParser):
 def engine_option(sp) -> None:
     """--engine: which implementation blocks with a compiled path use (Simulator's engine)."""
     from .core.simulator import ENGINES
-    sp.add_argument("--engine", choices=ENGINES, default="auto",
-                    help="numpy (the reference), compiled (generated C, needs a C compiler at "
-                         "first use) or auto (compiled where it can be had; default)")
+    sp.add_argument("--engine", choices=ENGINES, default="numpy",
+                    help="numpy (the reference; default) or compiled (generated C, built with $CC "
+                         "at first use; falls back to numpy with a notice where it cannot be)")
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -161,9 +161,14 @@ def test_divergence_is_reported_at_the_same_tick():
     assert len(compiled.results) == len(reference.results)
 
 
+def test_numpy_is_the_default_engine():
+    sim = Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"))
+    assert sim.engine == "numpy" and not hasattr(sim.contexts["plant"], "_compiled_job")
+
+
 def test_unknown_engine_is_a_diagram_error():
     diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
-    with pytest.raises(DiagramError, match="engine must be one of auto, numpy, compiled"):
+    with pytest.raises(DiagramError, match="engine must be one of numpy, compiled"):
         Simulator(diagram, engine="fortran")
 
 
@@ -171,8 +176,8 @@ def test_missing_compiler_falls_back_to_numpy_with_one_line(monkeypatch, tmp_pat
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "cache"))  # nothing built there yet
     monkeypatch.setattr(engine, "_notice_given", False)
-    for eng in ("compiled", "auto"):
-        sim, fallback = _run("ct_only", eng, steps=50)
+    for _ in range(2):  # the notice is given once per process
+        sim, fallback = _run("ct_only", "compiled", steps=50)
         assert not hasattr(sim.contexts["plant"], "_compiled_job")
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err

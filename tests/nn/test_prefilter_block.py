@@ -35,9 +35,7 @@ def make_sim(params, batch=1, seed=0):
     blocks = {p: Inport(width=n) for p in ports}
     blocks["nn"] = NNPrefilter(**params)
     d = build(T, blocks, [f"{p}.y -> nn.{p}" for p in ports])
-    # the numpy block is the reference checked here; tests/codegen checks the compiled engine
-    # against it (it sums in another order, so it agrees to round-off, not bit for bit)
-    return Simulator(d, batch=batch, seed=seed, engine="numpy"), ports
+    return Simulator(d, batch=batch, seed=seed), ports
 
 
 def random_inputs(ports, steps, batch, n, seed):

@@ -3,13 +3,13 @@
 A run picks its engine by name (``Simulator(..., engine=...)``, ``blocks run --engine``;
 the names are ``blocks.core.simulator.ENGINES``):
 
-* ``"numpy"``: the blocks' numpy code, the checked reference;
-* ``"compiled"``: the generated C (:mod:`blocks.codegen.puma`, :mod:`blocks.codegen.batch`),
-  compiled with ``$CC`` at first use into the cache (:mod:`blocks.codegen.build`);
-* ``"auto"`` (the default): compiled where it can be had.
+* ``"numpy"`` (the default): the blocks' numpy code, the checked reference;
+* ``"compiled"``: the generated C (:mod:`blocks.codegen.puma`, :mod:`blocks.codegen.batch`,
+  :mod:`blocks.codegen.nn`), compiled with ``$CC`` at first use into the cache
+  (:mod:`blocks.codegen.build`).
 
-Where the C cannot be built or loaded (no compiler, a failing build), ``compiled`` and
-``auto`` fall back to numpy and say so once per process in one line on stderr.
+Where the C cannot be built or loaded (no compiler, a failing build), ``compiled`` falls back
+to numpy and says so once per process in one line on stderr.
 
 Why ctypes on generated C rather than numba (measured on this shared 2-core machine, load ~5):
 the C is the FMU's code (one source of truth) and needs only the standard library and a C
@@ -122,10 +122,9 @@ def compiled_library():
 
 
 def wants_compiled(ctx) -> bool:
-    """True when the run asks for (or allows) the compiled engine and it can be had; the
-    fallback notice is printed here."""
-    engine = getattr(ctx, "engine", "auto")
-    if engine == "numpy":
+    """True when the run asks for the compiled engine and it can be had; the fallback notice
+    is printed here."""
+    if getattr(ctx, "engine", "numpy") != "compiled":
         return False
     try:
         compiled_library()

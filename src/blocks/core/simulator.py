@@ -28,9 +28,11 @@ from .progress import Progress
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
 
-#: implementations a run may ask blocks for: "numpy" (the reference), "compiled" (C, where a
-#: block has it) or "auto" (compiled where it can be had; blocks fall back to numpy with a notice)
-ENGINES = ("auto", "numpy", "compiled")
+#: implementations a run may ask blocks for: "numpy" (the reference, the default) or "compiled"
+#: (C, where a block has it; blocks fall back to numpy with a one-line notice where it cannot
+#: be built). numpy is the default so that a diagram gives the same numbers on every machine,
+#: with or without a C compiler: the two agree to round-off, which a chaotic run amplifies
+ENGINES = ("numpy", "compiled")
 
 #: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
 #: finite x, NaN otherwise); BLAS runs larger dots on several threads, which stalls on a busy
@@ -102,12 +104,12 @@ class Simulator:
     kernels sum in another order than the batch-1 ones, and a chaotic run amplifies that.
 
     ``engine`` (one of :data:`ENGINES`) picks the implementation of blocks that have a compiled
-    one (the robot plant and computed-torque law): ``"numpy"``, ``"compiled"`` or ``"auto"``.
+    one (the robot blocks and the NN prefilter): ``"numpy"`` (default) or ``"compiled"``.
     """
 
     def __init__(self, diagram: Diagram, *, batch: int | None = None,
                  seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None,
-                 engine: str = "auto"):
+                 engine: str = "numpy"):
         """``batch`` and ``seed`` default to the diagram's (``diagram.batch``, ``diagram.seed``;
         a list of seeds alone sets the batch to its length). ``meta`` is added to the
         metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`)."""
@@ -474,7 +476,7 @@ class Simulator:
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
              batch: int | None = None, seed: int | Sequence[int] | None = None,
-             progress: bool | None = None, engine: str = "auto") -> Results:
+             progress: bool | None = None, engine: str = "numpy") -> Results:
     """One-call run: ``simulate(diagram)`` runs the diagram's duration, batch and seed (as
     ``blocks run`` does); each may be given to override it; ``engine`` as for
     :class:`Simulator`. Returns :class:`Results`."""
