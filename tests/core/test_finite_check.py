@@ -8,19 +8,22 @@ from blocks.core.simulator import _DOT_CHECK_MAX
 from blocks.library import Gain, Inport
 
 
-@pytest.mark.parametrize("batch", [1, _DOT_CHECK_MAX // 3 + 1])  # arena 6 or > _DOT_CHECK_MAX values
+WIDTH = 50
+
+
+@pytest.mark.parametrize("batch", [1, _DOT_CHECK_MAX // (2 * WIDTH) + 1])  # arena 100 or > max values
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_nonfinite_value_stops_the_run_at_its_tick(batch, bad):
     b = DiagramBuilder(0.01)
-    b.add("u", Inport(width=3))
+    b.add("u", Inport(width=WIDTH))
     b.add("k", Gain(K=2.0))
     b.connect("u.y", "k.u")
     b.record("k.y")
     sim = Simulator(b.build(), batch=batch)
     assert (sim.arena.size > _DOT_CHECK_MAX) == (batch > 1)
     sim.step(3)
-    value = np.zeros((batch, 3))
-    value[batch - 1, 1] = bad
+    value = np.zeros((batch, WIDTH))
+    value[batch - 1, 7] = bad
     sim.set_input("u.y", value)
     with pytest.raises(DivergenceError) as info:
         sim.run(steps=5)
