@@ -31,7 +31,7 @@ import numpy as np
 from ..robot.dynamics import _coefficients
 from .batch import ENGINE_FILES, engine_sources
 from .build import BuildError, build_library, load_library
-from .puma import NCOLS, NPAIRS, coefficient_pattern
+from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns
 
 __all__ = ["compiled_library", "wants_compiled", "PumaModel",
            "model_table", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
@@ -109,7 +109,9 @@ def _load(cc_key: tuple):
                       ("puma_wrist_rows", _WristRows)):
         fn = getattr(lib, name)
         fn.argtypes, fn.restype = [ctypes.POINTER(job)], None
-    lib.nn_outputs.argtypes, lib.nn_outputs.restype = [ctypes.POINTER(_NNRows), _c_long], None
+    for name in ("nn_outputs", "nn_outputs_unfrozen"):
+        fn = getattr(lib, name)
+        fn.argtypes, fn.restype = [ctypes.POINTER(_NNRows), _c_long], None
     return lib
 
 
@@ -142,7 +144,8 @@ def model_table(models, batch: int) -> tuple:
     per-row payload and friction.  Each C model is filled with exactly the coefficients the
     numpy path uses, so the two engines differ by round-off only.  Raises ValueError for a
     model the generated evaluation does not cover (a non-PUMA arm whose coefficients are
-    non-zero where the PUMA's are structurally zero) or rows left without a model.
+    non-zero where the PUMA's are structurally zero, or differ where the PUMA's columns are
+    equal) or rows left without a model.
     """
     groups = [(None, models)] if not isinstance(models, (list, tuple)) else list(models)
     table = (PumaModel * len(groups))()
@@ -152,7 +155,8 @@ def model_table(models, batch: int) -> tuple:
         index = np.full(batch, -1, dtype=np.int64 if ctypes.sizeof(_c_long) == 8 else np.int32)
     for i, ((rows, model), m) in enumerate(zip(groups, table)):
         coef = _coefficients(model).all
-        if np.any(coef[outside] != 0):
+        if np.any(coef[outside] != 0) or any(not np.array_equal(coef[:, j], coef[:, i])
+                                             for j, i in duplicate_columns().items()):
             raise ValueError("this arm model has coefficients the generated C does not evaluate")
         np.ctypeslib.as_array(m.coef)[:] = coef.ravel()
         m.coulomb[:] = [float(v) for v in model.coulomb]
@@ -240,12 +244,15 @@ _NN_MAX_INPUTS, _NN_MAX_HIDDEN = 64, 256
 
 class NNJob:
     """The compiled tick of one NNPrefilter in one run: ``outputs(learning)`` and ``update()``
-    do what the block's numpy ``outputs`` and ``update`` do, for every row in one call."""
+    do what the block's numpy ``outputs`` and ``update`` do, for every row in one call;
+    ``unfrozen()`` is ``outputs`` with the learning switch of a network without
+    ``freeze_after`` (train, once primed) decided in C, so it needs no time and can be a kernel."""
 
-    def __init__(self, lib, job, keep):
+    def __init__(self, lib, job, keep, train: bool):
         self._job, self._keep = job, keep
         ref = ctypes.byref(job)
-        self.outputs = functools.partial(lib.nn_outputs, ref)  # (learning: bool)
+        self.outputs = functools.partial(lib.nn_outputs, ref)  # (learning: 0 or 1)
+        self.unfrozen = functools.partial(lib.nn_outputs_unfrozen, ref, int(train))
         self.update = functools.partial(lib.nn_update, ref)
 
 
@@ -281,4 +288,4 @@ def nn_job(ctx, block) -> NNJob | None:
             return None
         ptr, step = _rows(view, view.shape[1], f"{ctx.name}._{name}")
         setattr(job, name, _Rows(ptr, step))
-    return NNJob(lib, job, keep)
+    return NNJob(lib, job, keep, block.train)

@@ -32,6 +32,7 @@ typedef struct {
 } NNRows;
 
 PUMA_API void nn_outputs(const NNRows *job, long learning);
+PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train);
 PUMA_API void nn_update(const NNRows *job);
 
 #define ROW(rows, r) ((rows).p + (r) * (rows).step)
@@ -124,6 +125,13 @@ PUMA_API void nn_outputs(const NNRows *job, long learning)
             if (no == 3 * n) ROW(job->phi_a, r)[i] = y[2 * n + i];
         }
     }
+}
+
+/* the learning switch of a network without freeze_after: train, and a forward pass exists to
+   train (row 0's primed flag, as NNPrefilter._learning reads it) */
+PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train)
+{
+    nn_outputs(job, train && job->rows > 0 && ROW(job->primed, 0)[0] == 1.0);
 }
 
 PUMA_API void nn_update(const NNRows *job)

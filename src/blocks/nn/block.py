@@ -110,10 +110,13 @@ class NNPrefilter(Block):
         ctx._eddot = ctx.eps_ddot if self._blocks == 3 else None
 
     def kernels(self, ctx):
-        # the compiled engine: one C call per tick for all rows (the learning switch depends
-        # on t, so outputs() stays a method that hands it to the C)
+        # the compiled engine: one C call per tick for all rows; with freeze_after the learning
+        # switch depends on t, so outputs() stays a method that hands it to the C
         ctx._compiled = nn_job(ctx, self) if wants_compiled(ctx) else None
-        return None, (None if ctx._compiled is None else [ctx._compiled.update])
+        if ctx._compiled is None:
+            return None, None
+        outputs = [ctx._compiled.unfrozen] if self.freeze_after is None else None
+        return outputs, [ctx._compiled.update]
 
     def reset(self, ctx):
         for name in ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "primed"):
