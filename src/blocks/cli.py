@@ -21,6 +21,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}\n")
 
 
+def engine_option(sp) -> None:
+    """--engine: which implementation blocks with a compiled path use (Simulator's engine)."""
+    from .core.simulator import ENGINES
+    sp.add_argument("--engine", choices=ENGINES, default="numpy",
+                    help="numpy (the reference; default) or compiled (generated C, built with $CC "
+                         "at first use; falls back to numpy with a notice where it cannot be)")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -39,6 +47,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", nargs="+", metavar="SIGNAL", help="also write plot.png of these signals")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress line on stderr (default: when stderr is a terminal)")
+    engine_option(r)
 
     c = sub.add_parser("check", help="validate a diagram and print its schedule")
     c.add_argument("diagram")
@@ -99,7 +108,8 @@ def cmd_run(args) -> int:
             raise DiagramError(f"--plot: '{sig}' is not recorded; recorded: {', '.join(diagram.recorded)}")
     out = Path(args.out or Path("results") / diagram.name)
     out.mkdir(parents=True, exist_ok=True)  # before the run: a bad folder must not cost the results
-    sim = Simulator(diagram)  # the diagram's batch and seed, as blocks.simulate(diagram)
+    # the diagram's batch and seed, as blocks.simulate(diagram)
+    sim = Simulator(diagram, engine=args.engine)
     code, results = EXIT_OK, None
     try:
         results = sim.run(args.duration, progress=args.progress)

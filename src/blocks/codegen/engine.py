@@ -1,0 +1,284 @@
+"""The compiled engine: the robot blocks' batched C kernels, bound with ctypes.
+
+A run picks its engine by name (``Simulator(..., engine=...)``, ``blocks run --engine``;
+the names are ``blocks.core.simulator.ENGINES``):
+
+* ``"numpy"`` (the default): the blocks' numpy code, the checked reference;
+* ``"compiled"``: the generated C (:mod:`blocks.codegen.puma`, :mod:`blocks.codegen.batch`,
+  :mod:`blocks.codegen.nn`), compiled with ``$CC`` at first use into the cache
+  (:mod:`blocks.codegen.build`).
+
+Where the C cannot be built or loaded (no compiler, a failing build), ``compiled`` falls back
+to numpy and says so once per process in one line on stderr.
+
+Why ctypes on generated C rather than numba (measured on this shared 2-core machine, load ~5):
+the C is the FMU's code (one source of truth) and needs only the standard library and a C
+compiler; a cached build loads in milliseconds and a one-argument foreign call costs about a
+microsecond, so one plant sample (21 dynamics evaluations) costs 13-18 µs.  numba 0.68 with
+llvmlite installs 208 MB, imports in 0.7 s, spent 24 s compiling a direct port of the plant
+step at its first call, which then ran at 212 µs per sample, and would still have to be
+checked against the C the FMU uses.  cffi would add nothing ctypes lacks here.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import sys
+
+import numpy as np
+
+from ..robot.dynamics import _coefficients
+from .batch import ENGINE_FILES, engine_sources
+from .build import BuildError, build_library, load_library
+from .puma import NCOLS, NPAIRS, coefficient_pattern
+
+__all__ = ["compiled_library", "wants_compiled", "PumaModel",
+           "model_table", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
+
+_c_long, _c_double = ctypes.c_long, ctypes.c_double
+_p_double = ctypes.POINTER(ctypes.c_double)
+
+
+class PumaModel(ctypes.Structure):
+    """The C ``PumaModel``: row-major (64, 39) coefficients and the friction (N·m, N·m·s/rad)."""
+
+    _fields_ = [("coef", _c_double * (NPAIRS * NCOLS)), ("coulomb", _c_double * 3),
+                ("viscous", _c_double * 3)]
+
+
+_p_long = ctypes.POINTER(_c_long)
+
+
+class _PlantRows(ctypes.Structure):
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long), ("rows", _c_long),
+                ("x", _p_double), ("x_step", _c_long), ("tau", _p_double), ("tau_step", _c_long),
+                ("q", _p_double), ("q_step", _c_long), ("qd", _p_double), ("qd_step", _c_long),
+                ("qdd", _p_double), ("qdd_step", _c_long), ("dt", _c_double), ("substeps", _c_long)]
+
+
+class _TorqueRows(ctypes.Structure):
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long),
+                ("kp", _p_double), ("kd", _p_double), ("gain_step", _c_long), ("rows", _c_long)]
+    _fields_ += [(name, _p_double if i % 2 == 0 else _c_long)
+                 for name in ("q_r", "qd_r", "qdd_r", "q", "qd", "tau")
+                 for i, name in enumerate((name, name + "_step"))]
+
+
+class _WristRows(ctypes.Structure):
+    _fields_ = [(name, _c_double) for name in ("a1", "a2", "a3", "d1", "z_offset", "d4")] + [
+        ("rows", _c_long), ("q", _p_double), ("q_step", _c_long), ("x", _p_double), ("x_step", _c_long)]
+
+
+class _Rows(ctypes.Structure):
+    _fields_ = [("p", _p_double), ("step", _c_long)]
+
+
+_NN_ROWS = ("eta", "alpha")
+_NN_PORTS = ("q_d", "qd_d", "qdd_d", "eps", "eps_dot", "eps_ddot", "phi_p", "phi_d", "phi_a")
+_NN_STATES = ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "primed")
+_NN_SCRATCH = ("W1n", "W2n", "D1", "D2", "x", "h")
+
+
+class _NNRows(ctypes.Structure):
+    _fields_ = ([(name, _c_long) for name in ("rows", "n", "n_hidden", "n_out", "sigmoid", "literal")]
+                + [("kp", _p_double), ("kd", _p_double)]
+                + [(name, _Rows) for name in _NN_ROWS] + [("scale", _p_double)]
+                + [(name, _Rows) for name in _NN_PORTS + _NN_STATES + _NN_SCRATCH])
+
+
+_notice_given = False
+
+
+def _notice(reason: str) -> None:
+    global _notice_given
+    if not _notice_given:
+        _notice_given = True
+        print(f"blocks: compiled engine unavailable, using numpy ({reason})", file=sys.stderr)
+
+
+@functools.lru_cache(maxsize=None)
+def _load(cc_key: tuple):
+    """The engine's library for a compiler setting, or the BuildError that stopped it."""
+    try:
+        lib = load_library(build_library("blocks_engine", engine_sources(), ENGINE_FILES))
+    except BuildError as exc:
+        return exc
+    for name, job in (("puma_plant_rows", _PlantRows), ("puma_plant_outputs", _PlantRows),
+                      ("puma_torque_rows", _TorqueRows), ("nn_update", _NNRows),
+                      ("puma_wrist_rows", _WristRows)):
+        fn = getattr(lib, name)
+        fn.argtypes, fn.restype = [ctypes.POINTER(job)], None
+    lib.nn_outputs.argtypes, lib.nn_outputs.restype = [ctypes.POINTER(_NNRows), _c_long], None
+    return lib
+
+
+def compiled_library():
+    """The loaded engine library; raises :class:`BuildError` when it cannot be had."""
+    found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
+    if isinstance(found, BuildError):
+        raise found
+    return found
+
+
+def wants_compiled(ctx) -> bool:
+    """True when the run asks for the compiled engine and it can be had; the fallback notice
+    is printed here."""
+    if getattr(ctx, "engine", "numpy") != "compiled":
+        return False
+    try:
+        compiled_library()
+    except BuildError as exc:
+        _notice(str(exc))
+        return False
+    return True
+
+
+def model_table(models, batch: int) -> tuple:
+    """(ctypes array of the distinct PumaModels, index array of each row's model or None).
+
+    ``models`` is one ArmModel for every row, or a list of ``(rows, ArmModel)`` with ``rows``
+    an index array (or None: every row), as the blocks' ``models`` attribute holds them for
+    per-row payload and friction.  Each C model is filled with exactly the coefficients the
+    numpy path uses, so the two engines differ by round-off only.  Raises ValueError for a
+    model the generated evaluation does not cover (a non-PUMA arm whose coefficients are
+    non-zero where the PUMA's are structurally zero) or rows left without a model.
+    """
+    groups = [(None, models)] if not isinstance(models, (list, tuple)) else list(models)
+    table = (PumaModel * len(groups))()
+    outside = ~coefficient_pattern()
+    index = None
+    if len(groups) > 1 or groups[0][0] is not None:
+        index = np.full(batch, -1, dtype=np.int64 if ctypes.sizeof(_c_long) == 8 else np.int32)
+    for i, ((rows, model), m) in enumerate(zip(groups, table)):
+        coef = _coefficients(model).all
+        if np.any(coef[outside] != 0):
+            raise ValueError("this arm model has coefficients the generated C does not evaluate")
+        np.ctypeslib.as_array(m.coef)[:] = coef.ravel()
+        m.coulomb[:] = [float(v) for v in model.coulomb]
+        m.viscous[:] = [float(v) for v in model.viscous]
+        if index is not None:
+            index[slice(None) if rows is None else np.asarray(rows)] = i
+    if index is not None and np.any(index < 0):
+        raise ValueError(f"rows {np.flatnonzero(index < 0).tolist()} have no arm model")
+    return table, index
+
+
+def _model_fields(job, models, batch: int) -> list:
+    """Set the job's model table and row index; returns what must stay alive with it."""
+    table, index = model_table(models, batch)
+    job.model = table
+    if index is not None:
+        job.model_of_row = index.ctypes.data_as(_p_long)
+    return [table, index]
+
+
+def _rows(view: np.ndarray, width: int, name: str):
+    """(pointer, row step in doubles) of a (batch, width) float64 view with unit column step."""
+    if view.dtype != np.float64 or view.ndim != 2 or view.shape[1] != width or (
+            view.shape[1] > 1 and view.strides[1] != 8) or view.strides[0] % 8:
+        raise ValueError(f"{name}: expected a (batch, {width}) float64 row view, got "
+                         f"{view.shape} {view.dtype} strides {view.strides}")
+    return view.ctypes.data_as(_p_double), view.strides[0] // 8
+
+
+def _bind_views(job, ctx, names, width: int) -> None:
+    """Point the job's ``name`` / ``name_step`` fields at the context's (batch, width) views."""
+    for name in names:
+        ptr, row_step = _rows(getattr(ctx, name), width, f"{ctx.name}.{name}")
+        setattr(job, name, ptr)
+        setattr(job, name + "_step", row_step)
+
+
+def plant_kernels(ctx, models, substeps: int) -> tuple[list, list]:
+    """(outputs, update) kernels of :class:`blocks.arm.PumaPlant` for this run's views;
+    ``models`` as for :func:`model_table`."""
+    lib = compiled_library()
+    job = _PlantRows(rows=ctx.batch, dt=ctx.dt, substeps=substeps)
+    keep = _model_fields(job, models, ctx.batch)
+    _bind_views(job, ctx, ("x",), 9)
+    _bind_views(job, ctx, ("tau", "q", "qd", "qdd"), 3)
+    job._keep = (keep, ctx)  # the views and the models must outlive the job
+    ref = ctypes.byref(job)
+    ctx._compiled_job = job
+    return ([functools.partial(lib.puma_plant_outputs, ref)],
+            [functools.partial(lib.puma_plant_rows, ref)])
+
+
+def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
+    """The outputs kernel of :class:`blocks.arm.ComputedTorque`; ``models`` as for
+    :func:`model_table`, ``kp``, ``kd`` diagonal gains (1/s², 1/s), (3,) or (batch, 3)."""
+    lib = compiled_library()
+    kp, kd = (np.ascontiguousarray(g, dtype=float) for g in (kp, kd))
+    if kp.shape not in ((3,), (ctx.batch, 3)) or kd.shape != kp.shape:
+        raise ValueError(f"gains must have shape (3,) or ({ctx.batch}, 3), got {kp.shape}, {kd.shape}")
+    job = _TorqueRows(rows=ctx.batch, kp=kp.ctypes.data_as(_p_double),
+                      kd=kd.ctypes.data_as(_p_double), gain_step=0 if kp.ndim == 1 else 3)
+    keep = _model_fields(job, models, ctx.batch)
+    _bind_views(job, ctx, ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"), 3)
+    job._keep = (keep, kp, kd, ctx)
+    ctx._compiled_job = job
+    return [functools.partial(lib.puma_torque_rows, ctypes.byref(job))]
+
+
+def wrist_kernel(ctx, model=None) -> list:
+    """The outputs kernel of :class:`blocks.arm.WristPosition` (geometry of ``model``, default
+    the nominal PUMA 560, as ``blocks.robot.wrist_position``)."""
+    from ..robot.kinematics import _geometry
+    lib = compiled_library()
+    a1, a2, a3, d1, z_offset, d4 = (float(v) for v in _geometry(model))
+    job = _WristRows(a1=a1, a2=a2, a3=a3, d1=d1, z_offset=z_offset, d4=d4, rows=ctx.batch)
+    _bind_views(job, ctx, ("q", "x"), 3)
+    job._keep = ctx
+    ctx._compiled_job = job
+    return [functools.partial(lib.puma_wrist_rows, ctypes.byref(job))]
+
+
+# the C keeps a few per-row vectors on its stack
+_NN_MAX_INPUTS, _NN_MAX_HIDDEN = 64, 256
+
+
+class NNJob:
+    """The compiled tick of one NNPrefilter in one run: ``outputs(learning)`` and ``update()``
+    do what the block's numpy ``outputs`` and ``update`` do, for every row in one call."""
+
+    def __init__(self, lib, job, keep):
+        self._job, self._keep = job, keep
+        ref = ctypes.byref(job)
+        self.outputs = functools.partial(lib.nn_outputs, ref)  # (learning: bool)
+        self.update = functools.partial(lib.nn_update, ref)
+
+
+def nn_job(ctx, block) -> NNJob | None:
+    """The compiled tick of :class:`blocks.nn.NNPrefilter` ``block`` for this run's context,
+    or None where the C does not cover it (full gain matrices, very large networks)."""
+    s = block.shape
+    kp, kd = (np.ascontiguousarray(g, dtype=float) for g in (block._kp, block._kd))
+    if kp.shape != (block.joints,) or s.n_in > _NN_MAX_INPUTS or s.n_hidden > _NN_MAX_HIDDEN:
+        return None
+    lib = compiled_library()
+    job = _NNRows(rows=ctx.batch, n=block.joints, n_hidden=s.n_hidden, n_out=s.n_out,
+                  sigmoid=int(s.activation == "sigmoid"), literal=int(block.gradient == "literal"),
+                  kp=kp.ctypes.data_as(_p_double), kd=kd.ctypes.data_as(_p_double))
+    keep = [kp, kd, ctx]
+    for name in _NN_ROWS:
+        value = np.ascontiguousarray(np.atleast_1d(getattr(ctx, "_" + name)), dtype=float)
+        keep.append(value)
+        setattr(job, name, _Rows(value.ctypes.data_as(_p_double), 0 if value.size == 1 else 1))
+    if ctx._scale is not None:
+        scale = np.ascontiguousarray(ctx._scale, dtype=float)
+        keep.append(scale)
+        job.scale = scale.ctypes.data_as(_p_double)
+    for name in _NN_PORTS + _NN_STATES:
+        view = getattr(ctx, name, None)
+        if view is not None:
+            ptr, step = _rows(view, view.shape[1], f"{ctx.name}.{name}")
+            setattr(job, name, _Rows(ptr, step))
+    for name in _NN_SCRATCH:
+        buf = getattr(ctx, "_" + name)
+        view = buf.reshape(ctx.batch, -1)
+        if not view.flags.c_contiguous:
+            return None
+        ptr, step = _rows(view, view.shape[1], f"{ctx.name}._{name}")
+        setattr(job, name, _Rows(ptr, step))
+    return NNJob(lib, job, keep)
