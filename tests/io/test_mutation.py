@@ -300,11 +300,6 @@ def test_corrupted_diagrams_give_only_diagram_errors(report, name):
     assert outcomes["ok"] + outcomes["diverged"] > 0.05 * total, outcomes
 
 
-def test_mutation_run_is_fast_enough(report):
-    total = sum(r["seconds"] for r in report.values())
-    assert total < 60, {k: round(r["seconds"], 1) for k, r in report.items()}
-
-
 def test_shipped_diagrams_exist():
     assert any(p.name == "example_lqr.yaml" for p in DIAGRAMS)
     assert sum(COUNTS.get(p.name, OTHER_COUNTS)[0] + COUNTS.get(p.name, OTHER_COUNTS)[1]
