@@ -420,8 +420,9 @@ def bad_output_diagram(tick, row, value=np.nan):
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 def test_divergence_on_nonfinite_output(tmp_path, value):
-    d = bad_output_diagram(tick=6, row=1, value=value)
-    sim = Simulator(d, batch=3, meta={"note": "kept"})
+    # batch 1: the run stops with the place of the divergence and keeps what was computed
+    d = bad_output_diagram(tick=6, row=0, value=value)
+    sim = Simulator(d, meta={"note": "kept"})
     with pytest.raises(DivergenceError) as info:
         sim.run(steps=20)
     err = info.value
@@ -429,20 +430,20 @@ def test_divergence_on_nonfinite_output(tmp_path, value):
     assert err.block == "bad"
     assert err.signal == "bad.y"
     assert err.time == pytest.approx(6 * T)
-    assert err.batch_index == 1
+    assert err.batch_index == 0
     assert np.isnan(err.value) if np.isnan(value) else err.value == value
     msg = str(err)
     assert "diverged at t = 0.06" in msg and "'bad.y'" in msg and "'bad'" in msg
-    assert "batch row 1" in msg and "element 1" in msg
+    assert "batch row 0" in msg and "element 1" in msg
     # partial results: every tick up to and including the failing one
     res = err.results
     assert res.status == "diverged"
     assert len(res) == 7
-    clean = Simulator(bad_output_diagram(tick=10**6, row=1), batch=3).run(steps=7)
+    clean = Simulator(bad_output_diagram(tick=10**6, row=0)).run(steps=7)
     np.testing.assert_array_equal(res["i.y"], clean["i.y"])
     np.testing.assert_array_equal(res["bad.y"][:6], clean["bad.y"][:6])
     last = res["bad.y"][6]
-    assert not np.isfinite(last[1, 1]) and np.all(np.isfinite(np.delete(last.ravel(), 3)))
+    assert not np.isfinite(last[0, 1]) and np.isfinite(last[0, 0])
     # saved and reloaded with its metadata
     path = res.save(tmp_path / "diverged.npz")
     back = Results.load(path)
@@ -457,21 +458,21 @@ def test_divergence_on_nonfinite_output(tmp_path, value):
 def test_divergence_on_nonfinite_state():
     b = DiagramBuilder(T)
     b.add("ok", Sine())
-    b.add("s", BadState(tick=4, row=2))
+    b.add("s", BadState(tick=4, row=0))
     b.record("ok.y", "s.y", "s.s")
     d = b.build()
     with pytest.raises(DivergenceError) as info:
-        Simulator(d, batch=3).run(steps=20)
+        Simulator(d).run(steps=20)
     err = info.value
     # the update at tick 4 writes x[5] = inf: found at tick 5, where that state is current
-    assert (err.block, err.signal, err.batch_index) == ("s", "s.s", 2)
+    assert (err.block, err.signal, err.batch_index) == ("s", "s.s", 0)
     assert err.time == pytest.approx(5 * T)
     assert err.value == np.inf
-    assert "state 's.s'" in str(err) and "batch row 2" in str(err) and "element 2" in str(err)
+    assert "state 's.s'" in str(err) and "batch row 0" in str(err) and "element 2" in str(err)
     res = err.results
     assert len(res) == 6
     np.testing.assert_allclose(res.get("s.s", 0)[:, 0], np.arange(6))
-    assert res["s.s"][5, 2, 2] == np.inf
+    assert res["s.s"][5, 0, 2] == np.inf
     assert np.all(np.isfinite(res["s.s"][:5]))
 
 

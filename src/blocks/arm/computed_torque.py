@@ -17,16 +17,21 @@ class ComputedTorque(Block):
     """
 
     summary = "computed-torque law on the nominal PUMA 560 model"
-    K_P = Param(100.0, kind="array", ndim=(0, 1), unit="1/s²", doc="position gain (diagonal)")
-    K_D = Param(20.0, kind="array", ndim=(0, 1), unit="1/s", doc="velocity gain (diagonal)")
-    payload_mass = Param(0.0, unit="kg", minimum=0.0, doc="payload the model assumes")
-    coulomb = Param(0.0, kind="array", ndim=(0, 1), unit="N·m", doc="Coulomb friction the model compensates")
-    viscous = Param(0.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", doc="viscous friction the model compensates")
+    K_P = Param(100.0, kind="array", ndim=(0, 1), unit="1/s²", per_row=True, doc="position gain (diagonal)")
+    K_D = Param(20.0, kind="array", ndim=(0, 1), unit="1/s", per_row=True, doc="velocity gain (diagonal)")
+    payload_mass = Param(0.0, unit="kg", minimum=0.0, per_row=True, doc="payload the model assumes")
+    coulomb = Param(0.0, kind="array", ndim=(0, 1), unit="N·m", per_row=True,
+                    doc="Coulomb friction the model compensates")
+    viscous = Param(0.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", per_row=True,
+                    doc="viscous friction the model compensates")
 
     def setup(self):
-        self._kp = self.positive_vector("K_P", 3)
+        self._kp = self.positive_vector("K_P", 3)     # (3,), or (batch, 3) per row
         self._kd = self.positive_vector("K_D", 3)
-        self.model = arm_model(self, self.payload_mass, coulomb=self.coulomb, viscous=self.viscous)
+        # one nominal model per distinct per-row payload/friction: [(rows or None = all, ArmModel)]
+        self.models = [(rows, arm_model(self, v["payload_mass"], coulomb=v["coulomb"], viscous=v["viscous"]))
+                       for rows, v in self.row_groups(("payload_mass", "coulomb", "viscous"))]
+        self.model = self.models[0][1] if len(self.models) == 1 else None
         for name, unit in (("q_r", "rad"), ("qd_r", "rad/s"), ("qdd_r", "rad/s²"),
                            ("q", "rad"), ("qd", "rad/s")):
             self.add_input(name, 3, unit=unit, doc="reference" if name.endswith("_r") else "measured")
@@ -34,10 +39,19 @@ class ComputedTorque(Block):
 
     def outputs(self, t, ctx):
         u = ctx.qdd_r + self._kd * (ctx.qd_r - ctx.qd) + self._kp * (ctx.q_r - ctx.q)
-        D, c, g = dynamics_terms(self.model, ctx.q, ctx.qd)
+        for rows, model in self.models:
+            if rows is None:
+                ctx.tau[...] = self._torque(model, u, ctx.q, ctx.qd)
+            else:
+                ctx.tau[rows] = self._torque(model, u[rows], ctx.q[rows], ctx.qd[rows])
+
+    @staticmethod
+    def _torque(model, u, q, qd):
+        """τ = D̂(q)u + Ĉq̇ + Ĝ (+ friction) for rows of one model, N·m."""
+        D, c, g = dynamics_terms(model, q, qd)
         tau = np.matmul(D, u[:, :, None])[:, :, 0]
         tau += c
         tau += g
-        if self.model.has_friction:
-            tau += self.model.coulomb * np.sign(ctx.qd) + self.model.viscous * ctx.qd
-        ctx.tau[...] = tau
+        if model.has_friction:
+            tau += model.coulomb * np.sign(qd) + model.viscous * qd
+        return tau

@@ -23,11 +23,13 @@ class PumaPlant(Block):
     """
 
     summary = "PUMA 560 links 1-3 with payload and friction (RK4, torque held per sample)"
-    payload_mass = Param(10.0, unit="kg", minimum=0.0, doc="point payload at payload_point")
+    payload_mass = Param(10.0, unit="kg", minimum=0.0, per_row=True, doc="point payload at payload_point")
     payload_point = Param([0.0, 0.0, PUMA560_WRIST_OFFSET], kind="array", shape=(3,), unit="m",
-                          doc="payload position in DH frame 3 (default: the wrist centre)")
-    coulomb = Param(5.0, kind="array", ndim=(0, 1), unit="N·m", doc="Coulomb friction level per joint")
-    viscous = Param(8.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", doc="viscous friction per joint")
+                          per_row=True, doc="payload position in DH frame 3 (default: the wrist centre)")
+    coulomb = Param(5.0, kind="array", ndim=(0, 1), unit="N·m", per_row=True,
+                    doc="Coulomb friction level per joint")
+    viscous = Param(8.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", per_row=True,
+                    doc="viscous friction per joint")
     substeps = Param(5, kind="int", minimum=1, doc="RK4 steps per sample")
     q0 = Param(None, kind="array", shape=(3,), optional=True, unit="rad",
                doc="initial joint angles (unset: from input q_init)")
@@ -35,7 +37,11 @@ class PumaPlant(Block):
                 doc="initial joint velocities (unset: from input qd_init)")
 
     def setup(self):
-        self.model = arm_model(self, self.payload_mass, self.payload_point, self.coulomb, self.viscous)
+        # one model per distinct per-row payload/friction: [(rows or None = all, ArmModel)]
+        self.models = [(rows, arm_model(self, v["payload_mass"], v["payload_point"], v["coulomb"],
+                                        v["viscous"]))
+                       for rows, v in self.row_groups(("payload_mass", "payload_point", "coulomb", "viscous"))]
+        self.model = self.models[0][1] if len(self.models) == 1 else None
         if (self.q0 is None) != (self.qd0 is None):
             raise self.param_error("q0" if self.q0 is None else "qd0", "give both q0 and qd0, or neither")
         self.add_input("tau", 3, unit="N·m", doc="joint torques, held over the sample")
@@ -65,9 +71,18 @@ class PumaPlant(Block):
         ctx.qdd[...] = x[:, 6:9]
 
     def update(self, t, ctx):
-        model, tau = self.model, ctx.tau
-        q, qd = ctx.x[:, 0:3].copy(), ctx.x[:, 3:6].copy()
-        h = ctx.dt / self.substeps
+        for rows, model in self.models:
+            if rows is None:
+                self._step(model, ctx.x, ctx.tau, ctx.dt)
+            else:
+                x = ctx.x[rows]
+                self._step(model, x, ctx.tau[rows], ctx.dt)
+                ctx.x[rows] = x
+
+    def _step(self, model, x, tau, dt):
+        """x (rows, 9) advanced by one sample of dt (s) under the held tau, in place."""
+        q, qd = x[:, 0:3].copy(), x[:, 3:6].copy()
+        h = dt / self.substeps
         for _ in range(self.substeps):
             a1 = forward_dynamics(model, q, qd, tau)
             v2 = qd + 0.5 * h * a1
@@ -78,6 +93,6 @@ class PumaPlant(Block):
             a4 = forward_dynamics(model, q + h * v3, v4, tau)
             q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
             qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        ctx.x[:, 0:3] = q
-        ctx.x[:, 3:6] = qd
-        ctx.x[:, 6:9] = forward_dynamics(model, q, qd, tau)
+        x[:, 0:3] = q
+        x[:, 3:6] = qd
+        x[:, 6:9] = forward_dynamics(model, q, qd, tau)

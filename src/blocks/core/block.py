@@ -20,7 +20,7 @@ from typing import Any, Callable, ClassVar, Iterable
 import numpy as np
 
 from .errors import DiagramError
-from .params import REQUIRED, Param, ParamError
+from .params import REQUIRED, Param, ParamError, PerRow, row_values
 
 ALL_INPUTS = "*"
 RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every"})
@@ -145,14 +145,57 @@ class Block:
 
     def positive_vector(self, param: str, n: int) -> np.ndarray:
         """Parameter ``param`` (a scalar or n values, e.g. a diagonal gain) as an (n,) array of
-        positive numbers; otherwise a DiagramError naming the parameter."""
-        v = np.asarray(getattr(self, param), dtype=float)
-        v = np.full(n, float(v)) if v.ndim == 0 else v
-        if v.shape != (n,):
-            raise self.param_error(param, f"must be a scalar or {n} values, got shape {v.shape}")
-        if np.any(v <= 0):
-            raise self.param_error(param, "must be positive")
-        return v
+        positive numbers, or (rows, n) for per-row values; otherwise a DiagramError naming the
+        parameter."""
+        value = getattr(self, param)
+        rows = value if isinstance(value, PerRow) else [value]
+        out = []
+        for item in rows:
+            v = np.asarray(item, dtype=float)
+            v = np.full(n, float(v)) if v.ndim == 0 else v
+            if v.shape != (n,):
+                raise self.param_error(param, f"must be a scalar or {n} values, got shape {v.shape}")
+            if np.any(v <= 0):
+                raise self.param_error(param, "must be positive")
+            out.append(v)
+        return np.stack(out) if isinstance(value, PerRow) else out[0]
+
+    def per_row_params(self) -> dict[str, PerRow]:
+        """The parameters given one value per batch row."""
+        return {k: v for k, v in self._param_values.items() if isinstance(v, PerRow)}
+
+    def check_batch(self, batch: int) -> None:
+        """DiagramError naming the parameter if a per-row value count differs from ``batch``."""
+        for name, values in self.per_row_params().items():
+            if len(values) != batch:
+                raise self.param_error(name, f"has {len(values)} per-row values but the batch has "
+                                             f"{batch} row{'s' if batch != 1 else ''}")
+
+    def row_groups(self, names: Iterable[str]) -> list[tuple[np.ndarray | None, dict[str, Any]]]:
+        """Batch rows grouped by equal values of the parameters ``names``:
+        ``[(rows, {name: value})]``, where rows is an index array, or None for every row (no
+        per-row value among ``names``). Blocks compute once per group, e.g. one arm model per
+        distinct payload."""
+        names = list(names)
+        values = {k: getattr(self, k) for k in names}
+        per_row = {k: len(v) for k, v in values.items() if isinstance(v, PerRow)}
+        if not per_row:
+            return [(None, values)]
+        first, batch = next(iter(per_row.items()))
+        for k, n in per_row.items():
+            if n != batch:
+                raise self.param_error(k, f"has {n} per-row values but '{first}' has {batch}")
+        columns = {k: row_values(v, batch) if isinstance(v, PerRow) else [v] * batch
+                   for k, v in values.items()}
+        groups: dict[bytes, tuple[list[int], dict[str, Any]]] = {}
+        for i in range(batch):
+            row = {k: columns[k][i] for k in names}
+            key = repr([np.asarray(row[k]).tobytes() if row[k] is not None else None
+                        for k in names]).encode()
+            groups.setdefault(key, ([], row))[0].append(i)
+        if len(groups) == 1:
+            return [(None, next(iter(groups.values()))[1])]
+        return [(np.array(rows), row) for rows, row in groups.values()]
 
     def setup(self) -> None:
         """Declare ports and state from the parameter values (override)."""

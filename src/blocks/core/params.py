@@ -7,6 +7,22 @@ A block class declares its parameters as class attributes::
 
 Values are checked and converted once, when the block is built; a bad value raises
 :class:`ParamError`, which the diagram turns into a ``DiagramError`` naming block and parameter.
+
+Per-row values (one per batch row)
+----------------------------------
+A parameter declared ``per_row=True`` (physical, gain and learning quantities: η, payload
+mass, friction, K_P, ...) may hold one value for every batch row. The rule is one explicit
+form, so a per-row list can never be mistaken for a vector-valued parameter::
+
+    coulomb: {per_row: [5.0, [5, 5, 0], 0.0]}      # row i gets the i-th value
+    --set 'plant.payload_mass={per_row: [0, 5, 10]}'
+
+Each item is a value the parameter accepts on its own (so a per-joint vector stays a vector).
+As a shorthand, a parameter whose single value is *one number* (``float``/``int`` kind, e.g.
+η) also reads a plain list as per-row: ``eta: [0.01, 0.03]``. The number of values must equal
+the run's batch size; the simulator says which block and parameter when it does not. Blocks
+read per-row values with :meth:`blocks.core.block.Block.row_groups` (rows grouped by equal
+values) or :func:`row_values`.
 """
 from __future__ import annotations
 
@@ -44,6 +60,26 @@ class ParamError(ValueError):
     """A parameter value does not fit its declaration (message says what was expected)."""
 
 
+class PerRow(tuple):
+    """A parameter's values, one per batch row (each checked like a single value)."""
+
+    def __repr__(self) -> str:
+        return f"PerRow({brief_repr(list(self))})"
+
+
+PER_ROW_KEY = "per_row"
+
+
+def row_values(value, batch: int) -> list:
+    """``value`` for each of ``batch`` rows: the items of a :class:`PerRow`, else ``value``
+    repeated (ValueError if a PerRow has another length)."""
+    if isinstance(value, PerRow):
+        if len(value) != batch:
+            raise ValueError(f"has {len(value)} per-row values but the batch has {batch} rows")
+        return list(value)
+    return [value] * batch
+
+
 class Param:
     """A block parameter: kind, default, unit and a one-line doc.
 
@@ -59,7 +95,7 @@ class Param:
     def __init__(self, default: Any = REQUIRED, *, kind: str = "float", doc: str = "",
                  unit: str = "", choices: Sequence[str] | None = None,
                  ndim: int | Sequence[int] | None = None, shape: Sequence[int | None] | None = None,
-                 minimum: float | None = None, optional: bool = False):
+                 minimum: float | None = None, optional: bool = False, per_row: bool = False):
         if kind not in KINDS:
             raise ValueError(f"unknown parameter kind {kind!r}; expected one of {KINDS}")
         if kind == "choice" and not choices:
@@ -73,6 +109,8 @@ class Param:
         self.minimum = minimum
         # optional: None is an accepted value meaning "not given / derive it"
         self.optional = optional
+        # per_row: may hold one value per batch row (see the module doc)
+        self.per_row = per_row
         self.name = "?"
         self.default = default if default is REQUIRED or default is None else self.coerce(default)
 
@@ -93,6 +131,10 @@ class Param:
 
     def describe_type(self) -> str:
         """Human text for the expected type, used in error messages and `blocks list`."""
+        one = self._describe_one()
+        return one + " (or {per_row: [...]}, one per batch row)" if self.per_row else one
+
+    def _describe_one(self) -> str:
         if self.kind == "choice":
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind == "array":
@@ -108,7 +150,31 @@ class Param:
                 "object": "Python object"}[self.kind]
 
     def coerce(self, value: Any) -> Any:
-        """Return the checked, converted value or raise :class:`ParamError`."""
+        """Return the checked, converted value (a :class:`PerRow` for per-row values) or raise
+        :class:`ParamError`."""
+        explicit = isinstance(value, PerRow) or (isinstance(value, dict) and set(value) == {PER_ROW_KEY})
+        shorthand = (self.per_row and self.kind in ("float", "int")
+                     and isinstance(value, (list, tuple, np.ndarray)) and np.ndim(value) == 1)
+        if explicit or shorthand:
+            return self._coerce_rows(value if not isinstance(value, dict) else value[PER_ROW_KEY])
+        return self._coerce_one(value)
+
+    def _coerce_rows(self, items: Any) -> PerRow:
+        if not self.per_row:
+            raise ParamError("takes one value for the whole batch; it cannot vary per batch row")
+        if isinstance(items, (str, bytes, dict)) or not isinstance(items, (list, tuple, np.ndarray)) \
+                or len(items) == 0:
+            raise ParamError(f"per_row needs a non-empty list, one value per batch row, got "
+                             f"{brief_repr(items)}")
+        out = []
+        for i, item in enumerate(items):
+            try:
+                out.append(self._coerce_one(item))
+            except ParamError as exc:
+                raise ParamError(f"per-row value {i}: {exc}") from None
+        return PerRow(out)
+
+    def _coerce_one(self, value: Any) -> Any:
         if value is None and self.optional:
             return None
         kind = self.kind

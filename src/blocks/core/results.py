@@ -58,6 +58,22 @@ class Results:
     def status(self) -> str:
         return self.meta.get("status", "complete")
 
+    @property
+    def divergences(self) -> list[dict[str, Any]]:
+        """One dict per batch row that diverged, in the order they did: ``row``, ``time`` (s),
+        ``tick``, ``block``, ``signal``, ``value`` and ``message``. A diverged row is frozen:
+        from its ``tick`` on its recorded values stay those of that tick."""
+        return list(self.meta.get("diverged_rows", []))
+
+    @property
+    def diverged_rows(self) -> list[int]:
+        """Batch rows that diverged (empty when every row ran to the end)."""
+        return [d["row"] for d in self.divergences]
+
+    def diverged_at(self, row: int = 0) -> float | None:
+        """Time (s) at which batch row ``row`` diverged, or None if it did not."""
+        return next((d["time"] for d in self.divergences if d["row"] == row), None)
+
     def __contains__(self, name: str) -> bool:
         return name in self.signals
 

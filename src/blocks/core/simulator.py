@@ -144,6 +144,7 @@ class Simulator:
                 setattr(ctx, p, self.view(f"{src[0]}.{src[1]}"))
             self.contexts[bname] = ctx
         for bname, blk in d.blocks.items():
+            blk.check_batch(self.batch)
             try:
                 blk.init(self.contexts[bname])
             except DiagramError:
@@ -204,6 +205,7 @@ class Simulator:
         self._recorder.n = 0
         self.status, self.message = "running", ""
         self.meta.pop("diverged_at", None)
+        self._clear_divergence()
         for bname, blk in self.diagram.blocks.items():
             ctx = self.contexts[bname]
             key = zlib.crc32(bname.encode())
@@ -225,6 +227,7 @@ class Simulator:
             for bname, blk in initializers:
                 ctx = self.contexts[bname]
                 self._preparing(bname, "set the initial state of", blk.initialize, ctx)
+        self._initial_arena = self.arena.copy()  # where rows that diverge are parked
 
     def _preparing(self, bname: str, what: str, fn, *args) -> None:
         """Run one block function while setting up x[0]; failures name the block (DiagramError:
@@ -249,7 +252,11 @@ class Simulator:
         outputs hold the last tick's values (k − 1) and states the next tick's (x[k])."""
         if name not in self.offsets:
             raise KeyError(f"no signal '{name}'; known: {', '.join(self.offsets)}")
-        return self.view(name).copy()
+        out = self.view(name).copy()
+        a, b = self.offsets[name]
+        for row, held in self._held.items():
+            out[row] = held[a:b]
+        return out
 
     def set_input(self, name: str, value) -> None:
         """Set the value an external input block (``Inport``) emits from the next tick on."""
@@ -319,21 +326,21 @@ class Simulator:
                 for f in outs:
                     f()
                 f = None
-                if flat.dot(zeros) != 0.0:
+                if self._parked is not None:
+                    self._park()
+                if flat.dot(zeros) != 0.0 or (limits and self._beyond_limits()):
+                    found = self._find_diverged(k, t, check_limits=True)
                     buf[i] = src
                     self._recorder.n = i + 1
-                    self._diverged(k, t)
-                if limits:
-                    for sig, view, bound in limits:
-                        if np.abs(view).max() > bound:
-                            buf[i] = src
-                            self._recorder.n = i + 1
-                            self._out_of_bounds(k, t, sig, view, bound)
-                buf[i] = src
+                    self._freeze(found)
+                else:
+                    buf[i] = src
                 i += 1
                 for f in upds:
                     f()
                 f = None
+                if self._parked is not None:
+                    self._park()
         except DivergenceError:
             self.k = k + 1
             raise
@@ -357,25 +364,82 @@ class Simulator:
         self.k = k1
 
     # ------------------------------------------------------------------ divergence
-    def _diverged(self, k: int, t: float) -> None:
-        for sig in self._state_signals + self._output_signals:
-            view = self.view(sig)
-            bad = ~np.isfinite(view)
-            if bad.any():
-                row = int(np.argwhere(bad)[0][0])
-                col = int(np.argwhere(bad)[0][1])
-                kind = "state" if sig in self._state_signals else "output"
-                blk, port = sig.split(".")
-                msg = (f"diverged at t = {t:.6g} s (tick {k}): {kind} '{sig}' of block '{blk}' is "
-                       f"{view[row, col]} (element {col}, batch row {row})")
-                self._raise_divergence(msg, blk, sig, t, row, float(view[row, col]))
-        raise AssertionError("non-finite arena without a non-finite signal")  # pragma: no cover
+    # A row that diverges is frozen: what Results and signal() show of it from then on is its
+    # values at the diverging tick. Inside the arena it is parked at its (finite) initial values,
+    # so it costs nothing in the finiteness check, cannot raise in a block, and no NaN of it can
+    # reach another row. The run stops (DivergenceError) once every row has diverged.
+    def _clear_divergence(self) -> None:
+        self._parked = None           # (rows, values) written into the arena every tick
+        self._initial = None          # the arena at reset, finite: where frozen rows are parked
+        self._held: dict[int, np.ndarray] = {}    # row -> its arena at the diverging tick
+        self.divergences: list[dict[str, Any]] = []
 
-    def _out_of_bounds(self, k, t, sig, view, bound) -> None:
-        row, col = (int(x) for x in np.unravel_index(np.argmax(np.abs(view)), view.shape))
-        msg = (f"diverged at t = {t:.6g} s (tick {k}): |{sig}| = {abs(view[row, col]):.6g} exceeds "
-               f"its limit {bound:g} (element {col}, batch row {row})")
-        self._raise_divergence(msg, sig.split(".")[0], sig, t, row, float(view[row, col]))
+    @property
+    def diverged_rows(self) -> list[int]:
+        """Batch rows that have diverged since the last reset (in the order they did)."""
+        return [d["row"] for d in self.divergences]
+
+    def _park(self) -> None:
+        rows, values = self._parked
+        self.arena[rows] = values
+
+    def _beyond_limits(self) -> bool:
+        return any(np.abs(view).max() > bound for _, view, bound in self._limits)
+
+    def _find_diverged(self, k: int, t: float, *, check_limits: bool) -> list[dict[str, Any]]:
+        """Rows not yet frozen whose values at tick k are non-finite or beyond a limit, each with
+        the first offending signal (states, then outputs in order, then limits)."""
+        frozen = self._held
+        found: dict[int, dict[str, Any]] = {}
+        bad_rows = np.flatnonzero(~np.isfinite(self.arena).all(axis=1))
+        for row in (int(r) for r in bad_rows if int(r) not in frozen):
+            for sig in self._state_signals + self._output_signals:
+                values = self.view(sig)[row]
+                bad = np.flatnonzero(~np.isfinite(values))
+                if bad.size:
+                    col = int(bad[0])
+                    kind = "state" if sig in self._state_signals else "output"
+                    blk = sig.split(".")[0]
+                    msg = (f"diverged at t = {t:.6g} s (tick {k}): {kind} '{sig}' of block '{blk}' is "
+                           f"{values[col]} (element {col}, batch row {row})")
+                    found[row] = dict(row=row, time=t, tick=k, block=blk, signal=sig,
+                                      value=float(values[col]), message=msg)
+                    break
+        for sig, view, bound in self._limits if check_limits else ():
+            size = np.abs(view)
+            for row in (int(r) for r in np.flatnonzero(size.max(axis=1) > bound)):
+                if row in frozen or row in found:
+                    continue
+                col = int(np.argmax(size[row]))
+                msg = (f"diverged at t = {t:.6g} s (tick {k}): |{sig}| = {size[row, col]:.6g} exceeds "
+                       f"its limit {bound:g} (element {col}, batch row {row})")
+                found[row] = dict(row=row, time=t, tick=k, block=sig.split(".")[0], signal=sig,
+                                  value=float(view[row, col]), message=msg)
+        return [found[r] for r in sorted(found)]
+
+    def _freeze(self, found: list[dict[str, Any]]) -> None:
+        """Freeze the rows in ``found``; raise DivergenceError once no row is left running."""
+        if not found:
+            return
+        if self._initial is None:
+            # reset state as the parking place; non-finite initial values become 0
+            self._initial = np.nan_to_num(self._initial_arena, nan=0.0, posinf=0.0, neginf=0.0)
+        for d in found:
+            self._held[d["row"]] = self.arena[d["row"]].copy()
+            self.divergences.append(d)
+        rows = np.array(sorted(self._held))
+        self._parked = (rows, self._initial[rows])
+        self._park()
+        if len(self._held) == self.batch:
+            last = found[-1]
+            msg = last["message"] if self.batch == 1 else (
+                f"all {self.batch} batch rows diverged; the last: {last['message']}")
+            self._raise_divergence(msg, last["block"], last["signal"], last["time"], last["row"],
+                                   last["value"])
+
+    def _diverged(self, k: int, t: float) -> None:
+        """Check x[k] after the last tick's update (nothing recorded yet at tick k)."""
+        self._freeze(self._find_diverged(k, t, check_limits=False))
 
     def _raise_divergence(self, msg, blk, sig, t, row, value) -> None:
         self.status, self.message = "diverged", msg
@@ -394,8 +458,13 @@ class Simulator:
         for sig in self.diagram.recorded:
             w = self.diagram.widths[sig]
             signals[sig] = data[:, :, col:col + w].copy()
+            for d in self.divergences:
+                # frozen: held at the values of the diverging tick (the arena only parks it)
+                signals[sig][d["tick"] + 1:, d["row"]] = self._held[d["row"]][col:col + w]
             col += w
         meta = dict(self.meta)
+        if self.divergences:
+            meta["diverged_rows"] = [dict(d) for d in self.divergences]
         meta.update(T=self.T, batch=self.batch, seeds=list(self.seeds), steps=n,
                     diagram_name=self.diagram.name, status=self.status, message=self.message)
         return Results(np.arange(n) * self.T, signals, meta)

@@ -34,8 +34,8 @@ class NNPrefilter(Block):
                 doc="network outputs: pda = φ_p, φ_d, φ_a (Schemes A, B); pd = φ_p, φ_d (Scheme C)")
     hidden = Param(6, kind="int", minimum=1, doc="hidden units")
     activation = Param("tanh", kind="choice", choices=ACTIVATIONS, doc="hidden-layer activation")
-    eta = Param(0.06, kind="array", ndim=(0, 1), doc="learning rate η (scalar, or one per batch row)")
-    alpha = Param(0.9, kind="array", ndim=(0, 1), doc="momentum α (scalar, or one per batch row)")
+    eta = Param(0.06, per_row=True, doc="learning rate η (or one per batch row)")
+    alpha = Param(0.9, per_row=True, doc="momentum α (or one per batch row)")
     gradient = Param("residual", kind="choice", choices=FORMS,
                      doc="output error: literal Jᵀℰ (eq. 16 as printed) or residual Jℰ")
     K_P = Param(100.0, kind="array", ndim=(0, 1), unit="1/s²",
