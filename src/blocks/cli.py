@@ -61,14 +61,34 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="results/reproduce", help="output folder")
     rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
     rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    _add_sweep_parser(sub, overrides)
     return p
+
+
+def _add_sweep_parser(sub, overrides) -> None:
+    sw = sub.add_parser("sweep", help="run a diagram over a grid or list of configurations, batched and resumable")
+    sw.add_argument("diagram", help="diagram file (YAML); its 'sweep:' section gives defaults")
+    overrides(sw)
+    sw.add_argument("--grid", action="append", default=[], metavar="NAME=VALUES",
+                    help="an axis: nn.eta=logspace(-3,-0.5,30), seed=0:10 (range), "
+                         "plant.payload_mass=0,5,10,20 (repeatable; the grid is their product)")
+    sw.add_argument("--list", dest="configs", metavar="CSV",
+                    help="configurations from a CSV file (header: names; one configuration per line)")
+    sw.add_argument("--out", help="sweep folder (default: results/sweep/<diagram name>)")
+    sw.add_argument("--chunk", type=int, help="configurations per batch (default: 250)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on this Dask scheduler")
+    sw.add_argument("--workers", type=int, metavar="N", help="run the batches on a local Dask cluster of N workers")
+    sw.add_argument("--history", action="store_true", help="also keep every batch's recorded history")
+    sw.add_argument("--restart", action="store_true", help="discard the folder's earlier results first")
+    sw.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                    help="progress bar on stderr (default: when stderr is a terminal)")
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": cmd_run, "check": cmd_check, "list": cmd_list, "schema": cmd_schema,
-                "plot": cmd_plot, "reproduce": cmd_reproduce}[args.command](args)
+                "plot": cmd_plot, "reproduce": cmd_reproduce, "sweep": cmd_sweep}[args.command](args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -190,6 +210,36 @@ def cmd_reproduce(args) -> int:
     from .experiments.reproduce import reproduce
 
     reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams)
+    return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    import numpy as np
+
+    from .sweep import make_plan, run_plan
+    from .sweep.axes import parse_grid_option
+
+    if args.chunk is not None and args.chunk < 1:
+        raise DiagramError(f"--chunk must be a positive integer, got {args.chunk}")
+    if args.workers is not None and args.workers < 1:
+        raise DiagramError(f"--workers must be a positive integer, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise DiagramError("give --scheduler ADDRESS or --workers N, not both")
+    plan = make_plan(args.diagram, grid=[parse_grid_option(g) for g in args.grid],
+                     configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk)
+    out = Path(args.out or Path("results") / "sweep" / plan.spec.name)
+    result = run_plan(plan, out, scheduler=args.scheduler, workers=args.workers,
+                      keep_history=args.history, restart=args.restart, progress=args.progress)
+    table = result.table
+    n_div = int(np.sum(~np.isnan(table["diverged_at"])))
+    print(f"{plan.spec.name}: {len(table)} configurations in {len(plan.chunks)} batches "
+          f"({result.ran} run, {result.reused} already done); {n_div} diverged; results in {out}")
+    ok = table[np.isnan(table["diverged_at"])]
+    if len(ok):
+        metric = plan.metrics.names[0]
+        best = ok[np.argmin(ok[metric])]
+        print(f"  lowest {metric} = {best[metric]:.6g} at "
+              + ", ".join(f"{n}={best[n]}" for n in plan.names))
     return EXIT_OK
 
 

@@ -11,9 +11,10 @@ class Progress:
     terminal."""
 
     def __init__(self, total: int, label: str = "run", *, enabled: bool | None = None,
-                 after: float = 1.0, stream=None):
+                 after: float = 1.0, stream=None, unit: str = "steps"):
         self.total = max(int(total), 1)
         self.label = label
+        self.unit = unit
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else bool(enabled)
         self.after = after
@@ -31,7 +32,7 @@ class Progress:
         self._last = now
         left = elapsed * (self.total - done) / max(done, 1)
         pct = 100.0 * done / self.total
-        self.stream.write(f"\r{self.label}  {pct:3.0f}% {done}/{self.total} steps  "
+        self.stream.write(f"\r{self.label}  {pct:3.0f}% {done}/{self.total} {self.unit}  "
                           f"{elapsed:.1f} s, ~{left:.1f} s left ")
         self.stream.flush()
         self._shown = True
@@ -39,6 +40,6 @@ class Progress:
     def close(self) -> None:
         if self._shown:
             elapsed = time.perf_counter() - self.start
-            self.stream.write(f"\r{self.label}  100% {self.total}/{self.total} steps  "
+            self.stream.write(f"\r{self.label}  100% {self.total}/{self.total} {self.unit}  "
                               f"{elapsed:.1f} s{' ' * 16}\n")
             self.stream.flush()

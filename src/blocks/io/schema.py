@@ -38,6 +38,11 @@ def param_schema(p: Param) -> dict[str, Any]:
         s = dict(s)
     if p.minimum is not None and kind in ("int", "float"):
         s["minimum"] = p.minimum
+    if p.per_row:  # {per_row: [one value per batch row]} (module doc of blocks.core.params)
+        s = {"anyOf": [s, {"type": "object", "properties": {"per_row": {"type": "array", "items": s,
+                                                                          "minItems": 1}},
+                           "required": ["per_row"], "additionalProperties": False}]
+             + ([{"type": "array", "items": s, "minItems": 1}] if kind in ("float", "int") else [])}
     if p.optional:
         s = {"anyOf": [s, {"type": "null"}]}
     desc = p.doc + (f" [{p.unit}]" if p.unit else "")
@@ -111,6 +116,11 @@ def diagram_schema(registry: Registry) -> dict[str, Any]:
             "record": {"type": "array", "items": _SIGNAL},
             "limits": {"type": "object", "additionalProperties": {"type": "number", "exclusiveMinimum": 0}},
             "remove": {"type": "array", "items": {"type": "string"}},
+            "sweep": {"type": "object", "description": "axes and metrics for `blocks sweep`",
+                      "properties": {"grid": {"type": "object"}, "chunk": {"type": "integer", "minimum": 1},
+                                     "window": {"type": "array", "items": _NUMBER, "minItems": 2, "maxItems": 2},
+                                     "metrics": {"type": "object", "additionalProperties": {"type": "string"}}},
+                      "additionalProperties": False},
         },
         "additionalProperties": False,
         "dependentRequired": {"remove": ["extends"]},

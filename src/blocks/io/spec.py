@@ -17,6 +17,7 @@ Format (every key but ``T`` and ``blocks`` optional)::
     record: [loop.y]             # default: every output
     limits: {loop.y: 100.0}      # stop the run if |signal| exceeds the bound
     remove: [old_block]          # with extends: drop a parent's block and its wires
+    sweep: {grid: {nn.eta: "logspace(-3, -1, 20)"}}   # read by `blocks sweep` only
 """
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ from ..core.params import brief_repr
 from .located_yaml import LocatedDict, LocatedList, load_located, load_located_file
 
 TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "blocks", "wires",
-            "record", "limits", "remove")
+            "record", "limits", "remove", "sweep")
 BLOCK_KEYS = ("type", "params", "every", "doc")
 _MAX_EXTENDS = 16
 
@@ -76,6 +77,7 @@ class DiagramSpec:
     texts: dict[str, str] = field(default_factory=dict)
     overrides: list[str] = field(default_factory=list)
     remove: list[tuple[str, SourceLocation | None]] = field(default_factory=list)
+    sweep: dict[str, Any] | None = None     # the `sweep:` section (plain values), for blocks.sweep
 
     def metadata(self, **extra) -> dict[str, Any]:
         """What a run's Results should remember of this spec: files, their texts, overrides."""
@@ -147,6 +149,8 @@ def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "")
             _expect(sig, str, "a limited signal", lim.key_loc(sig))
             spec.limits[sig] = (float(_number(bound, f"the limit of '{sig}'", lim.loc(sig),
                                               positive=True)), lim.loc(sig))
+    if "sweep" in data:
+        spec.sweep = _plain(_expect(data["sweep"], dict, "'sweep'", data.loc("sweep")))
     extends = None
     if "extends" in data:
         extends = _expect(data["extends"], str, "'extends'", data.loc("extends"))
@@ -271,7 +275,7 @@ def merge_specs(parent: DiagramSpec, child: DiagramSpec, child_data_keys) -> Dia
     out.name = child.name
     out.files = parent.files + child.files
     out.texts = {**parent.texts, **child.texts}
-    for key in ("T", "duration", "seed", "batch", "description"):
+    for key in ("T", "duration", "seed", "batch", "description", "sweep"):
         if key in child_data_keys:
             setattr(out, key, getattr(child, key))
     out.locations.update(child.locations)

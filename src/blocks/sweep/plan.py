@@ -1,0 +1,174 @@
+"""A sweep's plan: its configurations, cut into batches (chunks), each with a key.
+
+Configurations that differ only in per-row quantities (parameters declared ``per_row``, and
+the seed) share a batch, one row each; configurations that differ in anything else (``T``,
+``nn.gradient``, ...) go into different batches. A chunk's key hashes the diagram's text
+(every file of its ``extends`` chain), the fixed overrides, the chunk's configurations, the
+metrics and the code version, so a stored chunk is only ever reused for exactly that work.
+"""
+from __future__ import annotations
+
+import copy
+import functools
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .. import catalog
+from ..core.errors import DiagramError, SourceLocation
+from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec
+from . import metrics as _metrics
+from .axes import Axis, product, read_list, axes_from_section
+
+TOP_LEVEL = ("seed", "T")
+DEFAULT_CHUNK = 250
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Hash of every module of the package: results of other code are never reused."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=repr).encode()).hexdigest()[:16]
+
+
+@dataclass
+class Chunk:
+    """One batch: ``configs`` (tuples in the order of the plan's names), run as rows."""
+
+    index: int
+    configs: list[tuple]
+    positions: list[int]     # where its configurations are in the plan
+    key: str = ""
+
+
+@dataclass
+class Plan:
+    """What to run: the diagram (spec with fixed overrides), the swept names and configurations,
+    the metrics, and the chunks."""
+
+    diagram: str
+    spec: DiagramSpec
+    names: list[str]
+    configs: list[tuple]
+    metrics: _metrics.MetricSpec
+    duration: float
+    chunks: list[Chunk] = field(default_factory=list)
+    per_row: dict[str, bool] = field(default_factory=dict)
+
+    @property
+    def diagram_hash(self) -> str:
+        """Hash of the diagram's text (all files of its extends chain) and fixed overrides."""
+        return _digest({"texts": self.spec.texts, "overrides": self.spec.overrides})
+
+    def chunk_spec(self, chunk: Chunk, *, keep_history: bool = False) -> tuple[DiagramSpec, int, Any]:
+        """(spec with this chunk's values and the metric blocks, batch, seed) for one chunk;
+        the diagram's own record list is kept only with ``keep_history``."""
+        spec = copy.deepcopy(self.spec)
+        rows = len(chunk.configs)
+        seed: Any = spec.seed
+        for j, name in enumerate(self.names):
+            values = [c[j] for c in chunk.configs]
+            where = SourceLocation(f"sweep axis {name}")
+            if name == "seed":
+                seed = [int(v) for v in values]
+            elif name == "T":
+                spec.T = float(values[0])
+            else:
+                block, param = name.split(".", 1)
+                bspec = spec.blocks[block]
+                bspec.params[param] = {"per_row": values} if self.per_row[name] else values[0]
+                bspec.param_locations[param] = where
+        return _metrics.attach(spec, self.metrics, keep_record=keep_history), rows, seed
+
+
+def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_csv: str | Path | None = None,
+              overrides: list[str] | None = None, chunk_size: int | None = None) -> Plan:
+    """Plan a sweep of ``diagram`` over the product of ``grid`` (or the ``sweep:`` section's
+    grid), or over the configurations of a CSV list. Errors are DiagramErrors naming the axis."""
+    base = apply_overrides(load_spec(diagram), overrides)
+    section = base.sweep or {}
+    if configs_csv is not None:
+        if grid:
+            raise DiagramError("give either --grid axes or a --list of configurations, not both")
+        names, configs = read_list(configs_csv)
+    else:
+        axes = grid or axes_from_section(section, str(diagram))
+        if not axes:
+            raise DiagramError("nothing to sweep: give --grid NAME=VALUES, --list FILE.csv or a "
+                               "'sweep: grid:' section in the diagram")
+        names, configs = product(axes)
+    if base.duration is None:
+        raise DiagramError("the diagram sets no 'duration'; add --set duration=SECONDS")
+    if isinstance(base.seed, list) and "seed" not in names:
+        raise DiagramError("the diagram gives one seed per row; sweep a seed axis instead "
+                           "(--grid seed=0:10)")
+    duration = base.duration
+    size = chunk_size or section.get("chunk") or DEFAULT_CHUNK
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise DiagramError(f"the chunk size must be a positive integer, got {size!r}")
+    plan = Plan(str(diagram), base, names, configs, _metrics.metric_spec(section, duration, file=str(diagram)),
+                duration)
+    plan.per_row = {n: _per_row(base, n) for n in names}
+    plan.chunks = _chunks(plan, size)
+    _check(plan)
+    return plan
+
+
+def _per_row(spec: DiagramSpec, name: str) -> bool:
+    """Can ``name`` take one value per batch row? (seed yes; T, duration no; block.param by its
+    declaration). Unknown names are DiagramErrors."""
+    where = SourceLocation(f"sweep axis {name}")
+    if name == "seed":
+        return True
+    if name in TOP_LEVEL:
+        return False
+    block, dot, param = name.partition(".")
+    if not dot:
+        raise DiagramError(f"cannot sweep '{name}': use seed, T or block.param", location=where)
+    if block not in spec.blocks:
+        raise DiagramError(f"sweep axis names an unknown block; blocks are: {', '.join(spec.blocks)}",
+                           block=block, location=where)
+    btype = spec.blocks[block].type
+    reg = catalog.registry()
+    specs = reg.get(btype).param_specs() if btype in reg else {}
+    if param not in specs:
+        raise DiagramError(f"unknown parameter; known: {', '.join(sorted(specs))}", block=block,
+                           param=param, location=where)
+    return specs[param].per_row
+
+
+def _chunks(plan: Plan, size: int) -> list[Chunk]:
+    """Group configurations by their batch-wide values, in plan order, then cut into chunks."""
+    fixed = [j for j, n in enumerate(plan.names) if not plan.per_row[n]]
+    groups: dict[str, list[int]] = {}
+    for i, c in enumerate(plan.configs):
+        groups.setdefault(json.dumps([c[j] for j in fixed], default=repr), []).append(i)
+    chunks, order = [], []
+    for members in groups.values():
+        for k in range(0, len(members), size):
+            order.append(members[k:k + size])
+    for index, members in enumerate(order):
+        chunk = Chunk(index, [plan.configs[i] for i in members], members)
+        chunk.key = _digest({"diagram": plan.diagram_hash, "names": plan.names, "configs": chunk.configs,
+                             "metrics": [plan.metrics.exprs, plan.metrics.start, plan.metrics.stop],
+                             "code": code_version()})
+        chunks.append(chunk)
+    return chunks
+
+
+def _check(plan: Plan) -> None:
+    """Build the first chunk's diagram once, so a bad value fails before anything runs."""
+    spec, rows, seed = plan.chunk_spec(plan.chunks[0])
+    diagram = build_diagram(spec, _metrics.registry_with_metrics(catalog.registry()))
+    for block in diagram.blocks.values():
+        block.check_batch(rows)

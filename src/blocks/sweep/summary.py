@@ -1,0 +1,198 @@
+"""A sweep's table and what is written from it: summary.csv, summary.md and plots.
+
+The table has one field per swept name, as written on the command line (``nn.eta``, ``seed``),
+then the metrics (``Ep``, ``Ev``, ``Ec`` by default), ``diverged_at`` (s; NaN when the run
+converged, empty in the CSV) and ``final_error``. A diverged configuration's metrics are NaN.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import numbers
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .plan import Plan
+
+
+def _column_dtype(values: list) -> Any:
+    if all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in values):
+        return np.int64
+    if all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values):
+        return np.float64
+    return f"U{max(len(_text(v)) for v in values)}"
+
+
+def _text(value) -> str:
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def metric_names(plan: Plan) -> list[str]:
+    return plan.metrics.names + ["diverged_at", "final_error"]
+
+
+def build_table(plan: Plan, outcomes: dict) -> np.ndarray:
+    """The structured array of a sweep from its chunks' outcomes (index -> ChunkOutcome)."""
+    columns = [list(col) for col in zip(*plan.configs)]
+    dtypes = [_column_dtype(col) for col in columns]
+    dtype = [(n, t) for n, t in zip(plan.names, dtypes)] + [(m, np.float64) for m in metric_names(plan)]
+    table = np.zeros(len(plan.configs), dtype=dtype)
+    for name, col, t in zip(plan.names, columns, dtypes):
+        table[name] = col if t in (np.int64, np.float64) else [_text(v) for v in col]
+    for chunk in plan.chunks:
+        outcome = outcomes[chunk.index]
+        for m in metric_names(plan):
+            table[m][chunk.positions] = outcome.values[m]
+    return table
+
+
+def as_frame(table: np.ndarray):
+    """A pandas DataFrame of the table when pandas is installed, else the structured array."""
+    try:
+        import pandas as pd
+    except ImportError:
+        return table
+    return pd.DataFrame({name: table[name] for name in table.dtype.names})
+
+
+def _cell(value) -> str:
+    if isinstance(value, (float, np.floating)):
+        return "" if math.isnan(value) else repr(float(value))
+    if isinstance(value, np.integer):
+        return str(int(value))
+    return str(value)
+
+
+def write_csv(table: np.ndarray, path: Path) -> Path:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(table.dtype.names)
+        for row in table:
+            writer.writerow([_cell(v) for v in row])
+    return path
+
+
+def by_value(table: np.ndarray, axis: str, metric: str = "Ep") -> list[dict]:
+    """For each value of ``axis``: median, min and max of ``metric`` over the converged
+    configurations with that value (the spread over seeds and the other axes), and how many
+    of them diverged."""
+    out = []
+    for value in _unique(table[axis]):
+        rows = table[table[axis] == value]
+        ok = rows[metric][np.isnan(rows["diverged_at"])]
+        out.append({"value": value.item() if hasattr(value, "item") else value, "n": len(rows),
+                    "diverged": int(len(rows) - len(ok)),
+                    "median": float(np.median(ok)) if len(ok) else math.nan,
+                    "min": float(ok.min()) if len(ok) else math.nan,
+                    "max": float(ok.max()) if len(ok) else math.nan})
+    return out
+
+
+def best_value(table: np.ndarray, axis: str, metric: str = "Ep") -> dict | None:
+    """The value of ``axis`` with the lowest median ``metric`` among those where no
+    configuration diverged (None if every value had a divergence)."""
+    stats = [s for s in by_value(table, axis, metric) if s["diverged"] == 0 and not math.isnan(s["median"])]
+    return min(stats, key=lambda s: s["median"]) if stats else None
+
+
+def _unique(column: np.ndarray) -> list:
+    seen, out = set(), []
+    for v in column.tolist():
+        if v not in seen:
+            seen.add(v)
+            out.append(v)
+    return sorted(out) if all(isinstance(v, (int, float)) for v in out) else out
+
+
+def swept_axes(plan: Plan) -> list[str]:
+    """Axes worth a plot and a table: every swept name with several values, except the seed."""
+    return [n for j, n in enumerate(plan.names)
+            if n != "seed" and len({json.dumps(c[j]) for c in plan.configs}) > 1]
+
+
+def write_markdown(plan: Plan, table: np.ndarray, path: Path, metric: str = "Ep") -> Path:
+    n_div = int(np.sum(~np.isnan(table["diverged_at"])))
+    lines = [f"# Sweep of {plan.diagram}", "",
+             f"{len(table)} configurations over {', '.join(plan.names)} "
+             f"in {len(plan.chunks)} batches; {n_div} diverged.",
+             f"Metrics over t in [{plan.metrics.start:g}, {plan.metrics.stop:g}) s: "
+             + ", ".join(f"{n} = Σ‖{e}‖²" for n, e in plan.metrics.exprs) + "."]
+    ok = table[np.isnan(table["diverged_at"])]
+    if len(ok):
+        best = ok[np.argmin(ok[metric])]
+        lines += ["", f"Lowest {metric}: {best[metric]:.4g} at "
+                  + ", ".join(f"{n} = {_cell(best[n])}" for n in plan.names) + "."]
+    for axis in swept_axes(plan):
+        lines += ["", f"## {metric} against {axis}", "",
+                  f"| {axis} | median {metric} | min | max | diverged |", "|---|---|---|---|---|"]
+        for s in by_value(table, axis, metric):
+            lines.append(f"| {s['value']} | {s['median']:.4g} | {s['min']:.4g} | {s['max']:.4g} | "
+                         f"{s['diverged']} of {s['n']} |")
+        best = best_value(table, axis, metric)
+        lines += ["", f"Best {axis}: {best['value']} (median {metric} {best['median']:.4g})." if best
+                  else f"Every value of {axis} had a diverging configuration."]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric: str = "Ep",
+                 title: str | None = None, mark: dict[str, float] | None = None) -> Path:
+    """``metric`` against ``axis``, one line per table (e.g. per scheme): the median over the
+    other axes (seeds), a band from min to max, diverged configurations as red crosses along the
+    top, the best value as a star; ``mark`` draws a labelled vertical line per entry (e.g. the
+    paper's η)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    logx = all(np.all(np.asarray(t[axis], float) > 0) for t in tables.values())
+    for i, (label, table) in enumerate(tables.items()):
+        stats = by_value(table, axis, metric)
+        x = np.array([s["value"] for s in stats], float)
+        med = np.array([s["median"] for s in stats])
+        color = f"C{i}"
+        ax.plot(x, med, "o-", ms=3, color=color, label=f"{label} (median)")
+        ax.fill_between(x, [s["min"] for s in stats], [s["max"] for s in stats], color=color, alpha=0.2)
+        div = [s for s in stats if s["diverged"]]
+        if div:
+            ax.plot([s["value"] for s in div], [1.0] * len(div), "x", color=color, mec="red", ms=7,
+                    transform=ax.get_xaxis_transform(), clip_on=False,
+                    label=f"{label}: diverged (some seeds)")
+        best = best_value(table, axis, metric)
+        if best:
+            ax.plot([best["value"]], [best["median"]], "*", ms=14, color=color, mec="k",
+                    label=f"{label}: best {axis} = {best['value']:.3g}")
+    for label, value in (mark or {}).items():
+        ax.axvline(value, color="grey", ls=":", lw=1)
+        ax.annotate(label, (value, 0.02), xycoords=("data", "axes fraction"), fontsize="small",
+                    rotation=90, color="grey")
+    if logx:
+        ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(axis)
+    ax.set_ylabel(f"{metric} (band: min–max over seeds and other axes)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small", loc="best")
+    ax.set_title(title or f"{metric} against {axis}")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_all(plan: Plan, table: np.ndarray, folder: Path) -> list[Path]:
+    """summary.csv, summary.md and one plot per swept axis (see :func:`swept_axes`)."""
+    folder = Path(folder)
+    paths = [write_csv(table, folder / "summary.csv"), write_markdown(plan, table, folder / "summary.md")]
+    label = Path(plan.diagram).stem
+    for axis in swept_axes(plan):
+        if table.dtype[axis].kind in "if":
+            safe = axis.replace(".", "_")
+            paths.append(plot_against({label: table}, axis, folder / "plots" / f"Ep_vs_{safe}.png"))
+    return paths
