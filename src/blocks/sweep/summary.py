@@ -129,8 +129,8 @@ def write_markdown(plan: Plan, table: np.ndarray, path: Path, metric: str = "Ep"
         lines += ["", f"## {metric} against {axis}", "",
                   f"| {axis} | median {metric} | min | max | diverged |", "|---|---|---|---|---|"]
         for s in by_value(table, axis, metric):
-            lines.append(f"| {s['value']} | {s['median']:.4g} | {s['min']:.4g} | {s['max']:.4g} | "
-                         f"{s['diverged']} of {s['n']} |")
+            cells = " | ".join("–" if math.isnan(s[k]) else f"{s[k]:.4g}" for k in ("median", "min", "max"))
+            lines.append(f"| {s['value']} | {cells} | {s['diverged']} of {s['n']} |")
         best = best_value(table, axis, metric)
         lines += ["", f"Best {axis}: {best['value']} (median {metric} {best['median']:.4g})." if best
                   else f"Every value of {axis} had a diverging configuration."]

@@ -1,0 +1,87 @@
+"""Planning a sweep: axes syntax, configurations, batches and keys (no simulation)."""
+import numpy as np
+import pytest
+
+from blocks.core import DiagramError
+from blocks.sweep import make_plan
+from blocks.sweep.axes import parse_grid_option, parse_values, read_list
+
+B = "diagrams/scheme_b.yaml"
+
+
+def test_axis_syntax():
+    eta = parse_values("logspace(-3,-0.5,30)", "x")
+    assert len(eta) == 30 and eta[0] == pytest.approx(1e-3) and eta[-1] == pytest.approx(10 ** -0.5)
+    np.testing.assert_allclose(np.diff(np.log10(eta)), 2.5 / 29)
+    assert parse_values("0:10", "x") == tuple(range(10))          # Python's range: 0..9
+    assert parse_values("2:9:3", "x") == (2, 5, 8)
+    assert parse_values("0,5,10,20", "x") == (0, 5, 10, 20)
+    assert parse_values("[5, 5, 0], [0, 0, 0]", "x") == ([5, 5, 0], [0, 0, 0])
+    assert parse_values("linspace(0, 1, 3)", "x") == (0.0, 0.5, 1.0)
+    assert parse_grid_option("plant.payload_mass=0,5").name == "plant.payload_mass"
+    for bad, match in [("5:5", "empty"), ("logspace(1,2)", "three numbers"), ("[1,", "cannot read")]:
+        with pytest.raises(DiagramError, match=match):
+            parse_values(bad, "--grid a.b=" + bad)
+    with pytest.raises(DiagramError, match="NAME=VALUES"):
+        parse_grid_option("nn.eta")
+
+
+def test_per_row_axes_share_batches_and_others_split_them():
+    grid = [parse_grid_option(g) for g in ("nn.gradient=literal,residual", "nn.eta=0.01,0.02,0.03",
+                                           "seed=0:4", "plant.payload_mass=0,10")]
+    plan = make_plan(B, grid=grid, chunk_size=10)
+    assert len(plan.configs) == 2 * 3 * 4 * 2
+    assert plan.per_row == {"nn.gradient": False, "nn.eta": True, "seed": True, "plant.payload_mass": True}
+    # 24 configurations per gradient form, in batches of at most 10
+    assert [len(c.configs) for c in plan.chunks] == [10, 10, 4, 10, 10, 4]
+    for c in plan.chunks:
+        assert len({cfg[0] for cfg in c.configs}) == 1
+        assert [plan.configs[p] for p in c.positions] == c.configs
+    assert sorted(p for c in plan.chunks for p in c.positions) == list(range(48))
+    spec, rows, seed = plan.chunk_spec(plan.chunks[0])
+    assert rows == 10 and seed == [c[2] for c in plan.chunks[0].configs]
+    assert spec.blocks["nn"].params["eta"] == {"per_row": [c[1] for c in plan.chunks[0].configs]}
+    assert spec.blocks["nn"].params["gradient"] == "literal"
+    # keys: a function of the work; the same plan again has the same keys, other work others
+    again = make_plan(B, grid=grid, chunk_size=10)
+    assert [c.key for c in again.chunks] == [c.key for c in plan.chunks]
+    assert len({c.key for c in plan.chunks}) == len(plan.chunks)
+    other = make_plan(B, grid=grid, chunk_size=10, overrides=["ct.K_D=21"])
+    assert not {c.key for c in other.chunks} & {c.key for c in plan.chunks}
+    assert other.diagram_hash != plan.diagram_hash
+
+
+def test_bad_axes_name_the_problem(tmp_path):
+    with pytest.raises(DiagramError, match="block 'nn', parameter 'etaa'"):
+        make_plan(B, grid=[parse_grid_option("nn.etaa=1,2")])
+    with pytest.raises(DiagramError, match="unknown block"):
+        make_plan(B, grid=[parse_grid_option("nope.eta=1,2")])
+    with pytest.raises(DiagramError, match="parameter 'eta'.*must be >= 0|learning rate"):
+        make_plan(B, grid=[parse_grid_option("nn.eta=0.1,-1")])
+    with pytest.raises(DiagramError, match="given twice"):
+        make_plan(B, grid=[parse_grid_option("seed=0:2"), parse_grid_option("seed=3:5")])
+    with pytest.raises(DiagramError, match="nothing to sweep"):
+        make_plan(B)
+
+
+def test_configuration_list_and_sweep_section(tmp_path):
+    csv = tmp_path / "configs.csv"
+    csv.write_text("nn.eta,seed,plant.coulomb\n0.01,0,\"[5, 5, 0]\"\n0.02,3,1.5\n")
+    names, configs = read_list(csv)
+    assert names == ["nn.eta", "seed", "plant.coulomb"]
+    assert configs == [(0.01, 0, [5, 5, 0]), (0.02, 3, 1.5)]
+    plan = make_plan(B, configs_csv=csv)
+    assert len(plan.chunks) == 1 and plan.chunk_spec(plan.chunks[0])[0].blocks["plant"].params["coulomb"] == \
+        {"per_row": [[5, 5, 0], 1.5]}
+    bad = tmp_path / "bad.csv"
+    bad.write_text("nn.eta,seed\n0.01\n")
+    with pytest.raises(DiagramError, match="bad.csv:2"):
+        read_list(bad)
+    child = tmp_path / "swept.yaml"
+    child.write_text(f"extends: {(tmp_path.cwd() / B).resolve()}\n"
+                     "sweep:\n  grid: {nn.eta: 'logspace(-2, -1, 4)', seed: [0, 1]}\n  chunk: 3\n"
+                     "  window: [1.0, 2.0]\n  metrics: {E: e_p.y}\n")
+    plan = make_plan(child)
+    assert plan.names == ["nn.eta", "seed"] and len(plan.configs) == 8
+    assert [len(c.configs) for c in plan.chunks] == [3, 3, 2]
+    assert (plan.metrics.start, plan.metrics.stop, plan.metrics.names) == (1.0, 2.0, ["E"])

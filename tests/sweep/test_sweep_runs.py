@@ -1,0 +1,120 @@
+"""Running sweeps: metrics against recorded runs, resume after SIGKILL, Dask, changed diagrams."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import dask.distributed  # noqa: F401  (a declared test dependency: imported, never skipped)
+import numpy as np
+import pytest
+
+import blocks
+from blocks.cli import main
+from blocks.core import DiagramError
+from blocks.experiments.metrics import tracking_metrics
+from blocks.sweep import make_plan, run_plan, sweep
+from blocks.sweep.axes import parse_grid_option
+
+REPO = Path(__file__).resolve().parents[2]
+B = str(REPO / "diagrams" / "scheme_b.yaml")
+# eta 3.0 diverges in its first samples; 1 s runs keep the tests short
+GRID = ["nn.eta=0.06,3.0,0.02", "seed=0:2"]
+SHORT = ["duration=1.0"]
+
+
+def plan(chunk=2, diagram=B, overrides=SHORT):
+    return make_plan(diagram, grid=[parse_grid_option(g) for g in GRID], overrides=overrides, chunk_size=chunk)
+
+
+def assert_same_table(a, b):
+    assert a.dtype == b.dtype
+    for name in a.dtype.names:
+        np.testing.assert_array_equal(a[name], b[name])
+
+
+def test_metrics_in_the_run_equal_the_recorded_history(tmp_path):
+    p = plan(chunk=6)
+    res = run_plan(p, tmp_path / "s", keep_history=True)
+    t = res.table
+    assert list(t.dtype.names) == ["nn.eta", "seed", "Ep", "Ev", "Ec", "diverged_at", "final_error"]
+    diverged = ~np.isnan(t["diverged_at"])
+    np.testing.assert_array_equal(diverged, t["nn.eta"] == 3.0)
+    assert np.all(np.isnan(t["Ep"][diverged])) and np.all(t["diverged_at"][diverged] < 0.1)
+    assert all(m.startswith("diverged at t = ") for m, d in zip(res.messages, diverged) if d)
+    # the same numbers from the recorded history, summed independently (samples 100..199)
+    (hist_file,) = (tmp_path / "s" / "histories").iterdir()
+    hist = blocks.Results.load(hist_file)
+    ref = tracking_metrics(hist, 100, 199)
+    for name in ("Ep", "Ev", "Ec"):
+        np.testing.assert_allclose(t[name][~diverged], np.array(ref[name])[~diverged], rtol=1e-12)
+    e_last = hist["traj.q_d"][-1] - hist["plant.q"][-1]
+    np.testing.assert_allclose(t["final_error"][~diverged], np.linalg.norm(e_last, axis=1)[~diverged],
+                               rtol=1e-12)
+    csv = (tmp_path / "s" / "summary.csv").read_text().splitlines()
+    assert csv[0] == "nn.eta,seed,Ep,Ev,Ec,diverged_at,final_error"
+    assert csv[1].startswith("0.06,0,") and csv[1].split(",")[5] == ""       # converged: empty
+    assert csv[3].startswith("3.0,0,,,,0.0")                                   # diverged
+    assert (tmp_path / "s" / "plots" / "Ep_vs_nn_eta.png").stat().st_size > 1000
+    medians = {eta: np.median(t["Ep"][t["nn.eta"] == eta]) for eta in (0.06, 0.02)}
+    best = min(medians, key=medians.get)
+    assert f"Best nn.eta: {best} (median Ep {medians[best]:.4g})" in (tmp_path / "s" / "summary.md").read_text()
+
+
+def test_resume_after_sigkill_redoes_no_finished_chunk(tmp_path):
+    full = run_plan(plan(chunk=1, overrides=["duration=0.5"]), tmp_path / "uninterrupted")
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "blocks.cli", "sweep", B, *(f"--grid={g}" for g in GRID),
+           "--set", "duration=0.5", "--chunk", "1", "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list((out / "chunks").glob("*.npz"))) < 2:
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = {f.name: f.stat().st_mtime_ns for f in (out / "chunks").glob("*.npz")}
+    assert 2 <= len(done) < 6, "the sweep must be killed half-way"
+    resumed = run_plan(plan(chunk=1, overrides=["duration=0.5"]), out)
+    assert (resumed.reused, resumed.ran) == (len(done), 6 - len(done))
+    for name, mtime in done.items():  # finished chunks were read, not rewritten
+        assert (out / "chunks" / name).stat().st_mtime_ns == mtime
+    assert_same_table(resumed.table, full.table)
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "uninterrupted" / "summary.csv").read_bytes()
+
+
+def test_local_dask_cluster_gives_the_in_process_table(tmp_path):
+    here = run_plan(plan(), None)
+    there = run_plan(plan(), tmp_path / "dask", workers=1)
+    assert there.ran == 3
+    assert_same_table(there.table, here.table)
+
+
+def test_a_changed_diagram_is_detected_and_not_mixed(tmp_path, capsys):
+    for name in ("scheme_a.yaml", "scheme_b.yaml"):
+        shutil.copy(REPO / "diagrams" / name, tmp_path / name)
+    child = tmp_path / "scheme_b.yaml"
+    args = ["sweep", str(child), "--grid", "nn.eta=0.06,0.02", "--set", "duration=0.5",
+            "--out", str(tmp_path / "s")]
+    assert main(args) == 0
+    first = (tmp_path / "s" / "summary.csv").read_text()
+    assert main(args) == 0 and "0 run, 1 already done" in capsys.readouterr().out
+    child.write_text(child.read_text().replace("eta: 0.06", "eta: 0.05"))
+    assert main(args) == 2
+    assert "another version of the diagram" in capsys.readouterr().err
+    # the parent of an extends chain counts too
+    child.write_text(child.read_text().replace("eta: 0.05", "eta: 0.06"))
+    parent = tmp_path / "scheme_a.yaml"
+    parent.write_text(parent.read_text().replace("K_D: 20.0}}", "K_D: 21.0}}"))
+    assert main(args) == 2
+    assert main(args + ["--restart"]) == 0 and "1 run, 0 already done" in capsys.readouterr().out
+    assert (tmp_path / "s" / "summary.csv").read_text() != first
+
+
+def test_python_api_returns_the_table():
+    table = sweep(B, grid={"nn.eta": [0.06], "plant.payload_mass": [0.0, 10.0]}, overrides=["duration=0.5"])
+    assert list(table["plant.payload_mass"]) == [0.0, 10.0] and np.all(np.isfinite(table["Ep"]))
+    assert table["Ep"][0] != table["Ep"][1]
+    with pytest.raises(DiagramError, match="cannot vary per batch row|one value for the whole batch"):
+        blocks.Simulator(blocks.load_diagram(B, ["nn.hidden={per_row: [3, 4]}"]), batch=2)
