@@ -12,13 +12,11 @@ import time
 from pathlib import Path
 
 from ..core.errors import DiagramError
-from . import figures, paper
+from . import figures, paper, sweeps
 from .metrics import tracking_metrics
 from .runs import Outcome, Run, execute
 
 SCHEMES = ("A", "B", "C")
-SEEDS = range(10)
-ETAS_C = (0.05, 0.02, 0.01, 0.005)  # the paper "optimised" η per scheme; how sensitive is C?
 
 
 def find_diagrams(folder: str | Path | None = None) -> Path:
@@ -42,8 +40,7 @@ def plan(diagrams: Path) -> list[Run]:
         runs.append(Run(f"literal/{s}", diagrams / f"scheme_{low}.yaml", ["nn.gradient=literal"]))
         runs.append(Run(f"frozen/{s}", diagrams / f"scheme_{low}.yaml",
                         [f"nn.freeze_after={paper.CIRCLE_PERIOD}"]))
-    runs += [Run(f"seeds/C/{seed}", diagrams / "scheme_c.yaml", seed=seed) for seed in SEEDS]
-    runs += [Run(f"eta/C/{eta:g}", diagrams / "scheme_c.yaml", [f"nn.eta={eta}"]) for eta in ETAS_C]
+    # Scheme C over seeds and η, and the η sweeps: batched, in sweeps.py
     runs.append(Run("eps_ddot/B", diagrams / "scheme_b_eps_ddot_differenced.yaml"))
     # does the literal form fail because of eq. 16 itself or the one-step q̈ loop? (see README)
     runs.append(Run("eps_ddot/B_literal", diagrams / "scheme_b_eps_ddot_differenced.yaml",
@@ -82,6 +79,15 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
         key = {"frozen": "frozen_after_cycle_1", "seeds": "scheme_C_seeds",
                "eta": "scheme_C_eta", "eps_ddot": "eps_ddot_differenced"}.get(group, group)
         metrics[key][label.split("/")[-1]] = summarise(o, period)
+    batched_start = time.perf_counter()
+    seeds_c, etas_c = sweeps.scheme_c_diagnostics(folder, out / "sweeps", progress)
+    metrics["scheme_C_seeds"], metrics["scheme_C_eta"] = seeds_c, etas_c
+    metrics["eta_sweep"], eta_tables = sweeps.eta_sweeps(folder, out / "sweeps", progress)
+    for s, m in metrics["eta_sweep"].items():
+        best = "none without divergence" if m["best_eta"] is None else f"{m['best_eta']:.3g}"
+        print(f"eta sweep {s}: best eta {best}, paper {m['paper_eta']} "
+              f"({'near' if m['paper_near_best'] else 'not near'} it)", file=log, flush=True)
+    metrics["batched_seconds"] = round(time.perf_counter() - batched_start, 2)
     metrics["seconds"] = round(time.perf_counter() - start, 2)
     metrics["computed_seconds"] = round(sum(o.seconds for o in outcomes.values() if not o.cached), 2)
 
@@ -91,10 +97,12 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
     (out / "table2.md").write_text(table(metrics["composite"], paper.TABLE2, ("Ep", "Ev", "Ec"),
                                          "Table 2: composite tracking errors, second cycle"))
     (out / "diagnostics.md").write_text(diagnostics(metrics))
+    (out / "eta_sweep.md").write_text(sweeps.eta_sweep_markdown(metrics["eta_sweep"]))
+    sweeps.eta_sweep_figure(eta_tables, out / "fig_eta_sweep.png")
     figures.fig4_circle({s: outcomes[f"circle/{s}"].results for s in ("A", "B")}, out / "fig4.png")
     figures.fig5_joint_errors({s: outcomes[f"circle/{s}"].results for s in ("A", "B")}, out / "fig5.png")
     figures.fig6_composite(outcomes["composite/B"].results, out / "fig6.png")
-    print(f"wrote {out}/table1.md, table2.md, diagnostics.md, metrics.json, fig4-6.png "
+    print(f"wrote {out}/table1.md, table2.md, diagnostics.md, eta_sweep.md, metrics.json, fig4-6.png, fig_eta_sweep.png "
           f"({metrics['seconds']:.1f} s)", file=log)
     return metrics
 

@@ -32,6 +32,7 @@ class ChunkTask:
     duration: float
     metrics: _metrics.MetricSpec
     keep_history: bool = False
+    engine: str | None = None    # the Simulator's engine (None: its default)
 
 
 @dataclass
@@ -56,7 +57,9 @@ def run_chunk(task: ChunkTask) -> ChunkOutcome:
 
     start = time.perf_counter()
     diagram = build_diagram(task.spec, _metrics.registry_with_metrics(catalog.registry()))
-    sim = Simulator(diagram, batch=task.rows, seed=task.seed, meta=task.spec.metadata(sweep_chunk=task.key))
+    engine = {} if task.engine is None else {"engine": task.engine}
+    sim = Simulator(diagram, batch=task.rows, seed=task.seed, meta=task.spec.metadata(sweep_chunk=task.key),
+                    **engine)
     try:
         sim.run(task.duration, progress=False)
     except DivergenceError:

@@ -1,0 +1,101 @@
+"""Sweep throughput and memory: 1,000 configurations of Scheme B in batches against one by one.
+
+The grid is η (20 values, logspace(-2.5, -1)) × seed (10) × payload mass (0, 5, 10, 15, 20 kg)
+on the circle, 1600 samples each (8 s at T = 5 ms), metrics only (no history kept). It runs
+the whole grid batched (chunks of --chunk rows) with the default engine, then again with the
+numpy engine, then a sample of the same configurations one by one (batch 1, default engine),
+from which the one-by-one time of all of them is estimated. Goals (issue 8): >= 10x over one
+by one; <= 3 us per configuration and sample (>= 7x below the numpy batch of about 21.5 us);
+peak memory <= 500 MB.
+
+Usage: python benchmarks/bench_sweep.py [--json PATH] [--sample N] [--chunk N] [--duration S]
+"""
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import resource
+import time
+from pathlib import Path
+
+import numpy as np
+
+from blocks import Simulator
+from blocks.sweep import make_plan, run_plan
+from blocks.sweep.axes import parse_grid_option
+
+DIAGRAM = Path(__file__).resolve().parents[1] / "diagrams" / "scheme_b.yaml"
+GRID = ["nn.eta=logspace(-2.5,-1,20)", "seed=0:10", "plant.payload_mass=0,5,10,15,20"]
+
+
+def peak_mb() -> float:
+    """Peak resident memory of this process so far, MB (Linux reports kB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def has_engines() -> bool:
+    return "engine" in inspect.signature(Simulator).parameters
+
+
+def timed(plan, engine=None):
+    t0 = time.perf_counter()
+    result = run_plan(plan, None, progress=False, engine=engine)
+    return time.perf_counter() - t0, result.table
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", help="write the figures to this JSON file")
+    ap.add_argument("--sample", type=int, default=8, help="configurations timed one by one (default 8)")
+    ap.add_argument("--chunk", type=int, default=250, help="configurations per batch (default 250)")
+    ap.add_argument("--duration", type=float, default=8.0, help="s per run (default 8, the paper's)")
+    args = ap.parse_args(argv)
+
+    overrides = [f"duration={args.duration}"]
+    grid = [parse_grid_option(g) for g in GRID]
+    plan = make_plan(DIAGRAM, grid=grid, overrides=overrides, chunk_size=args.chunk)
+    configs, samples = len(plan.configs), int(round(args.duration / plan.spec.T))
+    default_engine = "auto" if has_engines() else "numpy (no other engine in this build)"
+
+    batched_s, table = timed(plan)
+    memory = peak_mb()  # the batched sweep comes first: this peak is the sweep's (plus imports)
+    numpy_s, numpy_table = timed(plan, "numpy") if has_engines() else (batched_s, table)
+    ok = np.isnan(table["diverged_at"]) & np.isnan(numpy_table["diverged_at"])
+    np.testing.assert_allclose(table["Ep"][ok], numpy_table["Ep"][ok], rtol=1e-6)
+
+    # one by one: a spread-out sample of the same configurations, each a batch of one
+    picks = np.linspace(0, configs - 1, args.sample).round().astype(int)
+    one_s = []
+    for i in picks:
+        names, values = plan.names, plan.configs[i]
+        single = make_plan(DIAGRAM, grid=[parse_grid_option(f"{n}={v}") for n, v in zip(names, values)],
+                           overrides=overrides, chunk_size=1)
+        seconds, row = timed(single)
+        one_s.append(seconds)
+        if np.isnan(row["diverged_at"][0]) and np.isnan(table["diverged_at"][i]):
+            np.testing.assert_allclose(row["Ep"][0], table["Ep"][i], rtol=1e-6)
+    one_by_one = float(np.mean(one_s)) * configs
+
+    out = {"configs": configs, "samples": samples, "chunk": args.chunk, "engine": default_engine,
+           "batched_s": round(batched_s, 2), "one_by_one_s_estimated": round(one_by_one, 1),
+           "one_by_one_sampled": len(picks), "speedup": round(one_by_one / batched_s, 2),
+           "us_per_config_sample": round(batched_s / (configs * samples) * 1e6, 3),
+           "numpy_us_per_config_sample": round(numpy_s / (configs * samples) * 1e6, 3),
+           "peak_mb": round(memory, 1), "diverged": int(np.sum(~np.isnan(table["diverged_at"])))}
+    print(f"Scheme B sweep: {configs} configurations x {samples} samples, batches of {args.chunk}, "
+          f"metrics only ({out['diverged']} diverged)")
+    print(f"{'':34s} {'seconds':>9s} {'us/config/sample':>17s}")
+    print(f"{'batched, ' + default_engine:34s} {batched_s:9.2f} {out['us_per_config_sample']:17.3f}")
+    print(f"{'batched, numpy':34s} {numpy_s:9.2f} {out['numpy_us_per_config_sample']:17.3f}")
+    print(f"{f'one by one (est. from {len(picks)})':34s} {one_by_one:9.1f} "
+          f"{one_by_one / (configs * samples) * 1e6:17.3f}")
+    print(f"speedup one by one / batched: {out['speedup']:.1f}x (goal >= 10x); "
+          f"peak memory {out['peak_mb']:.0f} MB (goal <= 500 MB)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    main()

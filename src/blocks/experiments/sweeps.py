@@ -1,0 +1,92 @@
+"""The reproduction's batched parts, run as sweeps (one batch row per configuration):
+
+- Scheme C over seeds 0–9 and over four η (the diagnostics of ``diagnostics.md``);
+- an η sweep per scheme on the circle (5 seeds × 20 η from 10⁻³ to 10^−0.5, plus the paper's
+  η), which checks the paper's "η is optimized for each case" instead of assuming it.
+
+Each sweep keeps its chunks under ``OUT/sweeps/<name>``, so an interrupted reproduction
+resumes there as well.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..sweep import Axis, best_value, by_value, make_plan, plot_against, run_plan
+from . import paper
+
+SEEDS_C = tuple(range(10))
+ETAS_C = (0.05, 0.02, 0.01, 0.005)  # the paper "optimised" η per scheme; how sensitive is C?
+ETA_GRID = tuple(float(v) for v in np.logspace(-3, -0.5, 20))
+ETA_SEEDS = tuple(range(5))
+NEAR = 2.0  # the paper's η is "near" the best if within this factor of it
+
+
+def _run(diagram: Path, axes: list[Axis], out: Path, progress) -> tuple:
+    plan = make_plan(diagram, grid=axes, chunk_size=10_000)  # one batch per sweep
+    result = run_plan(plan, out, progress=progress)
+    return result.table, result.messages
+
+
+def _summary(row, message: str) -> dict:
+    if not math.isnan(row["diverged_at"]):
+        return {"diverged_at": float(row["diverged_at"]), "message": message}
+    return {k: float(row[k]) for k in ("Ep", "Ev", "Ec")}
+
+
+def scheme_c_diagnostics(diagrams: Path, out: Path, progress=None) -> tuple[dict, dict]:
+    """({seed: metrics}, {η: metrics}) of Scheme C on the circle, each a batched run."""
+    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("seed", SEEDS_C)], out / "C_seeds", progress)
+    seeds = {str(int(r["seed"])): _summary(r, m) for r, m in zip(table, messages)}
+    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("nn.eta", ETAS_C)], out / "C_eta", progress)
+    etas = {f"{r['nn.eta']:g}": _summary(r, m) for r, m in zip(table, messages)}
+    return seeds, etas
+
+
+def eta_sweeps(diagrams: Path, out: Path, progress=None) -> tuple[dict, dict]:
+    """η sweep of each scheme on the circle. Returns (metrics per scheme, tables per scheme):
+    the best η (lowest median E_p over the seeds, none of them diverging), the paper's η, their
+    ratio, the median E_p at each, and whether the paper's η is within a factor NEAR of the best."""
+    metrics, tables = {}, {}
+    for s in ("A", "B", "C"):
+        ours = paper.TABLE1[s]["eta"]
+        grid = tuple(sorted(set(ETA_GRID) | {ours}))
+        table, _ = _run(diagrams / f"scheme_{s.lower()}.yaml",
+                        [Axis("nn.eta", grid), Axis("seed", ETA_SEEDS)], out / f"eta_{s}", progress)
+        tables[s] = table
+        best = best_value(table, "nn.eta")
+        at_paper = next(v for v in by_value(table, "nn.eta") if v["value"] == ours)
+        m = {"paper_eta": ours, "etas": len(grid), "seeds": len(ETA_SEEDS),
+             "paper_median_Ep": at_paper["median"], "paper_diverged": at_paper["diverged"],
+             "best_eta": None if best is None else best["value"],
+             "best_median_Ep": None if best is None else best["median"]}
+        m["paper_over_best"] = None if best is None else ours / best["value"]
+        m["paper_near_best"] = best is not None and 1 / NEAR <= m["paper_over_best"] <= NEAR
+        metrics[s] = m
+    return metrics, tables
+
+
+def eta_sweep_markdown(metrics: dict) -> str:
+    lines = ["# η sweep per scheme, circle", "",
+             f"{len(ETA_GRID)} η from 1e-3 to 10^-0.5 (log-spaced) plus the paper's, × seeds "
+             f"{ETA_SEEDS[0]}–{ETA_SEEDS[-1]}; E_p over the second period, median over the seeds. "
+             f"The best η is the one with the lowest median E_p among those where no seed diverged.", "",
+             "| scheme | paper η | median E_p at paper η | best η | median E_p at best η | paper η / best η | near (×2)? |",
+             "|---|---|---|---|---|---|---|"]
+    for s, m in metrics.items():
+        at_paper = (f"{m['paper_median_Ep']:.4g}" if not math.isnan(m["paper_median_Ep"]) else "–") + (
+            f" ({m['paper_diverged']} of {m['seeds']} seeds diverged)" if m["paper_diverged"] else "")
+        if m["best_eta"] is None:
+            lines.append(f"| {s} | {m['paper_eta']} | {at_paper} | – (every η had a divergence) | – | – | no |")
+            continue
+        lines.append(f"| {s} | {m['paper_eta']} | {at_paper} | {m['best_eta']:.4g} | {m['best_median_Ep']:.4g} | "
+                     f"{m['paper_over_best']:.3g} | {'yes' if m['paper_near_best'] else 'no'} |")
+    return "\n".join(lines) + "\n"
+
+
+def eta_sweep_figure(tables: dict, path: Path) -> Path:
+    return plot_against({f"Scheme {s}": t for s, t in tables.items()}, "nn.eta", path,
+                        title="E_p against η on the circle (5 seeds; dotted: the paper's η)",
+                        mark={f"paper {s}: {paper.TABLE1[s]['eta']}": paper.TABLE1[s]["eta"] for s in tables})
