@@ -19,22 +19,29 @@ class _TrajectorySource(Block):
     looked up, so IK runs once per sample, not once per tick.
     """
 
-    def make(self):  # -> callable t -> JointTrajectory
+    #: parameters that may take one value per batch row (one trajectory per distinct value)
+    per_row_names: tuple[str, ...] = ()
+
+    def make(self, values: dict):  # -> callable t -> JointTrajectory
+        """The trajectory for ``values`` of :attr:`per_row_names` (other parameters: self)."""
         raise NotImplementedError
 
-    def repeats_every(self) -> float | None:
+    def repeats_every(self, values: dict) -> float | None:
         """The path's period in s, if it is periodic (then one period is tabulated)."""
         return None
 
     def setup(self):
-        try:
-            self.trajectory = self.make()
-        except ValueError as exc:
-            # robot.trajectories names the argument at fault in its message
-            named = [p for p in self.param_specs() if p in str(exc)]
-            if named:
-                raise self.param_error(named[0], str(exc)) from None
-            raise DiagramError(str(exc), block=self.name, location=self.location) from None
+        self.trajectories = []  # [(rows or None = every row, trajectory, values)]
+        for rows, values in self.row_groups(self.per_row_names):
+            try:
+                self.trajectories.append((rows, self.make(values), values))
+            except ValueError as exc:
+                # robot.trajectories names the argument at fault in its message
+                named = [p for p in self.param_specs() if p in str(exc)]
+                if named:
+                    raise self.param_error(named[0], str(exc)) from None
+                raise DiagramError(str(exc), block=self.name, location=self.location) from None
+        self.trajectory = self.trajectories[0][1]
         for name, unit, doc in (("q_d", "rad", "desired joint angles"),
                                 ("qd_d", "rad/s", "desired joint velocities"),
                                 ("qdd_d", "rad/s²", "desired joint accelerations"),
@@ -42,50 +49,66 @@ class _TrajectorySource(Block):
             self.add_output(name, 3, depends_on=(), unit=unit, doc=doc)
 
     def init(self, ctx):
-        ctx._table, ctx._first = None, None
-        period = self.repeats_every()
-        samples = None if period is None else period / ctx.dt
-        # a period that is a whole number of samples repeats the same table for ever
-        whole = samples is not None and abs(samples - round(samples)) < 1e-9
-        # long periods are sampled chunk by chunk like aperiodic paths, not tabulated whole
-        ctx._cycle = int(round(samples)) if whole and round(samples) <= _MAX_CYCLE else None
-
-    def _fill(self, ctx, first: int) -> None:
-        n = ctx._cycle or _CHUNK
-        t = (first + np.arange(n)) * ctx.dt
-        traj = self.trajectory(t)
-        ctx._table = np.concatenate([traj.q, traj.qd, traj.qdd, traj.x], axis=1)
-        ctx._first = first
+        ctx._paths = []
+        for rows, trajectory, values in self.trajectories:
+            period = self.repeats_every(values)
+            samples = None if period is None else period / ctx.dt
+            # a period that is a whole number of samples repeats the same table for ever
+            whole = samples is not None and abs(samples - round(samples)) < 1e-9
+            # long periods are sampled chunk by chunk like aperiodic paths, not tabulated whole
+            cycle = int(round(samples)) if whole and round(samples) <= _MAX_CYCLE else None
+            ctx._paths.append(_Tabulated(rows, trajectory, cycle))
 
     def outputs(self, t, ctx):
         k = int(round(t / ctx.dt))
-        if ctx._cycle:
-            if ctx._table is None:
-                self._fill(ctx, 0)
-            row = ctx._table[k % ctx._cycle]
-        else:
-            if ctx._table is None or not ctx._first <= k < ctx._first + _CHUNK:
-                self._fill(ctx, k)
-            row = ctx._table[k - ctx._first]
-        ctx.q_d[...] = row[0:3]
-        ctx.qd_d[...] = row[3:6]
-        ctx.qdd_d[...] = row[6:9]
-        ctx.x_d[...] = row[9:12]
+        for path in ctx._paths:
+            row = path.row(k, ctx.dt)
+            where = slice(None) if path.rows is None else path.rows
+            ctx.q_d[where] = row[0:3]
+            ctx.qd_d[where] = row[3:6]
+            ctx.qdd_d[where] = row[6:9]
+            ctx.x_d[where] = row[9:12]
+
+
+class _Tabulated:
+    """Samples of one trajectory, computed a period (or a chunk) at a time, for some rows."""
+
+    def __init__(self, rows, trajectory, cycle):
+        self.rows, self.trajectory, self.cycle = rows, trajectory, cycle
+        self.table, self.first = None, None
+
+    def _fill(self, first: int, dt: float) -> None:
+        n = self.cycle or _CHUNK
+        t = (first + np.arange(n)) * dt
+        traj = self.trajectory(t)
+        self.table = np.concatenate([traj.q, traj.qd, traj.qdd, traj.x], axis=1)
+        self.first = first
+
+    def row(self, k: int, dt: float) -> np.ndarray:
+        if self.cycle:
+            if self.table is None:
+                self._fill(0, dt)
+            return self.table[k % self.cycle]
+        if self.table is None or not self.first <= k < self.first + _CHUNK:
+            self._fill(k, dt)
+        return self.table[k - self.first]
 
 
 class _CirclePath(_TrajectorySource):
     """Paths on the paper's circle: its radius and centre, and a trajectory class to build."""
 
     path: type = Circle
-    radius = Param(0.15, unit="m", minimum=1e-6, doc="circle radius")
-    centre = Param(None, kind="array", shape=(3,), optional=True, unit="m",
+    per_row_names = ("radius", "period", "centre")
+    radius = Param(0.15, unit="m", minimum=1e-6, per_row=True, doc="circle radius")
+    centre = Param(None, kind="array", shape=(3,), optional=True, unit="m", per_row=True,
                    doc="centre (unset: wrist position at q = (0, π/4, −π))")
 
-    def make(self):
-        return self.path(self.radius, self.period, None if self.centre is None else tuple(self.centre))
+    def make(self, values):
+        centre = values["centre"]
+        return self.path(values["radius"], values["period"], None if centre is None else tuple(centre))
 
-    def repeats_every(self):
-        return self.period
+    def repeats_every(self, values):
+        return values["period"]
 
 
 @register
@@ -96,7 +119,7 @@ class CircleTrajectory(_CirclePath):
 
     summary = "the paper's circle (Table 1), joint values by IK"
     path = Circle
-    period = Param(4.0, unit="s", minimum=1e-6, doc="time per revolution")
+    period = Param(4.0, unit="s", minimum=1e-6, per_row=True, doc="time per revolution")
 
 
 @register
@@ -108,7 +131,7 @@ class CompositeTrajectory(_CirclePath):
 
     summary = "circle once, then three rest-to-rest lines (Table 2; our definition)"
     path = Composite
-    period = Param(16.0, unit="s", minimum=1e-6, doc="time for the whole path")
+    period = Param(16.0, unit="s", minimum=1e-6, per_row=True, doc="time for the whole path")
 
 
 @register
@@ -121,7 +144,7 @@ class JointQuinticTrajectory(_TrajectorySource):
     duration = Param(2.0, unit="s", minimum=1e-6, doc="move time")
     example_params = {"q1": [0.5, 0.5, -2.5]}
 
-    def make(self):
+    def make(self, values):
         return JointQuintic(self.q0, self.q1, self.duration)
 
 
@@ -135,10 +158,10 @@ class JointSineTrajectory(_TrajectorySource):
     offset = Param([0.0, math.pi / 4, -math.pi], kind="array", ndim=(0, 1), unit="rad", doc="offset")
     phase = Param(0.0, kind="array", ndim=(0, 1), unit="rad", doc="phase")
 
-    def make(self):
+    def make(self, values):
         return JointSine(self.amplitude, self.frequency, self.offset, self.phase)
 
-    def repeats_every(self):
+    def repeats_every(self, values):
         f = np.atleast_1d(self.frequency)
         return 1.0 / f[0] if np.all(f == f[0]) and f[0] > 0 else None
 

@@ -7,7 +7,6 @@ a finished run with the same key is loaded instead of recomputed.
 """
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import time
@@ -18,6 +17,7 @@ from ..core.errors import DivergenceError
 from ..core.results import Results
 from ..core.simulator import Simulator
 from ..io import load_diagram
+from ..sweep.plan import code_version as code_fingerprint  # one hash of the package source
 
 
 @dataclass
@@ -36,18 +36,6 @@ class Outcome:
     message: str
     seconds: float
     cached: bool
-
-
-@functools.lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """Hash of every module of the package: a code change that could move a number must not be
-    served from a cache written by older code."""
-    root = Path(__file__).resolve().parents[1]
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
 
 
 def run_key(run: Run, diagram) -> str:
