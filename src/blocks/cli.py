@@ -128,6 +128,9 @@ def cmd_run(args) -> int:
     code, results = EXIT_OK, None
     try:
         results = sim.run(duration, progress=args.progress)
+        for d in results.divergences:  # rows of a batch that diverged while the others ran on
+            print(f"blocks: {d['message']}", file=sys.stderr)
+            code = EXIT_FAILURE
     except (DivergenceError, SimulationError) as exc:
         results = exc.results
         print(f"blocks: {exc}", file=sys.stderr)

@@ -93,3 +93,14 @@ def test_row_i_of_a_batch_equals_it_run_alone():
             solo = sim.run(1.0)
         for sig in ("plant.q", "nn.phi_p", "ct.tau"):
             np.testing.assert_allclose(batch[sig][:len(solo), i], solo[sig][:, 0], rtol=1e-9, atol=1e-11)
+
+
+def test_cli_names_each_diverged_row_and_keeps_the_batch(tmp_path, capsys):
+    from blocks.cli import main
+
+    code = main(["run", "diagrams/scheme_b.yaml", "--set", "duration=0.1", "--set", "batch=2",
+                 "--set", "nn.eta=[0.06, 5]", "--out", str(tmp_path)])
+    assert code == 1
+    assert "diverged at t = 0.025 s (tick 5): |e_p.y|" in capsys.readouterr().err
+    res = Results.load(tmp_path / "results.npz")
+    assert len(res) == 20 and res.diverged_rows == [1] and np.all(np.isfinite(res["plant.q"][:, 0]))
