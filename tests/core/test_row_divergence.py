@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 
 import blocks
-from blocks.core import DiagramBuilder, DiagramError, DivergenceError, Results, Simulator
+from blocks.core import Block, DiagramBuilder, DiagramError, DivergenceError, Results, Simulator
 from blocks.core.params import Param, ParamError, PerRow
 from blocks.library import Constant, Gain, Integrator
 
-from test_semantics import T, bad_output_diagram
+from test_semantics import BadOutput, T, bad_output_diagram
 
 
 def test_a_diverging_row_is_frozen_and_the_others_run_on(tmp_path):
@@ -34,6 +34,35 @@ def test_a_diverging_row_is_frozen_and_the_others_run_on(tmp_path):
     np.testing.assert_array_equal(back["after.y"], res["after.y"])
     sim.reset()
     assert sim.run(steps=3).diverged_rows == []
+
+
+class TicksOfRowZero(Block):
+    """Counts ticks in its state; every row's output reads row 0's count, as a block whose
+    flag is shared by the batch does (the NN's 'primed')."""
+
+    def setup(self):
+        self.add_output("y", 1, depends_on=())
+        self.add_state("n", 1)
+
+    def outputs(self, t, ctx):
+        ctx.y[...] = ctx.n[0, 0]
+
+    def update(self, t, ctx):
+        ctx.n += 1.0
+
+
+def test_a_frozen_row_does_not_change_what_other_rows_see():
+    def diagram(tick):
+        b = DiagramBuilder(T)
+        b.add("src", Constant(value=[1.0, 2.0]))
+        b.add("bad", BadOutput(tick=tick, row=0))
+        b.add("count", TicksOfRowZero())
+        b.connect("src.y", "bad.u")
+        return b.build()
+
+    res = Simulator(diagram(3), batch=2).run(steps=10)
+    assert res.diverged_rows == [0]
+    np.testing.assert_array_equal(res["count.y"][:, 1, 0], np.arange(10))
 
 
 def test_the_run_stops_when_every_row_has_diverged():

@@ -227,7 +227,6 @@ class Simulator:
             for bname, blk in initializers:
                 ctx = self.contexts[bname]
                 self._preparing(bname, "set the initial state of", blk.initialize, ctx)
-        self._initial_arena = self.arena.copy()  # where rows that diverge are parked
 
     def _preparing(self, bname: str, what: str, fn, *args) -> None:
         """Run one block function while setting up x[0]; failures name the block (DiagramError:
@@ -365,12 +364,13 @@ class Simulator:
 
     # ------------------------------------------------------------------ divergence
     # A row that diverges is frozen: what Results and signal() show of it from then on is its
-    # values at the diverging tick. Inside the arena it is parked at its (finite) initial values,
-    # so it costs nothing in the finiteness check, cannot raise in a block, and no NaN of it can
-    # reach another row. The run stops (DivergenceError) once every row has diverged.
+    # values at the diverging tick. Inside the arena it is parked: after every output pass and
+    # every update it is overwritten with a copy of a running row (the "donor"), so it passes
+    # the finiteness and limit checks at no cost, cannot raise in a block, no NaN of it can reach
+    # another row, and a block that reads one row for the whole batch (a shared flag) still sees
+    # a running row's value. The run stops (DivergenceError) once every row has diverged.
     def _clear_divergence(self) -> None:
-        self._parked = None           # (rows, values) written into the arena every tick
-        self._initial = None          # the arena at reset, finite: where frozen rows are parked
+        self._parked = None           # (frozen rows, donor row), applied every tick
         self._held: dict[int, np.ndarray] = {}    # row -> its arena at the diverging tick
         self.divergences: list[dict[str, Any]] = []
 
@@ -380,8 +380,8 @@ class Simulator:
         return [d["row"] for d in self.divergences]
 
     def _park(self) -> None:
-        rows, values = self._parked
-        self.arena[rows] = values
+        rows, donor = self._parked
+        self.arena[rows] = self.arena[donor]
 
     def _beyond_limits(self) -> bool:
         return any(np.abs(view).max() > bound for _, view, bound in self._limits)
@@ -421,16 +421,14 @@ class Simulator:
         """Freeze the rows in ``found``; raise DivergenceError once no row is left running."""
         if not found:
             return
-        if self._initial is None:
-            # reset state as the parking place; non-finite initial values become 0
-            self._initial = np.nan_to_num(self._initial_arena, nan=0.0, posinf=0.0, neginf=0.0)
         for d in found:
             self._held[d["row"]] = self.arena[d["row"]].copy()
             self.divergences.append(d)
-        rows = np.array(sorted(self._held))
-        self._parked = (rows, self._initial[rows])
-        self._park()
-        if len(self._held) == self.batch:
+        running = [r for r in range(self.batch) if r not in self._held]
+        if running:
+            self._parked = (np.array(sorted(self._held)), running[0])
+            self._park()
+        else:
             last = found[-1]
             msg = last["message"] if self.batch == 1 else (
                 f"all {self.batch} batch rows diverged; the last: {last['message']}")
