@@ -146,8 +146,9 @@ def loop_reference(n):
         e = r - z + f
         u = K @ e
         yp = C @ xp + D @ u
-        w = xw + T * yp
-        tr = xt + T / 2 * yp
+        started = k > 0  # integrators output their 'initial' at t = 0
+        w = xw + T * yp * started
+        tr = xt + T / 2 * yp * started
         for key, v in (("r.y", r), ("e.y", e), ("g.y", u), ("plant.y", yp), ("w.y", w),
                        ("z.y", z), ("f.y", f), ("trap.y", tr), ("plant.x", xp), ("z.x", xz)):
             out[key].append(v.copy())
@@ -165,9 +166,9 @@ def test_feedback_loop_matches_numpy_loop():
     np.testing.assert_allclose(res.t, np.arange(n) * T, rtol=0, atol=1e-15)
     for name, expected in ref.items():
         assert res[name].shape == (n, 1, 2), name
-        np.testing.assert_allclose(res.get(name), expected, rtol=1e-12, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(res.row(name), expected, rtol=1e-12, atol=1e-12, err_msg=name)
     # the loop really moves: not a trivially zero comparison
-    assert np.ptp(res.get("plant.y")) > 0.1
+    assert np.ptp(res.row("plant.y")) > 0.1
 
 
 def test_schedule_respects_feedthrough_and_breaks_loop_at_delay():
@@ -217,7 +218,7 @@ def test_multirate_holds_outputs_and_updates_on_hits():
         if k % 2 == 0:
             y_d = (u - prev) / (2 * T) if primed else 0.0
         if k % 4 == 0:
-            y_t = xt + 4 * T / 2 * u
+            y_t = xt + 4 * T / 2 * u * (k > 0)
         exp["slow.y"].append(y_slow)
         exp["slow.x"].append(xs)
         exp["dslow.y"].append(y_d)
@@ -230,9 +231,9 @@ def test_multirate_holds_outputs_and_updates_on_hits():
         if k % 4 == 0:
             xt = y_t + 4 * T / 2 * u
     for name, values in exp.items():
-        np.testing.assert_allclose(res.get(name)[:, 0], values, rtol=1e-12, atol=1e-13, err_msg=name)
+        np.testing.assert_allclose(res.row(name)[:, 0], values, rtol=1e-12, atol=1e-13, err_msg=name)
     # held between hits: exactly constant over each window
-    y = res.get("slow.y")[:, 0]
+    y = res.row("slow.y")[:, 0]
     for k in range(n):
         assert y[k] == y[k - k % n_every]
 
@@ -246,7 +247,7 @@ def test_multirate_lti_uses_n_times_T():
     b.connect("u.y", "p.u")
     d = b.build()
     n = 200
-    y = Simulator(d).run(steps=n).get("p.y")[:, 0]
+    y = Simulator(d).run(steps=n).row("p.y")[:, 0]
     sysd = control.c2d(sysc, 5 * T, method="zoh")
     m = n // 5
     ref = control.forced_response(sysd, T=np.arange(m) * 5 * T, U=np.ones(m)).outputs
@@ -390,8 +391,8 @@ def test_set_input_on_inport():
         exp_i.append(x.copy())
         x = x + T * 2.0 * u
     res = sim.results()
-    np.testing.assert_allclose(res.get("g.y"), exp_g, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(res.get("i.y"), exp_i, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(res.row("g.y"), exp_g, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res.row("i.y"), exp_i, rtol=1e-13, atol=1e-15)
     sim.set_input("inp.y", [9.0, 9.0])                 # 'block.port' form works too
     sim.step()
     np.testing.assert_array_equal(sim.signal("g.y"), [[18.0, 18.0]])
@@ -471,7 +472,7 @@ def test_divergence_on_nonfinite_state():
     assert "state 's.s'" in str(err) and "batch row 0" in str(err) and "element 2" in str(err)
     res = err.results
     assert len(res) == 6
-    np.testing.assert_allclose(res.get("s.s", 0)[:, 0], np.arange(6))
+    np.testing.assert_allclose(res.row("s.s", 0)[:, 0], np.arange(6))
     assert res["s.s"][5, 0, 2] == np.inf
     assert np.all(np.isfinite(res["s.s"][:5]))
 
@@ -513,7 +514,7 @@ def test_block_raising_in_outputs_gives_simulation_error():
     assert isinstance(err.__cause__, ZeroDivisionError)
     res = err.results
     assert res.status == "failed" and len(res) == 4
-    np.testing.assert_allclose(res.get("g.y")[:, 0], 2 * np.sin(2 * np.pi * np.arange(4) * T))
+    np.testing.assert_allclose(res.row("g.y")[:, 0], 2 * np.sin(2 * np.pi * np.arange(4) * T))
 
 
 def test_block_raising_in_update_is_named():
@@ -587,7 +588,7 @@ def test_interrupt_keeps_clock_and_record_in_step():
     sim.run(steps=3)                                  # tick 5 again, then 6 and 7
     res = sim.results()
     np.testing.assert_allclose(res.t, np.arange(8) * T)
-    np.testing.assert_allclose(res.get("s.y")[:, 0], np.sin(2 * np.pi * np.arange(8) * T), atol=1e-15)
+    np.testing.assert_allclose(res.row("s.y")[:, 0], np.sin(2 * np.pi * np.arange(8) * T), atol=1e-15)
 
 
 def test_simulation_error_in_update_keeps_clock_and_record_in_step():
@@ -613,7 +614,7 @@ def test_simulation_error_in_update_keeps_clock_and_record_in_step():
     assert len(info.value.results) == 3 and sim.k == 3
     res = sim.run(steps=2)
     np.testing.assert_allclose(res.t, np.arange(5) * T)
-    np.testing.assert_array_equal(res.get("o.y")[:, 0], [0, 1, 2, 3, 4])
+    np.testing.assert_array_equal(res.row("o.y")[:, 0], [0, 1, 2, 3, 4])
 
 
 class FromIC(Block):
@@ -642,11 +643,44 @@ def test_initial_condition_inputs():
 
 
 def test_failure_while_preparing_initial_conditions_names_the_block():
-    d = build(T, {"c": Sine(), "boom": Raises(tick=0), "p": FromIC(), "m": Constant(value=[1, 1])},
-              ["c.y -> boom.u", "m.y -> p.x0"])
+    d = build(T, {"c": Sine(amplitude=[1.0, 2.0]), "boom": Raises(tick=0), "p": FromIC()},
+              ["c.y -> boom.u", "boom.y -> p.x0"])
     with pytest.raises(DiagramError, match="cannot compute the outputs at t = 0 of Raises") as info:
         Simulator(d)
     assert info.value.block == "boom"
+
+
+# ---------------------------------------------------------------------- initialisation at t = 0
+def test_chained_initial_conditions_see_initialised_values():
+    """Each of three initial-condition blocks starts from the one before; declared in reverse
+    so that declaration order alone would read stale zeros."""
+    d = build(T, {"p3": FromIC(), "p2": FromIC(), "p1": FromIC(), "five": Constant(value=[5.0, -5.0])},
+              ["five.y -> p1.x0", "p1.y -> p2.x0", "p2.y -> p3.x0"])
+    res = Simulator(d).run(steps=2)
+    for name in ("p1.y", "p2.y", "p3.y"):
+        np.testing.assert_array_equal(res[name][:, 0], [[5.0, -5.0], [6.0, -4.0]])
+    from blocks.core.simulator import initialization_order
+    assert [b for b, _ in initialization_order(d)] == ["p1", "p2", "p3"]
+
+
+def test_initial_conditions_that_read_each_other_are_an_error():
+    d = build(T, {"a": FromIC(), "b": FromIC()}, ["a.y -> b.x0", "b.y -> a.x0"])
+    with pytest.raises(DiagramError, match="initial conditions form a loop"):
+        Simulator(d)
+
+
+def test_initialisation_draws_no_random_numbers():
+    """A noise source's sequence is the same with or without a block initialised from it."""
+    alone = Simulator(build(T, {"n": Noise(width=2)}, []), batch=2, seed=7).run(steps=5)["n.y"]
+    d = build(T, {"n": Noise(width=2), "p": FromIC(), "q": FromIC(), "c": Constant(value=[1.0, 2.0])},
+              ["n.y -> p.x0", "c.y -> q.x0"])
+    sim = Simulator(d, batch=2, seed=7)
+    res = sim.run(steps=5)
+    np.testing.assert_array_equal(res["n.y"], alone)
+    # p started from the noise value at t = 0, the same draw the run recorded
+    np.testing.assert_array_equal(res["p.y"][0], alone[0])
+    sim.reset()
+    np.testing.assert_array_equal(sim.run(steps=5)["n.y"], alone)
 
 
 def test_divergence_in_the_last_update_is_not_reported_complete():

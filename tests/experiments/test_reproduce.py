@@ -104,8 +104,9 @@ def test_tracking_metrics_against_numpy():
         assert isinstance(one, float) and one == pytest.approx(direct(a, b, 1), rel=1e-12)
     single = synthetic_results(batch=1, seed=1)
     m1 = tracking_metrics(single, 0, 59)
-    assert isinstance(m1["Ep"], float)
-    assert m1["Ep"] == pytest.approx(float(np.sum((single["traj.q_d"] - single["plant.q"]) ** 2)))
+    assert isinstance(m1["Ep"], list) and len(m1["Ep"]) == 1  # one type whatever the batch
+    assert m1["Ep"][0] == pytest.approx(float(np.sum((single["traj.q_d"] - single["plant.q"]) ** 2)))
+    assert tracking_metrics(single, 0, 59, batch=0)["Ep"] == m1["Ep"][0]
 
 
 def test_tracking_metrics_options_and_errors():
@@ -210,7 +211,7 @@ def test_figures_write_pngs(short_runs, tmp_path):
 def ep_or_inf(outcome) -> float:
     if outcome.diverged_at is not None:
         return math.inf
-    return tracking_metrics(outcome.results, *paper.second_period(paper.CIRCLE_PERIOD))["Ep"]
+    return tracking_metrics(outcome.results, *paper.second_period(paper.CIRCLE_PERIOD), batch=0)["Ep"]
 
 
 @pytest.fixture(scope="module")
@@ -281,3 +282,41 @@ def test_blocks_reproduce_cli(tmp_path):
     b = metrics["circle"]["B"]
     assert cells(t1, "E_p")[3] == (f"{b['Ep']:.4g}" if "Ep" in b else f"diverged at t = {b['diverged_at']:g} s")
     assert "Table 2" in (out / "table2.md").read_text()
+
+
+# ---------------------------------------------------------------------- cache key
+def test_run_key_changes_with_source_parent_diagram_and_versions(tmp_path, monkeypatch):
+    """What the README claims: editing the package's source or a parent diagram is another
+    run, and so are other numpy/scipy/control versions."""
+    import shutil
+
+    from blocks.core import results as results_module
+    from blocks.experiments import runs
+
+    parent, child = tmp_path / "parent.yaml", tmp_path / "child.yaml"
+    shutil.copy(DIAGRAMS / "scheme_a.yaml", parent)
+    child.write_text("extends: parent.yaml\nblocks:\n  nn: {params: {eta: 0.06}}\n")
+    run = Run("x", child)
+    key = runs.run_key(run, load_diagram(child))
+    assert runs.run_key(run, load_diagram(child)) == key  # deterministic
+
+    parent.write_text(parent.read_text().replace("eta: 0.006", "eta: 0.007"))
+    assert runs.run_key(run, load_diagram(child)) != key
+    parent.write_text((DIAGRAMS / "scheme_a.yaml").read_text())
+    assert runs.run_key(run, load_diagram(child)) == key
+
+    src = tmp_path / "src"
+    shutil.copytree(Path(runs.__file__).resolve().parents[1], src / "blocks",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    code = runs.code_fingerprint(src / "blocks")
+    assert code == runs.code_fingerprint()  # the copy is the package
+    target = src / "blocks" / "library" / "math.py"
+    target.write_text(target.read_text() + "\n# an edit\n")
+    runs._fingerprint.cache_clear()
+    edited = runs.code_fingerprint(src / "blocks")
+    assert edited != code
+    assert runs.run_key(run, load_diagram(child), code=edited) != key
+
+    versions = dict(results_module.package_versions(), scipy="0.0.1")
+    monkeypatch.setattr(runs, "package_versions", lambda: versions)
+    assert runs.run_key(run, load_diagram(child)) != key

@@ -75,7 +75,7 @@ def test_param_merge_keeps_other_params(tmp_path, parent):
     assert d.blocks["g"].param_locations["K"].file == str(tmp_path / "child.yaml")
     assert d.blocks["g"].param_locations["width"].file == str(parent)
     res = Simulator(d).run(steps=2)
-    np.testing.assert_allclose(res.get("sat.y")[0], [3.0, 4.0])
+    np.testing.assert_allclose(res.row("sat.y")[0], [3.0, 4.0])
 
 
 def test_every_can_be_merged(tmp_path, parent):
@@ -123,7 +123,7 @@ def test_child_wire_redrives_an_input(tmp_path, parent):
     assert d.driver[("g", "u")] == ("src", "y")                 # the rest stays
     assert sum(1 for w in d.wires if (w.dst_block, w.dst_port) == ("sat", "u")) == 1
     res = Simulator(d).run(steps=2)
-    np.testing.assert_allclose(res.get("sat.y")[0], [5.0, -5.0])
+    np.testing.assert_allclose(res.row("sat.y")[0], [5.0, -5.0])
     # two child wires into one input are still two drivers
     with pytest.raises(DiagramError, match="two drivers"):
         load_diagram(child(tmp_path, "extends: parent.yaml\nwires:\n  - src.y -> sat.u\n"
@@ -217,7 +217,7 @@ def test_set_block_param_and_settings(parent):
     ("T=1e-3", lambda d: d.T == 0.001),                                 # YAML 1.2 float
     ("T=5.0e-3", lambda d: d.T == 0.005),
     ("duration=2", lambda d: d.spec.duration == 2.0 and isinstance(d.spec.duration, float)),
-    ("seed=[3, 4]", lambda d: d.spec.seed == [3, 4]),
+    ("seed=[3, 4]", lambda d: d.seed == (3, 4) and d.batch == 2),
     ("g.K=[[0, 1], [2, 0]]", lambda d: np.array_equal(d.blocks["g"].K, [[0, 1], [2, 0]])),
     ("src.value=[1e-3, -2]", lambda d: np.array_equal(d.blocks["src"].value, [0.001, -2.0])),
     ("sat.upper=1.5e0", lambda d: float(d.blocks["sat"].upper) == 1.5),
@@ -237,9 +237,9 @@ def test_set_string_values(tmp_path):
                            "wires: [a.y -> s.u1, b.y -> s.u2]\n", "sum.yaml")
     d = load_diagram(path, ["s.signs=+-"])
     assert d.blocks["s"].signs == "+-"
-    assert Simulator(d).run(steps=1).get("s.y")[0, 0] == -1.0
+    assert Simulator(d).run(steps=1).row("s.y")[0, 0] == -1.0
     d = load_diagram(path, ["s.signs='-+'"])
-    assert Simulator(d).run(steps=1).get("s.y")[0, 0] == 1.0
+    assert Simulator(d).run(steps=1).row("s.y")[0, 0] == 1.0
 
 
 def test_set_later_override_wins_and_applies_after_extends(tmp_path, parent):

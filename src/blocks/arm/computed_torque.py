@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import Block, Param, register
+from ..core import Block, Param, positive_vector, register
 from ..robot import dynamics_terms
 from ._model import arm_model
 
@@ -26,8 +26,8 @@ class ComputedTorque(Block):
                     doc="viscous friction the model compensates")
 
     def setup(self):
-        self._kp = self.positive_vector("K_P", 3)     # (3,), or (batch, 3) per row
-        self._kd = self.positive_vector("K_D", 3)
+        self._kp = positive_vector(self, "K_P", 3)     # (3,), or (batch, 3) per row
+        self._kd = positive_vector(self, "K_D", 3)
         # one nominal model per distinct per-row payload/friction: [(rows or None = all, ArmModel)]
         self.models = [(rows, arm_model(self, v["payload_mass"], coulomb=v["coulomb"], viscous=v["viscous"]))
                        for rows, v in self.row_groups(("payload_mass", "coulomb", "viscous"))]

@@ -58,7 +58,7 @@ def run_chunk(task: ChunkTask) -> ChunkOutcome:
     start = time.perf_counter()
     diagram = build_diagram(task.spec, _metrics.registry_with_metrics(catalog.registry()))
     engine = {} if task.engine is None else {"engine": task.engine}
-    sim = Simulator(diagram, batch=task.rows, seed=task.seed, meta=task.spec.metadata(sweep_chunk=task.key),
+    sim = Simulator(diagram, batch=task.rows, seed=task.seed, meta={"sweep_chunk": task.key},
                     **engine)
     try:
         sim.run(task.duration, progress=False)

@@ -18,6 +18,7 @@ from typing import Any
 
 from .. import catalog
 from ..core.errors import DiagramError, SourceLocation
+from ..core.results import package_versions
 from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec
 from . import metrics as _metrics
 from .axes import Axis, product, read_list, axes_from_section
@@ -28,12 +29,15 @@ DEFAULT_CHUNK = 250
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    """Hash of every module of the package: results of other code are never reused."""
+    """Hash of every module of the package and of the numerical packages' versions: results of
+    other code are never reused."""
     root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         digest.update(path.relative_to(root).as_posix().encode())
         digest.update(path.read_bytes())
+    versions = package_versions()
+    digest.update(json.dumps({k: versions[k] for k in ("python", "numpy", "scipy", "control")}).encode())
     return digest.hexdigest()
 
 
