@@ -12,6 +12,13 @@ Usage: python benchmarks/bench_sweep.py [--json PATH] [--sample N] [--chunk N] [
 """
 from __future__ import annotations
 
+import os
+
+# one BLAS thread: on a shared 2-core machine OpenBLAS's threads make numpy's small batched
+# products several times slower, for both the batched and the one-by-one runs
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import inspect
 import json

@@ -282,6 +282,18 @@ def test_blocks_reproduce_cli(tmp_path):
     b = metrics["circle"]["B"]
     assert cells(t1, "E_p")[3] == (f"{b['Ep']:.4g}" if "Ep" in b else f"diverged at t = {b['diverged_at']:g} s")
     assert "Table 2" in (out / "table2.md").read_text()
+    # the batched η sweep per scheme (README, "Per-row parameters and sweeps")
+    eta = metrics["eta_sweep"]
+    for s, best in (("A", 0.05), ("B", 0.02), ("C", 0.03)):
+        assert best / 1.5 <= eta[s]["best_eta"] <= best * 1.5, (s, eta[s])
+        assert not eta[s]["paper_near_best"], s
+    assert 2.5 <= eta["A"]["Ep_ratio"] <= 4.5 and 1.4 <= eta["B"]["Ep_ratio"] <= 2.5
+    assert eta["C"]["paper_diverged"] == eta["C"]["seeds"] == 5
+    assert "| B | 0.06 |" in (out / "eta_sweep.md").read_text()
+    assert_png(out / "fig_eta_sweep.png")
+    # Scheme C over seeds 0-9 as one batch: the README's 8 of 10 diverge, seeds 5 and 8 converge
+    seeds = metrics["scheme_C_seeds"]
+    assert sorted(k for k, m in seeds.items() if "diverged_at" not in m) == ["5", "8"]
 
 
 # ---------------------------------------------------------------------- cache key

@@ -47,8 +47,9 @@ def scheme_c_diagnostics(diagrams: Path, out: Path, progress=None) -> tuple[dict
 
 def eta_sweeps(diagrams: Path, out: Path, progress=None) -> tuple[dict, dict]:
     """η sweep of each scheme on the circle. Returns (metrics per scheme, tables per scheme):
-    the best η (lowest median E_p over the seeds, none of them diverging), the paper's η, their
-    ratio, the median E_p at each, and whether the paper's η is within a factor NEAR of the best."""
+    the best η (lowest median E_p over the seeds, none of them diverging), the paper's η, the
+    median E_p at each, their ratios, and whether the paper's η is near the best: within a
+    factor NEAR in η and in E_p, with no seed diverging."""
     metrics, tables = {}, {}
     for s in ("A", "B", "C"):
         ours = paper.TABLE1[s]["eta"]
@@ -60,29 +61,35 @@ def eta_sweeps(diagrams: Path, out: Path, progress=None) -> tuple[dict, dict]:
         at_paper = next(v for v in by_value(table, "nn.eta") if v["value"] == ours)
         m = {"paper_eta": ours, "etas": len(grid), "seeds": len(ETA_SEEDS),
              "paper_median_Ep": at_paper["median"], "paper_diverged": at_paper["diverged"],
-             "best_eta": None if best is None else best["value"],
-             "best_median_Ep": None if best is None else best["median"]}
-        m["paper_over_best"] = None if best is None else ours / best["value"]
-        m["paper_near_best"] = best is not None and 1 / NEAR <= m["paper_over_best"] <= NEAR
+             "best_eta": None, "best_median_Ep": None, "eta_ratio": None, "Ep_ratio": None,
+             "paper_near_best": False}
+        if best is not None:
+            m.update(best_eta=best["value"], best_median_Ep=best["median"], eta_ratio=ours / best["value"])
+            if not at_paper["diverged"]:
+                m["Ep_ratio"] = at_paper["median"] / best["median"]
+                m["paper_near_best"] = 1 / NEAR <= m["eta_ratio"] <= NEAR and m["Ep_ratio"] <= NEAR
         metrics[s] = m
     return metrics, tables
 
 
 def eta_sweep_markdown(metrics: dict) -> str:
+    def num(v, fmt=".4g"):
+        return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
     lines = ["# η sweep per scheme, circle", "",
              f"{len(ETA_GRID)} η from 1e-3 to 10^-0.5 (log-spaced) plus the paper's, × seeds "
-             f"{ETA_SEEDS[0]}–{ETA_SEEDS[-1]}; E_p over the second period, median over the seeds. "
-             f"The best η is the one with the lowest median E_p among those where no seed diverged.", "",
-             "| scheme | paper η | median E_p at paper η | best η | median E_p at best η | paper η / best η | near (×2)? |",
-             "|---|---|---|---|---|---|---|"]
+             f"{ETA_SEEDS[0]}–{ETA_SEEDS[-1]}, each configuration a row of one batched run; E_p over "
+             f"the second period, median over the seeds. The best η has the lowest median E_p "
+             f"among the η where no seed diverged. The paper's η is *near* it if it is within "
+             f"×{NEAR:g} in η and in E_p, with no seed diverging.", "",
+             "| scheme | paper η | E_p at paper η | best η | E_p at best η | η paper / best | "
+             "E_p paper / best | near? |", "|---|---|---|---|---|---|---|---|"]
     for s, m in metrics.items():
-        at_paper = (f"{m['paper_median_Ep']:.4g}" if not math.isnan(m["paper_median_Ep"]) else "–") + (
+        at_paper = num(m["paper_median_Ep"]) + (
             f" ({m['paper_diverged']} of {m['seeds']} seeds diverged)" if m["paper_diverged"] else "")
-        if m["best_eta"] is None:
-            lines.append(f"| {s} | {m['paper_eta']} | {at_paper} | – (every η had a divergence) | – | – | no |")
-            continue
-        lines.append(f"| {s} | {m['paper_eta']} | {at_paper} | {m['best_eta']:.4g} | {m['best_median_Ep']:.4g} | "
-                     f"{m['paper_over_best']:.3g} | {'yes' if m['paper_near_best'] else 'no'} |")
+        lines.append(f"| {s} | {m['paper_eta']} | {at_paper} | {num(m['best_eta'])} | "
+                     f"{num(m['best_median_Ep'])} | {num(m['eta_ratio'], '.3g')} | {num(m['Ep_ratio'], '.3g')} | "
+                     f"{'yes' if m['paper_near_best'] else 'no'} |")
     return "\n".join(lines) + "\n"
 
 
