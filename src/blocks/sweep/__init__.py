@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..core.errors import SimulationError
 from ..core.progress import Progress
 from .axes import Axis, parse_grid_option
 from .execute import ChunkOutcome, ChunkTask, run_chunk, run_in_process, run_on_dask
@@ -75,8 +76,8 @@ def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None
     def finished(outcome: ChunkOutcome) -> None:
         nonlocal done
         if outcome.code != code_version():
-            raise RuntimeError(f"a worker runs another version of blocks than this process "
-                               f"(chunk {outcome.index}); install the same code on the workers")
+            raise SimulationError(f"a worker runs another version of blocks than this process "
+                                  f"(chunk {outcome.index}); install the same code on the workers")
         if store is not None:
             store.save(outcome)
         outcomes[outcome.index] = outcome
