@@ -25,3 +25,18 @@ def test_per_row_radius_payload_point_and_friction_equal_single_runs():
     # the rows really differ: another radius, another friction
     assert not np.allclose(batch["traj.x_d"][:, 0], batch["traj.x_d"][:, 1])
     assert not np.allclose(batch["plant.q"][:, 0], batch["plant.q"][:, 2])
+
+
+def test_per_row_gain_and_constant():
+    from blocks.core import DiagramBuilder
+    from blocks.library import Constant, Gain
+
+    for K in ([2.0, -1.0], [[[1.0, 2.0], [0.0, 1.0]], [[0.5, 0.0], [3.0, -1.0]]]):
+        b = DiagramBuilder(0.1)
+        b.add("c", Constant(value={"per_row": [[1.0, 2.0], [3.0, -4.0]]}))
+        b.add("g", Gain(K={"per_row": K}))
+        b.connect("c.y", "g.u")
+        y = Simulator(b.build(), batch=2).run(steps=2)["g.y"][-1]
+        u = np.array([[1.0, 2.0], [3.0, -4.0]])
+        expect = [np.dot(np.atleast_2d(k), u[i]) if np.ndim(k) else k * u[i] for i, k in enumerate(K)]
+        np.testing.assert_allclose(y, np.array(expect).reshape(2, -1), rtol=1e-15)

@@ -6,6 +6,7 @@ from functools import partial
 import numpy as np
 
 from ..core import Block, Param, register
+from ..core.params import PerRow
 
 
 def matmul_into(batch: int):
@@ -19,12 +20,17 @@ class Gain(Block):
     """y = K·u, with K a matrix (m×n) or a scalar."""
 
     summary = "matrix or scalar gain"
-    K = Param(kind="array", ndim=(0, 1, 2), doc="gain: scalar, or m×n matrix (a vector is 1×n)")
+    K = Param(kind="array", ndim=(0, 1, 2), per_row=True,
+              doc="gain: scalar, or m×n matrix (a vector is 1×n)")
     width = Param(None, kind="int", optional=True, minimum=1,
                   doc="input width for a scalar K (default: taken from the driver)")
 
     def setup(self):
-        K = np.asarray(self.K)
+        gains = list(self.K) if isinstance(self.K, PerRow) else [self.K]
+        shapes = {np.shape(k) for k in gains}
+        if len(shapes) > 1:
+            raise self.param_error("K", f"per-row gains must all have one shape, got {sorted(shapes)}")
+        K = np.asarray(gains[0])
         if K.ndim == 0:
             self.add_input("u", self.width, doc="input")
             self.add_output("y", self.width, like="u", doc="K·u")
@@ -34,17 +40,31 @@ class Gain(Block):
                 raise self.param_error("width", f"is {self.width} but K has {K.shape[1]} columns")
             self.add_input("u", K.shape[1], doc="input")
             self.add_output("y", K.shape[0], doc="K·u")
-        self._K = K
+        # (m, n) or a scalar; per row: (batch, m, n) or (batch, 1)
+        self._K = (np.stack([np.atleast_2d(k) if K.ndim else np.reshape(k, 1) for k in gains])
+                   if isinstance(self.K, PerRow) else K)
+        self._per_row = isinstance(self.K, PerRow)
 
     def init(self, ctx):
-        ctx._KT = np.ascontiguousarray(self._K.T) if self._K.ndim == 2 else float(self._K)
-        ctx._mul = matmul_into(ctx.batch) if self._K.ndim == 2 else np.multiply
+        if self._per_row and self._K.ndim == 3:
+            ctx._KT = np.ascontiguousarray(self._K.transpose(0, 2, 1))
+            ctx._mul = _rowwise_matmul
+        elif self._per_row:
+            ctx._KT, ctx._mul = self._K, np.multiply
+        else:
+            ctx._KT = np.ascontiguousarray(self._K.T) if self._K.ndim == 2 else float(self._K)
+            ctx._mul = matmul_into(ctx.batch) if self._K.ndim == 2 else np.multiply
 
     def outputs(self, t, ctx):
         ctx._mul(ctx.u, ctx._KT, out=ctx.y)
 
     def kernels(self, ctx):
         return [partial(ctx._mul, ctx.u, ctx._KT, ctx.y)], None
+
+
+def _rowwise_matmul(u, KT, out):
+    """out[b] = u[b] @ KT[b]: each batch row with its own gain."""
+    np.copyto(out, np.matmul(u[:, None, :], KT)[:, 0, :])
 
 
 @register

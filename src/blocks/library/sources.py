@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
+from ..core.params import PerRow
 
 
 def _vector(value) -> np.ndarray:
@@ -15,13 +16,17 @@ class Constant(Block):
     """y = value, for ever."""
 
     summary = "constant vector"
-    value = Param(kind="array", ndim=(0, 1), doc="output value (scalar or vector)")
+    value = Param(kind="array", ndim=(0, 1), per_row=True, doc="output value (scalar or vector)")
 
     def setup(self):
-        self.add_output("y", _vector(self.value).size, depends_on=(), doc="the constant")
+        values = [_vector(v) for v in (self.value if isinstance(self.value, PerRow) else [self.value])]
+        if len({v.size for v in values}) > 1:
+            raise self.param_error("value", "per-row values must all have one size")
+        self._value = np.stack(values) if isinstance(self.value, PerRow) else values[0]
+        self.add_output("y", values[0].size, depends_on=(), doc="the constant")
 
     def reset(self, ctx):
-        ctx.y[...] = _vector(self.value)
+        ctx.y[...] = self._value
 
 
 @register
