@@ -80,9 +80,9 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
                "eta": "scheme_C_eta", "eps_ddot": "eps_ddot_differenced"}.get(group, group)
         metrics[key][label.split("/")[-1]] = summarise(o, period)
     batched_start = time.perf_counter()
-    seeds_c, etas_c = sweeps.scheme_c_diagnostics(folder, out / "sweeps", progress)
+    seeds_c, etas_c = sweeps.scheme_c_diagnostics(folder, out / "sweeps", progress, log)
     metrics["scheme_C_seeds"], metrics["scheme_C_eta"] = seeds_c, etas_c
-    metrics["eta_sweep"], eta_tables = sweeps.eta_sweeps(folder, out / "sweeps", progress)
+    metrics["eta_sweep"], eta_tables = sweeps.eta_sweeps(folder, out / "sweeps", progress, log)
     for s, m in metrics["eta_sweep"].items():
         best = "none without divergence" if m["best_eta"] is None else f"{m['best_eta']:.3g}"
         print(f"eta sweep {s}: best eta {best}, paper {m['paper_eta']} "

@@ -10,6 +10,8 @@ resumes there as well.
 from __future__ import annotations
 
 import math
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +26,14 @@ ETA_SEEDS = tuple(range(5))
 NEAR = 2.0  # the paper's η is "near" the best if within this factor of it
 
 
-def _run(diagram: Path, axes: list[Axis], out: Path, progress) -> tuple:
+def _run(diagram: Path, axes: list[Axis], out: Path, progress, log) -> tuple:
     plan = make_plan(diagram, grid=axes, chunk_size=10_000)  # one batch per sweep
+    start = time.perf_counter()
     result = run_plan(plan, out, progress=progress)
+    state = "cached" if not result.ran else f"{time.perf_counter() - start:5.1f} s"
+    n_div = int(np.sum(~np.isnan(result.table["diverged_at"])))
+    print(f"[sweep] {out.name:11s} {state:>8s}  {len(plan.configs)} configurations as one batch, "
+          f"{n_div} diverged", file=log, flush=True)
     return result.table, result.messages
 
 
@@ -36,16 +43,18 @@ def _summary(row, message: str) -> dict:
     return {k: float(row[k]) for k in ("Ep", "Ev", "Ec")}
 
 
-def scheme_c_diagnostics(diagrams: Path, out: Path, progress=None) -> tuple[dict, dict]:
-    """({seed: metrics}, {η: metrics}) of Scheme C on the circle, each a batched run."""
-    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("seed", SEEDS_C)], out / "C_seeds", progress)
+def scheme_c_diagnostics(diagrams: Path, out: Path, progress=None, log=sys.stdout) -> tuple[dict, dict]:
+    """({seed: metrics}, {η: metrics}) of Scheme C on the circle, each a batched run. (Scheme C
+    at η = 0.05 is chaotic: a converging seed's E_p moves by a few % between a batched row and a
+    run alone, from round-off in the batched kernels.)"""
+    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("seed", SEEDS_C)], out / "C_seeds", progress, log)
     seeds = {str(int(r["seed"])): _summary(r, m) for r, m in zip(table, messages)}
-    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("nn.eta", ETAS_C)], out / "C_eta", progress)
+    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("nn.eta", ETAS_C)], out / "C_eta", progress, log)
     etas = {f"{r['nn.eta']:g}": _summary(r, m) for r, m in zip(table, messages)}
     return seeds, etas
 
 
-def eta_sweeps(diagrams: Path, out: Path, progress=None) -> tuple[dict, dict]:
+def eta_sweeps(diagrams: Path, out: Path, progress=None, log=sys.stdout) -> tuple[dict, dict]:
     """η sweep of each scheme on the circle. Returns (metrics per scheme, tables per scheme):
     the best η (lowest median E_p over the seeds, none of them diverging), the paper's η, the
     median E_p at each, their ratios, and whether the paper's η is near the best: within a
@@ -55,7 +64,7 @@ def eta_sweeps(diagrams: Path, out: Path, progress=None) -> tuple[dict, dict]:
         ours = paper.TABLE1[s]["eta"]
         grid = tuple(sorted(set(ETA_GRID) | {ours}))
         table, _ = _run(diagrams / f"scheme_{s.lower()}.yaml",
-                        [Axis("nn.eta", grid), Axis("seed", ETA_SEEDS)], out / f"eta_{s}", progress)
+                        [Axis("nn.eta", grid), Axis("seed", ETA_SEEDS)], out / f"eta_{s}", progress, log)
         tables[s] = table
         best = best_value(table, "nn.eta")
         at_paper = next(v for v in by_value(table, "nn.eta") if v["value"] == ours)
