@@ -46,8 +46,10 @@ def has_engines() -> bool:
 
 
 def timed(plan, engine=None):
-    t0 = time.perf_counter()
+    """(wall s, table) of the whole plan; the CPU seconds of the last call in ``timed.cpu``."""
+    t0, c0 = time.perf_counter(), time.process_time()
     result = run_plan(plan, None, progress=False, engine=engine)
+    timed.cpu = time.process_time() - c0
     return time.perf_counter() - t0, result.table
 
 
@@ -63,9 +65,10 @@ def main(argv=None):
     grid = [parse_grid_option(g) for g in GRID]
     plan = make_plan(DIAGRAM, grid=grid, overrides=overrides, chunk_size=args.chunk)
     configs, samples = len(plan.configs), int(round(args.duration / plan.spec.T))
-    default_engine = "auto" if has_engines() else "numpy (no other engine in this build)"
+    default_engine = "auto" if has_engines() else "numpy"
 
     batched_s, table = timed(plan)
+    batched_cpu = timed.cpu
     memory = peak_mb()  # the batched sweep comes first: this peak is the sweep's (plus imports)
     numpy_s, numpy_table = timed(plan, "numpy") if has_engines() else (batched_s, table)
     ok = np.isnan(table["diverged_at"]) & np.isnan(numpy_table["diverged_at"])
@@ -89,11 +92,14 @@ def main(argv=None):
            "one_by_one_sampled": len(picks), "speedup": round(one_by_one / batched_s, 2),
            "us_per_config_sample": round(batched_s / (configs * samples) * 1e6, 3),
            "numpy_us_per_config_sample": round(numpy_s / (configs * samples) * 1e6, 3),
-           "peak_mb": round(memory, 1), "diverged": int(np.sum(~np.isnan(table["diverged_at"])))}
+           "peak_mb": round(memory, 1), "diverged": int(np.sum(~np.isnan(table["diverged_at"]))),
+           # the machine may be shared: CPU time of the batched run, for comparison with wall time
+           "batched_cpu_s": round(batched_cpu, 2)}
     print(f"Scheme B sweep: {configs} configurations x {samples} samples, batches of {args.chunk}, "
           f"metrics only ({out['diverged']} diverged)")
     print(f"{'':34s} {'seconds':>9s} {'us/config/sample':>17s}")
-    print(f"{'batched, ' + default_engine:34s} {batched_s:9.2f} {out['us_per_config_sample']:17.3f}")
+    print(f"{'batched, ' + default_engine + ' engine':34s} {batched_s:9.2f} {out['us_per_config_sample']:17.3f}"
+          f"   (CPU {batched_cpu:.1f} s)")
     print(f"{'batched, numpy':34s} {numpy_s:9.2f} {out['numpy_us_per_config_sample']:17.3f}")
     print(f"{f'one by one (est. from {len(picks)})':34s} {one_by_one:9.1f} "
           f"{one_by_one / (configs * samples) * 1e6:17.3f}")
