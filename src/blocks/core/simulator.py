@@ -9,12 +9,14 @@ One tick k, at t = k·T::
 
 All outputs and states live side by side in one (batch, n) float64 array, the *arena*; block
 inputs are views into the driving block's outputs. So the run loop does no graph work, copies
-nothing but the recorded slice, and checks finiteness with one dot product. A block only
+nothing but the recorded slice, and checks finiteness with one dot product (element-wise for
+large batches, see _DOT_CHECK_MAX). A block only
 reads its own state, so updating states in place equals a simultaneous update.
 """
 from __future__ import annotations
 
 import zlib
+from functools import partial
 from typing import Any, Sequence
 
 import numpy as np
@@ -26,6 +28,22 @@ from .progress import Progress
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
 
+#: implementations a run may ask blocks for: "numpy" (the reference, the default) or "compiled"
+#: (C, where a block has it; blocks fall back to numpy with a one-line notice where it cannot
+#: be built). numpy is the default so that a diagram gives the same numbers on every machine,
+#: with or without a C compiler: the two agree to round-off, which a chaotic run amplifies
+ENGINES = ("numpy", "compiled")
+
+#: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
+#: finite x, NaN otherwise); BLAS runs larger dots on several threads, which stalls on a busy
+#: machine (2-25 ms for 325,000 values on two shared cores, 0.3 ms on one), so larger arenas
+#: are checked element-wise
+_DOT_CHECK_MAX = 10_000
+
+
+def _nonfinite_flag(values: np.ndarray) -> float:
+    """0.0 if every value is finite, else 1.0 (what the dot check returns, but thread-free)."""
+    return 0.0 if np.isfinite(values).all() else 1.0
 
 
 def _overrides(block: Block, method: str) -> bool:
@@ -84,13 +102,20 @@ class Simulator:
     on the order of blocks and a batched row draws what an unbatched run with that row's seed
     draws. Its numbers agree to round-off, not always bit for bit: numpy's batched matrix
     kernels sum in another order than the batch-1 ones, and a chaotic run amplifies that.
+
+    ``engine`` (one of :data:`ENGINES`) picks the implementation of blocks that have a compiled
+    one (the robot blocks and the NN prefilter): ``"numpy"`` (default) or ``"compiled"``.
     """
 
     def __init__(self, diagram: Diagram, *, batch: int | None = None,
-                 seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None):
+                 seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None,
+                 engine: str = "numpy"):
         """``batch`` and ``seed`` default to the diagram's (``diagram.batch``, ``diagram.seed``;
         a list of seeds alone sets the batch to its length). ``meta`` is added to the
         metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`)."""
+        if engine not in ENGINES:
+            raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+        self.engine = engine
         if batch is None:
             batch = len(seed) if seed is not None and np.ndim(seed) == 1 else diagram.batch
         self.diagram = diagram
@@ -101,7 +126,7 @@ class Simulator:
                 raise DiagramError(f"the diagram gives {len(seed)} seeds (one per batch row) but "
                                    f"the batch is {self.batch}; give seed= as well")
         self.T = diagram.T
-        self.meta = {**diagram.metadata(), **dict(meta or {})}
+        self.meta = {**diagram.metadata(), **dict(meta or {}), "engine": engine}
         self.seeds = seeds_per_row(seed, self.batch)
         self._layout()
         self._bind()
@@ -124,7 +149,10 @@ class Simulator:
         try:
             self.arena = np.zeros((self.batch, pos))
             self._flat = self.arena.reshape(-1)
-            self._zeros = np.zeros(self._flat.size)
+            # nonzero when the arena holds a non-finite value
+            self._nonfinite = (partial(self._flat.dot, np.zeros(self._flat.size))
+                               if self._flat.size <= _DOT_CHECK_MAX else
+                               partial(_nonfinite_flag, self._flat))
             self._recorder = _Recorder(self.arena[:, :n_rec])
         except (MemoryError, ValueError, OverflowError) as exc:  # absurd widths or batch
             raise DiagramError(f"the signals of {self.batch} configuration(s) x {pos} values "
@@ -142,7 +170,7 @@ class Simulator:
         self.contexts: dict[str, Context] = {}
         for bname, blk in d.blocks.items():
             ctx = Context()
-            ctx.name, ctx.batch, ctx.T = bname, self.batch, self.T
+            ctx.name, ctx.batch, ctx.T, ctx.engine = bname, self.batch, self.T, self.engine
             ctx.dt = self.T * blk.every
             ctx.rngs = []
             for p in blk.output_ports:
@@ -351,12 +379,12 @@ class Simulator:
                 if bar is not None:
                     bar.update(done)
             # the last tick's update is only checked by the next tick: check x[k] now
-            if n and self._flat.dot(self._zeros) != 0.0:
+            if n and self._nonfinite() != 0.0:
                 self._diverged(self.k, self.k * self.T)
 
     def _loop(self, k0: int, k1: int) -> None:
         T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
-        flat, zeros, limits = self._flat, self._zeros, self._limits
+        nonfinite, limits = self._nonfinite, self._limits
         buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
         i0 = i
         f = None
@@ -372,7 +400,7 @@ class Simulator:
                 f = None
                 if self._parked is not None:
                     self._park()
-                if flat.dot(zeros) != 0.0 or (limits and self._beyond_limits()):
+                if nonfinite() != 0.0 or (limits and self._beyond_limits()):
                     found = self._find_diverged(k, t, check_limits=True)
                     buf[i] = src
                     self._recorder.n = i + 1
@@ -515,10 +543,12 @@ class Simulator:
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
              batch: int | None = None, seed: int | Sequence[int] | None = None,
-             progress: bool | None = None) -> Results:
+             progress: bool | None = None, engine: str = "numpy") -> Results:
     """One-call run: ``simulate(diagram)`` runs the diagram's duration, batch and seed (as
-    ``blocks run`` does); each may be given to override it. Returns :class:`Results`."""
-    return Simulator(diagram, batch=batch, seed=seed).run(duration, steps=steps, progress=progress)
+    ``blocks run`` does); each may be given to override it; ``engine`` as for
+    :class:`Simulator`. Returns :class:`Results`."""
+    return Simulator(diagram, batch=batch, seed=seed, engine=engine).run(duration, steps=steps,
+                                                                       progress=progress)
 
 
 def initialization_order(diagram: Diagram) -> list[tuple[str, list]]:
