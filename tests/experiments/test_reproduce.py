@@ -222,25 +222,26 @@ def circle_runs(reproduction):
     runs = {"CT": Run("circle/CT", DIAGRAMS / "ct_only.yaml"),
             "A": Run("circle/A", DIAGRAMS / "scheme_a.yaml"),
             "B": Run("circle/B", DIAGRAMS / "scheme_b.yaml"),
-            "C": Run("circle/C", DIAGRAMS / "scheme_c.yaml"),
-            "C@0.02": Run("eta/C/0.02", DIAGRAMS / "scheme_c.yaml", ["nn.eta=0.02"])}
+            "C": Run("circle/C", DIAGRAMS / "scheme_c.yaml")}
     outcomes = {k: execute(r, cache) for k, r in runs.items()}
     assert all(o.cached for o in outcomes.values())  # the reproduction's own runs
     return outcomes
 
 
 @pytest.mark.slow
-def test_table1_ordering(circle_runs):
+def test_table1_ordering(reproduction, circle_runs):
     """Table 1's E_p ordering B < A < C. At the paper's η = 0.05 our Scheme C diverges (seed 0;
     see diagnostics.md), so there the ordering holds only with C's E_p = inf; the real check is
-    with C at η = 0.02, where it converges."""
+    with C at η = 0.02 (a row of the batched η diagnostic), where it converges."""
     ep = {k: ep_or_inf(o) for k, o in circle_runs.items()}
+    c002 = reproduction[1]["scheme_C_eta"]["0.02"]
     for o in circle_runs.values():
         assert o.diverged_at is not None or len(o.results) == round(8.0 / paper.T)
     assert circle_runs["A"].diverged_at is None and circle_runs["B"].diverged_at is None
     assert circle_runs["C"].diverged_at is not None  # if this changes, README's findings must
     assert ep["B"] < ep["A"] < ep["C"]
-    assert circle_runs["C@0.02"].diverged_at is None
+    assert "diverged_at" not in c002
+    ep["C@0.02"] = c002["Ep"]
     assert ep["B"] < ep["A"] < ep["C@0.02"] < math.inf
     # the paper's measures are sums over 800 samples: all three NN schemes track to a few
     # milliradians, far below computed torque alone
@@ -266,7 +267,7 @@ def test_blocks_reproduce_cli(reproduction):
                            "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     progress = [l for l in proc.stdout.splitlines() if l.startswith("[")]
-    assert len(progress) == 30 and all("cached" in l for l in progress), proc.stdout
+    assert len(progress) == 16 + 5 and all("cached" in l for l in progress), proc.stdout
     for name in ("table1.md", "table2.md", "diagnostics.md", "metrics.json",
                  "fig4.png", "fig5.png", "fig6.png"):
         assert (out / name).is_file(), name
@@ -288,6 +289,18 @@ def test_blocks_reproduce_cli(reproduction):
     b = metrics["circle"]["B"]
     assert cells(t1, "E_p")[3] == f"{b['Ep']:.4g}"
     assert "Table 2" in (out / "table2.md").read_text()
+    # the batched η sweep per scheme (README, "Per-row parameters and sweeps")
+    eta = metrics["eta_sweep"]
+    for s, best in (("A", 0.05), ("B", 0.02), ("C", 0.03)):
+        assert best / 1.5 <= eta[s]["best_eta"] <= best * 1.5, (s, eta[s])
+        assert not eta[s]["paper_near_best"], s
+    assert 2.5 <= eta["A"]["Ep_ratio"] <= 4.5 and 1.4 <= eta["B"]["Ep_ratio"] <= 2.5
+    assert eta["C"]["paper_diverged"] == eta["C"]["seeds"] == 5
+    assert "| B | 0.06 |" in (out / "eta_sweep.md").read_text()
+    assert_png(out / "fig_eta_sweep.png")
+    # Scheme C over seeds 0-9 as one batch: the README's 8 of 10 diverge, seeds 5 and 8 converge
+    seeds = metrics["scheme_C_seeds"]
+    assert sorted(k for k, m in seeds.items() if "diverged_at" not in m) == ["5", "8"]
 
 
 # ---------------------------------------------------------------------- cache key
