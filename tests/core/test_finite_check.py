@@ -25,6 +25,10 @@ def test_nonfinite_value_stops_the_run_at_its_tick(batch, bad):
     value = np.zeros((batch, WIDTH))
     value[batch - 1, 7] = bad
     sim.set_input("u.y", value)
-    with pytest.raises(DivergenceError) as info:
-        sim.run(steps=5)
-    assert info.value.time == pytest.approx(0.03) and info.value.batch_index == batch - 1
+    if batch == 1:
+        with pytest.raises(DivergenceError) as info:
+            sim.run(steps=5)
+        assert info.value.time == pytest.approx(0.03) and info.value.batch_index == 0
+    else:  # one row of a batch: that row is frozen, the others run on
+        (d,) = sim.run(steps=5).divergences
+        assert d["time"] == pytest.approx(0.03) and d["row"] == batch - 1 and d["signal"] == "u.y"
