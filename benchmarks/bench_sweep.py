@@ -2,8 +2,9 @@
 
 The grid is η (20 values, logspace(-2.5, -1)) × seed (10) × payload mass (0, 5, 10, 15, 20 kg)
 on the circle, 1600 samples each (8 s at T = 5 ms), metrics only (no history kept). It runs
-the whole grid batched (chunks of --chunk rows) with the default engine, then again with the
-numpy engine, then a sample of the same configurations one by one (batch 1, default engine),
+the whole grid batched (chunks of --chunk rows) with the compiled engine (numpy where it cannot
+be had), then again with the numpy engine, then a sample of the same configurations one by one
+(batch 1, the compiled engine),
 from which the one-by-one time of all of them is estimated. Goals (issue 8): >= 10x over one
 by one; <= 3 us per configuration and sample (>= 7x below the numpy batch of about 21.5 us);
 peak memory <= 500 MB.
@@ -20,7 +21,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse
-import inspect
 import json
 import resource
 import time
@@ -28,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from blocks import Simulator
 from blocks.sweep import make_plan, run_plan
 from blocks.sweep.axes import parse_grid_option
 
@@ -41,8 +40,14 @@ def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def has_engines() -> bool:
-    return "engine" in inspect.signature(Simulator).parameters
+def compiled_available() -> bool:
+    """True if the compiled engine can be had here (a C compiler, the built library)."""
+    from blocks.codegen.engine import compiled_library
+
+    try:
+        return compiled_library() is not None
+    except Exception:  # no compiler: the bench then measures numpy against itself
+        return False
 
 
 def timed(plan, engine=None):
@@ -65,12 +70,12 @@ def main(argv=None):
     grid = [parse_grid_option(g) for g in GRID]
     plan = make_plan(DIAGRAM, grid=grid, overrides=overrides, chunk_size=args.chunk)
     configs, samples = len(plan.configs), int(round(args.duration / plan.spec.T))
-    default_engine = "auto" if has_engines() else "numpy"
+    engine = "compiled" if compiled_available() else "numpy"
 
-    batched_s, table = timed(plan)
+    batched_s, table = timed(plan, engine)
     batched_cpu = timed.cpu
     memory = peak_mb()  # the batched sweep comes first: this peak is the sweep's (plus imports)
-    numpy_s, numpy_table = timed(plan, "numpy") if has_engines() else (batched_s, table)
+    numpy_s, numpy_table = timed(plan, "numpy") if engine != "numpy" else (batched_s, table)
     ok = np.isnan(table["diverged_at"]) & np.isnan(numpy_table["diverged_at"])
     np.testing.assert_allclose(table["Ep"][ok], numpy_table["Ep"][ok], rtol=1e-6)
 
@@ -81,13 +86,13 @@ def main(argv=None):
         names, values = plan.names, plan.configs[i]
         single = make_plan(DIAGRAM, grid=[parse_grid_option(f"{n}={v}") for n, v in zip(names, values)],
                            overrides=overrides, chunk_size=1)
-        seconds, row = timed(single)
+        seconds, row = timed(single, engine)
         one_s.append(seconds)
         if np.isnan(row["diverged_at"][0]) and np.isnan(table["diverged_at"][i]):
             np.testing.assert_allclose(row["Ep"][0], table["Ep"][i], rtol=1e-6)
     one_by_one = float(np.mean(one_s)) * configs
 
-    out = {"configs": configs, "samples": samples, "chunk": args.chunk, "engine": default_engine,
+    out = {"configs": configs, "samples": samples, "chunk": args.chunk, "engine": engine,
            "batched_s": round(batched_s, 2), "one_by_one_s_estimated": round(one_by_one, 1),
            "one_by_one_sampled": len(picks), "speedup": round(one_by_one / batched_s, 2),
            "us_per_config_sample": round(batched_s / (configs * samples) * 1e6, 3),
@@ -98,10 +103,10 @@ def main(argv=None):
     print(f"Scheme B sweep: {configs} configurations x {samples} samples, batches of {args.chunk}, "
           f"metrics only ({out['diverged']} diverged)")
     print(f"{'':34s} {'seconds':>9s} {'us/config/sample':>17s}")
-    print(f"{'batched, ' + default_engine + ' engine':34s} {batched_s:9.2f} {out['us_per_config_sample']:17.3f}"
+    print(f"{'batched, ' + engine + ' engine':34s} {batched_s:9.2f} {out['us_per_config_sample']:17.3f}"
           f"   (CPU {batched_cpu:.1f} s)")
     print(f"{'batched, numpy':34s} {numpy_s:9.2f} {out['numpy_us_per_config_sample']:17.3f}")
-    print(f"{f'one by one (est. from {len(picks)})':34s} {one_by_one:9.1f} "
+    print(f"{f'one by one, {engine} (est. from {len(picks)})':34s} {one_by_one:9.1f} "
           f"{one_by_one / (configs * samples) * 1e6:17.3f}")
     print(f"speedup one by one / batched: {out['speedup']:.1f}x (goal >= 10x); "
           f"peak memory {out['peak_mb']:.0f} MB (goal <= 500 MB)")

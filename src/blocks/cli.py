@@ -87,6 +87,7 @@ def _add_sweep_parser(sub, overrides) -> None:
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on this Dask scheduler")
     sw.add_argument("--workers", type=int, metavar="N", help="run the batches on a local Dask cluster of N workers")
     sw.add_argument("--history", action="store_true", help="also keep every batch's recorded history")
+    engine_option(sw)
     sw.add_argument("--restart", action="store_true", help="discard the folder's earlier results first")
     sw.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar on stderr (default: when stderr is a terminal)")
@@ -237,7 +238,8 @@ def cmd_sweep(args) -> int:
                      configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk)
     out = Path(args.out or Path("results") / "sweep" / plan.spec.name)
     result = run_plan(plan, out, scheduler=args.scheduler, workers=args.workers,
-                      keep_history=args.history, restart=args.restart, progress=args.progress)
+                      keep_history=args.history, restart=args.restart, progress=args.progress,
+                      engine=args.engine)
     table = result.table
     n_div = int(np.sum(~np.isnan(table["diverged_at"])))
     print(f"{plan.spec.name}: {len(table)} configurations in {len(plan.chunks)} batches "

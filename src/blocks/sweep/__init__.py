@@ -103,12 +103,12 @@ def sweep(diagram: str | Path, *, grid: Sequence[str | Axis] | dict | None = Non
           configs: str | Path | None = None, overrides: Sequence[str] | None = None,
           out: str | Path | None = None, chunk: int | None = None, scheduler: str | None = None,
           workers: int | None = None, keep_history: bool = False, restart: bool = False,
-          progress: bool | None = None):
+          progress: bool | None = None, engine: str | None = None):
     """Sweep ``diagram`` over ``grid`` (``["nn.eta=logspace(-3,-0.5,30)", "seed=0:10"]``, Axis
     objects, or a dict name -> values), or the configurations of a CSV file ``configs``; the
     same as ``blocks sweep``. Returns the table: a pandas DataFrame when pandas is installed,
     else a numpy structured array (fields: the swept names, Ep, Ev, Ec, diverged_at (s, NaN when
-    it converged), final_error)."""
+    it converged), final_error). ``engine``: the Simulator's (numpy by default, or compiled)."""
     axes = None
     if isinstance(grid, dict):
         axes = [Axis(str(k), tuple(v)) for k, v in grid.items()]
@@ -117,5 +117,5 @@ def sweep(diagram: str | Path, *, grid: Sequence[str | Axis] | dict | None = Non
     plan = make_plan(diagram, grid=axes, configs_csv=configs, overrides=list(overrides or []),
                      chunk_size=chunk)
     result = run_plan(plan, out, scheduler=scheduler, workers=workers, keep_history=keep_history,
-                      restart=restart, progress=progress)
+                      restart=restart, progress=progress, engine=engine)
     return as_frame(result.table)
