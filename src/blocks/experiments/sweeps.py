@@ -24,12 +24,16 @@ ETAS_C = (0.05, 0.02, 0.01, 0.005)  # the paper "optimised" η per scheme; how s
 ETA_GRID = tuple(float(v) for v in np.logspace(-3, -0.5, 20))
 ETA_SEEDS = tuple(range(5))
 NEAR = 2.0  # the paper's η is "near" the best if within this factor of it
+# the η sweeps are the reproduction's bulk (315 runs of 8 s): they use the compiled engine
+# (numpy with a notice where it cannot be had); A and B agree with numpy to 1e-12, and the
+# best η per scheme does not hinge on round-off
+ETA_ENGINE = "compiled"
 
 
-def _run(diagram: Path, axes: list[Axis], out: Path, progress, log) -> tuple:
+def _run(diagram: Path, axes: list[Axis], out: Path, progress, log, engine=None) -> tuple:
     plan = make_plan(diagram, grid=axes, chunk_size=10_000)  # one batch per sweep
     start = time.perf_counter()
-    result = run_plan(plan, out, progress=progress)
+    result = run_plan(plan, out, progress=progress, engine=engine)
     state = "cached" if not result.ran else f"{time.perf_counter() - start:5.1f} s"
     n_div = int(np.sum(~np.isnan(result.table["diverged_at"])))
     print(f"[sweep] {out.name:11s} {state:>8s}  {len(plan.configs)} configurations as one batch, "
@@ -64,11 +68,12 @@ def eta_sweeps(diagrams: Path, out: Path, progress=None, log=sys.stdout) -> tupl
         ours = paper.TABLE1[s]["eta"]
         grid = tuple(sorted(set(ETA_GRID) | {ours}))
         table, _ = _run(diagrams / f"scheme_{s.lower()}.yaml",
-                        [Axis("nn.eta", grid), Axis("seed", ETA_SEEDS)], out / f"eta_{s}", progress, log)
+                        [Axis("nn.eta", grid), Axis("seed", ETA_SEEDS)], out / f"eta_{s}", progress, log,
+                        ETA_ENGINE)
         tables[s] = table
         best = best_value(table, "nn.eta")
         at_paper = next(v for v in by_value(table, "nn.eta") if v["value"] == ours)
-        m = {"paper_eta": ours, "etas": len(grid), "seeds": len(ETA_SEEDS),
+        m = {"paper_eta": ours, "etas": len(grid), "seeds": len(ETA_SEEDS), "engine": ETA_ENGINE,
              "paper_median_Ep": at_paper["median"], "paper_diverged": at_paper["diverged"],
              "best_eta": None, "best_median_Ep": None, "eta_ratio": None, "Ep_ratio": None,
              "paper_near_best": False}
@@ -87,7 +92,8 @@ def eta_sweep_markdown(metrics: dict) -> str:
 
     lines = ["# η sweep per scheme, circle", "",
              f"{len(ETA_GRID)} η from 1e-3 to 10^-0.5 (log-spaced) plus the paper's, × seeds "
-             f"{ETA_SEEDS[0]}–{ETA_SEEDS[-1]}, each configuration a row of one batched run; E_p over "
+             f"{ETA_SEEDS[0]}–{ETA_SEEDS[-1]}, each configuration a row of one batched run "
+             f"({ETA_ENGINE} engine); E_p over "
              f"the second period, median over the seeds. The best η has the lowest median E_p "
              f"among the η where no seed diverged. The paper's η is *near* it if it is within "
              f"×{NEAR:g} in η and in E_p, with no seed diverging.", "",
