@@ -50,10 +50,11 @@ def compiled_available() -> bool:
         return False
 
 
-def timed(plan, engine=None):
-    """(wall s, table) of the whole plan; the CPU seconds of the last call in ``timed.cpu``."""
+def timed(grid, overrides, chunk, engine):
+    """(wall s, table) of the whole grid; the CPU seconds of the last call in ``timed.cpu``."""
+    plan = make_plan(DIAGRAM, grid=grid, overrides=overrides, chunk_size=chunk, engine=engine)
     t0, c0 = time.perf_counter(), time.process_time()
-    result = run_plan(plan, None, progress=False, engine=engine)
+    result = run_plan(plan, None, progress=False)
     timed.cpu = time.process_time() - c0
     return time.perf_counter() - t0, result.table
 
@@ -72,10 +73,11 @@ def main(argv=None):
     configs, samples = len(plan.configs), int(round(args.duration / plan.spec.T))
     engine = "compiled" if compiled_available() else "numpy"
 
-    batched_s, table = timed(plan, engine)
+    batched_s, table = timed(grid, overrides, args.chunk, engine)
     batched_cpu = timed.cpu
     memory = peak_mb()  # the batched sweep comes first: this peak is the sweep's (plus imports)
-    numpy_s, numpy_table = timed(plan, "numpy") if engine != "numpy" else (batched_s, table)
+    numpy_s, numpy_table = (timed(grid, overrides, args.chunk, "numpy") if engine != "numpy"
+                            else (batched_s, table))
     ok = np.isnan(table["diverged_at"]) & np.isnan(numpy_table["diverged_at"])
     np.testing.assert_allclose(table["Ep"][ok], numpy_table["Ep"][ok], rtol=1e-6)
 
@@ -84,9 +86,8 @@ def main(argv=None):
     one_s = []
     for i in picks:
         names, values = plan.names, plan.configs[i]
-        single = make_plan(DIAGRAM, grid=[parse_grid_option(f"{n}={v}") for n, v in zip(names, values)],
-                           overrides=overrides, chunk_size=1)
-        seconds, row = timed(single, engine)
+        seconds, row = timed([parse_grid_option(f"{n}={v}") for n, v in zip(names, values)],
+                             overrides, 1, engine)
         one_s.append(seconds)
         if np.isnan(row["diverged_at"][0]) and np.isnan(table["diverged_at"][i]):
             np.testing.assert_allclose(row["Ep"][0], table["Ep"][i], rtol=1e-6)

@@ -235,11 +235,11 @@ def cmd_sweep(args) -> int:
     if args.workers is not None and args.scheduler is not None:
         raise DiagramError("give --scheduler ADDRESS or --workers N, not both")
     plan = make_plan(args.diagram, grid=[parse_grid_option(g) for g in args.grid],
-                     configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk)
+                     configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk,
+                     engine=args.engine)
     out = Path(args.out or Path("results") / "sweep" / plan.spec.name)
     result = run_plan(plan, out, scheduler=args.scheduler, workers=args.workers,
-                      keep_history=args.history, restart=args.restart, progress=args.progress,
-                      engine=args.engine)
+                      keep_history=args.history, restart=args.restart, progress=args.progress)
     table = result.table
     n_div = int(np.sum(~np.isnan(table["diverged_at"])))
     print(f"{plan.spec.name}: {len(table)} configurations in {len(plan.chunks)} batches "

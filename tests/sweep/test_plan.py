@@ -49,6 +49,8 @@ def test_per_row_axes_share_batches_and_others_split_them():
     other = make_plan(B, grid=grid, chunk_size=10, overrides=["ct.K_D=21"])
     assert not {c.key for c in other.chunks} & {c.key for c in plan.chunks}
     assert other.diagram_hash != plan.diagram_hash
+    compiled = make_plan(B, grid=grid, chunk_size=10, engine="compiled")
+    assert not {c.key for c in compiled.chunks} & {c.key for c in plan.chunks}
 
 
 def test_bad_axes_name_the_problem(tmp_path):

@@ -112,9 +112,12 @@ def test_a_changed_diagram_is_detected_and_not_mixed(tmp_path, capsys):
     assert (tmp_path / "s" / "summary.csv").read_text() != first
 
 
-def test_python_api_returns_the_table():
-    table = sweep(B, grid={"nn.eta": [0.06], "plant.payload_mass": [0.0, 10.0]}, overrides=["duration=0.5"])
+def test_python_api_returns_the_table_on_either_engine():
+    grid = {"nn.eta": [0.06], "plant.payload_mass": [0.0, 10.0]}
+    table = sweep(B, grid=grid, overrides=["duration=0.5"])
     assert list(table["plant.payload_mass"]) == [0.0, 10.0] and np.all(np.isfinite(table["Ep"]))
     assert table["Ep"][0] != table["Ep"][1]
+    compiled = sweep(B, grid=grid, overrides=["duration=0.5"], engine="compiled")
+    np.testing.assert_allclose(compiled["Ep"], table["Ep"], rtol=1e-9)
     with pytest.raises(DiagramError, match="cannot vary per batch row|one value for the whole batch"):
         blocks.Simulator(blocks.load_diagram(B, ["nn.hidden={per_row: [3, 4]}"]), batch=2)

@@ -31,9 +31,9 @@ ETA_ENGINE = "compiled"
 
 
 def _run(diagram: Path, axes: list[Axis], out: Path, progress, log, engine=None) -> tuple:
-    plan = make_plan(diagram, grid=axes, chunk_size=10_000)  # one batch per sweep
+    plan = make_plan(diagram, grid=axes, chunk_size=10_000, engine=engine)  # one batch per sweep
     start = time.perf_counter()
-    result = run_plan(plan, out, progress=progress, engine=engine)
+    result = run_plan(plan, out, progress=progress)
     state = "cached" if not result.ran else f"{time.perf_counter() - start:5.1f} s"
     n_div = int(np.sum(~np.isnan(result.table["diverged_at"])))
     print(f"[sweep] {out.name:11s} {state:>8s}  {len(plan.configs)} configurations as one batch, "

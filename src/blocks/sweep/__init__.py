@@ -42,22 +42,20 @@ class SweepResult:
     files: list[Path]
 
 
-def tasks_of(plan: Plan, chunks, keep_history: bool = False, engine: str | None = None) -> list[ChunkTask]:
+def tasks_of(plan: Plan, chunks, keep_history: bool = False) -> list[ChunkTask]:
     out = []
     for chunk in chunks:
         spec, rows, seed = plan.chunk_spec(chunk, keep_history=keep_history)
         out.append(ChunkTask(chunk.index, chunk.key, spec, rows, seed, plan.duration, plan.metrics,
-                             keep_history, engine))
+                             keep_history, plan.engine))
     return out
 
 
 def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None = None,
              workers: int | None = None, keep_history: bool = False, restart: bool = False,
-             progress: bool | None = None, engine: str | None = None) -> SweepResult:
+             progress: bool | None = None) -> SweepResult:
     """Run every chunk of ``plan`` not already in the folder ``out`` (None: keep nothing on
-    disk), on Dask if ``scheduler`` or ``workers`` is given; write the summary into ``out``.
-    ``engine`` is the Simulator's (None: its default); engines agree to round-off, so it is not
-    part of a chunk's key."""
+    disk), on Dask if ``scheduler`` or ``workers`` is given; write the summary into ``out``."""
     from .plan import code_version
 
     store = Store(out, plan, restart=restart) if out is not None else None
@@ -84,7 +82,7 @@ def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None
         done += len(plan.chunks[outcome.index].configs)
         bar.update(done)
 
-    tasks = tasks_of(plan, missing, keep_history, engine)
+    tasks = tasks_of(plan, missing, keep_history)
     if scheduler is None and workers is None:
         run_in_process(tasks, finished)
     else:
@@ -115,7 +113,7 @@ def sweep(diagram: str | Path, *, grid: Sequence[str | Axis] | dict | None = Non
     elif grid is not None:
         axes = [g if isinstance(g, Axis) else parse_grid_option(g) for g in grid]
     plan = make_plan(diagram, grid=axes, configs_csv=configs, overrides=list(overrides or []),
-                     chunk_size=chunk)
+                     chunk_size=chunk, engine=engine)
     result = run_plan(plan, out, scheduler=scheduler, workers=workers, keep_history=keep_history,
-                      restart=restart, progress=progress, engine=engine)
+                      restart=restart, progress=progress)
     return as_frame(result.table)

@@ -19,6 +19,7 @@ from typing import Any
 from .. import catalog
 from ..core.errors import DiagramError, SourceLocation
 from ..core.results import package_versions
+from ..core.simulator import ENGINES
 from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec
 from . import metrics as _metrics
 from .axes import Axis, product, read_list, axes_from_section
@@ -68,6 +69,7 @@ class Plan:
     duration: float
     chunks: list[Chunk] = field(default_factory=list)
     per_row: dict[str, bool] = field(default_factory=dict)
+    engine: str = "numpy"        # the Simulator's engine: numpy or compiled
 
     @property
     def diagram_hash(self) -> str:
@@ -96,9 +98,12 @@ class Plan:
 
 
 def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_csv: str | Path | None = None,
-              overrides: list[str] | None = None, chunk_size: int | None = None) -> Plan:
+              overrides: list[str] | None = None, chunk_size: int | None = None,
+              engine: str | None = None) -> Plan:
     """Plan a sweep of ``diagram`` over the product of ``grid`` (or the ``sweep:`` section's
-    grid), or over the configurations of a CSV list. Errors are DiagramErrors naming the axis."""
+    grid), or over the configurations of a CSV list, run with ``engine`` (numpy or compiled;
+    part of the chunks' keys: a chaotic run's numbers differ between engines by more than
+    round-off). Errors are DiagramErrors naming the axis."""
     base = apply_overrides(load_spec(diagram), overrides)
     section = base.sweep or {}
     if configs_csv is not None:
@@ -117,11 +122,14 @@ def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_cs
         raise DiagramError("the diagram gives one seed per row; sweep a seed axis instead "
                            "(--grid seed=0:10)")
     duration = base.duration
+    engine = "numpy" if engine is None else engine  # the Simulator's default, named in the keys
+    if engine not in ENGINES:
+        raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     size = chunk_size or section.get("chunk") or DEFAULT_CHUNK
     if isinstance(size, bool) or not isinstance(size, int) or size < 1:
         raise DiagramError(f"the chunk size must be a positive integer, got {size!r}")
     plan = Plan(str(diagram), base, names, configs, _metrics.metric_spec(section, duration, file=str(diagram)),
-                duration)
+                duration, engine=engine)
     plan.per_row = {n: _per_row(base, n) for n in names}
     plan.chunks = _chunks(plan, size)
     _check(plan)
@@ -165,7 +173,7 @@ def _chunks(plan: Plan, size: int) -> list[Chunk]:
         chunk = Chunk(index, [plan.configs[i] for i in members], members)
         chunk.key = _digest({"diagram": plan.diagram_hash, "names": plan.names, "configs": chunk.configs,
                              "metrics": [plan.metrics.exprs, plan.metrics.start, plan.metrics.stop],
-                             "code": code_version()})
+                             "code": code_version(), "engine": plan.engine})
         chunks.append(chunk)
     return chunks
 
