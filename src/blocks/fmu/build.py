@@ -1,0 +1,63 @@
+"""Compile an FMU's C sources into its shared library with gcc (the only compiler step)."""
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from ..core.errors import BlocksError
+
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
+
+
+class FMUBuildError(BlocksError):
+    """The FMU could not be built (no compiler, or the compiler rejected the sources)."""
+
+
+def fmi_headers() -> Path:
+    """fmpy's folder of the FMI 2 and FMI 3 headers (fmi2Functions.h, fmi3Functions.h, ...)."""
+    import fmpy
+
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def platform_folder(fmi_version: int) -> str:
+    """binaries/<folder> of this machine: FMI 2 'linux64', FMI 3 'x86_64-linux' (and the like)."""
+    machine = platform.machine().lower()
+    arch = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+    system = {"linux": "linux", "darwin": "darwin", "win32": "windows"}.get(sys.platform)
+    if system is None:
+        raise FMUBuildError(f"cannot build FMUs on platform {sys.platform!r}")
+    if fmi_version == 3:
+        return f"{arch}-{system}"
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    return {"linux": "linux", "darwin": "darwin", "windows": "win"}[system] + bits
+
+
+def library_suffix() -> str:
+    return {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
+
+
+def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
+    """gcc -std=c99 -O2 -fPIC -shared -Wall -Wextra -Werror sources/<main_source> -> ``output``.
+
+    Raises FMUBuildError in one line: gcc missing, or the first error gcc reported.
+    """
+    gcc = os.environ.get("BLOCKS_CC") or shutil.which("gcc")
+    if not gcc or not shutil.which(gcc):
+        raise FMUBuildError("cannot build the FMU: gcc was not found on PATH (install gcc, "
+                            "or set BLOCKS_CC to a C99 compiler)")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [gcc, *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
+           "-o", str(output), str(source_dir / main_source), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise FMUBuildError(f"cannot build the FMU: running {gcc} failed: {exc}") from None
+    if proc.returncode != 0:
+        lines = [ln.strip() for ln in proc.stderr.splitlines() if ln.strip()]
+        first = next((ln for ln in lines if "error" in ln), lines[0] if lines else "no message")
+        raise FMUBuildError(f"cannot build the FMU: gcc failed on {main_source}: {first}")

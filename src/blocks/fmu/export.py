@@ -1,0 +1,97 @@
+"""Build a co-simulation FMU (FMI 2.0 or 3.0) from a model's variables and its C step code.
+
+The model supplies ``model.c`` (its state struct and start/outputs/step functions, see
+templates/fmu_core.h) and any sources it includes; this module adds the generated config.h,
+the FMI wrapper (templates/fmi2.c or fmi3.c), the model description, compiles and zips.
+"""
+from __future__ import annotations
+
+import hashlib
+import tempfile
+import uuid
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from .build import compile_library, library_suffix, platform_folder
+from .model_description import fmi2_model_description, fmi3_build_description, fmi3_model_description
+from .package import write_fmu
+from .variables import Layout, Variable, config_header
+
+TEMPLATES = ("fmu_core.h", "fmi2.c", "fmi3.c")
+
+
+@dataclass(frozen=True)
+class FMUModel:
+    """What an FMU is made of: identifier, variables, model C and its default experiment.
+
+    identifier
+        C identifier and modelIdentifier (the binary is ``<identifier>.so``).
+    sources
+        ``model.c`` and every file it includes (name -> text).
+    step_size, stop_time
+        The default experiment, s.
+    variable_step
+        Whether any step size > 0 works (canHandleVariableCommunicationStepSize); if not,
+        only whole multiples of ``step_size``.
+    """
+
+    identifier: str
+    description: str
+    variables: tuple[Variable, ...]
+    sources: dict[str, str]
+    step_size: float
+    stop_time: float
+    variable_step: bool = True
+
+    def __post_init__(self):
+        if not self.identifier.isidentifier():
+            raise ValueError(f"model identifier {self.identifier!r} is not a C identifier")
+        if "model.c" not in self.sources:
+            raise ValueError("the model's sources need a model.c")
+
+
+def template(name: str) -> str:
+    """A C template shipped as package data (works from an installed wheel)."""
+    return resources.files("blocks.fmu").joinpath("templates").joinpath(name).read_text()
+
+
+def _token(model: FMUModel, fmi_version: int) -> str:
+    """A GUID / instantiation token fixed by the model's content: same sources, same token."""
+    digest = hashlib.sha256()
+    digest.update(f"{model.identifier}|{fmi_version}|{model.variables!r}".encode())
+    for name, text in sorted(model.sources.items()):
+        digest.update(name.encode() + b"\0" + text.encode())
+    return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+
+
+def build_fmu(model: FMUModel, path: str | Path, fmi_version: int = 2) -> Path:
+    """Generate, compile (gcc) and zip ``model`` as a co-simulation FMU at ``path``.
+
+    Raises FMUBuildError (one line) when gcc is missing or fails. Returns the path.
+    """
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    layout = Layout(tuple(model.variables), fmi_version)
+    token = _token(model, fmi_version)
+    main = f"fmi{fmi_version}.c"
+    sources = dict(model.sources)
+    sources["config.h"] = config_header(layout, model.identifier, token)
+    sources["fmu_core.h"] = template("fmu_core.h")
+    sources[main] = template(main)
+    if fmi_version == 2:
+        description = fmi2_model_description(layout, model.identifier, token, model.description,
+                                             model.stop_time, model.step_size, [main],
+                                             model.variable_step)
+    else:
+        description = fmi3_model_description(layout, model.identifier, token, model.description,
+                                             model.stop_time, model.step_size, model.variable_step)
+        sources["buildDescription.xml"] = fmi3_build_description(model.identifier, [main])
+    with tempfile.TemporaryDirectory(prefix="blocks-fmu-") as tmp:
+        src = Path(tmp) / "sources"
+        src.mkdir()
+        for name, text in sources.items():
+            (src / name).write_text(text)
+        binary = Path(tmp) / "bin" / (model.identifier + library_suffix())
+        compile_library(src, main, binary)
+        return write_fmu(Path(path), description, binary, platform_folder(fmi_version), sources)

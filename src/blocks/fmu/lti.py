@@ -1,0 +1,53 @@
+"""The generic LTI FMU: any discrete (or discretised) python-control state-space system."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..codegen.lti import lti_model_source
+from .export import FMUModel, build_fmu
+from .variables import Variable
+
+
+def lti_model(system, dt: float | None = None, *, name: str = "LTISystem",
+              stop_time: float | None = None) -> FMUModel:
+    """FMUModel of ``system`` (a control.StateSpace or anything control.ss accepts).
+
+    A continuous system (dt = 0) is discretised with a zero-order hold at ``dt`` s; a discrete
+    one keeps its own dt (``dt``, if given, must match). Variables: input ``u`` (m), output
+    ``y`` (p, depends on ``u`` where D ≠ 0), parameter ``x0`` (n), all dimensionless ("1").
+    """
+    import control
+
+    sys_ = control.ss(system)
+    if sys_.isctime(strict=True):
+        if dt is None:
+            raise ValueError("a continuous-time system needs a sample time dt to be discretised")
+        sys_ = control.c2d(sys_, dt, method="zoh")
+    elif sys_.dt is True or sys_.dt is None:
+        if dt is None:
+            raise ValueError("the system's sample time is unspecified: give dt")
+        sys_ = control.ss(sys_.A, sys_.B, sys_.C, sys_.D, dt)
+    elif dt is not None and abs(sys_.dt - dt) > 1e-12 * dt:
+        raise ValueError(f"the system is discrete with dt = {sys_.dt:g} s, not {dt:g} s")
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys_.A, sys_.B, sys_.C, sys_.D))
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    if n < 1 or m < 1 or p < 1:
+        raise ValueError(f"the system needs at least one state, input and output (has {n}, {m}, {p})")
+    step = float(sys_.dt)
+    variables = (
+        Variable("u", "input", size=m, unit="1", start=(0.0,) * m, description="input u[k], held over the step"),
+        Variable("y", "output", size=p, unit="1", description="output y[k] = C x[k] + D u[k]",
+                 depends_on=("u",) if np.any(D != 0) else ()),
+        Variable("x0", "parameter", size=n, unit="1", start=(0.0,) * n, description="initial state x[0]"),
+    )
+    return FMUModel(identifier=name, description=f"discrete LTI system: {n} states, {m} inputs, {p} outputs, dt = {step:g} s",
+                    variables=variables, sources={"model.c": lti_model_source(A, B, C, D, step)},
+                    step_size=step, stop_time=stop_time or 100 * step, variable_step=False)
+
+
+def export_lti_fmu(system, path: str | Path, *, dt: float | None = None, fmi_version: int = 2,
+                   name: str = "LTISystem") -> Path:
+    """Build the LTI FMU of ``system`` at ``path`` (FMI ``fmi_version``, 2 or 3)."""
+    return build_fmu(lti_model(system, dt, name=name), path, fmi_version)

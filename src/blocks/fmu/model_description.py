@@ -1,0 +1,142 @@
+"""modelDescription.xml (FMI 2.0 and 3.0 co-simulation) and FMI 3's buildDescription.xml."""
+from __future__ import annotations
+
+from xml.sax.saxutils import quoteattr
+
+from .variables import UNITS, Layout, Variable
+
+LOG_CATEGORIES = (
+    ("logEvents", "initialisation, termination and reset"),
+    ("logStatusWarning", "calls that return Warning"),
+    ("logStatusDiscard", "rejected values and steps that did not complete"),
+    ("logStatusError", "illegal calls and failed initialisation (always logged)"),
+    ("logStatusFatal", "unrecoverable failures (always logged)"),
+)
+GENERATION_TOOL = "blocks (https://example.invalid/blocks)"
+
+
+def _attrs(**kw) -> str:
+    return "".join(f" {k}={quoteattr(str(v))}" for k, v in kw.items() if v is not None)
+
+
+def _num(x) -> str:
+    return repr(float(x)) if not float(x).is_integer() or abs(x) > 1e15 else str(int(x)) + ".0"
+
+
+def _units_used(variables) -> list[str]:
+    used = {"s"} | {v.unit for v in variables if v.type == "Float64"}
+    return [u for u in UNITS if u in used]
+
+
+def _unit_definitions(variables) -> str:
+    out = ["  <UnitDefinitions>\n"]
+    for name in _units_used(variables):
+        exps = UNITS[name]
+        base = f"<BaseUnit{_attrs(**exps)}/>" if exps else ""
+        out.append(f"    <Unit name={quoteattr(name)}>{base}</Unit>\n")
+    out.append("  </UnitDefinitions>\n")
+    return "".join(out)
+
+
+def _log_categories() -> str:
+    rows = "".join(f"    <Category{_attrs(name=n, description=d)}/>\n" for n, d in LOG_CATEGORIES)
+    return f"  <LogCategories>\n{rows}  </LogCategories>\n"
+
+
+def _default_experiment(stop_time: float, step_size: float) -> str:
+    return f"  <DefaultExperiment{_attrs(startTime='0.0', stopTime=_num(stop_time), stepSize=repr(step_size))}/>\n"
+
+
+def _variability(v: Variable) -> str:
+    if v.causality == "parameter":
+        return "fixed"
+    return "continuous" if v.type == "Float64" else "discrete"
+
+
+def fmi2_model_description(layout: Layout, identifier: str, guid: str, description: str,
+                           stop_time: float, step_size: float, source_files: list[str],
+                           variable_step: bool = True) -> str:
+    """modelDescription.xml for FMI 2.0 co-simulation, structured scalar names (tau[1]..)."""
+    head = ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            f"<fmiModelDescription{_attrs(fmiVersion='2.0', modelName=identifier, guid=guid, description=description, generationTool=GENERATION_TOOL, variableNamingConvention='structured', numberOfEventIndicators='0')}>\n"
+            f"  <CoSimulation{_attrs(modelIdentifier=identifier, canHandleVariableCommunicationStepSize=str(variable_step).lower(), canGetAndSetFMUstate='true', canSerializeFMUstate='true', canInterpolateInputs='false', maxOutputDerivativeOrder='0', canRunAsynchronuously='false', providesDirectionalDerivative='false')}>\n"
+            "    <SourceFiles>\n"
+            + "".join(f"      <File{_attrs(name=f)}/>\n" for f in source_files)
+            + "    </SourceFiles>\n  </CoSimulation>\n")
+    body = [head, _unit_definitions(layout.variables), _log_categories(),
+            _default_experiment(stop_time, step_size), "  <ModelVariables>\n"]
+    index: dict[str, int] = {}  # element name -> 1-based index in ModelVariables
+    for v in layout.variables:
+        for i, (name, vr) in enumerate(zip(v.element_names(), layout.value_references(v))):
+            index[name] = len(index) + 1
+            initial = "exact" if v.causality == "parameter" else ("calculated" if v.causality == "output" else None)
+            tag = "Real" if v.type == "Float64" else "Integer"
+            attrs = {}
+            if v.type == "Float64":
+                attrs["unit"] = v.unit
+            if v.start:
+                attrs["start"] = _num(v.start[i]) if v.type == "Float64" else str(int(v.start[i]))
+            for key, bound in (("min", v.minimum), ("max", v.maximum)):
+                if bound is not None:
+                    attrs[key] = _num(bound) if v.type == "Float64" else str(int(bound))
+            desc = v.description + (f" (element {i + 1})" if v.size > 1 else "")
+            body.append(f"    <!-- index {index[name]} -->\n"
+                        f"    <ScalarVariable{_attrs(name=name, valueReference=vr, description=desc, causality=v.causality, variability=_variability(v), initial=initial)}>"
+                        f"<{tag}{_attrs(**attrs)}/></ScalarVariable>\n")
+    body.append("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n")
+    outputs = [v for v in layout.variables if v.causality == "output"]
+    for v in outputs:
+        deps = " ".join(str(index[n]) for dep in v.depends_on for n in layout.variable(dep).element_names())
+        for name in v.element_names():
+            body.append(f"      <Unknown{_attrs(index=index[name], dependencies=deps)}/>\n")
+    body.append("    </Outputs>\n    <InitialUnknowns>\n")
+    for v in outputs:
+        for name in v.element_names():
+            body.append(f"      <Unknown{_attrs(index=index[name])}/>\n")
+    body.append("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n")
+    return "".join(body)
+
+
+def fmi3_model_description(layout: Layout, identifier: str, token: str, description: str,
+                           stop_time: float, step_size: float, variable_step: bool = True) -> str:
+    """modelDescription.xml for FMI 3.0 co-simulation: one array variable per port."""
+    head = ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            f"<fmiModelDescription{_attrs(fmiVersion='3.0', modelName=identifier, instantiationToken=token, description=description, generationTool=GENERATION_TOOL, variableNamingConvention='structured')}>\n"
+            f"  <CoSimulation{_attrs(modelIdentifier=identifier, canHandleVariableCommunicationStepSize=str(variable_step).lower(), canGetAndSetFMUState='true', canSerializeFMUState='true', hasEventMode='false', providesIntermediateUpdate='false', canReturnEarly='false', maxOutputDerivativeOrder='0', providesDirectionalDerivatives='false', providesAdjointDerivatives='false')}/>\n")
+    body = [head, _unit_definitions(layout.variables), _log_categories(),
+            _default_experiment(stop_time, step_size), "  <ModelVariables>\n",
+            '    <Float64 name="time" valueReference="0" causality="independent" variability="continuous" unit="s" description="simulation time"/>\n']
+    for v in layout.variables:
+        vr = layout.value_references(v)[0]
+        initial = "exact" if v.causality == "parameter" else ("calculated" if v.causality == "output" else None)
+        attrs = dict(name=v.name, valueReference=vr, description=v.description, causality=v.causality,
+                     variability=_variability(v), initial=initial)
+        if v.type == "Float64":
+            attrs["unit"] = v.unit
+        for key, bound in (("min", v.minimum), ("max", v.maximum)):
+            if bound is not None:
+                attrs[key] = _num(bound) if v.type == "Float64" else str(int(bound))
+        if v.start:
+            attrs["start"] = " ".join(_num(s) if v.type == "Float64" else str(int(s)) for s in v.start)
+        dims = f'<Dimension start="{v.size}"/>' if v.size > 1 else ""
+        body.append(f"    <{v.type}{_attrs(**attrs)}" + (f">{dims}</{v.type}>\n" if dims else "/>\n"))
+    body.append("  </ModelVariables>\n  <ModelStructure>\n")
+    outputs = [v for v in layout.variables if v.causality == "output"]
+    for v in outputs:
+        deps = " ".join(str(layout.value_references(layout.variable(d))[0]) for d in v.depends_on)
+        body.append(f"    <Output{_attrs(valueReference=layout.value_references(v)[0], dependencies=deps)}/>\n")
+    for v in outputs:
+        body.append(f"    <InitialUnknown{_attrs(valueReference=layout.value_references(v)[0])}/>\n")
+    body.append("  </ModelStructure>\n</fmiModelDescription>\n")
+    return "".join(body)
+
+
+def fmi3_build_description(identifier: str, source_files: list[str]) -> str:
+    """sources/buildDescription.xml: how an importer (``fmpy compile``) rebuilds the binary."""
+    files = "".join(f"        <SourceFile{_attrs(name=f)}/>\n" for f in source_files)
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<fmiBuildDescription fmiVersion="3.0">\n'
+            f"  <BuildConfiguration{_attrs(modelIdentifier=identifier)}>\n"
+            '    <SourceFileSet language="C99">\n'
+            f"{files}"
+            "    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n")

@@ -1,0 +1,325 @@
+/* FMI 2.0 co-simulation API of a blocks FMU (plain C99, one translation unit).
+   The work is done by fmu_core.h; this file maps FMI 2 calls onto it. */
+#include "fmi2Functions.h"
+#include "fmu_core.h"
+
+typedef struct {
+    Core core; /* first member: a Core* is an Instance* */
+    fmi2CallbackFunctions cb;
+} Instance;
+
+/* the snapshot an fmi2FMUstate points to */
+typedef struct { Snapshot s; } SavedState;
+
+static void fmi2_sink(Core *core, int status, const char *category, const char *message) {
+    Instance *inst = (Instance *)core;
+    char safe[1024];
+    size_t i, j = 0;
+    if (inst->cb.logger == NULL) return;
+    /* the logger formats its message like printf: escape every '%' */
+    for (i = 0; message[i] != '\0' && j + 2 < sizeof safe; i++) {
+        safe[j++] = message[i];
+        if (message[i] == '%') safe[j++] = '%';
+    }
+    safe[j] = '\0';
+    inst->cb.logger(inst->cb.componentEnvironment, core->name, (fmi2Status)status, category, safe);
+}
+
+static Instance *as_instance(fmi2Component c) { return (Instance *)c; }
+
+#define BEGIN(function, states)                                         \
+    Instance *inst = as_instance(c);                                    \
+    if (inst == NULL) return fmi2Error;                                 \
+    if (!core_allowed(&inst->core, function, states)) return fmi2Error;
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[]) {
+    BEGIN("fmi2SetDebugLogging", M_ANY)
+    return (fmi2Status)core_set_debug_logging(&inst->core, loggingOn, nCategories, categories);
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean loggingOn) {
+    Instance *inst;
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (functions == NULL) return NULL;
+    if (functions->allocateMemory != NULL)
+        inst = (Instance *)functions->allocateMemory(1, sizeof(Instance));
+    else
+        inst = (Instance *)calloc(1, sizeof(Instance));
+    if (inst == NULL) return NULL;
+    inst->cb = *functions;
+    core_init(&inst->core, instanceName, loggingOn, fmi2_sink);
+    if (instanceName == NULL || instanceName[0] == '\0') {
+        core_log(&inst->core, S_ERROR, "fmi2Instantiate: the instance name is empty");
+        fmi2FreeInstance(inst);
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        core_log(&inst->core, S_ERROR, "fmi2Instantiate: " MODEL_NAME " is a co-simulation FMU only");
+        fmi2FreeInstance(inst);
+        return NULL;
+    }
+    if (fmuGUID == NULL || strcmp(fmuGUID, INSTANTIATION_TOKEN) != 0) {
+        core_log(&inst->core, S_ERROR, "fmi2Instantiate: GUID '%s' is not this FMU's " INSTANTIATION_TOKEN,
+                 fmuGUID ? fmuGUID : "(null)");
+        fmi2FreeInstance(inst);
+        return NULL;
+    }
+    return inst;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return;
+    if (inst->cb.freeMemory != NULL)
+        inst->cb.freeMemory(inst);
+    else
+        free(inst);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    BEGIN("fmi2SetupExperiment", M_INSTANTIATED)
+    (void)toleranceDefined;
+    (void)tolerance;
+    if (!isfinite(startTime))
+        return (fmi2Status)core_fail(&inst->core, "fmi2SetupExperiment: start time %g is not finite", startTime);
+    if (stopTimeDefined && !(stopTime >= startTime))
+        return (fmi2Status)core_fail(&inst->core, "fmi2SetupExperiment: stop time %g is before the start time %g",
+                                     stopTime, startTime);
+    inst->core.start_time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_enter_initialization(&inst->core, "fmi2EnterInitializationMode",
+                                                 inst->core.start_time);
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_exit_initialization(&inst->core, "fmi2ExitInitializationMode");
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_terminate(&inst->core, "fmi2Terminate");
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_reset(&inst->core, "fmi2Reset");
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_get_float(&inst->core, "fmi2GetReal", vr, nvr, value, nvr);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_get_int(&inst->core, "fmi2GetInteger", vr, nvr, value, nvr);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    BEGIN("fmi2GetBoolean", GET_STATES)
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    return (fmi2Status)core_fail(&inst->core, "fmi2GetBoolean: no Boolean variable has value reference %u", vr[0]);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    BEGIN("fmi2GetString", GET_STATES)
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    return (fmi2Status)core_fail(&inst->core, "fmi2GetString: no String variable has value reference %u", vr[0]);
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_set_float(&inst->core, "fmi2SetReal", vr, nvr, value, nvr);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_set_int(&inst->core, "fmi2SetInteger", vr, nvr, value, nvr);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    BEGIN("fmi2SetBoolean", M_INSTANTIATED | M_INITIALIZATION | M_STEP)
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    return (fmi2Status)core_fail(&inst->core, "fmi2SetBoolean: no Boolean variable has value reference %u", vr[0]);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    BEGIN("fmi2SetString", M_INSTANTIATED | M_INITIALIZATION | M_STEP)
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    return (fmi2Status)core_fail(&inst->core, "fmi2SetString: no String variable has value reference %u", vr[0]);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    SavedState *saved;
+    BEGIN("fmi2GetFMUstate", M_ANY)
+    if (FMUstate == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2GetFMUstate: FMUstate is NULL");
+    saved = (SavedState *)*FMUstate;
+    if (saved == NULL) {
+        saved = inst->cb.allocateMemory ? (SavedState *)inst->cb.allocateMemory(1, sizeof *saved)
+                                        : (SavedState *)calloc(1, sizeof *saved);
+        if (saved == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2GetFMUstate: out of memory");
+    }
+    saved->s = inst->core.s;
+    *FMUstate = saved;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    BEGIN("fmi2SetFMUstate", M_ANY)
+    if (FMUstate == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2SetFMUstate: FMUstate is NULL");
+    inst->core.s = ((SavedState *)FMUstate)->s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN("fmi2FreeFMUstate", M_ANY)
+    if (FMUstate == NULL || *FMUstate == NULL) return fmi2OK;
+    if (inst->cb.freeMemory) inst->cb.freeMemory(*FMUstate); else free(*FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    BEGIN("fmi2SerializedFMUstateSize", M_ANY)
+    (void)FMUstate;
+    if (size == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2SerializedFMUstateSize: size is NULL");
+    *size = core_serialized_size();
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    BEGIN("fmi2SerializeFMUstate", M_ANY)
+    if (FMUstate == NULL || serializedState == NULL || size < core_serialized_size())
+        return (fmi2Status)core_fail(&inst->core, "fmi2SerializeFMUstate: needs a state and %u bytes",
+                                     (unsigned int)core_serialized_size());
+    core_serialize(&((SavedState *)FMUstate)->s, (unsigned char *)serializedState);
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    Snapshot s;
+    SavedState *saved;
+    BEGIN("fmi2DeSerializeFMUstate", M_ANY)
+    if (FMUstate == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2DeSerializeFMUstate: FMUstate is NULL");
+    if (core_deserialize(&inst->core, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState,
+                         size, &s) != S_OK)
+        return fmi2Error;
+    saved = (SavedState *)*FMUstate;
+    if (saved == NULL) {
+        saved = inst->cb.allocateMemory ? (SavedState *)inst->cb.allocateMemory(1, sizeof *saved)
+                                        : (SavedState *)calloc(1, sizeof *saved);
+        if (saved == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2DeSerializeFMUstate: out of memory");
+    }
+    saved->s = s;
+    *FMUstate = saved;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    BEGIN("fmi2GetDirectionalDerivative", M_ANY)
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    return (fmi2Status)core_fail(&inst->core, "fmi2GetDirectionalDerivative: not provided "
+                                 "(providesDirectionalDerivative = false)");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    BEGIN("fmi2SetRealInputDerivatives", M_ANY)
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return (fmi2Status)core_fail(&inst->core, "fmi2SetRealInputDerivatives: not supported "
+                                 "(canInterpolateInputs = false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    BEGIN("fmi2GetRealOutputDerivatives", M_ANY)
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return (fmi2Status)core_fail(&inst->core, "fmi2GetRealOutputDerivatives: not supported "
+                                 "(maxOutputDerivativeOrder = 0)");
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    Instance *inst = as_instance(c);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_do_step(&inst->core, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    BEGIN("fmi2CancelStep", M_ANY)
+    return (fmi2Status)core_fail(&inst->core, "fmi2CancelStep: doStep never runs asynchronously");
+}
+
+#define STATUS_STATES (M_STEP | M_STEP_DISCARDED | M_TERMINATED)
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    BEGIN("fmi2GetStatus", STATUS_STATES)
+    if (value == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2GetStatus: value is NULL");
+    if (s != fmi2DoStepStatus)
+        return (fmi2Status)core_fail(&inst->core, "fmi2GetStatus: status kind %d is not a fmi2Status", (int)s);
+    *value = inst->core.s.machine == M_STEP_DISCARDED ? fmi2Discard : fmi2OK;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    BEGIN("fmi2GetRealStatus", STATUS_STATES)
+    if (value == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2GetRealStatus: value is NULL");
+    if (s != fmi2LastSuccessfulTime)
+        return (fmi2Status)core_fail(&inst->core, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is a Real status");
+    *value = inst->core.s.last_successful_time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    BEGIN("fmi2GetIntegerStatus", STATUS_STATES)
+    (void)s; (void)value;
+    return (fmi2Status)core_fail(&inst->core, "fmi2GetIntegerStatus: there is no Integer status");
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    BEGIN("fmi2GetBooleanStatus", STATUS_STATES)
+    if (value == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2GetBooleanStatus: value is NULL");
+    if (s != fmi2Terminated)
+        return (fmi2Status)core_fail(&inst->core, "fmi2GetBooleanStatus: only fmi2Terminated is a Boolean status");
+    *value = fmi2False; /* the FMU never asks to end the simulation */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    BEGIN("fmi2GetStringStatus", STATUS_STATES)
+    if (value == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2GetStringStatus: value is NULL");
+    if (s != fmi2PendingStatus)
+        return (fmi2Status)core_fail(&inst->core, "fmi2GetStringStatus: only fmi2PendingStatus is a String status");
+    *value = "";
+    return fmi2OK;
+}

@@ -1,0 +1,416 @@
+/* The version-independent half of a blocks co-simulation FMU: one instance's data, its state
+   machine, variable access and stepping. Included once by fmi2.c or fmi3.c (one translation
+   unit, no globals: every value lives in the instance, so instances are independent).
+
+   config.h (generated per FMU) defines MODEL_IDENTIFIER, INSTANTIATION_TOKEN, the value slots
+   (N_FLOAT, N_INT, SLOT_*), their start values and limits, and the variable table VARS[].
+   model.c (per model) defines ModelState (plain data, no pointers) and
+       model_start(ModelState*, double f[], const int n[], char *why, size_t len) -> 0 | nonzero
+       model_outputs(ModelState*, double f[])          outputs from the state (and inputs)
+       model_step(ModelState*, double f[], const int n[], double h, double *reached,
+                  char *why, size_t len) -> STEP_DONE | STEP_PARTIAL (only *reached s done, the
+                  state is the last good one: Discard) | STEP_REFUSED (h unusable: Error) */
+#ifndef BLOCKS_FMU_CORE_H
+#define BLOCKS_FMU_CORE_H
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum { S_OK = 0, S_WARNING = 1, S_DISCARD = 2, S_ERROR = 3, S_FATAL = 4 };
+
+enum { KIND_PARAMETER = 1, KIND_INPUT = 2, KIND_OUTPUT = 3, KIND_TIME = 4 };
+enum { TYPE_FLOAT64 = 1, TYPE_INT32 = 2 };
+enum { STEP_DONE = 0, STEP_PARTIAL = 1, STEP_REFUSED = 2 };
+
+/* one variable as the importer addresses it: FMI 2 has one per scalar, FMI 3 one per array */
+typedef struct {
+    unsigned int vr;
+    int type;
+    int slot;   /* first element in f[] (TYPE_FLOAT64) or n[] (TYPE_INT32) */
+    int size;
+    int kind;
+    const char *name;
+} VarInfo;
+
+/* the machine's states (bit flags, so a call names the set of states it is allowed in) */
+enum {
+    M_INSTANTIATED = 1 << 0,
+    M_INITIALIZATION = 1 << 1,
+    M_STEP = 1 << 2,          /* FMI 2 stepComplete, FMI 3 Step Mode */
+    M_STEP_DISCARDED = 1 << 3, /* doStep returned Discard: state at the last good substep */
+    M_TERMINATED = 1 << 4,
+    M_ERROR = 1 << 5
+};
+#define M_ANY (M_INSTANTIATED | M_INITIALIZATION | M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_ERROR)
+
+/* log categories, in the order of <LogCategories> in modelDescription.xml */
+enum { LOG_EVENTS = 1 << 0, LOG_WARNING = 1 << 1, LOG_DISCARD = 1 << 2, LOG_ERROR = 1 << 3,
+       LOG_FATAL = 1 << 4 };
+#define LOG_ALL (LOG_EVENTS | LOG_WARNING | LOG_DISCARD | LOG_ERROR | LOG_FATAL)
+static const char *const LOG_CATEGORY_NAMES[] = {
+    "logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal"};
+#define N_LOG_CATEGORIES 5
+
+#include "config.h"
+#include "model.c"
+
+#define N_FLOAT_ALLOC (N_FLOAT > 0 ? N_FLOAT : 1)
+#define N_INT_ALLOC (N_INT > 0 ? N_INT : 1)
+#define N_VARS ((int)(sizeof(VARS) / sizeof(VARS[0])))
+
+/* Everything a saved FMU state holds: plain bytes, no pointers, so it serialises as is. */
+typedef struct {
+    double time;
+    double last_successful_time;
+    int machine;
+    int n[N_INT_ALLOC];
+    double f[N_FLOAT_ALLOC];
+    ModelState model;
+} Snapshot;
+
+typedef struct Core Core;
+typedef void (*LogSink)(Core *core, int status, const char *category, const char *message);
+
+struct Core {
+    Snapshot s;
+    char name[128];
+    int logging_on;
+    unsigned int categories;
+    LogSink sink;
+    double start_time;
+};
+
+#define SERIAL_MAGIC 0x424c4b53u /* "BLKS" */
+typedef struct {
+    unsigned int magic;
+    unsigned int size;
+    char token[48];
+} SerialHeader;
+
+static const char *machine_name(int machine) {
+    switch (machine) {
+    case M_INSTANTIATED: return "Instantiated";
+    case M_INITIALIZATION: return "Initialization Mode";
+    case M_STEP: return "Step Mode";
+    case M_STEP_DISCARDED: return "Step Discarded";
+    case M_TERMINATED: return "Terminated";
+    case M_ERROR: return "Error";
+    default: return "unknown";
+    }
+}
+
+static unsigned int category_of(int status) {
+    switch (status) {
+    case S_WARNING: return LOG_WARNING;
+    case S_DISCARD: return LOG_DISCARD;
+    case S_ERROR: return LOG_ERROR;
+    case S_FATAL: return LOG_FATAL;
+    default: return LOG_EVENTS;
+    }
+}
+
+/* Errors are always reported (the importer needs to know why); the rest only when enabled. */
+static void core_log(Core *c, int status, const char *fmt, ...) {
+    char message[512];
+    unsigned int category = category_of(status);
+    int i = 0;
+    va_list args;
+    if (c->sink == NULL) return;
+    if (status < S_ERROR && !(c->logging_on && (c->categories & category))) return;
+    va_start(args, fmt);
+    vsnprintf(message, sizeof message, fmt, args);
+    va_end(args);
+    while ((1u << i) != category) i++;
+    c->sink(c, status, LOG_CATEGORY_NAMES[i], message);
+}
+
+/* An illegal call: log why, and the instance is in the Error state (FMI 2 §2.1.3, FMI 3 §2.3). */
+static int core_fail(Core *c, const char *fmt, ...) {
+    char message[480];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(message, sizeof message, fmt, args);
+    va_end(args);
+    c->s.machine = M_ERROR;
+    core_log(c, S_ERROR, "%s", message);
+    return S_ERROR;
+}
+
+static int core_allowed(Core *c, const char *function, int states) {
+    if (c->s.machine & states) return 1;
+    core_fail(c, "%s is not allowed in state %s", function, machine_name(c->s.machine));
+    return 0;
+}
+
+static void core_defaults(Core *c) {
+    int i;
+    memset(&c->s, 0, sizeof c->s);
+    for (i = 0; i < N_FLOAT; i++) c->s.f[i] = FLOAT_START[i];
+    for (i = 0; i < N_INT; i++) c->s.n[i] = INT_START[i];
+    c->s.machine = M_INSTANTIATED;
+    c->start_time = 0.0;
+}
+
+static void core_init(Core *c, const char *name, int logging_on, LogSink sink) {
+    memset(c, 0, sizeof *c);
+    strncpy(c->name, name ? name : "", sizeof c->name - 1);
+    c->logging_on = logging_on;
+    c->categories = logging_on ? LOG_ALL : 0;
+    c->sink = sink;
+    core_defaults(c);
+}
+
+static int core_set_debug_logging(Core *c, int on, size_t n, const char *const categories[]) {
+    size_t k;
+    int i;
+    unsigned int mask = 0;
+    if (n == 0) mask = LOG_ALL;
+    for (k = 0; k < n; k++) {
+        for (i = 0; i < N_LOG_CATEGORIES; i++)
+            if (categories[k] && strcmp(categories[k], LOG_CATEGORY_NAMES[i]) == 0) break;
+        if (i == N_LOG_CATEGORIES)
+            return core_fail(c, "SetDebugLogging: unknown log category '%s'",
+                             categories[k] ? categories[k] : "(null)");
+        mask |= 1u << i;
+    }
+    c->categories = on ? (c->categories | mask) : (c->categories & ~mask);
+    c->logging_on = c->categories != 0;
+    return S_OK;
+}
+
+static const VarInfo *core_find(Core *c, const char *function, unsigned int vr, int type) {
+    int i;
+    for (i = 0; i < N_VARS; i++)
+        if (VARS[i].vr == vr && VARS[i].type == type) return &VARS[i];
+    core_fail(c, "%s: no variable of this type has value reference %u", function, vr);
+    return NULL;
+}
+
+/* Where a set of this kind of variable is allowed (FMI 2 Table 2.1, FMI 3 §2.3.3). */
+static int settable(int kind, int machine) {
+    if (kind == KIND_PARAMETER) return machine & (M_INSTANTIATED | M_INITIALIZATION);
+    if (kind == KIND_INPUT) return machine & (M_INSTANTIATED | M_INITIALIZATION | M_STEP);
+    return 0;
+}
+
+#define GET_STATES (M_INITIALIZATION | M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_ERROR)
+
+/* Values are taken all-or-nothing: a non-finite or out-of-range value rejects the whole call
+   (Discard), leaving every variable as it was. */
+static int core_set_float(Core *c, const char *function, const unsigned int vr[], size_t nvr,
+                          const double values[], size_t nvalues) {
+    size_t k, pos = 0;
+    int e;
+    if (!core_allowed(c, function, M_INSTANTIATED | M_INITIALIZATION | M_STEP)) return S_ERROR;
+    if (nvr > 0 && (vr == NULL || values == NULL))
+        return core_fail(c, "%s: NULL value references or values", function);
+    for (k = 0; k < nvr; k++) {
+        const VarInfo *v = core_find(c, function, vr[k], TYPE_FLOAT64);
+        if (v == NULL) return S_ERROR;
+        if (!settable(v->kind, c->s.machine))
+            return core_fail(c, "%s: '%s' cannot be set in state %s", function, v->name,
+                             machine_name(c->s.machine));
+        if (pos + (size_t)v->size > nvalues)
+            return core_fail(c, "%s: %u values given, more needed for '%s'", function,
+                             (unsigned int)nvalues, v->name);
+        for (e = 0; e < v->size; e++) {
+            double x = values[pos + e];
+            if (!isfinite(x) || x < FLOAT_MIN[v->slot + e] || x > FLOAT_MAX[v->slot + e]) {
+                core_log(c, S_DISCARD, "%s: rejected %s = %g (element %d): must be finite and in "
+                         "[%g, %g]; nothing was set", function, v->name, x, e + 1,
+                         FLOAT_MIN[v->slot + e], FLOAT_MAX[v->slot + e]);
+                return S_DISCARD;
+            }
+        }
+        pos += (size_t)v->size;
+    }
+    if (pos != nvalues)
+        return core_fail(c, "%s: %u values given for %u", function, (unsigned int)nvalues,
+                         (unsigned int)pos);
+    for (k = 0, pos = 0; k < nvr; k++) {
+        const VarInfo *v = core_find(c, function, vr[k], TYPE_FLOAT64);
+        memcpy(&c->s.f[v->slot], &values[pos], sizeof(double) * (size_t)v->size);
+        pos += (size_t)v->size;
+    }
+    return S_OK;
+}
+
+static int core_set_int(Core *c, const char *function, const unsigned int vr[], size_t nvr,
+                        const int values[], size_t nvalues) {
+    size_t k, pos = 0;
+    int e;
+    if (!core_allowed(c, function, M_INSTANTIATED | M_INITIALIZATION | M_STEP)) return S_ERROR;
+    if (nvr > 0 && (vr == NULL || values == NULL))
+        return core_fail(c, "%s: NULL value references or values", function);
+    for (k = 0; k < nvr; k++) {
+        const VarInfo *v = core_find(c, function, vr[k], TYPE_INT32);
+        if (v == NULL) return S_ERROR;
+        if (!settable(v->kind, c->s.machine))
+            return core_fail(c, "%s: '%s' cannot be set in state %s", function, v->name,
+                             machine_name(c->s.machine));
+        if (pos + (size_t)v->size > nvalues)
+            return core_fail(c, "%s: too few values for '%s'", function, v->name);
+        for (e = 0; e < v->size; e++) {
+            int x = values[pos + e];
+            if (x < INT_MIN_VALUE[v->slot + e] || x > INT_MAX_VALUE[v->slot + e]) {
+                core_log(c, S_DISCARD, "%s: rejected %s = %d: must be in [%d, %d]; nothing was set",
+                         function, v->name, x, INT_MIN_VALUE[v->slot + e], INT_MAX_VALUE[v->slot + e]);
+                return S_DISCARD;
+            }
+        }
+        pos += (size_t)v->size;
+    }
+    if (pos != nvalues)
+        return core_fail(c, "%s: %u values given for %u", function, (unsigned int)nvalues,
+                         (unsigned int)pos);
+    for (k = 0, pos = 0; k < nvr; k++) {
+        const VarInfo *v = core_find(c, function, vr[k], TYPE_INT32);
+        memcpy(&c->s.n[v->slot], &values[pos], sizeof(int) * (size_t)v->size);
+        pos += (size_t)v->size;
+    }
+    return S_OK;
+}
+
+static int core_get_float(Core *c, const char *function, const unsigned int vr[], size_t nvr,
+                          double values[], size_t nvalues) {
+    size_t k, pos = 0;
+    if (!core_allowed(c, function, GET_STATES)) return S_ERROR;
+    if (nvr > 0 && (vr == NULL || values == NULL))
+        return core_fail(c, "%s: NULL value references or values", function);
+    if (c->s.machine & (M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_INITIALIZATION))
+        model_outputs(&c->s.model, c->s.f);
+    for (k = 0; k < nvr; k++) {
+        const VarInfo *v;
+        if (vr[k] == 0 && VARS[0].kind == KIND_TIME) { /* FMI 3 'time' */
+            if (pos + 1 > nvalues) return core_fail(c, "%s: too few values", function);
+            values[pos++] = c->s.time;
+            continue;
+        }
+        v = core_find(c, function, vr[k], TYPE_FLOAT64);
+        if (v == NULL) return S_ERROR;
+        if (pos + (size_t)v->size > nvalues)
+            return core_fail(c, "%s: %u values requested, more needed for '%s'", function,
+                             (unsigned int)nvalues, v->name);
+        memcpy(&values[pos], &c->s.f[v->slot], sizeof(double) * (size_t)v->size);
+        pos += (size_t)v->size;
+    }
+    if (pos != nvalues)
+        return core_fail(c, "%s: %u values requested for %u", function, (unsigned int)nvalues,
+                         (unsigned int)pos);
+    return S_OK;
+}
+
+static int core_get_int(Core *c, const char *function, const unsigned int vr[], size_t nvr,
+                        int values[], size_t nvalues) {
+    size_t k, pos = 0;
+    if (!core_allowed(c, function, GET_STATES)) return S_ERROR;
+    if (nvr > 0 && (vr == NULL || values == NULL))
+        return core_fail(c, "%s: NULL value references or values", function);
+    for (k = 0; k < nvr; k++) {
+        const VarInfo *v = core_find(c, function, vr[k], TYPE_INT32);
+        if (v == NULL) return S_ERROR;
+        if (pos + (size_t)v->size > nvalues)
+            return core_fail(c, "%s: too few values for '%s'", function, v->name);
+        memcpy(&values[pos], &c->s.n[v->slot], sizeof(int) * (size_t)v->size);
+        pos += (size_t)v->size;
+    }
+    if (pos != nvalues) return core_fail(c, "%s: %u values requested", function, (unsigned int)nvalues);
+    return S_OK;
+}
+
+static int core_enter_initialization(Core *c, const char *function, double start_time) {
+    if (!core_allowed(c, function, M_INSTANTIATED)) return S_ERROR;
+    if (!isfinite(start_time)) return core_fail(c, "%s: start time %g is not finite", function, start_time);
+    c->start_time = start_time;
+    c->s.time = c->s.last_successful_time = start_time;
+    c->s.machine = M_INITIALIZATION;
+    core_log(c, S_OK, "%s at t = %g s", function, start_time);
+    return S_OK;
+}
+
+static int core_exit_initialization(Core *c, const char *function) {
+    char why[400] = "";
+    if (!core_allowed(c, function, M_INITIALIZATION)) return S_ERROR;
+    if (model_start(&c->s.model, c->s.f, c->s.n, why, sizeof why) != 0)
+        return core_fail(c, "%s: %s", function, why);
+    model_outputs(&c->s.model, c->s.f);
+    c->s.machine = M_STEP;
+    core_log(c, S_OK, "%s: initialised", function);
+    return S_OK;
+}
+
+/* One communication step from t to t + h, h > 0. The importer's t must be the FMU's time
+   (up to round-off of a sum of steps); the FMU then takes the importer's clock as its own. */
+static int core_do_step(Core *c, const char *function, double t, double h) {
+    char why[400] = "";
+    double reached = 0.0, tol;
+    if (!core_allowed(c, function, M_STEP)) return S_ERROR;
+    if (!(isfinite(h) && h > 0.0))
+        return core_fail(c, "%s: communication step size %g must be finite and > 0", function, h);
+    tol = 1e-9 * (fabs(c->s.time) > 1.0 ? fabs(c->s.time) : 1.0);
+    if (!isfinite(t) || fabs(t - c->s.time) > tol)
+        return core_fail(c, "%s: communication point %.17g s is not the FMU's time %.17g s",
+                         function, t, c->s.time);
+    switch (model_step(&c->s.model, c->s.f, c->s.n, h, &reached, why, sizeof why)) {
+    case STEP_DONE:
+        break;
+    case STEP_PARTIAL:
+        c->s.time = c->s.last_successful_time = t + reached;
+        c->s.machine = M_STEP_DISCARDED;
+        model_outputs(&c->s.model, c->s.f);
+        core_log(c, S_DISCARD, "%s from t = %g s: %s; the state is kept at t = %.17g s "
+                 "(LastSuccessfulTime)", function, t, why, c->s.time);
+        return S_DISCARD;
+    default:
+        return core_fail(c, "%s from t = %g s: %s", function, t, why);
+    }
+    c->s.time = c->s.last_successful_time = t + h;
+    return S_OK;
+}
+
+static int core_terminate(Core *c, const char *function) {
+    if (!core_allowed(c, function, M_STEP | M_STEP_DISCARDED)) return S_ERROR;
+    c->s.machine = M_TERMINATED;
+    core_log(c, S_OK, "%s at t = %g s", function, c->s.time);
+    return S_OK;
+}
+
+static int core_reset(Core *c, const char *function) {
+    core_defaults(c);
+    core_log(c, S_OK, "%s: back to the start values", function);
+    return S_OK;
+}
+
+/* --- FMU state: a Snapshot copy, and its serialisation as header + bytes ----------------- */
+static size_t core_serialized_size(void) { return sizeof(SerialHeader) + sizeof(Snapshot); }
+
+static void core_serialize(const Snapshot *s, unsigned char *bytes) {
+    SerialHeader h;
+    memset(&h, 0, sizeof h);
+    h.magic = SERIAL_MAGIC;
+    h.size = (unsigned int)sizeof(Snapshot);
+    strncpy(h.token, INSTANTIATION_TOKEN, sizeof h.token - 1);
+    memcpy(bytes, &h, sizeof h);
+    memcpy(bytes + sizeof h, s, sizeof *s);
+}
+
+static int core_deserialize(Core *c, const char *function, const unsigned char *bytes, size_t size,
+                            Snapshot *out) {
+    SerialHeader h;
+    char token[48];
+    memset(token, 0, sizeof token);
+    strncpy(token, INSTANTIATION_TOKEN, sizeof token - 1);
+    if (bytes == NULL || size != core_serialized_size())
+        return core_fail(c, "%s: %u bytes given, a state of this FMU has %u", function,
+                         (unsigned int)size, (unsigned int)core_serialized_size());
+    memcpy(&h, bytes, sizeof h);
+    if (h.magic != SERIAL_MAGIC || h.size != sizeof(Snapshot) || memcmp(h.token, token, sizeof token) != 0)
+        return core_fail(c, "%s: the bytes are not a serialised state of this FMU", function);
+    memcpy(out, bytes + sizeof h, sizeof *out);
+    return S_OK;
+}
+
+#endif
