@@ -61,14 +61,36 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="results/reproduce", help="output folder")
     rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
     rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    _export_fmu_parser(sub)
     return p
+
+
+def _export_fmu_parser(sub) -> None:
+    ex = sub.add_parser("export-fmu", help="build a co-simulation FMU (FMI 2.0 or 3.0)")
+    kinds = ex.add_subparsers(dest="fmu_kind", required=True, parser_class=_Parser)
+    pl = kinds.add_parser("plant", help="the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu)")
+    pl.add_argument("--set", dest="overrides", action="append", default=[], metavar="plant.PARAM=VALUE",
+                    help="start value of a plant parameter, e.g. plant.payload_mass=5 (repeatable)")
+    lt = kinds.add_parser("lti", help="a discrete (or discretised) state-space system as an FMU")
+    src = lt.add_mutually_exclusive_group(required=True)
+    src.add_argument("--from", dest="reference", metavar="MODULE:ATTR",
+                     help="a python-control system (or a function returning one) in MODULE")
+    src.add_argument("--ss", nargs="+", metavar="A,B,C,D",
+                     help="matrices A,B,C,D: '[[..]],[[..]],[[..]],[[..]]' or four args like '0.9 0.1; 0 0.8'")
+    lt.add_argument("--dt", type=float, help="sample time, s (discretises a continuous system, zoh)")
+    lt.add_argument("--name", default="LTISystem", help="model identifier (default LTISystem)")
+    for kp in (pl, lt):
+        kp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+        kp.add_argument("-o", "--out", help="FMU path" + (" (required)" if kp is lt else ""),
+                        required=kp is lt)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": cmd_run, "check": cmd_check, "list": cmd_list, "schema": cmd_schema,
-                "plot": cmd_plot, "reproduce": cmd_reproduce}[args.command](args)
+                "plot": cmd_plot, "reproduce": cmd_reproduce,
+                "export-fmu": cmd_export_fmu}[args.command](args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -190,6 +212,17 @@ def cmd_reproduce(args) -> int:
     from .experiments.reproduce import reproduce
 
     reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams)
+    return EXIT_OK
+
+
+def cmd_export_fmu(args) -> int:
+    from .fmu import cli as fmu_cli
+
+    path = fmu_cli.export(args.fmu_kind, fmi_version=args.fmi, out=args.out,
+                          overrides=getattr(args, "overrides", []), reference=getattr(args, "reference", None),
+                          matrices=getattr(args, "ss", None), dt=getattr(args, "dt", None),
+                          name=getattr(args, "name", "LTISystem"))
+    print(f"wrote {path}")
     return EXIT_OK
 
 

@@ -51,3 +51,53 @@ def export_lti_fmu(system, path: str | Path, *, dt: float | None = None, fmi_ver
                    name: str = "LTISystem") -> Path:
     """Build the LTI FMU of ``system`` at ``path`` (FMI ``fmi_version``, 2 or 3)."""
     return build_fmu(lti_model(system, dt, name=name), path, fmi_version)
+
+
+def parse_matrix(text: str) -> np.ndarray:
+    """A matrix from the command line: ``[[0.9, 0.1], [0, 0.8]]`` (YAML/JSON) or MATLAB-like
+    ``0.9 0.1; 0 0.8``. A scalar is a 1x1 matrix."""
+    import yaml
+
+    text = text.strip()
+    try:
+        value = yaml.safe_load(text) if text.startswith("[") else [
+            [float(x) for x in row.replace(",", " ").split()] for row in text.split(";")]
+        m = np.atleast_2d(np.asarray(value, dtype=float))
+    except (ValueError, TypeError, yaml.YAMLError):
+        raise ValueError(f"cannot read the matrix {text!r}: write [[1, 2], [3, 4]] or '1 2; 3 4'") from None
+    if m.ndim != 2:
+        raise ValueError(f"{text!r} is not a matrix")
+    return m
+
+
+def split_matrices(text: str) -> list[str]:
+    """``A,B,C,D`` split at the commas outside brackets."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        depth += {"[": 1, "]": -1}.get(ch, 0)
+        if ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    return parts + [text[start:]]
+
+
+def system_from_reference(reference: str):
+    """The object ``MODULE:ATTR`` names (the module is imported from the working directory
+    or sys.path): a python-control system, or anything control.ss accepts."""
+    import importlib
+    import sys
+
+    module, sep, attr = reference.partition(":")
+    if not sep or not module or not attr:
+        raise ValueError(f"--from takes MODULE:ATTR (e.g. mysystems:plant), got {reference!r}")
+    if "" not in sys.path:
+        sys.path.insert(0, "")
+    try:
+        obj = importlib.import_module(module)
+    except ImportError as exc:
+        raise ValueError(f"--from {reference}: cannot import {module}: {exc}") from None
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"--from {reference}: {module} has no attribute {attr}")
+        obj = getattr(obj, part)
+    return obj() if callable(obj) and not hasattr(obj, "A") and not hasattr(obj, "num") else obj
