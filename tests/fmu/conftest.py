@@ -1,0 +1,56 @@
+"""FMUs built once per test session into a temporary folder (never committed), and the native
+plant they are compared with."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from blocks.arm.plant import PumaPlant
+from blocks.core.block import Context
+from blocks.fmu.lti import export_lti_fmu
+from blocks.fmu.plant import export_plant_fmu
+
+LTI_MATRICES = ([[0.9, 0.1], [0.0, 0.8]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.5]])
+LTI_DT = 0.01  # s
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("fmus")
+
+
+@pytest.fixture(scope="session")
+def plant_fmus(fmu_dir):
+    """{2: path, 3: path} of the PumaPlant FMU with the block's default parameters."""
+    return {v: export_plant_fmu(fmu_dir / f"PumaPlant-fmi{v}.fmu", fmi_version=v) for v in (2, 3)}
+
+
+@pytest.fixture(scope="session")
+def lti_system():
+    import control
+
+    return control.ss(*LTI_MATRICES, LTI_DT)
+
+
+@pytest.fixture(scope="session")
+def lti_fmus(fmu_dir, lti_system):
+    return {v: export_lti_fmu(lti_system, fmu_dir / f"LTI-fmi{v}.fmu", fmi_version=v) for v in (2, 3)}
+
+
+def native_plant_run(taus, dt=0.005, **params):
+    """x (q, q̇, q̈) before each of the steps under the torques ``taus`` (N, 3), computed by
+    blocks.arm.plant.PumaPlant.update itself; returns (N + 1, 9)."""
+    params.setdefault("q0", [0.0, 0.0, 0.0])
+    params.setdefault("qd0", [0.0, 0.0, 0.0])
+    block = PumaPlant(**params)
+    block._configure("plant")
+    ctx = Context()
+    ctx.x, ctx.tau, ctx.dt, ctx.batch = np.zeros((1, 9)), np.zeros((1, 3)), dt, 1
+    block.reset(ctx)
+    out = [ctx.x[0].copy()]
+    with np.errstate(all="ignore"):
+        for tau in taus:
+            ctx.tau[0] = tau
+            block.update(0.0, ctx)
+            out.append(ctx.x[0].copy())
+    return np.array(out)
