@@ -10,7 +10,7 @@ import importlib
 from .core.block import REGISTRY, Registry
 
 # Packages whose import registers block types; order is irrelevant.
-BLOCK_PACKAGES = ("blocks.library", "blocks.arm", "blocks.nn.block")
+BLOCK_PACKAGES = ("blocks.library", "blocks.arm", "blocks.nn.block", "blocks.fmu.block")
 
 
 def registry() -> Registry:

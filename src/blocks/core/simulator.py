@@ -334,7 +334,14 @@ class Simulator:
                 for f in upds:
                     f()
                 f = None
-        except DivergenceError:
+        except DivergenceError as exc:
+            if exc.results is None:  # raised by a block's own method (an FMU's Discard)
+                self._recorder.n = i
+                self.k = k0 + (i - i0)
+                self.status, self.message = "diverged", str(exc)
+                self.meta["diverged_at"] = exc.time
+                exc.results = self.results()
+                raise
             self.k = k + 1
             raise
         except KeyboardInterrupt:

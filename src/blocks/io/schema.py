@@ -52,7 +52,9 @@ def param_schema(p: Param) -> dict[str, Any]:
 def block_schema(type_name: str, cls) -> dict[str, Any]:
     params = {name: param_schema(p) for name, p in cls.param_specs().items() if p.kind != "object"}
     required = [name for name, p in cls.param_specs().items() if p.required and p.kind != "object"]
-    params_schema: dict[str, Any] = {"type": "object", "properties": params, "additionalProperties": False}
+    # open_params: the block takes parameters named by its content (an FMU's parameters)
+    params_schema: dict[str, Any] = {"type": "object", "properties": params,
+                                     "additionalProperties": bool(getattr(cls, "open_params", False))}
     if required:
         params_schema["required"] = required
     doc = (cls.__doc__ or "").strip().splitlines()

@@ -1,0 +1,323 @@
+"""The FMU block: any co-simulation FMU (FMI 2.0 or 3.0) inside a diagram, via fmpy."""
+from __future__ import annotations
+
+import collections
+import shutil
+import tempfile
+import weakref
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ..core import Block, Param, register
+from ..core.errors import BlocksError, DiagramError, DivergenceError
+from ..core.params import REQUIRED
+from .ports import Group, check_values, group_variables, port_name
+
+BUILD_COMMANDS = {"PumaPlant.fmu": "blocks export-fmu plant",
+                  "PumaPlant-fmi3.fmu": "blocks export-fmu plant --fmi 3"}
+OUTPUTS_STATE = "fmu_outputs"
+DISCARD, ERROR = 2, 3
+
+
+class FMUError(BlocksError):
+    """An FMU returned Error or Fatal while the diagram ran (the message has its log)."""
+
+
+def resolve_fmu_path(path: str, diagram_file: str | None) -> Path:
+    """A relative ``path`` is looked up from the diagram's folder, then each folder above it
+    (so ``fmu/build/PumaPlant.fmu`` in diagrams/x.yaml finds the project's fmu/build/); an
+    absolute one, or one from Python code (no diagram file), is used as it is."""
+    p = Path(path).expanduser()
+    if p.is_absolute() or diagram_file is None or not Path(diagram_file).is_file():
+        return p
+    folder = Path(diagram_file).resolve().parent
+    for base in (folder, *folder.parents):
+        if (base / p).is_file():
+            return base / p
+    return folder / p
+
+
+@register
+class FMU(Block):
+    """Any co-simulation FMU (FMI 2.0 or 3.0) as a block, stepped at the block's sample time.
+
+    Ports are read from the model description, with their units: every input and output of
+    the FMU (scalars ``x[1]``..``x[n]`` and FMI 3 arrays become one port ``x`` of width n).
+    Every other parameter given to the block sets an FMU parameter of that name (a number for
+    all elements, or one per element); ``{input: PORT}`` instead binds it to a new input port
+    PORT, read once at t = 0 and set before the FMU leaves initialisation mode (how PumaPlant
+    starts on the trajectory through q_init / qd_init).
+
+    Tick k: the outputs are the FMU's outputs at t_k (they depend on its state only); the
+    update sets the inputs u[k] and calls doStep(t_k, dt), so an FMU with direct feedthrough is
+    seen one sample late, as in any co-simulation master. With batch > 1 there is one FMU
+    instance per batch row. A Discard stops the run with a DivergenceError, an Error with a
+    SimulationError; both name the block, the time and the FMU's log message.
+    """
+
+    type_name = "FMU"
+    summary = "any co-simulation FMU (FMI 2.0 or 3.0): ports and units from its model description"
+    path = Param(REQUIRED, kind="str", doc="the .fmu file; relative: from the diagram's folder "
+                                           "or a folder above it")
+    open_params = True  # FMU parameters are block parameters, checked against the FMU
+
+    # ------------------------------------------------------------------ configuration
+    def _configure(self, name, location=None, param_locations=None):
+        own = set(self.param_specs())
+        given = self._given_params
+        self.fmu_values = {k: v for k, v in given.items() if k not in own}
+        self._given_params = {k: v for k, v in given.items() if k in own}
+        try:
+            super()._configure(name, location, param_locations)
+        finally:
+            self._given_params = given
+
+    def setup(self):
+        where = self.param_locations.get("path", self.location)
+        diagram_file = where.file if where is not None and where.file and not where.file.startswith("--set") \
+            else (self.location.file if self.location is not None else None)
+        self.fmu_path = resolve_fmu_path(self.path, diagram_file)
+        self._read_model_description()
+        self.groups = group_variables_or_error(self)
+        self.inputs_fmu = [g for g in self.groups.values() if g.causality == "input"]
+        self.outputs_fmu = [g for g in self.groups.values() if g.causality == "output"]
+        params = {g.name: g for g in self.groups.values() if g.causality == "parameter"}
+        self.fixed: list[tuple[Group, list[float]]] = []
+        self.bound: list[tuple[Group, str]] = []
+        for key, value in self.fmu_values.items():
+            group = params.get(key)
+            if group is None:
+                known = ", ".join(sorted(params)) or "none"
+                raise self.param_error(key, f"{self.fmu_path.name} has no parameter '{key}'; its parameters: {known}")
+            if isinstance(value, dict):
+                if set(value) != {"input"} or not isinstance(value["input"], str):
+                    raise self.param_error(key, "write a number, a list, or {input: PORT} to read it "
+                                                "from input PORT at t = 0")
+                self.bound.append((group, value["input"]))
+                continue
+            try:
+                values = check_values(key, value.tolist() if isinstance(value, np.ndarray) else value, group.width)
+            except ValueError as exc:
+                raise self.param_error(key, str(exc)) from None
+            self.fixed.append((group, values))
+        for g in self.inputs_fmu:
+            self.add_input(port_name(g.name), g.width, unit=g.unit, doc=g.description)
+        for group, port in self.bound:
+            try:
+                self.add_input(port, group.width, unit=group.unit,
+                               doc=f"FMU parameter {group.name}, read once at t = 0")
+            except ValueError as exc:
+                raise self.param_error(group.name, str(exc)) from None
+        offset = 0
+        self.output_slices = []
+        for g in self.outputs_fmu:
+            self.add_output(port_name(g.name), g.width, depends_on=(), unit=g.unit, doc=g.description)
+            self.output_slices.append((port_name(g.name), slice(offset, offset + g.width)))
+            offset += g.width
+        if offset:
+            self.add_state(OUTPUTS_STATE if OUTPUTS_STATE not in self.groups else OUTPUTS_STATE + "_",
+                           offset, doc="the FMU's outputs after the last doStep")
+        self.state_name = next(iter(self.states), None)
+        self.n_outputs = offset
+
+    def _read_model_description(self):
+        from fmpy import read_model_description
+
+        path = self.fmu_path
+        if not path.is_file():
+            command = BUILD_COMMANDS.get(path.name)
+            hint = f"; build it with `{command}` (in the project folder)" if command else ""
+            raise self.param_error("path", f"no FMU file {path}{hint}")
+        try:
+            self.md = read_model_description(str(path), validate=False)
+        except Exception as exc:  # not a zip, no/invalid modelDescription.xml, ...
+            raise self.param_error("path", f"cannot read the FMU {path}: {type(exc).__name__}: "
+                                           f"{' '.join(str(exc).split())[:300]}") from None
+        if self.md.coSimulation is None:
+            raise self.param_error("path", f"{path.name} is a model-exchange-only FMU; the FMU block "
+                                           "runs co-simulation FMUs")
+        self.fmi_version = int(str(self.md.fmiVersion)[0])
+        if self.fmi_version not in (2, 3):
+            raise self.param_error("path", f"{path.name} is FMI {self.md.fmiVersion}; the FMU block runs FMI 2 and 3")
+        identifier = self.md.coSimulation.modelIdentifier
+        with zipfile.ZipFile(path) as z:
+            if not any(n.startswith("binaries/") and Path(n).stem == identifier for n in z.namelist()):
+                raise self.param_error("path", f"{path.name} has no binary {identifier} for any platform")
+
+    # ------------------------------------------------------------------ run time
+    def init(self, ctx):
+        folder = tempfile.mkdtemp(prefix=f"blocks-fmu-{self.name}-")
+        with zipfile.ZipFile(self.fmu_path) as z:
+            z.extractall(folder)
+        ctx.fmus = [_Instance(self, folder, f"{self.name}[{row}]") for row in range(ctx.batch)]
+        ctx.fmu_started = False
+        weakref.finalize(ctx, _release, ctx.fmus, folder)
+
+    def reset(self, ctx):
+        for fmu in ctx.fmus:
+            fmu.start(self.fixed)
+        if not self.bound:
+            self._leave_initialisation(ctx)
+        elif self.state_name:
+            getattr(ctx, self.state_name)[...] = 0.0  # until initialize() has the t = 0 inputs
+
+    def initialize(self, ctx):
+        if not self.bound:
+            return
+        for row, fmu in enumerate(ctx.fmus):
+            for group, port in self.bound:
+                fmu.set(group, getattr(ctx, port)[row])
+        self._leave_initialisation(ctx)
+
+    def _leave_initialisation(self, ctx):
+        for row, fmu in enumerate(ctx.fmus):
+            fmu.exit_initialisation()
+            if self.state_name:
+                fmu.read_outputs(getattr(ctx, self.state_name)[row])
+
+    def outputs(self, t, ctx):
+        if self.state_name:
+            held = getattr(ctx, self.state_name)
+            for port, cols in self.output_slices:
+                getattr(ctx, port)[...] = held[:, cols]
+
+    def update(self, t, ctx):
+        held = getattr(ctx, self.state_name) if self.state_name else None
+        for row, fmu in enumerate(ctx.fmus):
+            for g in self.inputs_fmu:
+                fmu.set(g, getattr(ctx, port_name(g.name))[row])
+            fmu.step(t, ctx.dt, row)
+            if held is not None:
+                fmu.read_outputs(held[row])
+
+    def __repr__(self):
+        return f"FMU('{self.name}', {getattr(self, 'fmu_path', self._given_params.get('path'))})"
+
+
+def group_variables_or_error(block: FMU) -> dict[str, Group]:
+    try:
+        return group_variables(block.md)
+    except ValueError as exc:
+        raise block.param_error("path", f"{block.fmu_path.name}: {exc}") from None
+
+
+def _release(fmus, folder):
+    for fmu in fmus:
+        fmu.free()
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+class _Instance:
+    """One FMU instance (one batch row) and the last messages it logged."""
+
+    def __init__(self, block: FMU, folder: str, name: str):
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+
+        self.block, self.name = block, name
+        self.log = collections.deque(maxlen=8)
+        md = block.md
+        cls = FMU2Slave if block.fmi_version == 2 else FMU3Slave
+        self.slave = cls(guid=md.guid, unzipDirectory=folder,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.v3 = block.fmi_version == 3
+        self.initialised = False
+        try:
+            if self.v3:
+                self.slave.instantiate(loggingOn=True, logMessage=self._on_log3)
+            else:
+                from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
+
+                cb = fmi2CallbackFunctions()
+                cb.logger = fmi2CallbackLoggerTYPE(self._on_log2)
+                cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                self._callbacks = cb  # kept alive as long as the instance
+                self.slave.instantiate(callbacks=cb, loggingOn=True)
+        except Exception as exc:
+            raise DiagramError(f"cannot instantiate {block.fmu_path.name}: {exc}{self._last_log()}",
+                               block=block.name, location=block.location) from None
+        self.live = True
+        self.out_refs = [r for g in block.outputs_fmu for r in g.refs]
+        self.n_out = block.n_outputs
+
+    def _on_log2(self, env, instance, status, category, message):
+        self.log.append((status, (message or b"").decode(errors="replace").replace("%%", "%")))
+
+    def _on_log3(self, env, status, category, message):
+        self.log.append((status, (message or b"").decode(errors="replace")))
+
+    def _last_log(self) -> str:
+        return f" (FMU log: {self.log[-1][1]})" if self.log else ""
+
+    def _fail(self, what: str, exc: Exception) -> DiagramError:
+        return DiagramError(f"{self.block.fmu_path.name}: {what} failed: {exc}{self._last_log()}",
+                            block=self.block.name, location=self.block.location)
+
+    def start(self, fixed):
+        """From any state back to initialisation mode with the diagram's parameter values."""
+        s = self.slave
+        try:
+            if self.initialised:
+                s.reset()
+            if self.v3:
+                s.enterInitializationMode(startTime=0.0)
+            else:
+                s.setupExperiment(startTime=0.0)
+                s.enterInitializationMode()
+            for group, values in fixed:
+                self.set(group, values)
+        except DiagramError:
+            raise
+        except Exception as exc:
+            raise self._fail("initialisation", exc) from None
+        self.initialised = True
+
+    def set(self, group: Group, values):
+        s = self.slave
+        try:
+            if group.type == "int":
+                ints = [int(round(float(v))) for v in np.ravel(values)]
+                (s.setInt32 if self.v3 else s.setInteger)(group.refs, ints)
+            else:
+                (s.setFloat64 if self.v3 else s.setReal)(group.refs, [float(v) for v in np.ravel(values)])
+        except Exception as exc:
+            raise FMUError(f"{self.block.fmu_path.name} rejected {group.name} = "
+                           f"{np.ravel(values).tolist()}: {exc}{self._last_log()}") from None
+
+    def exit_initialisation(self):
+        try:
+            self.slave.exitInitializationMode()
+        except Exception as exc:
+            raise self._fail("exitInitializationMode", exc) from None
+
+    def read_outputs(self, out: np.ndarray):
+        s = self.slave
+        out[:] = s.getFloat64(self.out_refs, nValues=self.n_out) if self.v3 else s.getReal(self.out_refs)
+
+    def step(self, t: float, dt: float, row: int):
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+        except FMICallException as exc:
+            log = self.log[-1][1] if self.log else "no message"
+            what = f"block '{self.block.name}': {self.block.fmu_path.name} (batch row {row})"
+            if exc.status == DISCARD:
+                raise DivergenceError(
+                    f"diverged at t = {t:.6g} s: {what} discarded the step to {t + dt:.6g} s: {log}",
+                    block=self.block.name, signal=f"{self.block.name}.{self.block.state_name}",
+                    time=t, batch_index=row, value=float("nan")) from None
+            raise FMUError(f"{what} returned {'Fatal' if exc.status > ERROR else 'Error'} "
+                           f"from doStep: {log}") from None
+
+    def free(self):
+        if self.live:
+            self.live = False
+            try:
+                self.slave.freeInstance()
+            except Exception:  # noqa: BLE001 - releasing at exit must never raise
+                pass

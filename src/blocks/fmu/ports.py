@@ -1,0 +1,112 @@
+"""An FMU's variables as block ports: scalars x[1]..x[n] (FMI 2) or arrays (FMI 3) grouped
+into one port of width n, with value references in element order and the unit."""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+_ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
+FLOAT_TYPES = ("Real", "Float64", "Float32")
+INT_TYPES = ("Integer", "Int32", "Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")
+
+
+@dataclass
+class Group:
+    """One port or parameter: its name, the value references of its elements, their number."""
+
+    name: str
+    causality: str
+    type: str                   # "float" or "int"
+    refs: list[int]             # FMI 2: one per element; FMI 3: one per array variable
+    width: int
+    unit: str
+    start: list[float] | None
+    description: str
+
+
+def _unit(v) -> str:
+    unit = getattr(v, "unit", None)
+    if unit is None and getattr(v, "declaredType", None) is not None:
+        unit = getattr(v.declaredType, "unit", None)
+    return unit or ""
+
+
+def _size(v) -> int:
+    dims = getattr(v, "dimensions", None) or []
+    size = 1
+    for d in dims:
+        if d.start is None:
+            raise ValueError(f"variable '{v.name}' has a dimension set by a structural parameter; "
+                             "the FMU block needs fixed sizes")
+        size *= int(d.start)
+    return size
+
+
+def _starts(v, n: int) -> list[float] | None:
+    start = getattr(v, "start", None)
+    if start is None:
+        return None
+    values = [float(s) for s in str(start).split()] if isinstance(start, str) else [float(start)]
+    return values if len(values) == n else values[:1] * n
+
+
+def group_variables(model_description) -> dict[str, Group]:
+    """Inputs, outputs and parameters of the model description, grouped into ports by name."""
+    groups: dict[str, Group] = {}
+    elements: dict[str, list[tuple[int, object]]] = {}
+    for v in model_description.modelVariables:
+        if v.causality not in ("input", "output", "parameter"):
+            continue
+        if v.type in FLOAT_TYPES:
+            kind = "float"
+        elif v.type in INT_TYPES:
+            kind = "int"
+        elif v.causality == "parameter":
+            continue  # Boolean/String parameters keep their start values
+        else:
+            raise ValueError(f"{v.causality} '{v.name}' is of type {v.type}; the FMU block "
+                             "connects Real/Float64 and Integer ports only")
+        m = _ELEMENT.match(v.name)
+        base, index = (m["base"], int(m["index"])) if m else (v.name, 0)
+        elements.setdefault(base, []).append((index, v))
+    for base, items in elements.items():
+        items.sort(key=lambda item: item[0])
+        first = items[0][1]
+        kinds = {it[1].causality for it in items}
+        if len(kinds) > 1:
+            raise ValueError(f"the elements of '{base}' differ in causality ({', '.join(sorted(kinds))})")
+        indices = [i for i, _ in items]
+        if indices != list(range(1, len(items) + 1)) and indices != [0]:
+            raise ValueError(f"the elements of '{base}' are not numbered 1..{len(items)}")
+        kind = "float" if first.type in FLOAT_TYPES else "int"
+        sizes = [_size(v) for _, v in items]
+        starts = [_starts(v, n) for (_, v), n in zip(items, sizes)]
+        groups[base] = Group(
+            name=base, causality=first.causality, type=kind,
+            refs=[v.valueReference for _, v in items], width=sum(sizes), unit=_unit(first),
+            start=None if any(s is None for s in starts) else [x for s in starts for x in s],
+            description=first.description or "")
+    return groups
+
+
+def port_name(name: str) -> str:
+    """A block port name for an FMU variable name (not every FMU name is an identifier)."""
+    text = re.sub(r"\W", "_", name)
+    return text if text and not text[0].isdigit() else "_" + text
+
+
+def check_values(name: str, value, width: int) -> list[float]:
+    """A diagram value for an FMU parameter of ``width`` elements: a number (for every element)
+    or a list of ``width`` finite numbers."""
+    items = value if isinstance(value, (list, tuple)) else [value]
+    if len(items) == 1 and width > 1:
+        items = list(items) * width
+    if len(items) != width:
+        raise ValueError(f"needs {width} value(s), got {len(items)}")
+    out = []
+    for x in items:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise ValueError(f"expected finite numbers, got {value!r}")
+        out.append(float(x))
+    return out
