@@ -1,0 +1,180 @@
+"""The FMU block: a co-simulation FMU inside a diagram, checked against the native blocks."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blocks.core.errors import DiagramError, DivergenceError, SimulationError
+from blocks.core.simulator import Simulator
+from blocks.io import diagram_from_text, load_diagram
+from conftest import LTI_MATRICES
+
+ROOT = Path(__file__).resolve().parents[2]
+# subprocesses import this checkout's blocks, whatever the working directory
+SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
+SCHEME_B, SCHEME_B_FMU = ROOT / "diagrams" / "scheme_b.yaml", ROOT / "diagrams" / "scheme_b_fmu.yaml"
+
+
+@pytest.mark.slow
+def test_scheme_b_with_the_plant_fmu_equals_the_native_plant_over_the_whole_run(plant_fmus):
+    native = load_diagram(SCHEME_B)
+    fmu = load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}"])
+    assert type(fmu.blocks["plant"]).__name__ == "FMU"
+    duration = native.spec.duration
+    a, b = Simulator(native).run(duration), Simulator(fmu).run(duration)
+    assert a.names == b.names and len(a) == len(b) == round(duration / native.T)
+    for name in ("plant.q", "e_p.y", "wrist.x"):
+        assert np.abs(a[name] - b[name]).max() <= 1e-9, name
+    assert np.abs(a["plant.qd"] - b["plant.qd"]).max() <= 1e-9
+    assert np.abs(a["plant.q"]).max() > 0.1  # the arm moved
+
+
+def test_fmi3_plant_fmu_in_the_diagram_agrees_too(plant_fmus):
+    native = load_diagram(SCHEME_B, ["duration=0.5"])
+    fmu = load_diagram(SCHEME_B_FMU, ["duration=0.5", f"plant.path={plant_fmus[3]}"])
+    a, b = Simulator(native).run(0.5), Simulator(fmu).run(0.5)
+    assert np.abs(a["plant.q"] - b["plant.q"]).max() <= 1e-9
+
+
+def test_cli_runs_the_fmu_diagram(plant_fmus, tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "blocks", "run", str(SCHEME_B_FMU), "--duration", "0.1",
+                           "--set", f"plant.path={plant_fmus[2]}", "--out", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path, env=SOURCE_ENV)
+    assert proc.returncode == 0, proc.stderr
+    from blocks.core.results import Results
+
+    api = Simulator(load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}"])).run(0.1)
+    cli = Results.load(out / "results.npz")
+    np.testing.assert_array_equal(cli["plant.q"], api["plant.q"])
+
+
+def test_ports_units_and_grouping_come_from_the_model_description(plant_fmus):
+    for v in (2, 3):
+        d = load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[v]}"])
+        plant = d.blocks["plant"]
+        assert {n: (p.width, p.unit) for n, p in plant.inputs.items()} == {
+            "tau": (3, "N.m"), "q_init": (3, "rad"), "qd_init": (3, "rad/s")}
+        assert {n: (p.width, p.unit) for n, p in plant.output_ports.items()} == {
+            "q": (3, "rad"), "qd": (3, "rad/s"), "qdd": (3, "rad/s2")}
+
+
+LTI_DIAGRAM = """
+T: 0.01
+blocks:
+  u:   {{type: Inport, params: {{width: 1}}}}
+  fmu: {{type: FMU, params: {{path: '{path}', x0: {{input: x_start}}}}}}
+  ref: {{type: LTISystem, params: {{A: [[0.9, 0.1], [0.0, 0.8]], B: [[0.0], [1.0]], C: [[1.0, 0.0]], D: [[0.0]], domain: discrete}}}}
+  x0:  {{type: Inport, params: {{width: 2}}}}
+wires:
+  - u.y -> fmu.u, ref.u
+  - x0.y -> fmu.x_start
+record: [fmu.y, ref.y, u.y]
+"""
+
+
+def test_one_instance_per_batch_row_and_a_bound_parameter_read_at_t0(lti_fmus):
+    text = LTI_DIAGRAM.format(path=lti_fmus[3]).replace("params: {width: 2}", "params: {width: 2, value: [1.0, -1.0]}")
+    sim = Simulator(diagram_from_text(text), batch=3)
+    inputs = np.array([[1.0], [-2.0], [0.5]])  # one input per row, so the rows differ
+    sim.set_input("u.y", inputs)
+    y = sim.run(steps=50)["fmu.y"][:, :, 0]
+    A, B, C, D = (np.array(m) for m in LTI_MATRICES)
+    for row in range(3):
+        x, u_before, expected = np.array([1.0, -1.0]), np.zeros(1), []  # x0 read at t = 0
+        for k in range(50):
+            # the FMU's D u is seen one sample late: its outputs are read after the step
+            expected.append((C @ x + D @ u_before)[0])
+            x, u_before = A @ x + B @ inputs[row], inputs[row]
+        np.testing.assert_allclose(y[:, row], expected, rtol=0, atol=1e-14)
+
+
+def test_lti_fmu_equals_the_python_control_block_one_sample_late_in_d(lti_fmus):
+    d = diagram_from_text(LTI_DIAGRAM.format(path=lti_fmus[2]).replace("D: [[0.0]]", "D: [[0.5]]"))
+    sim = Simulator(d)
+    sim.set_input("u.y", [[1.0]])  # constant from tick 0: after one sample, D u is the same
+    res = sim.run(steps=100)
+    assert res["fmu.y"][0, 0, 0] == 0.0 and res["ref.y"][0, 0, 0] == 0.5
+    assert np.abs(res["fmu.y"][1:] - res["ref.y"][1:]).max() < 1e-13
+    assert abs(res["fmu.y"][-1, 0, 0]) > 1.0
+
+
+def test_missing_fmu_names_the_command_that_builds_it(tmp_path):
+    missing = tmp_path / "fmu" / "build" / "PumaPlant.fmu"
+    with pytest.raises(DiagramError) as err:
+        load_diagram(SCHEME_B_FMU, [f"plant.path={missing}"])
+    text = str(err.value)
+    assert "blocks export-fmu plant" in text and "block 'plant'" in text and "\n" not in text
+
+
+def _write(path: Path, entries: dict[str, bytes]) -> Path:
+    with zipfile.ZipFile(path, "w") as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    return path
+
+
+def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_fmus, tmp_path):
+    garbage = tmp_path / "garbage.fmu"
+    garbage.write_bytes(b"not a zip at all")
+    with zipfile.ZipFile(plant_fmus[2]) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    no_description = _write(tmp_path / "nodesc.fmu", {k: v for k, v in files.items() if k != "modelDescription.xml"})
+    md = files["modelDescription.xml"].decode()
+    start, end = md.index("<CoSimulation"), md.index("</CoSimulation>") + len("</CoSimulation>")
+    me_only = _write(tmp_path / "me.fmu", {**files, "modelDescription.xml":
+                     (md[:start] + '<ModelExchange modelIdentifier="PumaPlant"/>' + md[end:]).encode()})
+    no_binary = _write(tmp_path / "nobin.fmu", {k: v for k, v in files.items() if not k.startswith("binaries/")})
+    for path, words in ((garbage, "cannot read the FMU"), (no_description, "cannot read the FMU"),
+                        (me_only, "model-exchange-only"), (no_binary, "no binary")):
+        with pytest.raises(DiagramError) as err:
+            load_diagram(SCHEME_B_FMU, [f"plant.path={path}"])
+        assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_unknown_or_bad_fmu_parameters_are_located_diagram_errors(plant_fmus):
+    with pytest.raises(DiagramError, match="has no parameter 'payload_mas'; its parameters: coulomb"):
+        load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.payload_mas=3"])
+    with pytest.raises(DiagramError, match="parameter 'coulomb'.*needs 3 value"):
+        load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.coulomb=[1, 2]"])
+    with pytest.raises(DiagramError, match=r"\{input: PORT\}"):
+        load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.q0={inputs: x}"])
+
+
+DISCARD_DIAGRAM = """
+T: 0.005
+blocks:
+  tau:   {{type: Step, params: {{time: 0.02, before: [0.0, 0.0, 0.0], after: [1.0e30, 1.0e30, 1.0e30]}}}}
+  plant: {{type: FMU, params: {{path: '{path}'}}}}
+wires:
+  - tau.y -> plant.tau
+record: [plant.q]
+"""
+
+
+def test_a_discarded_step_stops_the_run_naming_block_time_and_fmu_message(plant_fmus):
+    for v in (2, 3):
+        sim = Simulator(diagram_from_text(DISCARD_DIAGRAM.format(path=plant_fmus[v])))
+        with pytest.raises(DivergenceError) as err:
+            sim.run(0.1)
+        exc = err.value
+        assert exc.block == "plant" and exc.time == pytest.approx(0.02)
+        assert "overflowed in RK4 substep" in str(exc) and "t = 0.02 s" in str(exc)
+        assert len(exc.results) == 5 and exc.results.status == "diverged"  # ticks 0..4 kept
+        assert np.all(np.isfinite(exc.results["plant.q"]))
+
+
+def test_an_fmu_error_is_a_simulation_error_with_the_fmu_message(lti_fmus):
+    text = LTI_DIAGRAM.format(path=lti_fmus[2]).replace("T: 0.01", "T: 0.005")  # not the FMU's dt
+    sim = Simulator(diagram_from_text(text))
+    with pytest.raises(SimulationError) as err:
+        sim.run(steps=10)
+    assert err.value.block == "fmu" and err.value.time == 0.0
+    assert "not a whole number of samples" in str(err.value)
+    assert len(err.value.results) == 1
