@@ -1,0 +1,254 @@
+"""The exported FMUs: contents, the three conformance gates, rebuilding from sources, build
+errors and the `blocks export-fmu` command."""
+from __future__ import annotations
+
+import fnmatch
+import os
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import native_plant_run
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from blocks.fmu import FMUBuildError, FMUModel, build_fmu
+from blocks.fmu.variables import Variable
+
+ROOT = Path(__file__).resolve().parents[2]
+SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
+ALL = [("plant", 2), ("plant", 3), ("lti", 2), ("lti", 3)]
+
+
+@pytest.fixture(scope="module")
+def fmus(plant_fmus, lti_fmus):
+    return {("plant", v): p for v, p in plant_fmus.items()} | {("lti", v): p for v, p in lti_fmus.items()}
+
+
+# ---------------------------------------------------------------------- the three gates
+@pytest.mark.parametrize("key", ALL, ids=[f"{k}-fmi{v}" for k, v in ALL])
+def test_fmpy_validation_finds_no_problems(fmus, key):
+    assert validate_fmu(str(fmus[key])) == []
+
+
+@pytest.mark.parametrize("key", ALL, ids=[f"{k}-fmi{v}" for k, v in ALL])
+def test_fmutool_check_reports_the_fmu_compliant(fmus, key):
+    import fmu_manipulation_toolbox  # noqa: F401 - a declared test dependency: fail, never skip
+
+    proc = subprocess.run([sys.executable, "-c", "import sys; from fmu_manipulation_toolbox.cli.fmutool "
+                           "import fmutool; sys.argv[0] = 'fmutool'; sys.exit(fmutool())",
+                           "-input", str(fmus[key]), "-check"], capture_output=True, text=True, timeout=120)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert f"This FMU seems to be compliant with FMI-{key[1]}.0." in out, out
+    assert f"No semantic error against the FMI-{key[1]} standard." in out, out
+
+
+def test_libcosimpy_runs_the_fmi2_plant_fmu_and_agrees_with_fmpy(plant_fmus):
+    """A second importer (libcosim, not fmpy) loads the binary and steps it."""
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy import extract
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    path = str(plant_fmus[2])
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    taus = np.random.default_rng(5).normal(0, 30, (200, 3))
+    q0 = [0.1, -0.2, 0.3]
+    tau_refs = [vr[f"tau[{j}]"] for j in (1, 2, 3)]
+    out_refs = [vr[f"{n}[{j}]"] for n in ("q", "qd", "qdd") for j in (1, 2, 3)]
+
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_step_size(step_size=5_000_000)  # ns: 0.005 s
+    index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=path, instance_name="plant"))
+    override, observer = CosimManipulator.create_override(), CosimObserver.create_last_value()
+    execution.add_manipulator(manipulator=override)
+    execution.add_observer(observer=observer)
+    for j, value in enumerate(q0):
+        execution.real_initial_value(slave_index=index, variable_reference=vr[f"q0[{j + 1}]"], value=value)
+    cosim = []
+    for tau in taus:
+        override.slave_real_values(index, tau_refs, list(tau))
+        assert execution.step()
+        cosim.append(observer.last_real_values(index, out_refs))
+
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier="PumaPlant",
+                      instanceName="fmpy")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.setReal([vr[f"q0[{j}]"] for j in (1, 2, 3)], q0)
+    slave.exitInitializationMode()
+    ref = []
+    for k, tau in enumerate(taus):
+        slave.setReal(tau_refs, list(tau))
+        slave.doStep(k * 0.005, 0.005)
+        ref.append(slave.getReal(out_refs))
+    slave.terminate()
+    slave.freeInstance()
+    cosim, ref = np.array(cosim), np.array(ref)
+    assert np.abs(cosim - ref).max() <= 1e-12 * (1 + np.abs(ref).max())
+    assert np.abs(ref[:, :3]).max() > 0.5  # it moved
+
+
+# ---------------------------------------------------------------------- contents
+@pytest.mark.parametrize("version", [2, 3])
+def test_archive_layout_and_model_description(plant_fmus, version):
+    path = plant_fmus[version]
+    with zipfile.ZipFile(path) as z:
+        names = set(z.namelist())
+    folder = "linux64" if version == 2 else "x86_64-linux"
+    assert {"modelDescription.xml", f"binaries/{folder}/PumaPlant.so", f"sources/fmi{version}.c",
+            "sources/fmu_core.h", "sources/config.h", "sources/model.c", "sources/puma_dynamics.c",
+            "sources/puma_dynamics.h"} <= names
+    assert ("sources/buildDescription.xml" in names) == (version == 3)
+    md = read_model_description(str(path))
+    assert md.defaultExperiment.stepSize == "0.005" or float(md.defaultExperiment.stepSize) == 0.005
+    assert md.coSimulation.canHandleVariableCommunicationStepSize
+    units = {u.name for u in md.unitDefinitions}
+    by_name = {v.name: v for v in md.modelVariables}
+    for v in md.modelVariables:
+        if v.type in ("Real", "Float64"):
+            assert v.unit in units, v.name
+    if version == 2:
+        expected = {"tau": "input", "q": "output", "qd": "output", "qdd": "output", "payload_point": "parameter",
+                    "coulomb": "parameter", "viscous": "parameter", "q0": "parameter", "qd0": "parameter"}
+        for base, causality in expected.items():
+            for i in (1, 2, 3):
+                assert by_name[f"{base}[{i}]"].causality == causality
+        assert md.variableNamingConvention == "structured"
+    else:
+        assert [int(d.start) for d in by_name["tau"].dimensions] == [3]
+        assert by_name["time"].causality == "independent"
+    assert by_name["payload_mass"].unit == "kg" and float(by_name["payload_mass"].start) == 10.0
+    assert by_name["substeps"].type in ("Integer", "Int32") and int(by_name["substeps"].start) == 5
+    unit_of = {"tau": "N.m", "q": "rad", "qd": "rad/s", "qdd": "rad/s2", "viscous": "N.m.s/rad"}
+    for base, unit in unit_of.items():
+        assert (by_name.get(base) or by_name[f"{base}[1]"]).unit == unit
+
+
+def test_fmu_behaves_exactly_like_the_native_plant_at_any_step_size(plant_fmus, tmp_path):
+    """doStep is PumaPlant.update: same numbers (1e-12) for the default and other step sizes."""
+    from fmpy import extract
+    from fmpy.fmi3 import FMU3Slave
+
+    path = str(plant_fmus[3])
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    for dt in (0.005, 0.0123):
+        taus = np.random.default_rng(3).normal(0, 40, (150, 3))
+        native = native_plant_run(taus, dt=dt, q0=[0.2, -0.4, 0.1])[1:]
+        slave = FMU3Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier="PumaPlant",
+                          instanceName="x")
+        slave.instantiate()
+        slave.enterInitializationMode(startTime=0.0)
+        slave.setFloat64([vr["q0"]], [0.2, -0.4, 0.1])
+        slave.exitInitializationMode()
+        got = []
+        for k, tau in enumerate(taus):
+            slave.setFloat64([vr["tau"]], list(tau))
+            slave.doStep(k * dt, dt)
+            got.append(slave.getFloat64([vr["q"], vr["qd"], vr["qdd"]], nValues=9))
+        slave.terminate()
+        slave.freeInstance()
+        assert np.abs(np.array(got) - native).max() <= 1e-12 * (1 + np.abs(native).max())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmpy_compile_rebuilds_the_binary_from_sources(plant_fmus, tmp_path, version):
+    """`fmpy compile` (cmake) rebuilds the binary from sources/ alone, warnings as errors."""
+    from fmpy import simulate_fmu
+
+    copy = tmp_path / f"rebuilt{version}.fmu"
+    with zipfile.ZipFile(plant_fmus[version]) as src, zipfile.ZipFile(copy, "w") as dst:
+        for name in src.namelist():
+            if not name.startswith("binaries/"):
+                dst.writestr(name, src.read(name))
+    proc = subprocess.run([sys.executable, "-m", "fmpy", "compile", "--all-warnings", "--warning-as-error",
+                           str(copy)], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    with zipfile.ZipFile(copy) as z:
+        assert any(n.startswith("binaries/") and n.endswith(".so") for n in z.namelist())
+    if version == 2:  # an input table: FMI 2 scalar names, FMI 3 one array column
+        tau = np.array([(0.0, 5.0, -3.0, 2.0), (1.0, 5.0, -3.0, 2.0)],
+                       dtype=[("time", float), ("tau[1]", float), ("tau[2]", float), ("tau[3]", float)])
+    else:
+        tau = np.array([(0.0, [5.0, -3.0, 2.0]), (1.0, [5.0, -3.0, 2.0])],
+                       dtype=[("time", float), ("tau", float, (3,))])
+    runs = [simulate_fmu(str(p), stop_time=0.1, step_size=0.005, output_interval=0.005, input=tau,
+                         output=["q[1]" if version == 2 else "q"]) for p in (plant_fmus[version], copy)]
+    np.testing.assert_array_equal(runs[0][runs[0].dtype.names[1]], runs[1][runs[1].dtype.names[1]])
+
+
+def test_templates_are_package_data():
+    """C templates ship in the wheel: every file in templates/ matches the package-data globs."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    globs = config["tool"]["setuptools"]["package-data"]["blocks"]
+    templates = sorted((ROOT / "src" / "blocks" / "fmu" / "templates").iterdir())
+    assert templates
+    for t in templates:
+        rel = t.relative_to(ROOT / "src" / "blocks").as_posix()
+        assert any(fnmatch.fnmatch(rel, g) for g in globs), rel
+
+
+# ---------------------------------------------------------------------- build errors
+def broken_model(source: str) -> FMUModel:
+    return FMUModel(identifier="Broken", description="", step_size=0.1, stop_time=1.0,
+                    variables=(Variable("u", "input", unit="1", start=(0.0,)),), sources={"model.c": source})
+
+
+def test_a_failing_compile_is_one_line_with_the_compiler_message(tmp_path):
+    with pytest.raises(FMUBuildError) as err:
+        build_fmu(broken_model("this is not C;\n"), tmp_path / "x.fmu")
+    text = str(err.value)
+    assert "\n" not in text and "gcc failed on fmi2.c" in text and "error" in text
+    assert not (tmp_path / "x.fmu").exists()
+
+
+def test_missing_gcc_is_one_line(tmp_path, monkeypatch):
+    monkeypatch.setenv("BLOCKS_CC", str(tmp_path / "no-such-gcc"))
+    with pytest.raises(FMUBuildError, match="gcc was not found on PATH"):
+        build_fmu(broken_model(""), tmp_path / "x.fmu")
+
+
+# ---------------------------------------------------------------------- the command
+def blocks(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "blocks", *args], capture_output=True, text=True,
+                          cwd=cwd, env=SOURCE_ENV, timeout=300)
+
+
+def test_export_fmu_command(tmp_path):
+    proc = blocks("export-fmu", "lti", "--ss", "[[0.5]],[[1.0]],[[2.0]],[[0.0]]", "--dt", "0.1",
+                  "--fmi", "3", "-o", "a.fmu", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    md = read_model_description(str(tmp_path / "a.fmu"))
+    assert md.fmiVersion == "3.0" and float(md.defaultExperiment.stepSize) == 0.1
+    (tmp_path / "mysystems.py").write_text("import control\nplant = control.tf([1.0], [1.0, 1.0])\n")
+    proc = blocks("export-fmu", "lti", "--from", "mysystems:plant", "--dt", "0.05", "-o", "b.fmu", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert validate_fmu(str(tmp_path / "b.fmu")) == []
+    for bad in (["lti", "--ss", "1", "2", "3", "--dt", "0.1", "-o", "c.fmu"],         # three matrices
+                ["lti", "--from", "mysystems:nothing", "--dt", "0.1", "-o", "c.fmu"],
+                ["lti", "--ss", "[[1, 2]],[[1]],[[1]],[[0]]", "--dt", "0.1", "-o", "c.fmu"],  # A not square
+                ["plant", "--set", "plant.payload_mass=-1", "-o", "c.fmu"],
+                ["plant", "--set", "plant.mass=1", "-o", "c.fmu"]):
+        proc = blocks("export-fmu", *bad, cwd=tmp_path)
+        assert proc.returncode == 2, (bad, proc.stderr)
+        assert proc.stderr.startswith("blocks: error:") and proc.stderr.count("\n") == 1, proc.stderr
+    assert not (tmp_path / "c.fmu").exists()
+
+
+def test_export_plant_default_path_and_set(tmp_path):
+    proc = blocks("export-fmu", "plant", "--fmi", "3", "--set", "plant.payload_mass=2.5", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    md = read_model_description(str(tmp_path / "fmu" / "build" / "PumaPlant-fmi3.fmu"))
+    assert float(next(v for v in md.modelVariables if v.name == "payload_mass").start) == 2.5
