@@ -178,3 +178,20 @@ def test_an_fmu_error_is_a_simulation_error_with_the_fmu_message(lti_fmus):
     assert err.value.block == "fmu" and err.value.time == 0.0
     assert "not a whole number of samples" in str(err.value)
     assert len(err.value.results) == 1
+
+
+def test_the_fmu_diagram_validates_against_the_schema(plant_fmus):
+    """What tests/io does for every other shipped diagram (they have no FMU to build)."""
+    import jsonschema
+
+    from blocks import catalog
+    from blocks.io.located_yaml import load_located
+    from blocks.io.schema import diagram_schema
+    from blocks.io.spec import _plain
+
+    validator = jsonschema.Draft202012Validator(diagram_schema(catalog.registry()))
+    data = _plain(load_located(SCHEME_B_FMU.read_text(), str(SCHEME_B_FMU)))
+    assert [e.message for e in validator.iter_errors(data)] == []
+    data["blocks"]["plant"]["type"] = "PumaPlant"  # FMU parameters are open only for FMU blocks
+    assert list(validator.iter_errors(data))
+    load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}"])

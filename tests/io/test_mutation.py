@@ -29,7 +29,8 @@ from blocks.io.located_yaml import load_located
 from blocks.io.spec import _plain
 
 ROOT = Path(__file__).resolve().parents[2]
-DIAGRAMS = sorted((ROOT / "diagrams").glob("*.yaml"))
+# diagrams with an FMU block need a built FMU (fmu/build/ is not in git): tests/fmu checks them
+DIAGRAMS = sorted(p for p in (ROOT / "diagrams").glob("*.yaml") if "type: FMU" not in p.read_text())
 STEPS = 3
 MAX_BATCH = 64        # larger batches are shrunk: this test is about errors, not memory
 

@@ -16,7 +16,8 @@ from blocks.io.schema import diagram_schema  # noqa: E402
 from blocks.io.spec import _plain  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-DIAGRAMS = sorted((ROOT / "diagrams").glob("*.yaml"))
+# diagrams with an FMU block need a built FMU (fmu/build/ is not in git): tests/fmu checks them
+DIAGRAMS = sorted(p for p in (ROOT / "diagrams").glob("*.yaml") if "type: FMU" not in p.read_text())
 
 
 @pytest.fixture(scope="module")
