@@ -252,3 +252,19 @@ def test_export_plant_default_path_and_set(tmp_path):
     assert proc.returncode == 0, proc.stderr
     md = read_model_description(str(tmp_path / "fmu" / "build" / "PumaPlant-fmi3.fmu"))
     assert float(next(v for v in md.modelVariables if v.name == "payload_mass").start) == 2.5
+
+
+def test_fmu_readme_example_runs_and_matches_the_native_plant(plant_fmus, tmp_path, monkeypatch):
+    """The fmpy example in fmu/README.md, run as written (from a project folder with the FMU)."""
+    text = (ROOT / "fmu" / "README.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "fmu" / "build").mkdir(parents=True)
+    (tmp_path / "fmu" / "build" / "PumaPlant.fmu").write_bytes(plant_fmus[2].read_bytes())
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    exec(compile(code, "fmu/README.md", "exec"), scope)
+    result = scope["result"]
+    native = native_plant_run([[20.0, 60.0, 10.0]] * 200, payload_mass=2.0)
+    got = np.array([result["q[1]"][-1], result["q[2]"][-1], result["q[3]"][-1]])
+    assert result["time"][-1] == pytest.approx(1.0)
+    assert np.abs(got - native[-1, :3]).max() <= 1e-12
