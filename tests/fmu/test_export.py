@@ -221,34 +221,34 @@ def test_missing_gcc_is_one_line(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------------- the command
-def blocks(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "blocks", *args], capture_output=True, text=True,
-                          cwd=cwd, env=SOURCE_ENV, timeout=300)
+def test_export_fmu_command(tmp_path, monkeypatch, capsys):
+    from blocks.cli import main
 
-
-def test_export_fmu_command(tmp_path):
-    proc = blocks("export-fmu", "lti", "--ss", "[[0.5]],[[1.0]],[[2.0]],[[0.0]]", "--dt", "0.1",
-                  "--fmi", "3", "-o", "a.fmu", cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
+    monkeypatch.chdir(tmp_path)
+    assert main(["export-fmu", "lti", "--ss", "[[0.5]],[[1.0]],[[2.0]],[[0.0]]", "--dt", "0.1",
+                 "--fmi", "3", "-o", "a.fmu"]) == 0
     md = read_model_description(str(tmp_path / "a.fmu"))
     assert md.fmiVersion == "3.0" and float(md.defaultExperiment.stepSize) == 0.1
-    (tmp_path / "mysystems.py").write_text("import control\nplant = control.tf([1.0], [1.0, 1.0])\n")
-    proc = blocks("export-fmu", "lti", "--from", "mysystems:plant", "--dt", "0.05", "-o", "b.fmu", cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
+    (tmp_path / "mysystems_fmu_test.py").write_text("import control\nplant = control.tf([1.0], [1.0, 1.0])\n")
+    assert main(["export-fmu", "lti", "--from", "mysystems_fmu_test:plant", "--dt", "0.05", "-o", "b.fmu"]) == 0
     assert validate_fmu(str(tmp_path / "b.fmu")) == []
+    capsys.readouterr()
     for bad in (["lti", "--ss", "1", "2", "3", "--dt", "0.1", "-o", "c.fmu"],         # three matrices
-                ["lti", "--from", "mysystems:nothing", "--dt", "0.1", "-o", "c.fmu"],
+                ["lti", "--from", "mysystems_fmu_test:nothing", "--dt", "0.1", "-o", "c.fmu"],
                 ["lti", "--ss", "[[1, 2]],[[1]],[[1]],[[0]]", "--dt", "0.1", "-o", "c.fmu"],  # A not square
                 ["plant", "--set", "plant.payload_mass=-1", "-o", "c.fmu"],
                 ["plant", "--set", "plant.mass=1", "-o", "c.fmu"]):
-        proc = blocks("export-fmu", *bad, cwd=tmp_path)
-        assert proc.returncode == 2, (bad, proc.stderr)
-        assert proc.stderr.startswith("blocks: error:") and proc.stderr.count("\n") == 1, proc.stderr
+        assert main(["export-fmu", *bad]) == 2, bad
+        err = capsys.readouterr().err
+        assert err.startswith("blocks: error:") and err.count("\n") == 1, err
     assert not (tmp_path / "c.fmu").exists()
 
 
-def test_export_plant_default_path_and_set(tmp_path):
-    proc = blocks("export-fmu", "plant", "--fmi", "3", "--set", "plant.payload_mass=2.5", cwd=tmp_path)
+def test_export_plant_from_the_installed_command_default_path_and_set(tmp_path):
+    """The `blocks` command in a fresh process (templates found as package data)."""
+    proc = subprocess.run([sys.executable, "-m", "blocks", "export-fmu", "plant", "--fmi", "3", "--set",
+                           "plant.payload_mass=2.5"], capture_output=True, text=True, cwd=tmp_path,
+                          env=SOURCE_ENV, timeout=300)
     assert proc.returncode == 0, proc.stderr
     md = read_model_description(str(tmp_path / "fmu" / "build" / "PumaPlant-fmi3.fmu"))
     assert float(next(v for v in md.modelVariables if v.name == "payload_mass").start) == 2.5

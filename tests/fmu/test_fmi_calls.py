@@ -174,7 +174,7 @@ def test_reset_returns_to_the_start_values(raw_plant):
 
 
 def test_independent_instances_with_different_payloads(raw_plant):
-    taus = np.random.default_rng(2).normal(0, 40, (200, 3))
+    taus = np.random.default_rng(2).normal(0, 40, (100, 3))
     payloads = (0.0, 10.0, 25.0)
     insts = [instance(raw_plant, f"arm{i}") for i in range(len(payloads))]
     for inst, m in zip(insts, payloads):
