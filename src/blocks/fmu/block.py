@@ -64,13 +64,13 @@ class FMU(Block):
     open_params = True  # FMU parameters are block parameters, checked against the FMU
 
     # ------------------------------------------------------------------ configuration
-    def _configure(self, name, location=None, param_locations=None):
+    def _configure(self, name, location=None, param_locations=None, **kwargs):
         own = set(self.param_specs())
         given = self._given_params
         self.fmu_values = {k: v for k, v in given.items() if k not in own}
         self._given_params = {k: v for k, v in given.items() if k in own}
         try:
-            super()._configure(name, location, param_locations)
+            super()._configure(name, location, param_locations, **kwargs)
         finally:
             self._given_params = given
 
@@ -163,9 +163,11 @@ class FMU(Block):
         elif self.state_name:
             getattr(ctx, self.state_name)[...] = 0.0  # until initialize() has the t = 0 inputs
 
+    @property
+    def initializes(self) -> bool:
+        return bool(self.bound)
+
     def initialize(self, ctx):
-        if not self.bound:
-            return
         for row, fmu in enumerate(ctx.fmus):
             for group, port in self.bound:
                 fmu.set(group, getattr(ctx, port)[row])
