@@ -38,8 +38,67 @@ class RawFMU:
         return (c_uint * len(names))(*[self.vr[n] for n in names])
 
 
-class Instance2:
+class _Calls:
+    """The calls FMI 2 and FMI 3 share but for the name (``self.names``: role -> C function)."""
+
+    def _call(self, role, *args):
+        return getattr(self.lib, self.names[role])(c_void_p(self.c), *args)
+
+    def messages(self, status=None):
+        return [m for s, _, m in self.log if status is None or s == status]
+
+    def get_state(self):
+        state = c_void_p()
+        assert self._call("get_state", byref(state)) == OK
+        return state
+
+    def set_state(self, state):
+        return self._call("set_state", state)
+
+    def free_state(self, state):
+        return self._call("free_state", byref(state))
+
+    def serialize(self, state) -> bytes:
+        size = c_size_t()
+        assert self._call("state_size", state, byref(size)) == OK
+        buf = (ctypes.c_char * size.value)()
+        assert self._call("serialize", state, buf, size) == OK
+        return bytes(buf)
+
+    def deserialize(self, data: bytes):
+        state = c_void_p()
+        buf = (ctypes.c_char * len(data)).from_buffer_copy(data)
+        return self._call("deserialize", buf, c_size_t(len(data)), byref(state)), state
+
+    def debug_logging(self, on, categories=()):
+        arr = (c_char_p * max(len(categories), 1))(*[c.encode() for c in categories])
+        return self._call("debug_logging", int(on), len(categories), arr)
+
+    def reset(self):
+        return self._call("reset")
+
+    def terminate(self):
+        return self._call("terminate")
+
+    def free(self):
+        if self.c:
+            getattr(self.lib, self.names["free"])(c_void_p(self.c))
+            self.c = None
+
+
+def _names(prefix: str, state: str) -> dict[str, str]:
+    return {"get_state": f"{prefix}Get{state}", "set_state": f"{prefix}Set{state}",
+            "free_state": f"{prefix}Free{state}", "state_size": f"{prefix}Serialized{state}Size",
+            "serialize": f"{prefix}Serialize{state}",
+            "deserialize": f"{prefix}{'DeSerialize' if prefix == 'fmi2' else 'Deserialize'}{state}",
+            "debug_logging": f"{prefix}SetDebugLogging", "reset": f"{prefix}Reset",
+            "terminate": f"{prefix}Terminate", "free": f"{prefix}FreeInstance"}
+
+
+class Instance2(_Calls):
     """An FMI 2 co-simulation instance called through its raw C API."""
+
+    names = _names("fmi2", "FMUstate")
 
     def __init__(self, fmu: RawFMU, name: str = "raw", logging_on: bool = True):
         self.fmu, self.lib, self.log = fmu, fmu.lib, []
@@ -67,9 +126,6 @@ class Instance2:
 
     def _on_log(self, env, name, status, category, message):
         self.log.append((status, category.decode(), message.decode()))
-
-    def messages(self, status=None):
-        return [m for s, _, m in self.log if status is None or s == status]
 
     def setup(self, start=0.0):
         return self.lib.fmi2SetupExperiment(c_void_p(self.c), 0, 0.0, start, 0, 0.0)
@@ -116,48 +172,11 @@ class Instance2:
         status = self.lib.fmi2GetRealStatus(c_void_p(self.c), 2, byref(value))
         return status, value.value
 
-    def get_state(self):
-        state = c_void_p()
-        assert self.lib.fmi2GetFMUstate(c_void_p(self.c), byref(state)) == OK
-        return state
 
-    def set_state(self, state):
-        return self.lib.fmi2SetFMUstate(c_void_p(self.c), state)
-
-    def free_state(self, state):
-        return self.lib.fmi2FreeFMUstate(c_void_p(self.c), byref(state))
-
-    def serialize(self, state) -> bytes:
-        size = c_size_t()
-        assert self.lib.fmi2SerializedFMUstateSize(c_void_p(self.c), state, byref(size)) == OK
-        buf = (ctypes.c_char * size.value)()
-        assert self.lib.fmi2SerializeFMUstate(c_void_p(self.c), state, buf, size) == OK
-        return bytes(buf)
-
-    def deserialize(self, data: bytes):
-        state = c_void_p()
-        buf = (ctypes.c_char * len(data)).from_buffer_copy(data)
-        status = self.lib.fmi2DeSerializeFMUstate(c_void_p(self.c), buf, c_size_t(len(data)), byref(state))
-        return status, state
-
-    def debug_logging(self, on, categories=()):
-        arr = (c_char_p * max(len(categories), 1))(*[c.encode() for c in categories])
-        return self.lib.fmi2SetDebugLogging(c_void_p(self.c), int(on), len(categories), arr)
-
-    def reset(self):
-        return self.lib.fmi2Reset(c_void_p(self.c))
-
-    def terminate(self):
-        return self.lib.fmi2Terminate(c_void_p(self.c))
-
-    def free(self):
-        if self.c:
-            self.lib.fmi2FreeInstance(c_void_p(self.c))
-            self.c = None
-
-
-class Instance3:
+class Instance3(_Calls):
     """An FMI 3 co-simulation instance called through its raw C API (array variables)."""
+
+    names = _names("fmi3", "FMUState")
 
     def __init__(self, fmu: RawFMU, name: str = "raw", logging_on: bool = True):
         self.fmu, self.lib, self.log = fmu, fmu.lib, []
@@ -185,9 +204,6 @@ class Instance3:
 
     def _on_log(self, env, status, category, message):
         self.log.append((status, category.decode(), message.decode()))
-
-    def messages(self, status=None):
-        return [m for s, _, m in self.log if status is None or s == status]
 
     def enter(self, start=0.0):
         return self.lib.fmi3EnterInitializationMode(c_void_p(self.c), 0, 0.0, start, 0, 0.0)
@@ -225,42 +241,3 @@ class Instance3:
 
     def last_successful_time(self):
         return OK, self.last_time
-
-    def get_state(self):
-        state = c_void_p()
-        assert self.lib.fmi3GetFMUState(c_void_p(self.c), byref(state)) == OK
-        return state
-
-    def set_state(self, state):
-        return self.lib.fmi3SetFMUState(c_void_p(self.c), state)
-
-    def free_state(self, state):
-        return self.lib.fmi3FreeFMUState(c_void_p(self.c), byref(state))
-
-    def serialize(self, state) -> bytes:
-        size = c_size_t()
-        assert self.lib.fmi3SerializedFMUStateSize(c_void_p(self.c), state, byref(size)) == OK
-        buf = (ctypes.c_char * size.value)()
-        assert self.lib.fmi3SerializeFMUState(c_void_p(self.c), state, buf, size) == OK
-        return bytes(buf)
-
-    def deserialize(self, data: bytes):
-        state = c_void_p()
-        buf = (ctypes.c_char * len(data)).from_buffer_copy(data)
-        status = self.lib.fmi3DeserializeFMUState(c_void_p(self.c), buf, c_size_t(len(data)), byref(state))
-        return status, state
-
-    def debug_logging(self, on, categories=()):
-        arr = (c_char_p * max(len(categories), 1))(*[c.encode() for c in categories])
-        return self.lib.fmi3SetDebugLogging(c_void_p(self.c), int(on), len(categories), arr)
-
-    def reset(self):
-        return self.lib.fmi3Reset(c_void_p(self.c))
-
-    def terminate(self):
-        return self.lib.fmi3Terminate(c_void_p(self.c))
-
-    def free(self):
-        if self.c:
-            self.lib.fmi3FreeInstance(c_void_p(self.c))
-            self.c = None

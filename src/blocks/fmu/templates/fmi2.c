@@ -126,13 +126,13 @@ fmi2Status fmi2Reset(fmi2Component c) {
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Instance *inst = as_instance(c);
     if (inst == NULL) return fmi2Error;
-    return (fmi2Status)core_get_float(&inst->core, "fmi2GetReal", vr, nvr, value, nvr);
+    return (fmi2Status)core_get(&inst->core, "fmi2GetReal", TYPE_FLOAT64, vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     Instance *inst = as_instance(c);
     if (inst == NULL) return fmi2Error;
-    return (fmi2Status)core_get_int(&inst->core, "fmi2GetInteger", vr, nvr, value, nvr);
+    return (fmi2Status)core_get(&inst->core, "fmi2GetInteger", TYPE_INT32, vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
@@ -152,13 +152,13 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     Instance *inst = as_instance(c);
     if (inst == NULL) return fmi2Error;
-    return (fmi2Status)core_set_float(&inst->core, "fmi2SetReal", vr, nvr, value, nvr);
+    return (fmi2Status)core_set(&inst->core, "fmi2SetReal", TYPE_FLOAT64, vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     Instance *inst = as_instance(c);
     if (inst == NULL) return fmi2Error;
-    return (fmi2Status)core_set_int(&inst->core, "fmi2SetInteger", vr, nvr, value, nvr);
+    return (fmi2Status)core_set(&inst->core, "fmi2SetInteger", TYPE_INT32, vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {

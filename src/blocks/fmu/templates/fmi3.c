@@ -133,28 +133,28 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
     if (instance == NULL) return fmi3Error;
-    return (fmi3Status)core_get_float(&INST->core, "fmi3GetFloat64", valueReferences,
+    return (fmi3Status)core_get(&INST->core, "fmi3GetFloat64", TYPE_FLOAT64, valueReferences,
                                       nValueReferences, values, nValues);
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
     if (instance == NULL) return fmi3Error;
-    return (fmi3Status)core_set_float(&INST->core, "fmi3SetFloat64", valueReferences,
+    return (fmi3Status)core_set(&INST->core, "fmi3SetFloat64", TYPE_FLOAT64, valueReferences,
                                       nValueReferences, values, nValues);
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                         size_t nValueReferences, fmi3Int32 values[], size_t nValues) {
     if (instance == NULL) return fmi3Error;
-    return (fmi3Status)core_get_int(&INST->core, "fmi3GetInt32", valueReferences,
+    return (fmi3Status)core_get(&INST->core, "fmi3GetInt32", TYPE_INT32, valueReferences,
                                     nValueReferences, (int *)values, nValues);
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                         size_t nValueReferences, const fmi3Int32 values[], size_t nValues) {
     if (instance == NULL) return fmi3Error;
-    return (fmi3Status)core_set_int(&INST->core, "fmi3SetInt32", valueReferences,
+    return (fmi3Status)core_set(&INST->core, "fmi3SetInt32", TYPE_INT32, valueReferences,
                                     nValueReferences, (const int *)values, nValues);
 }
 

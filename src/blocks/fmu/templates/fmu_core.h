@@ -198,17 +198,37 @@ static int settable(int kind, int machine) {
 
 #define GET_STATES (M_INITIALIZATION | M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_ERROR)
 
+/* Float64 values live in f[], Int32 values in n[]: one accessor per type keeps the set and
+   get code below the same for both. */
+static size_t element_size(int type) { return type == TYPE_FLOAT64 ? sizeof(double) : sizeof(int); }
+
+static void *slot_address(Core *c, int type, int slot) {
+    return type == TYPE_FLOAT64 ? (void *)&c->s.f[slot] : (void *)&c->s.n[slot];
+}
+
+static double element(int type, const void *values, size_t i) {
+    return type == TYPE_FLOAT64 ? ((const double *)values)[i] : (double)((const int *)values)[i];
+}
+
+static double lowest(int type, int slot) {
+    return type == TYPE_FLOAT64 ? FLOAT_MIN[slot] : (double)INT_MIN_VALUE[slot];
+}
+
+static double highest(int type, int slot) {
+    return type == TYPE_FLOAT64 ? FLOAT_MAX[slot] : (double)INT_MAX_VALUE[slot];
+}
+
 /* Values are taken all-or-nothing: a non-finite or out-of-range value rejects the whole call
    (Discard), leaving every variable as it was. */
-static int core_set_float(Core *c, const char *function, const unsigned int vr[], size_t nvr,
-                          const double values[], size_t nvalues) {
+static int core_set(Core *c, const char *function, int type, const unsigned int vr[], size_t nvr,
+                    const void *values, size_t nvalues) {
     size_t k, pos = 0;
     int e;
     if (!core_allowed(c, function, M_INSTANTIATED | M_INITIALIZATION | M_STEP)) return S_ERROR;
     if (nvr > 0 && (vr == NULL || values == NULL))
         return core_fail(c, "%s: NULL value references or values", function);
     for (k = 0; k < nvr; k++) {
-        const VarInfo *v = core_find(c, function, vr[k], TYPE_FLOAT64);
+        const VarInfo *v = core_find(c, function, vr[k], type);
         if (v == NULL) return S_ERROR;
         if (!settable(v->kind, c->s.machine))
             return core_fail(c, "%s: '%s' cannot be set in state %s", function, v->name,
@@ -217,11 +237,11 @@ static int core_set_float(Core *c, const char *function, const unsigned int vr[]
             return core_fail(c, "%s: %u values given, more needed for '%s'", function,
                              (unsigned int)nvalues, v->name);
         for (e = 0; e < v->size; e++) {
-            double x = values[pos + e];
-            if (!isfinite(x) || x < FLOAT_MIN[v->slot + e] || x > FLOAT_MAX[v->slot + e]) {
+            double x = element(type, values, pos + (size_t)e);
+            double lo = lowest(type, v->slot + e), hi = highest(type, v->slot + e);
+            if (!isfinite(x) || x < lo || x > hi) {
                 core_log(c, S_DISCARD, "%s: rejected %s = %g (element %d): must be finite and in "
-                         "[%g, %g]; nothing was set", function, v->name, x, e + 1,
-                         FLOAT_MIN[v->slot + e], FLOAT_MAX[v->slot + e]);
+                         "[%g, %g]; nothing was set", function, v->name, x, e + 1, lo, hi);
                 return S_DISCARD;
             }
         }
@@ -231,93 +251,38 @@ static int core_set_float(Core *c, const char *function, const unsigned int vr[]
         return core_fail(c, "%s: %u values given for %u", function, (unsigned int)nvalues,
                          (unsigned int)pos);
     for (k = 0, pos = 0; k < nvr; k++) {
-        const VarInfo *v = core_find(c, function, vr[k], TYPE_FLOAT64);
-        memcpy(&c->s.f[v->slot], &values[pos], sizeof(double) * (size_t)v->size);
+        const VarInfo *v = core_find(c, function, vr[k], type);
+        memcpy(slot_address(c, type, v->slot), (const char *)values + pos * element_size(type),
+               element_size(type) * (size_t)v->size);
         pos += (size_t)v->size;
     }
     return S_OK;
 }
 
-static int core_set_int(Core *c, const char *function, const unsigned int vr[], size_t nvr,
-                        const int values[], size_t nvalues) {
-    size_t k, pos = 0;
-    int e;
-    if (!core_allowed(c, function, M_INSTANTIATED | M_INITIALIZATION | M_STEP)) return S_ERROR;
-    if (nvr > 0 && (vr == NULL || values == NULL))
-        return core_fail(c, "%s: NULL value references or values", function);
-    for (k = 0; k < nvr; k++) {
-        const VarInfo *v = core_find(c, function, vr[k], TYPE_INT32);
-        if (v == NULL) return S_ERROR;
-        if (!settable(v->kind, c->s.machine))
-            return core_fail(c, "%s: '%s' cannot be set in state %s", function, v->name,
-                             machine_name(c->s.machine));
-        if (pos + (size_t)v->size > nvalues)
-            return core_fail(c, "%s: too few values for '%s'", function, v->name);
-        for (e = 0; e < v->size; e++) {
-            int x = values[pos + e];
-            if (x < INT_MIN_VALUE[v->slot + e] || x > INT_MAX_VALUE[v->slot + e]) {
-                core_log(c, S_DISCARD, "%s: rejected %s = %d: must be in [%d, %d]; nothing was set",
-                         function, v->name, x, INT_MIN_VALUE[v->slot + e], INT_MAX_VALUE[v->slot + e]);
-                return S_DISCARD;
-            }
-        }
-        pos += (size_t)v->size;
-    }
-    if (pos != nvalues)
-        return core_fail(c, "%s: %u values given for %u", function, (unsigned int)nvalues,
-                         (unsigned int)pos);
-    for (k = 0, pos = 0; k < nvr; k++) {
-        const VarInfo *v = core_find(c, function, vr[k], TYPE_INT32);
-        memcpy(&c->s.n[v->slot], &values[pos], sizeof(int) * (size_t)v->size);
-        pos += (size_t)v->size;
-    }
-    return S_OK;
-}
-
-static int core_get_float(Core *c, const char *function, const unsigned int vr[], size_t nvr,
-                          double values[], size_t nvalues) {
+static int core_get(Core *c, const char *function, int type, const unsigned int vr[], size_t nvr,
+                    void *values, size_t nvalues) {
     size_t k, pos = 0;
     if (!core_allowed(c, function, GET_STATES)) return S_ERROR;
     if (nvr > 0 && (vr == NULL || values == NULL))
         return core_fail(c, "%s: NULL value references or values", function);
-    if (c->s.machine & (M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_INITIALIZATION))
+    if (type == TYPE_FLOAT64)
         model_outputs(&c->s.model, c->s.f);
     for (k = 0; k < nvr; k++) {
-        const VarInfo *v;
-        if (vr[k] == 0 && VARS[0].kind == KIND_TIME) { /* FMI 3 'time' */
-            if (pos + 1 > nvalues) return core_fail(c, "%s: too few values", function);
-            values[pos++] = c->s.time;
-            continue;
-        }
-        v = core_find(c, function, vr[k], TYPE_FLOAT64);
+        const VarInfo *v = core_find(c, function, vr[k], type);
         if (v == NULL) return S_ERROR;
         if (pos + (size_t)v->size > nvalues)
             return core_fail(c, "%s: %u values requested, more needed for '%s'", function,
                              (unsigned int)nvalues, v->name);
-        memcpy(&values[pos], &c->s.f[v->slot], sizeof(double) * (size_t)v->size);
+        if (v->kind == KIND_TIME) /* FMI 3 'time' */
+            ((double *)values)[pos] = c->s.time;
+        else
+            memcpy((char *)values + pos * element_size(type), slot_address(c, type, v->slot),
+                   element_size(type) * (size_t)v->size);
         pos += (size_t)v->size;
     }
     if (pos != nvalues)
         return core_fail(c, "%s: %u values requested for %u", function, (unsigned int)nvalues,
                          (unsigned int)pos);
-    return S_OK;
-}
-
-static int core_get_int(Core *c, const char *function, const unsigned int vr[], size_t nvr,
-                        int values[], size_t nvalues) {
-    size_t k, pos = 0;
-    if (!core_allowed(c, function, GET_STATES)) return S_ERROR;
-    if (nvr > 0 && (vr == NULL || values == NULL))
-        return core_fail(c, "%s: NULL value references or values", function);
-    for (k = 0; k < nvr; k++) {
-        const VarInfo *v = core_find(c, function, vr[k], TYPE_INT32);
-        if (v == NULL) return S_ERROR;
-        if (pos + (size_t)v->size > nvalues)
-            return core_fail(c, "%s: too few values for '%s'", function, v->name);
-        memcpy(&values[pos], &c->s.n[v->slot], sizeof(int) * (size_t)v->size);
-        pos += (size_t)v->size;
-    }
-    if (pos != nvalues) return core_fail(c, "%s: %u values requested", function, (unsigned int)nvalues);
     return S_OK;
 }
 
