@@ -195,3 +195,20 @@ def test_the_fmu_diagram_validates_against_the_schema(plant_fmus):
     data["blocks"]["plant"]["type"] = "PumaPlant"  # FMU parameters are open only for FMU blocks
     assert list(validator.iter_errors(data))
     load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}"])
+
+
+def test_fmu_paths_resolve_from_the_diagram_folder_up_or_from_the_working_folder(plant_fmus, tmp_path,
+                                                                                  monkeypatch):
+    from blocks.fmu.block import resolve_fmu_path
+
+    project = tmp_path / "project"
+    (project / "fmu" / "build").mkdir(parents=True)
+    (project / "diagrams" / "deep").mkdir(parents=True)
+    fmu = project / "fmu" / "build" / "PumaPlant.fmu"
+    fmu.write_bytes(plant_fmus[2].read_bytes())
+    diagram = project / "diagrams" / "deep" / "d.yaml"
+    diagram.write_text("T: 1\n")
+    assert resolve_fmu_path("fmu/build/PumaPlant.fmu", str(diagram)) == fmu
+    monkeypatch.chdir(project)  # a path given with --set is relative to the working folder
+    d = load_diagram(SCHEME_B_FMU, ["plant.path=fmu/build/PumaPlant.fmu"])
+    assert d.blocks["plant"].fmu_path.resolve() == fmu.resolve()

@@ -75,9 +75,9 @@ class FMU(Block):
             self._given_params = given
 
     def setup(self):
+        # a path from the diagram file is relative to it; one from --set, to the working folder
         where = self.param_locations.get("path", self.location)
-        diagram_file = where.file if where is not None and where.file and not where.file.startswith("--set") \
-            else (self.location.file if self.location is not None else None)
+        diagram_file = None if where is None or (where.file or "").startswith("--set") else where.file
         self.fmu_path = resolve_fmu_path(self.path, diagram_file)
         self._read_model_description()
         self.groups = group_variables_or_error(self)
