@@ -102,14 +102,19 @@ class FMU(Block):
             except ValueError as exc:
                 raise self.param_error(key, str(exc)) from None
             self.fixed.append((group, values))
+        try:
+            self._declare_ports()
+        except ValueError as exc:  # an FMU variable named like a reserved word or another port
+            raise self.param_error("path", f"{self.fmu_path.name}: {exc}") from None
+        self.state_name = next(iter(self.states), None)
+        self.n_outputs = sum(g.width for g in self.outputs_fmu)
+
+    def _declare_ports(self):
         for g in self.inputs_fmu:
             self.add_input(port_name(g.name), g.width, unit=g.unit, doc=g.description)
         for group, port in self.bound:
-            try:
-                self.add_input(port, group.width, unit=group.unit,
-                               doc=f"FMU parameter {group.name}, read once at t = 0")
-            except ValueError as exc:
-                raise self.param_error(group.name, str(exc)) from None
+            self.add_input(port, group.width, unit=group.unit,
+                           doc=f"FMU parameter {group.name}, read once at t = 0")
         offset = 0
         self.output_slices = []
         for g in self.outputs_fmu:
@@ -119,8 +124,6 @@ class FMU(Block):
         if offset:
             self.add_state(OUTPUTS_STATE if OUTPUTS_STATE not in self.groups else OUTPUTS_STATE + "_",
                            offset, doc="the FMU's outputs after the last doStep")
-        self.state_name = next(iter(self.states), None)
-        self.n_outputs = offset
 
     def _read_model_description(self):
         from fmpy import read_model_description
