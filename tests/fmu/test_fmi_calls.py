@@ -166,7 +166,9 @@ def test_reset_returns_to_the_start_values(raw_plant):
     assert inst.reset() == OK
     assert enter(inst)
     assert inst.get("payload_mass")[1] == [10.0]
-    assert inst.set("payload_mass", 2.0) == OK and inst.exit() == OK
+    assert inst.set("payload_mass", 2.0) == OK and inst.set("q0", [0.3, 0.2, 0.1]) == OK
+    assert inst.get("q")[1] == [0.3, 0.2, 0.1]  # in initialisation mode: the start it will have
+    assert inst.set("q0", [0.0, 0.0, 0.0]) == OK and inst.exit() == OK
     assert inst.get("q")[1] == [0.0, 0.0, 0.0]
     inst.set("tau", [5.0, 5.0, 5.0]); inst.step(0.0, DT)
     assert inst.get("q") == first

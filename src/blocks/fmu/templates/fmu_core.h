@@ -265,8 +265,15 @@ static int core_get(Core *c, const char *function, int type, const unsigned int 
     if (!core_allowed(c, function, GET_STATES)) return S_ERROR;
     if (nvr > 0 && (vr == NULL || values == NULL))
         return core_fail(c, "%s: NULL value references or values", function);
-    if (type == TYPE_FLOAT64)
+    if (type == TYPE_FLOAT64 && c->s.machine == M_INITIALIZATION) {
+        /* outputs as they will start: from the parameters and inputs set so far */
+        ModelState start;
+        char why[400];
+        memset(&start, 0, sizeof start);
+        if (model_start(&start, c->s.f, c->s.n, why, sizeof why) == 0) model_outputs(&start, c->s.f);
+    } else if (type == TYPE_FLOAT64) {
         model_outputs(&c->s.model, c->s.f);
+    }
     for (k = 0; k < nvr; k++) {
         const VarInfo *v = core_find(c, function, vr[k], type);
         if (v == NULL) return S_ERROR;
