@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -20,6 +19,14 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors use exit code 2 too, keep its usage line
         self.print_usage(sys.stderr)
         self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}\n")
+
+
+def engine_option(sp) -> None:
+    """--engine: which implementation blocks with a compiled path use (Simulator's engine)."""
+    from .core.simulator import ENGINES
+    sp.add_argument("--engine", choices=ENGINES, default="numpy",
+                    help="numpy (the reference; default) or compiled (generated C, built with $CC "
+                         "at first use; falls back to numpy with a notice where it cannot be)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -40,6 +47,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", nargs="+", metavar="SIGNAL", help="also write plot.png of these signals")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress line on stderr (default: when stderr is a terminal)")
+    engine_option(r)
 
     c = sub.add_parser("check", help="validate a diagram and print its schedule")
     c.add_argument("diagram")
@@ -62,7 +70,27 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
     rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     _export_fmu_parser(sub)
+    _add_sweep_parser(sub, overrides)
     return p
+
+
+def _add_sweep_parser(sub, overrides) -> None:
+    sw = sub.add_parser("sweep", help="run a diagram over a grid or list of configurations, batched and resumable")
+    sw.add_argument("diagram", help="diagram file (YAML); its 'sweep:' section gives defaults")
+    overrides(sw)
+    sw.add_argument("--grid", action="append", default=[], metavar="NAME=VALUES",
+                    help="an axis: nn.eta=logspace(-3,-0.5,30), seed=0:10 (range), "
+                         "plant.payload_mass=0,5,10,20 (repeatable; the grid is their product)")
+    sw.add_argument("--list", dest="configs", metavar="CSV",
+                    help="configurations from a CSV file (header: names; one configuration per line)")
+    sw.add_argument("--out", help="sweep folder (default: results/sweep/<diagram name>)")
+    sw.add_argument("--chunk", type=int, help="configurations per batch (default: 250)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on this Dask scheduler")
+    sw.add_argument("--workers", type=int, metavar="N", help="run the batches on a local Dask cluster of N workers")
+    sw.add_argument("--history", action="store_true", help="also keep every batch's recorded history")
+    sw.add_argument("--restart", action="store_true", help="discard the folder's earlier results first")
+    sw.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                    help="progress bar on stderr (default: when stderr is a terminal)")
 
 
 def _export_fmu_parser(sub) -> None:
@@ -89,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": cmd_run, "check": cmd_check, "list": cmd_list, "schema": cmd_schema,
-                "plot": cmd_plot, "reproduce": cmd_reproduce,
+                "plot": cmd_plot, "reproduce": cmd_reproduce, "sweep": cmd_sweep,
                 "export-fmu": cmd_export_fmu}[args.command](args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
@@ -122,10 +150,14 @@ def cmd_run(args) -> int:
             raise DiagramError(f"--plot: '{sig}' is not recorded; recorded: {', '.join(diagram.recorded)}")
     out = Path(args.out or Path("results") / diagram.name)
     out.mkdir(parents=True, exist_ok=True)  # before the run: a bad folder must not cost the results
-    sim = Simulator(diagram)  # the diagram's batch and seed, as blocks.simulate(diagram)
+    # the diagram's batch and seed, as blocks.simulate(diagram)
+    sim = Simulator(diagram, engine=args.engine)
     code, results = EXIT_OK, None
     try:
         results = sim.run(args.duration, progress=args.progress)
+        for d in results.divergences:  # rows of a batch that diverged while the others ran on
+            print(f"blocks: {d['message']}", file=sys.stderr)
+            code = EXIT_FAILURE
     except (DivergenceError, SimulationError) as exc:
         results = exc.results
         print(f"blocks: {exc}", file=sys.stderr)
@@ -219,6 +251,36 @@ def cmd_export_fmu(args) -> int:
                           matrices=getattr(args, "ss", None), dt=getattr(args, "dt", None),
                           name=getattr(args, "name", "LTISystem"))
     print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    import numpy as np
+
+    from .sweep import make_plan, run_plan
+    from .sweep.axes import parse_grid_option
+
+    if args.chunk is not None and args.chunk < 1:
+        raise DiagramError(f"--chunk must be a positive integer, got {args.chunk}")
+    if args.workers is not None and args.workers < 1:
+        raise DiagramError(f"--workers must be a positive integer, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise DiagramError("give --scheduler ADDRESS or --workers N, not both")
+    plan = make_plan(args.diagram, grid=[parse_grid_option(g) for g in args.grid],
+                     configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk)
+    out = Path(args.out or Path("results") / "sweep" / plan.spec.name)
+    result = run_plan(plan, out, scheduler=args.scheduler, workers=args.workers,
+                      keep_history=args.history, restart=args.restart, progress=args.progress)
+    table = result.table
+    n_div = int(np.sum(~np.isnan(table["diverged_at"])))
+    print(f"{plan.spec.name}: {len(table)} configurations in {len(plan.chunks)} batches "
+          f"({result.ran} run, {result.reused} already done); {n_div} diverged; results in {out}")
+    ok = table[np.isnan(table["diverged_at"])]
+    if len(ok):
+        metric = plan.metrics.names[0]
+        best = ok[np.argmin(ok[metric])]
+        print(f"  lowest {metric} = {best[metric]:.6g} at "
+              + ", ".join(f"{n}={best[n]}" for n in plan.names))
     return EXIT_OK
 
 
