@@ -212,3 +212,22 @@ def test_fmu_paths_resolve_from_the_diagram_folder_up_or_from_the_working_folder
     monkeypatch.chdir(project)  # a path given with --set is relative to the working folder
     d = load_diagram(SCHEME_B_FMU, ["plant.path=fmu/build/PumaPlant.fmu"])
     assert d.blocks["plant"].fmu_path.resolve() == fmu.resolve()
+
+
+def test_in_a_batch_a_discarding_row_is_frozen_and_the_others_go_on(plant_fmus):
+    text = """
+T: 0.005
+blocks:
+  tau:   {type: Inport, params: {width: 3}}
+  plant: {type: FMU, params: {path: '%s'}}
+wires:
+  - tau.y -> plant.tau
+record: [plant.q]
+""" % plant_fmus[2]
+    sim = Simulator(diagram_from_text(text), batch=2)
+    sim.set_input("tau.y", [[5.0, 20.0, 1.0], [1e30, 1e30, 1e30]])
+    res = sim.run(0.05)
+    assert [d["row"] for d in res.divergences] == [1] and res.divergences[0]["block"] == "plant"
+    single = Simulator(diagram_from_text(text))
+    single.set_input("tau.y", [[5.0, 20.0, 1.0]])
+    np.testing.assert_array_equal(res["plant.q"][:, 0], single.run(0.05)["plant.q"][:, 0])

@@ -53,8 +53,9 @@ class FMU(Block):
     Tick k: the outputs are the FMU's outputs at t_k (they depend on its state only); the
     update sets the inputs u[k] and calls doStep(t_k, dt), so an FMU with direct feedthrough is
     seen one sample late, as in any co-simulation master. With batch > 1 there is one FMU
-    instance per batch row. A Discard stops the run with a DivergenceError, an Error with a
-    SimulationError; both name the block, the time and the FMU's log message.
+    instance per batch row. A Discard stops the run with a DivergenceError naming the block, the
+    time and the FMU's log message (in a batch, only that row stops: its outputs become NaN and
+    the simulator freezes it); an Error stops it with a SimulationError naming the same.
     """
 
     type_name = "FMU"
@@ -191,9 +192,19 @@ class FMU(Block):
     def update(self, t, ctx):
         held = getattr(ctx, self.state_name) if self.state_name else None
         for row, fmu in enumerate(ctx.fmus):
+            if fmu.discarded:
+                continue
             for g in self.inputs_fmu:
                 fmu.set(g, getattr(ctx, port_name(g.name))[row])
-            fmu.step(t, ctx.dt, row)
+            try:
+                fmu.step(t, ctx.dt, row)
+            except DivergenceError:
+                if ctx.batch == 1 or held is None:
+                    raise
+                # the other rows go on: NaN outputs make the simulator freeze this row only
+                fmu.discarded = True
+                held[row] = np.nan
+                continue
             if held is not None:
                 fmu.read_outputs(held[row])
 
@@ -229,6 +240,7 @@ class _Instance:
                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         self.v3 = block.fmi_version == 3
         self.initialised = False
+        self.discarded = False  # this row's FMU discarded a step: it is not stepped again
         try:
             if self.v3:
                 self.slave.instantiate(loggingOn=True, logMessage=self._on_log3)
@@ -265,6 +277,7 @@ class _Instance:
     def start(self, fixed):
         """From any state back to initialisation mode with the diagram's parameter values."""
         s = self.slave
+        self.discarded = False
         try:
             if self.initialised:
                 s.reset()
