@@ -35,7 +35,8 @@ def _first(results, n):
 def _assert_same_run(a, b):
     assert a.names == b.names and len(a) == len(b)
     for name in a.names:
-        scale = max(1.0, float(np.abs(b[name]).max()))
+        finite = b[name][np.isfinite(b[name])]  # a frozen row may hold its non-finite values
+        scale = max(1.0, float(np.abs(finite).max(initial=0.0)))
         np.testing.assert_allclose(a[name], b[name], rtol=0, atol=TOL * scale, err_msg=name)
 
 
@@ -239,3 +240,35 @@ def test_unwritable_cache_is_a_build_error(monkeypatch, tmp_path):
     monkeypatch.setenv("BLOCKS_CACHE", str(blocker / "cache"))
     with pytest.raises(engine.BuildError, match="cache folder"):
         build_library("x", {"x.c": "int f(void) { return 0; }\n"}, ["x.c"])
+
+
+def _per_row_runs(overrides, batch, steps):
+    runs = {}
+    for eng in ("compiled", "numpy"):
+        sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml", overrides), batch=batch,
+                        seed=list(range(batch)), engine=eng)
+        runs[eng] = sim.run(steps=steps, progress=False)
+    return runs
+
+
+def test_per_row_parameters_equal_numpy():
+    """Payload, payload point, friction and gains given per batch row (YAML per_row) run in
+    the one C call per block and equal the numpy engine."""
+    overrides = ["plant.payload_mass={per_row: [0, 10, 25]}",
+                 "plant.payload_point={per_row: [[0, 0, 0.4318], [0.05, 0, 0.4], [0, 0.1, 0.3]]}",
+                 "plant.coulomb={per_row: [5.0, [5, 5, 0], 0.0]}",
+                 "ct.K_P={per_row: [100, 150, [100, 120, 140]]}", "nn.eta={per_row: [0.06, 0.03, 0.01]}"]
+    runs = _per_row_runs(overrides, 3, 400)
+    _assert_same_run(runs["compiled"], runs["numpy"])
+    q = runs["compiled"]["plant.q"][-1]
+    assert np.abs(q[0] - q[1]).max() > 1e-6 and np.abs(q[1] - q[2]).max() > 1e-6  # rows differ
+
+
+def test_a_diverging_row_is_frozen_alike():
+    """A row that diverges (a learning rate far too large) is frozen at the same tick by both
+    engines, and the other rows run on with the same numbers."""
+    runs = _per_row_runs(["nn.eta={per_row: [0.06, 50.0]}"], 2, 400)
+    a, b = runs["compiled"], runs["numpy"]
+    assert [d["row"] for d in a.meta["diverged_rows"]] == [d["row"] for d in b.meta["diverged_rows"]] == [1]
+    assert a.meta["diverged_rows"][0]["tick"] == b.meta["diverged_rows"][0]["tick"]
+    _assert_same_run(a, b)

@@ -213,8 +213,9 @@ def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
     """The outputs kernel of :class:`blocks.arm.ComputedTorque`; ``models`` as for
     :func:`model_table`, ``kp``, ``kd`` diagonal gains (1/s², 1/s), (3,) or (batch, 3)."""
     lib = compiled_library()
-    kp, kd = (np.ascontiguousarray(g, dtype=float) for g in (kp, kd))
-    if kp.shape not in ((3,), (ctx.batch, 3)) or kd.shape != kp.shape:
+    kp, kd = (np.ascontiguousarray(g, dtype=float)
+              for g in np.broadcast_arrays(np.asarray(kp, float), np.asarray(kd, float)))
+    if kp.shape not in ((3,), (ctx.batch, 3)):
         raise ValueError(f"gains must have shape (3,) or ({ctx.batch}, 3), got {kp.shape}, {kd.shape}")
     job = _TorqueRows(rows=ctx.batch, kp=kp.ctypes.data_as(_p_double),
                       kd=kd.ctypes.data_as(_p_double), gain_step=0 if kp.ndim == 1 else 3)
