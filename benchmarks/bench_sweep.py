@@ -2,8 +2,8 @@
 
 The grid is η (20 values, logspace(-2.5, -1)) × seed (10) × payload mass (0, 5, 10, 15, 20 kg)
 on the circle, 1600 samples each (8 s at T = 5 ms), metrics only (no history kept). It runs
-the whole grid batched (chunks of --chunk rows) with the default engine, then again with the
-numpy engine, then a sample of the same configurations one by one (batch 1, default engine),
+the whole grid batched (chunks of --chunk rows) with the compiled engine, then again with the
+numpy engine, then a sample of the same configurations one by one (batch 1, compiled engine),
 from which the one-by-one time of all of them is estimated. Goals (issue 8): >= 10x over one
 by one; <= 3 us per configuration and sample (>= 7x below the numpy batch of about 21.5 us);
 peak memory <= 500 MB.
@@ -65,9 +65,9 @@ def main(argv=None):
     grid = [parse_grid_option(g) for g in GRID]
     plan = make_plan(DIAGRAM, grid=grid, overrides=overrides, chunk_size=args.chunk)
     configs, samples = len(plan.configs), int(round(args.duration / plan.spec.T))
-    default_engine = "auto" if has_engines() else "numpy"
+    default_engine = "compiled" if has_engines() else "numpy"
 
-    batched_s, table = timed(plan)
+    batched_s, table = timed(plan, default_engine)
     batched_cpu = timed.cpu
     memory = peak_mb()  # the batched sweep comes first: this peak is the sweep's (plus imports)
     numpy_s, numpy_table = timed(plan, "numpy") if has_engines() else (batched_s, table)
@@ -81,7 +81,7 @@ def main(argv=None):
         names, values = plan.names, plan.configs[i]
         single = make_plan(DIAGRAM, grid=[parse_grid_option(f"{n}={v}") for n, v in zip(names, values)],
                            overrides=overrides, chunk_size=1)
-        seconds, row = timed(single)
+        seconds, row = timed(single, default_engine)
         one_s.append(seconds)
         if np.isnan(row["diverged_at"][0]) and np.isnan(table["diverged_at"][i]):
             np.testing.assert_allclose(row["Ep"][0], table["Ep"][i], rtol=1e-6)
