@@ -141,15 +141,15 @@ def write_markdown(plan: Plan, table: np.ndarray, path: Path, metric: str = "Ep"
 def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric: str = "Ep",
                  title: str | None = None, mark: dict[str, float] | None = None) -> Path:
     """``metric`` against ``axis``, one line per table (e.g. per scheme): the median over the
-    other axes (seeds), a band from min to max, diverged configurations as red crosses along the
-    top, the best value as a star; ``mark`` draws a labelled vertical line per entry (e.g. the
+    other axes (seeds), a band from min to max, values where a configuration diverged as crosses
+    along the top, the best value as a star; ``mark`` draws a labelled vertical line per entry (e.g. the
     paper's η)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig, ax = plt.subplots(figsize=(10, 4.8))
     logx = all(np.all(np.asarray(t[axis], float) > 0) for t in tables.values())
     for i, (label, table) in enumerate(tables.items()):
         stats = by_value(table, axis, metric)
@@ -160,7 +160,8 @@ def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric
         ax.fill_between(x, [s["min"] for s in stats], [s["max"] for s in stats], color=color, alpha=0.2)
         div = [s for s in stats if s["diverged"]]
         if div:
-            ax.plot([s["value"] for s in div], [1.0] * len(div), "x", color=color, mec="red", ms=7,
+            # along the top, one line of crosses per table
+            ax.plot([s["value"] for s in div], [0.98 - 0.035 * i] * len(div), "x", color=color, ms=7, mew=2,
                     transform=ax.get_xaxis_transform(), clip_on=False,
                     label=f"{label}: diverged (some seeds)")
         best = best_value(table, axis, metric)
@@ -177,7 +178,7 @@ def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric
     ax.set_xlabel(axis)
     ax.set_ylabel(f"{metric} (band: min–max over seeds and other axes)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="small", loc="best")
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(title or f"{metric} against {axis}")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
