@@ -20,7 +20,7 @@ import numpy as np
 from ..core.errors import SimulationError
 from ..core.progress import Progress
 from .axes import Axis, parse_grid_option
-from .execute import ChunkOutcome, ChunkTask, run_chunk, run_in_process, run_on_dask
+from .execute import ChunkOutcome, ChunkTask, run_in_process, run_on_dask
 from .plan import Plan, make_plan
 from .store import Store
 from .summary import as_frame, best_value, build_table, by_value, plot_against, write_all

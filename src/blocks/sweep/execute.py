@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 import numpy as np
@@ -47,7 +47,6 @@ class ChunkOutcome:
     code: str
     seconds: float
     history: Any = None   # Results, only when the task asked for it
-    extra: dict = field(default_factory=dict)
 
 
 def run_chunk(task: ChunkTask) -> ChunkOutcome:
