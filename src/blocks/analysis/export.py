@@ -1,0 +1,293 @@
+"""Diagrams as python-control systems: the scheduler's one-step map as a discrete `nlsys`.
+
+The state of a diagram is the concatenation of every block's declared states, in the order the
+blocks were added (labels ``block.state[i]``); its inputs are the ``Inport`` blocks (labels ``block:y[i]``); its
+outputs are the recorded signals (labels ``block:port[i]``: python-control does not allow
+'.' in input and output names, it means 'subsystem.signal' there). One tick k of
+the scheduler is the map (t = kT, x[k], u[k]) -> (y[k], x[k+1]); :class:`OneStepMap` evaluates
+it on a Simulator whose state it sets and steps, so nothing of the run loop is re-implemented
+here and python-control sees exactly what ``blocks run`` computes.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.diagram import Diagram, DiagramBuilder
+from ..core.errors import DiagramError
+from ..core.simulator import Simulator
+
+# block types whose one-step map is linear in (state, inputs); sources are exogenous signals
+LINEAR_TYPES = frozenset({"Gain", "Sum", "Mux", "Demux", "UnitDelay", "Differencer",
+                          "Integrator", "LTISystem"})
+SOURCE_TYPES = frozenset({"Constant", "Step", "Sine", "Inport"})
+# python-control reserves '.' in input and output names for 'subsystem.signal'
+SIGNAL_SEP = ":"
+_RESET_EVERY = 4096  # evaluations between simulator resets, so its record never grows far
+
+
+def _labels(signals: list[str], widths: dict[str, int], sep: str = ".") -> list[str]:
+    return [f"{s.replace('.', sep)}[{i}]" for s in signals for i in range(widths[s])]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the diagram's state, inputs and outputs sit in the vectors python-control sees."""
+
+    states: tuple[str, ...]    # 'block.state' signals, concatenated in this order
+    inputs: tuple[str, ...]    # 'block.y' of every Inport
+    outputs: tuple[str, ...]   # recorded signals
+    widths: dict
+
+    @classmethod
+    def of(cls, diagram: Diagram) -> "Layout":
+        states = tuple(f"{b}.{s}" for b, blk in diagram.blocks.items() for s in blk.states)
+        inputs = tuple(f"{b}.{next(iter(blk.output_ports))}" for b, blk in diagram.blocks.items()
+                       if getattr(blk, "external_input", False))
+        return cls(states, inputs, tuple(diagram.recorded), dict(diagram.widths))
+
+    def size(self, signals) -> int:
+        return sum(self.widths[s] for s in signals)
+
+    @property
+    def n_states(self) -> int:
+        return self.size(self.states)
+
+    @property
+    def n_inputs(self) -> int:
+        return self.size(self.inputs)
+
+    def state_labels(self) -> list[str]:
+        return _labels(list(self.states), self.widths)
+
+    def input_labels(self) -> list[str]:
+        return _labels(list(self.inputs), self.widths, SIGNAL_SEP)
+
+    def output_labels(self) -> list[str]:
+        return _labels(list(self.outputs), self.widths, SIGNAL_SEP)
+
+    def state_slices(self) -> dict[str, slice]:
+        """'block.state' -> its slice of the state vector."""
+        out, pos = {}, 0
+        for s in self.states:
+            out[s] = slice(pos, pos + self.widths[s])
+            pos += self.widths[s]
+        return out
+
+
+def _check_exportable(diagram: Diagram) -> None:
+    if diagram.rate_period > 1:
+        slow = next(b for b, blk in diagram.blocks.items() if blk.every > 1)
+        # held outputs of a slow block would be hidden state: say so rather than export it wrong
+        raise DiagramError("to_control exports single-rate diagrams only (this block runs "
+                           "every few ticks and holds its outputs in between)", block=slow,
+                           param="every", location=diagram.blocks[slow].location)
+
+
+class OneStepMap:
+    """The scheduler's tick as a function: ``(k, x, u) -> (y, x_next)`` for ``batch`` rows.
+
+    It owns a Simulator of the diagram; each evaluation writes x and u into it, sets its
+    tick to k and steps it once. Rows are independent (e.g. finite-difference perturbations).
+    x: (batch, n_states), u: (batch, n_inputs); returns y (batch, n_outputs), x_next alike.
+    """
+
+    def __init__(self, diagram: Diagram, *, seed: int = 0, batch: int = 1):
+        _check_exportable(diagram)
+        self.diagram, self.seed, self.batch = diagram, seed, batch
+        self.layout = Layout.of(diagram)
+        self.sim = Simulator(diagram, batch=batch, seed=seed)
+        self._slices = self.layout.state_slices()
+        self._count = 0
+
+    def initial_state(self) -> np.ndarray:
+        """x[0] after reset and initialisation, shape (batch, n_states)."""
+        self.sim.reset(self.seed)
+        return self.read_state()
+
+    def read_state(self) -> np.ndarray:
+        parts = [self.sim.signal(s) for s in self.layout.states]
+        return np.concatenate(parts, axis=1) if parts else np.zeros((self.batch, 0))
+
+    def read_outputs(self) -> np.ndarray:
+        parts = [self.sim.signal(s) for s in self.layout.outputs]
+        return np.concatenate(parts, axis=1) if parts else np.zeros((self.batch, 0))
+
+    def write_state(self, x: np.ndarray) -> None:
+        for s, sl in self._slices.items():
+            self.sim.view(s)[...] = x[:, sl]
+
+    def __call__(self, k: int, x, u=None) -> tuple[np.ndarray, np.ndarray]:
+        x = np.asarray(x, dtype=float).reshape(self.batch, -1)
+        self._count += 1
+        if self._count % _RESET_EVERY == 0:
+            self.sim.reset(self.seed)  # empties the record; every value is written below
+        self.write_state(x)
+        if self.layout.inputs:
+            u = np.asarray(u, dtype=float).reshape(self.batch, -1)
+            pos = 0
+            for s in self.layout.inputs:
+                w = self.layout.widths[s]
+                self.sim.set_input(s, u[:, pos:pos + w])
+                pos += w
+        self.sim.k = int(k)
+        self.sim.step(1)
+        return self.read_outputs(), self.read_state()
+
+    def tick(self, t: float) -> int:
+        """The tick of time t (s); t must lie on the sample grid."""
+        k = int(round(t / self.diagram.T))
+        if abs(k * self.diagram.T - t) > 1e-6 * self.diagram.T:
+            raise ValueError(f"t = {t!r} s is not a multiple of T = {self.diagram.T:g} s")
+        return k
+
+
+def initial_state(diagram: Diagram, seed: int = 0) -> np.ndarray:
+    """The diagram's state vector x[0] after reset and initialisation with ``seed``, shape
+    (n_states,), ordered and labelled as in :func:`to_control` (``block.state[i]``)."""
+    return OneStepMap(diagram, seed=seed).initial_state()[0]
+
+
+def to_control(diagram: Diagram, seed: int = 0, *, linear: bool = False):
+    """The diagram as a discrete-time python-control system with dt = T (s).
+
+    ``linear=False`` (default): a ``control.NonlinearIOSystem`` whose update and output
+    functions run one tick of the scheduler: states ``block.state[i]`` (the diagram's state
+    vector, see :func:`initial_state`), inputs the ``Inport`` blocks (``block:y[i]``), outputs
+    the recorded signals (``block:port[i]``). So
+    ``control.input_output_response(sys, np.arange(n) * T, u, X0=initial_state(d))``
+    reproduces ``n`` ticks of a run, and ``control.linearize`` / ``find_operating_point`` apply.
+
+    ``linear=True``: the exact ``control.StateSpace`` of a diagram made only of linear blocks
+    (Gain, Sum, Mux, Demux, UnitDelay, Differencer, Integrator, LTISystem) and sources.
+    Its inputs are the Inports followed by every other source's output (Constant, Step, Sine:
+    exogenous signals, labelled ``block:y[i]``), its states and outputs as above. A
+    Differencer is taken once primed (its map from the second tick on; its ``primed`` flag
+    stays a state with eigenvalue 0). Raises DiagramError naming a nonlinear block.
+    """
+    import control
+
+    if linear:
+        return _exact_ss(diagram, seed)
+    step = OneStepMap(diagram, seed=seed)
+    layout = step.layout
+    memo: dict = {}
+
+    def evaluate(t, x, u):
+        key = (float(t), np.asarray(x, float).tobytes(), np.asarray(u, float).tobytes())
+        if memo.get("key") != key:  # python-control asks for the output, then the update
+            y, x_next = step(step.tick(t), np.asarray(x, float)[None, :],
+                             np.asarray(u, float)[None, :])
+            memo.update(key=key, y=y[0], x=x_next[0])
+        return memo
+
+    def update(t, x, u, params):
+        return evaluate(t, x, u)["x"].copy()
+
+    def output(t, x, u, params):
+        return evaluate(t, x, u)["y"].copy()
+
+    return control.nlsys(update, output, states=layout.state_labels(),
+                         inputs=layout.input_labels(), outputs=layout.output_labels(),
+                         dt=diagram.T, name=diagram.name)
+
+
+def _exact_ss(diagram: Diagram, seed: int):
+    import control
+
+    _check_exportable(diagram)
+    for b, blk in diagram.blocks.items():
+        kind = blk.type_label()
+        if kind not in LINEAR_TYPES | SOURCE_TYPES:
+            raise DiagramError(f"{kind} is not a linear block, so the diagram has no exact state-"
+                               f"space form; use to_control(diagram) and control.linearize",
+                               block=b, location=blk.location)
+    opened = _sources_as_inports(diagram)
+    layout = Layout.of(opened)
+    n, m = layout.n_states, layout.n_inputs
+    step = OneStepMap(opened, seed=seed, batch=n + m + 2)
+    base = step.initial_state()[0]
+    for s, sl in layout.state_slices().items():
+        b, name = s.split(".")
+        if opened.blocks[b].type_label() == "Differencer" and name == "primed":
+            base[sl] = 1.0
+    # the map is linear about the base point: its columns are exact differences of unit moves
+    rng = np.random.default_rng(seed)
+    probe = rng.standard_normal(n + m)
+    X = np.tile(base, (n + m + 2, 1))
+    U = np.zeros((n + m + 2, m))
+    for i in range(n):
+        X[1 + i, i] += 1.0
+    for j in range(m):
+        U[1 + n + j, j] = 1.0
+    X[-1] += probe[:n]
+    U[-1] += probe[n:]
+    Y, Xn = step(0, X, U)  # every block left is time-invariant: any tick will do
+    A = (Xn[1:n + 1] - Xn[0]).T
+    C = (Y[1:n + 1] - Y[0]).T
+    B = (Xn[n + 1:n + m + 1] - Xn[0]).T
+    D = (Y[n + 1:n + m + 1] - Y[0]).T
+    # superposition at a random point: a nonlinearity we did not know of would show here
+    M_x = np.vstack([A, C]) if n else np.zeros((len(Y[0]), 0))
+    predicted = np.concatenate([Xn[0], Y[0]]) + np.vstack([np.hstack([A, B]), np.hstack([C, D])]) @ probe
+    got = np.concatenate([Xn[-1], Y[-1]])
+    if not np.allclose(got, predicted, rtol=1e-9, atol=1e-9 * (1 + np.abs(M_x).max(initial=0))):
+        raise DiagramError("the diagram's one-step map is not linear (superposition fails); use "
+                           "to_control(diagram) and control.linearize")
+    return control.ss(A, B, C, D, diagram.T, states=layout.state_labels(),
+                      inputs=layout.input_labels(), outputs=layout.output_labels(),
+                      name=diagram.name)
+
+
+def rebuilt(diagram: Diagram, replace: dict | None = None, *, limits: bool = True) -> Diagram:
+    """A copy of the diagram with some blocks replaced (name -> Block with the same ports);
+    the original diagram and its blocks are untouched."""
+    replace = replace or {}
+    builder = DiagramBuilder(diagram.T, name=diagram.name, source=diagram.source)
+    for b, blk in diagram.blocks.items():
+        new = replace.get(b) or copy.copy(blk)  # a copy is re-configured by add()
+        builder.add(b, new, location=blk.location, param_locations=blk.param_locations)
+    for w in diagram.wires:
+        builder.connect(f"{w.src_block}.{w.src_port}", f"{w.dst_block}.{w.dst_port}",
+                        location=w.location)
+    builder.record(*diagram.recorded)
+    if limits:
+        for sig, bound in diagram.limits.items():
+            builder.limit(sig, bound)
+    out = builder.build()
+    if hasattr(diagram, "spec"):
+        out.spec = diagram.spec
+    return out
+
+
+def block_params(block, **changes) -> dict:
+    """The block's parameter values (unset optional ones left out), with ``changes`` applied:
+    ``type(block)(**block_params(block, eta=0.1))`` is a changed copy."""
+    values = {name: getattr(block, name) for name in block.param_specs()}
+    values.update(changes)
+    return {k: v for k, v in values.items() if v is not None}
+
+
+def with_params(diagram: Diagram, block: str, **changes) -> Diagram:
+    """The diagram with one block's parameters changed (e.g. one η per batch row)."""
+    blk = diagram.blocks[block]
+    return rebuilt(diagram, {block: type(blk)(**block_params(blk, **changes))})
+
+
+def _sources_as_inports(diagram: Diagram) -> Diagram:
+    """A copy of the diagram in which every source (Constant, Step, Sine) is an Inport of the
+    same width, so its output becomes an input of the exported system."""
+    from ..library import Inport
+
+    replace = {}
+    for b, blk in diagram.blocks.items():
+        if blk.type_label() in SOURCE_TYPES - {"Inport"}:
+            port = next(iter(blk.output_ports))
+            replace[b] = Inport(width=diagram.widths[f"{b}.{port}"])
+    return rebuilt(diagram, replace, limits=False)
+
+
+__all__ = ["to_control", "initial_state", "OneStepMap", "Layout", "LINEAR_TYPES", "rebuilt",
+           "with_params", "block_params"]
