@@ -57,6 +57,14 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", help="PNG path (default: next to the results file)")
     pl.add_argument("--batch", type=int, help="plot only this batch row")
 
+    an = sub.add_parser("analyze", help="linear analysis with python-control: report.md, "
+                                         "analysis.json and figures")
+    an.add_argument("diagram", help="diagram file (YAML)")
+    overrides(an)
+    an.add_argument("--out", help="output folder (default: results/<diagram name>/analysis)")
+    an.add_argument("--at", type=float, default=0.0, metavar="TIME",
+                    help="linearise about the state at this time of the run, s (default 0)")
+
     rp = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-2 and Figures 4-6")
     rp.add_argument("--out", default="results/reproduce", help="output folder")
     rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
@@ -68,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": cmd_run, "check": cmd_check, "list": cmd_list, "schema": cmd_schema,
-                "plot": cmd_plot, "reproduce": cmd_reproduce}[args.command](args)
+                "plot": cmd_plot, "reproduce": cmd_reproduce, "analyze": cmd_analyze}[args.command](args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -190,6 +198,21 @@ def cmd_reproduce(args) -> int:
     from .experiments.reproduce import reproduce
 
     reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams)
+    return EXIT_OK
+
+
+def cmd_analyze(args) -> int:
+    from .analysis.analyze import analyze
+    from .analysis.report import summary, write
+    from .io import load_diagram
+
+    diagram = load_diagram(args.diagram, args.overrides)
+    out = Path(args.out or Path("results") / diagram.name / "analysis")
+    out.mkdir(parents=True, exist_ok=True)
+    result = analyze(diagram, at=args.at)
+    write(result, out)
+    print("\n".join(summary(result)))
+    print(f"wrote {out}/report.md, analysis.json and figures")
     return EXIT_OK
 
 

@@ -95,14 +95,15 @@ def run_candidates(diagram: Diagram, nn: str, etas, form: str, *, seed: int = 0,
 
 
 def measured_edge(diagram: Diagram, nn: str, form: str, guess: float, *, seed: int = 0,
-                  rows: int = 7, rounds: int = 3, span: float = 8.0, max_rounds: int = 6,
-                  steps: int | None = None) -> EdgeSearch:
+                  rows: int = 7, refine_rows: int = 15, rounds: int = 1, span: float = 8.0,
+                  max_rounds: int = 6, steps: int | None = None) -> EdgeSearch:
     """Bracket and shrink the stability edge in η around ``guess`` (e.g. the prediction).
 
     Round 1 spreads ``rows`` candidates over [guess/span, guess·span] (log spaced); while every
     candidate is stable (or every one diverges) the window moves up (down) by span²; then each
-    further round puts ``rows`` candidates inside the bracket. ``rounds`` counts the rounds
-    after the bracket is found.
+    of ``rounds`` further rounds puts ``refine_rows`` candidates inside the bracket. With the
+    defaults the bracket shrinks from span² to (span^(2/6))^(1/16): 6.6 bisection steps in
+    two batched runs.
     """
     tried: list[Candidate] = []
     lo = hi = None
@@ -113,7 +114,7 @@ def measured_edge(diagram: Diagram, nn: str, form: str, guess: float, *, seed: i
         if lo is not None and hi is not None:
             if refining >= rounds:
                 break
-            etas = np.geomspace(lo, hi, rows + 2)[1:-1]
+            etas = np.geomspace(lo, hi, refine_rows + 2)[1:-1]
             refining += 1
         else:
             etas = np.geomspace(*window, rows)
