@@ -9,6 +9,8 @@ python-control function of these systems.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -24,8 +26,10 @@ def error_system(K_P: float, K_D: float):
                       states=["eps", "eps_dot"], inputs=["w"], outputs=["eps"])
 
 
+@functools.lru_cache(maxsize=16)
 def double_integrator(T: float):
-    """q̈ = u held over the sample (ZOH at T s) with the full state (q, q̇) as output."""
+    """q̈ = u held over the sample (ZOH at T s) with the full state (q, q̇) as output
+    (cached: the learning-rate scans ask for it hundreds of times)."""
     import control
 
     return control.c2d(control.ss([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], np.eye(2),

@@ -77,6 +77,12 @@ class Layout:
         return out
 
 
+def is_flag(state_signal: str) -> bool:
+    """States named 'primed' are 0/1 switches (Differencer, NNPrefilter: "a previous tick
+    exists"), piecewise constant: there is no derivative with respect to them."""
+    return state_signal.split(".")[-1] == "primed"
+
+
 def _check_exportable(diagram: Diagram) -> None:
     if diagram.rate_period > 1:
         slow = next(b for b, blk in diagram.blocks.items() if blk.every > 1)
@@ -209,13 +215,15 @@ def _exact_ss(diagram: Diagram, seed: int):
     n, m = layout.n_states, layout.n_inputs
     step = OneStepMap(opened, seed=seed, batch=n + m + 2)
     base = step.initial_state()[0]
+    flags = np.zeros(n, dtype=bool)
     for s, sl in layout.state_slices().items():
-        b, name = s.split(".")
-        if opened.blocks[b].type_label() == "Differencer" and name == "primed":
+        if is_flag(s):
             base[sl] = 1.0
+            flags[sl] = True
     # the map is linear about the base point: its columns are exact differences of unit moves
     rng = np.random.default_rng(seed)
     probe = rng.standard_normal(n + m)
+    probe[:n][flags] = 0.0  # a 0/1 flag multiplies other terms: it is not a linear coordinate
     X = np.tile(base, (n + m + 2, 1))
     U = np.zeros((n + m + 2, m))
     for i in range(n):
@@ -290,4 +298,4 @@ def _sources_as_inports(diagram: Diagram) -> Diagram:
 
 
 __all__ = ["to_control", "initial_state", "OneStepMap", "Layout", "LINEAR_TYPES", "rebuilt",
-           "with_params", "block_params"]
+           "with_params", "block_params", "is_flag"]

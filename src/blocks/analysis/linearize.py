@@ -53,8 +53,8 @@ def operating_point(diagram: Diagram, at: float = 0.0, *, seed: int = 0,
         if k:
             sim.step(k)
     except (DivergenceError, SimulationError) as exc:
-        raise DiagramError(f"the run stops before t = {at:g} s, so it has no operating point "
-                           f"there: {exc}") from None
+        raise DiagramError(f"the run stops before t = {at:g} s, so there is no finite operating "
+                           f"point there: {exc}") from None
     x = step.read_state()[0]
     if not np.all(np.isfinite(x)):
         bad = step.layout.state_labels()[int(np.argmax(~np.isfinite(x)))]
