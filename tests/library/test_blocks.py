@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks.core import Block, DiagramBuilder, DiagramError, Param, Simulator
+from blocks.core import Block, DiagramBuilder, DiagramError, Param, Simulator, build
 from blocks.library import (Constant, Demux, Differencer, Gain, Inport, Integrator, LTISystem, Mux,
                             Saturation, Sine, Step, Sum, UnitDelay)
 
@@ -253,12 +253,31 @@ def test_integrator_general_input_matches_sums(method):
     if method == "forward":
         expected = x0 + T * before
     elif method == "backward":
-        expected = x0 + T * (before + u)
+        expected = x0 + T * (before + u - u[0])                           # Σ_{0<j≤k} u[j]
     else:
-        # trapezoids between samples, u[−1] = 0: Σ_{j≤k} (u[j−1] + u[j]) / 2
-        prev = np.vstack([np.zeros((1, 2)), u[:-1]])
-        expected = x0 + T * np.cumsum((prev + u) / 2, axis=0)
+        # trapezoids between samples: Σ_{0<j≤k} (u[j−1] + u[j]) / 2, so y[0] = initial
+        trapezoids = np.vstack([np.zeros((1, 2)), (u[:-1] + u[1:]) / 2])
+        expected = x0 + T * np.cumsum(trapezoids, axis=0)
     np.testing.assert_allclose(y, expected, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(y[0], x0)  # the output at t = 0 is `initial`
+
+
+@pytest.mark.parametrize("method, order", [("forward", 1), ("backward", 1), ("trapezoidal", 2)])
+def test_integrator_order_of_accuracy(method, order):
+    """∫₀ᵗ cos 2πs ds = sin(2πt)/2π with u(0) = 1 ≠ 0: halving T divides the largest error on
+    [0, 1] s by 2 (forward, backward) or 4 (trapezoidal); no O(T) offset from y[0]."""
+    errors = []
+    for dt in (0.01, 0.005):
+        n = int(round(1.0 / dt)) + 1
+        d = build(dt, {"u": Sine(frequency=1.0, phase=np.pi / 2),
+                       "i": Integrator(method=method, initial=0.5)}, ["u.y -> i.u"])
+        res = Simulator(d).run(steps=n)
+        exact = 0.5 + np.sin(2 * np.pi * res.t) / (2 * np.pi)
+        assert res["i.y"][0, 0, 0] == 0.5
+        errors.append(np.max(np.abs(res["i.y"][:, 0, 0] - exact)))
+    assert np.log2(errors[0] / errors[1]) == pytest.approx(order, abs=0.05)
+    if method == "trapezoidal":
+        assert errors[0] < 2e-4  # the issue's old offset was 5.0e-3 at T = 0.01
 
 
 def test_integrator_feedthrough_by_method():
@@ -342,7 +361,7 @@ def test_lti_parameter_errors(params, fragment):
 
 
 def test_lti_x0_of_wrong_length():
-    with pytest.raises(DiagramError, match="cannot set the initial state"):
+    with pytest.raises(DiagramError, match="parameter 'x0': has 3 values but the system has 2"):
         run(LTISystem(A=[[1, 0], [0, 1]], B=[[1], [0]], C=[[1, 0]], x0=[1, 2, 3]),
             {"u": np.ones(3)}, n=3)
 
@@ -354,3 +373,14 @@ def test_blocks_are_registered():
     for name in ("Constant", "Inport", "Step", "Sine", "Gain", "Sum", "Mux", "Demux",
                  "Saturation", "UnitDelay", "Differencer", "Integrator", "LTISystem"):
         assert name in reg
+
+
+def test_step_lands_on_the_first_tick_at_or_after_its_time():
+    # 0.0125 s is nearer tick 1 (0.01) than tick 2 (0.02): the step still waits for tick 2
+    y = run(Step(time=0.0125, before=0.0, after=1.0), n=4)["y"][:, 0]
+    np.testing.assert_array_equal(y, [0.0, 0.0, 1.0, 1.0])
+    # a time that is a whole number of ticks in decimal round-off lands on that tick
+    y = run(Step(time=0.03, before=0.0, after=1.0), n=5)["y"][:, 0]
+    np.testing.assert_array_equal(y, [0.0, 0.0, 0.0, 1.0, 1.0])
+    y = run(Step(time=0.0125, before=0.0, after=1.0, every=3), n=5)["y"][:, 0]
+    np.testing.assert_array_equal(y, [0.0, 0.0, 0.0, 1.0, 1.0])
