@@ -16,7 +16,7 @@ DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 
 def run_vs_export(name):
     d = blocks.load_diagram(DIAGRAMS / name)
-    res = blocks.Simulator(d).run(d.spec.duration)
+    res = blocks.Simulator(d).run(d.duration)
     sys = blocks.to_control(d)
     t = np.arange(len(res)) * d.T
     out = control.input_output_response(sys, t, 0.0, initial_state=blocks.initial_state(d),

@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from ..core.diagram import Diagram
+from ..core.params import positive_vector
 from . import arm_loop, error_dynamics, eta_search, learning
 from .linearize import linearize, operating_point, spectrum
 
@@ -25,8 +26,8 @@ def _pairs(z) -> list[list[float]]:
 
 
 def diagram_seed(diagram: Diagram) -> int:
-    seed = getattr(getattr(diagram, "spec", None), "seed", 0)
-    return int(seed[0] if isinstance(seed, (list, tuple)) else seed or 0)
+    seed = diagram.seed
+    return int(seed[0] if isinstance(seed, (list, tuple)) else seed)
 
 
 def section_linearised(diagram: Diagram, at: float, seed: int) -> dict:
@@ -41,7 +42,7 @@ def section_linearised(diagram: Diagram, at: float, seed: int) -> dict:
 
 def section_error_dynamics(diagram: Diagram, parts) -> dict:
     ct = diagram.blocks[parts.ct]
-    out = error_dynamics.error_dynamics(ct.positive_vector("K_P", 3), ct.positive_vector("K_D", 3),
+    out = error_dynamics.error_dynamics(positive_vector(ct, "K_P", 3), positive_vector(ct, "K_D", 3),
                                         diagram.T)
     out["block"] = parts.ct
     return out
@@ -49,8 +50,8 @@ def section_error_dynamics(diagram: Diagram, parts) -> dict:
 
 def section_sampled_loop(diagram: Diagram, parts, at: float, seed: int) -> dict:
     ct = diagram.blocks[parts.ct]
-    res = arm_loop.hold_effect(diagram, parts, at, ct.positive_vector("K_P", 3),
-                               ct.positive_vector("K_D", 3), seed=seed)
+    res = arm_loop.hold_effect(diagram, parts, at, positive_vector(ct, "K_P", 3),
+                               positive_vector(ct, "K_D", 3), seed=seed)
     rows = res["rows"]
     for r in rows:
         r["_eig"] = r.pop("eigenvalues")

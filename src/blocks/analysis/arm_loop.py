@@ -76,7 +76,7 @@ def trajectory_points(diagram: Diagram, parts: LoopParts, n_points: int,
                            block=parts.ct)
     src = diagram.blocks[parts.trajectory]
     if span is None:
-        span = src.repeats_every() or getattr(getattr(diagram, "spec", None), "duration", None) or 1.0
+        span = src.repeats_every() or diagram.duration or 1.0
     k = np.unique(np.round(np.linspace(0.0, span, n_points, endpoint=False) / diagram.T)).astype(int)
     t = k * diagram.T
     traj = src.trajectory(t)

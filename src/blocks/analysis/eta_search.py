@@ -53,7 +53,7 @@ def run_candidates(diagram: Diagram, nn: str, etas, form: str, *, seed: int = 0,
     a new Simulator without them (same tick), so one diverging η never stops the others."""
     etas = np.asarray(etas, dtype=float)
     if steps is None:
-        steps = int(round(diagram.spec.duration / diagram.T))
+        steps = int(round(diagram.duration / diagram.T))
     limits = list(diagram.limits.items())
     diverged: list[float | None] = [None] * len(etas)
     alive = list(range(len(etas)))

@@ -10,7 +10,6 @@ here and python-control sees exactly what ``blocks run`` computes.
 """
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -253,9 +252,11 @@ def rebuilt(diagram: Diagram, replace: dict | None = None, *, limits: bool = Tru
     """A copy of the diagram with some blocks replaced (name -> Block with the same ports);
     the original diagram and its blocks are untouched."""
     replace = replace or {}
-    builder = DiagramBuilder(diagram.T, name=diagram.name, source=diagram.source)
+    builder = DiagramBuilder(diagram.T, name=diagram.name, source=diagram.source,
+                             duration=diagram.duration, seed=diagram.seed, batch=diagram.batch,
+                             texts=diagram.texts, overrides=diagram.overrides, spec=diagram.spec)
     for b, blk in diagram.blocks.items():
-        new = replace.get(b) or copy.copy(blk)  # a copy is re-configured by add()
+        new = replace.get(b) or type(blk)(**block_params(blk))  # a block belongs to one diagram
         builder.add(b, new, location=blk.location, param_locations=blk.param_locations)
     for w in diagram.wires:
         builder.connect(f"{w.src_block}.{w.src_port}", f"{w.dst_block}.{w.dst_port}",
@@ -264,10 +265,7 @@ def rebuilt(diagram: Diagram, replace: dict | None = None, *, limits: bool = Tru
     if limits:
         for sig, bound in diagram.limits.items():
             builder.limit(sig, bound)
-    out = builder.build()
-    if hasattr(diagram, "spec"):
-        out.spec = diagram.spec
-    return out
+    return builder.build()
 
 
 def block_params(block, **changes) -> dict:

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.params import positive_vector
 from .error_dynamics import double_integrator
 
 FORMS = ("residual", "literal")
@@ -128,7 +129,7 @@ def hidden_magnitude(diagram, nn_name: str, traj_name: str, seed: int = 0) -> di
     sl = Layout.of(diagram).state_slices()[f"{nn_name}.W1"]
     W1 = x0[sl].reshape(1, *blk.shape.w1_shape)
     src = diagram.blocks[traj_name]
-    period = src.repeats_every() or diagram.spec.duration
+    period = src.repeats_every() or diagram.duration
     t = np.arange(int(round(period / diagram.T))) * diagram.T
     traj = src.trajectory(t)
     x = np.concatenate([traj.q, traj.qd, traj.qdd], axis=1)
@@ -151,7 +152,7 @@ def setup_from(diagram, seed: int = 0) -> tuple[LearningSetup, str, str] | None:
     blk = diagram.blocks[nn]
     alpha = float(np.max(np.atleast_1d(blk.alpha)))
     rho = hidden_magnitude(diagram, nn, traj, seed)["mean"]
-    setup = LearningSetup(blk.positive_vector("K_P", blk.joints), blk.positive_vector("K_D", blk.joints),
+    setup = LearningSetup(positive_vector(blk, "K_P", blk.joints), positive_vector(blk, "K_D", blk.joints),
                           diagram.T, alpha, rho, blk.phi)
     return setup, nn, traj
 

@@ -42,7 +42,7 @@ def operating_point(diagram: Diagram, at: float = 0.0, *, seed: int = 0,
     if step.layout.n_states == 0:
         raise DiagramError("the diagram has no state, so there is no one-step map to linearise")
     if duration is None:
-        duration = getattr(getattr(diagram, "spec", None), "duration", None)
+        duration = diagram.duration
     if not np.isfinite(at) or at < 0 or (duration is not None and at > duration + 1e-9 * diagram.T):
         span = f"0 … {duration:g} s" if duration is not None else "t ≥ 0"
         raise DiagramError(f"--at {at:g} s is outside the run ({span})")
