@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from ..core.errors import DiagramError
-from . import figures, paper
+from . import analysis_runs, figures, paper
 from .metrics import tracking_metrics
 from .runs import Outcome, Run, execute
 
@@ -65,6 +65,7 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
     out.mkdir(parents=True, exist_ok=True)
     folder = find_diagrams(diagrams)
     start = time.perf_counter()
+    analysis_job = analysis_runs.start(folder, out)  # `blocks analyze` of B and A, beside the runs
     outcomes: dict[str, Outcome] = {}
     runs = plan(folder)
     for i, run in enumerate(runs, 1):
@@ -90,7 +91,7 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
                                          "Table 1: circular tracking errors, second cycle"))
     (out / "table2.md").write_text(table(metrics["composite"], paper.TABLE2, ("Ep", "Ev", "Ec"),
                                          "Table 2: composite tracking errors, second cycle"))
-    (out / "diagnostics.md").write_text(diagnostics(metrics))
+    (out / "diagnostics.md").write_text(diagnostics(metrics) + analysis_runs.finish(analysis_job, log))
     figures.fig4_circle({s: outcomes[f"circle/{s}"].results for s in ("A", "B")}, out / "fig4.png")
     figures.fig5_joint_errors({s: outcomes[f"circle/{s}"].results for s in ("A", "B")}, out / "fig5.png")
     figures.fig6_composite(outcomes["composite/B"].results, out / "fig6.png")

@@ -1,0 +1,81 @@
+"""`blocks reproduce`'s analysis/ folder: `blocks analyze` of Schemes B and A, cached like runs.
+
+The analyses run in one worker process beside the reproduction's runs (the machine has two
+cores), and their numbers are cached under OUT/runs keyed like a run (diagram texts, package
+source, versions), so a rerun with unchanged code reads them back.
+"""
+from __future__ import annotations
+
+import io
+import json
+import multiprocessing
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from pathlib import Path
+
+from .runs import Run, run_key
+
+ANALYSED = ("scheme_b", "scheme_a")
+
+
+def _analyse_one(diagram_path: str, out_dir: str, cache_dir: str) -> dict:
+    from ..analysis.analyze import analyze, numbers_only
+    from ..analysis.report import write
+    from ..io import load_diagram
+
+    path, out, cache = Path(diagram_path), Path(out_dir), Path(cache_dir)
+    diagram = load_diagram(path)
+    key = run_key(Run(f"analysis/{path.stem}", path), diagram)
+    cached = cache / f"analysis_{path.stem}-{key}.json"
+    if cached.is_file() and (out / "report.md").is_file():
+        return dict(json.loads(cached.read_text()), cached=True)
+    start = time.perf_counter()
+    result = analyze(diagram, log=io.StringIO())
+    write(result, out)
+    numbers = numbers_only(result)
+    numbers["seconds"] = round(time.perf_counter() - start, 2)
+    cache.mkdir(parents=True, exist_ok=True)
+    cached.write_text(json.dumps(numbers))
+    return dict(numbers, cached=False)
+
+
+def _analyse_all(folder: str, out: str) -> dict:
+    return {name: _analyse_one(str(Path(folder) / f"{name}.yaml"), str(Path(out) / "analysis" / name),
+                               str(Path(out) / "runs")) for name in ANALYSED}
+
+
+def start(folder: Path, out: Path) -> tuple[ProcessPoolExecutor, Future]:
+    """Begin the analyses in a worker process; :func:`finish` collects them."""
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    return pool, pool.submit(_analyse_all, str(folder), str(out))
+
+
+def finish(job, log=None) -> str:
+    """Wait for the analyses; return the diagnostics.md section citing the η edges."""
+    pool, future = job
+    try:
+        results = future.result()
+    finally:
+        pool.shutdown()
+    lines = ["", "## η edges of the learning loop (`blocks analyze`, analysis/)", "",
+             "Predicted by the linear learning-loop model (section 5 of each report) and measured by "
+             "bisection over real runs through the second cycle (stable: within the diagram's limits).",
+             "", "| diagram | η used | residual: predicted | residual: measured | literal: predicted "
+             "| literal: measured |", "|---|---|---|---|---|---|"]
+    for name, r in results.items():
+        e = r["eta_limit"]
+        lines.append(f"| {name} | {e['diagram_eta']:g} | {e['residual']['predicted']:.4g} | "
+                     f"{e['residual']['measured']:.4g} | {e['literal']['predicted']:.4g} | "
+                     f"{e['literal']['measured']:.4g} |")
+        if log is not None:
+            state = "cached" if r["cached"] else f"{r['seconds']:5.1f} s"
+            print(f"[analysis] {name:14s} {state:>8s}", file=log, flush=True)
+    lines += ["", "At the paper's η the literal form's model radius is "
+              + ", ".join(f"{r['eta_limit']['literal']['spectral_radius_at_diagram_eta']:.4g} ({n})"
+                          for n, r in results.items())
+              + " per sample: it leaves the limit within a few samples, while the residual form's "
+              "radius stays below 1. Reports: analysis/<diagram>/report.md."]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["ANALYSED", "start", "finish"]
