@@ -1,0 +1,25 @@
+"""The reproduction's analysis/ folder (issue 6): blocks analyze of Schemes B and A, and the
+η edges cited in diagnostics.md."""
+import json
+
+import pytest
+
+
+@pytest.mark.slow
+def test_reproduction_has_the_analyses_and_cites_the_eta_edges(reproduction):
+    out, _ = reproduction
+    text = (out / "diagnostics.md").read_text()
+    assert "η edges of the learning loop" in text
+    for name, eta in (("scheme_b", 0.06), ("scheme_a", 0.006)):
+        folder = out / "analysis" / name
+        data = json.loads((folder / "analysis.json").read_text())
+        e = data["eta_limit"]
+        assert e["diagram_eta"] == eta
+        # the paper's η lies between the literal edge and the residual edge, measured and predicted
+        assert e["literal"]["measured"] < eta < e["residual"]["measured"]
+        assert e["literal"]["predicted"] < eta < e["residual"]["predicted"]
+        assert e["residual"]["bisection_steps"] >= 6 and e["literal"]["bisection_steps"] >= 6
+        assert f"| {name} | {eta:g} | {e['residual']['predicted']:.4g} | {e['residual']['measured']:.4g} |" in text
+        for png in ("eigenvalues", "error_step", "error_bode", "torque_hold", "arm_loop_path",
+                    "payload", "eta_limit"):
+            assert (folder / f"{png}.png").stat().st_size > 5000
