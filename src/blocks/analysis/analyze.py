@@ -15,7 +15,8 @@ import numpy as np
 from ..core.diagram import Diagram
 from ..core.params import positive_vector
 from . import arm_loop, error_dynamics, eta_search, learning
-from .linearize import linearize, operating_point, spectrum
+from .export import OneStepMap, is_flag
+from .linearize import central_jacobian, linearize, operating_point, spectrum
 
 PAYLOAD_MASSES = np.linspace(0.0, 40.0, 9)   # kg
 PATH_POINTS = 64                              # ≥ 50 survive the friction screen on our paths
@@ -34,9 +35,20 @@ def section_linearised(diagram: Diagram, at: float, seed: int) -> dict:
     op = operating_point(diagram, at, seed=seed)
     lin = linearize(diagram, op, seed=seed)
     spec = spectrum(lin)
-    return {"t": op.t, "n_states": int(lin.nstates), "eigenvalues": _pairs(spec["eigenvalues"]),
+    # python-control's forward differences against our central ones: where they disagree the
+    # map has a kink or jump here (friction's sgn at q̇ = 0, a 0/1 flag), not a derivative
+    n = lin.nstates
+    J = central_jacobian(OneStepMap(diagram, seed=seed, batch=2 * n), op.k, op.x[None],
+                         op.u[None] if op.u.size else None)[0]
+    smooth = np.array([not is_flag(s.split("[")[0]) for s in lin.state_labels])
+    gap = np.abs(lin.A - J) / np.maximum(1.0, np.abs(J))
+    mismatch = float(gap[:, smooth].max()) if smooth.any() else 0.0
+    worst = lin.state_labels[int(np.argmax(gap[:, smooth].max(axis=0)))] if smooth.any() else None
+    return {"t": op.t, "n_states": int(n), "eigenvalues": _pairs(spec["eigenvalues"]),
             "spectral_radius": spec["spectral_radius"], "verdict": spec["verdict"],
             "stable": spec["verdict"] == "stable",
+            "central_difference_mismatch": mismatch, "differentiable": mismatch < 1e-3,
+            "least_smooth_state": worst,
             "_plot": {"eigenvalues": spec["eigenvalues"]}}
 
 

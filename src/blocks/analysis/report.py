@@ -27,7 +27,8 @@ def summary(result: dict) -> list[str]:
     """A few lines for the terminal."""
     lin = result["linearised"]
     lines = [f"{result['diagram']}: {lin['n_states']} states; one-step map at t = {lin['t']:g} s: "
-             f"spectral radius {lin['spectral_radius']:.6g} ({lin['verdict']})"]
+             f"spectral radius {lin['spectral_radius']:.6g} ({lin['verdict']}"
+             + ("" if lin["differentiable"] else "; not differentiable there, try --at") + ")"]
     if "error_dynamics" in result:
         e = result["error_dynamics"]
         lines.append(f"  error dynamics (eq. 5): ω_n = {e['wn']:.4g} rad/s, ζ = {e['zeta']:.4g}, "
@@ -57,7 +58,13 @@ def markdown(result: dict) -> str:
            f"`control.linearize` of `blocks.to_control(diagram)` there has spectral radius "
            f"**{lin['spectral_radius']:.6g}**: the linearisation is **{lin['verdict']}** "
            "(|λ| within 1e-6 of 1 counts as marginal: python-control differences with a step of 1e-6). "
-           "Figure: `eigenvalues.png`.", ""]
+           f"Against central differences of the scheduler's one-step map it differs by at most "
+           f"{lin['central_difference_mismatch']:.3g} (relative)"
+           + ("." if lin["differentiable"] else
+              f": **the map is not differentiable here** (worst column {lin['least_smooth_state']}; "
+              "e.g. friction's sgn(q̇) with a joint at rest, or a 0/1 flag), so these eigenvalues "
+              "describe a jump, not a linearisation; choose another time with `--at`.")
+           + " Flags (`primed` states) are left out of that comparison. Figure: `eigenvalues.png`.", ""]
     if "error_dynamics" in result:
         e = result["error_dynamics"]
         s = e["sampled_loop"]

@@ -1,4 +1,5 @@
-"""`blocks reproduce`'s analysis/ folder: `blocks analyze` of Schemes B and A, cached like runs.
+"""`blocks reproduce`'s analysis/ folder: `blocks analyze --at 1` of Schemes B and A, cached
+like runs.
 
 The analyses run in one worker process beside the reproduction's runs (the machine has two
 cores), and their numbers are cached under OUT/runs keyed like a run (diagram texts, package
@@ -16,6 +17,8 @@ from pathlib import Path
 from .runs import Run, run_key
 
 ANALYSED = ("scheme_b", "scheme_a")
+AT = 1.0  # s: the operating point of section 1 (at t = 0 joint 1 is at rest, where friction's
+          # sgn makes the one-step map jump)
 
 
 def _analyse_one(diagram_path: str, out_dir: str, cache_dir: str) -> dict:
@@ -25,12 +28,12 @@ def _analyse_one(diagram_path: str, out_dir: str, cache_dir: str) -> dict:
 
     path, out, cache = Path(diagram_path), Path(out_dir), Path(cache_dir)
     diagram = load_diagram(path)
-    key = run_key(Run(f"analysis/{path.stem}", path), diagram)
+    key = run_key(Run(f"analysis/{path.stem}", path, [f"--at={AT}"]), diagram)
     cached = cache / f"analysis_{path.stem}-{key}.json"
     if cached.is_file() and (out / "report.md").is_file():
         return dict(json.loads(cached.read_text()), cached=True)
     start = time.perf_counter()
-    result = analyze(diagram, log=io.StringIO())
+    result = analyze(diagram, at=AT, log=io.StringIO())
     write(result, out)
     numbers = numbers_only(result)
     numbers["seconds"] = round(time.perf_counter() - start, 2)
