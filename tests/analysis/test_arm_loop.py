@@ -3,6 +3,7 @@ from pathlib import Path
 
 import control
 import numpy as np
+import pytest
 
 import blocks
 from blocks.analysis import arm_loop
@@ -28,8 +29,8 @@ def test_loop_is_stable_along_the_path_with_the_paper_payload():
     d = blocks.load_diagram(DIAGRAMS / "ct_only.yaml")
     parts = arm_loop.find_loop(d)
     path = arm_loop.along_path(d, parts, n_points=64)
-    assert (~path["non_smooth"]).sum() >= 50
-    assert 0.951 < path["max_spectral_radius"] < 1.0
+    assert (~path["non_smooth"]).sum() == 60          # the README's numbers
+    assert path["max_spectral_radius"] == pytest.approx(0.9837, abs=1e-4)
     sweep = arm_loop.payload_sweep(d, parts, [0.0, 10.0, 40.0], n_points=16)
     assert sweep["spectral_radius"][2] > sweep["spectral_radius"][1]   # heavier: slower
     assert sweep["first_unstable_mass"] is None

@@ -21,6 +21,11 @@ def test_paper_gains_give_a_critically_damped_double_pole_at_minus_ten():
     # a critically damped pair: 2 % settling at t with (1 + 10 t) e^(−10 t) = 0.02
     t = e["settling_time"]
     assert (1 + 10 * t) * np.exp(-10 * t) == pytest.approx(0.02, abs=2e-3)
+    # the README's numbers
+    assert e["poles_z"][0][0] == pytest.approx(0.951229, abs=5e-7)
+    assert t == pytest.approx(0.586, abs=5e-4)
+    assert e["phase_margin_deg"] == pytest.approx(76.3, abs=0.05)
+    assert e["sampled_loop"]["phase_margin_deg"] == pytest.approx(73.4, abs=0.05)
 
 
 @pytest.mark.parametrize("kp, kd", [(100.0, 20.0), (400.0, 28.0), (25.0, 4.0)])

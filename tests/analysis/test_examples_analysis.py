@@ -36,4 +36,5 @@ def test_payload_robustness_finds_where_computed_torque_alone_fails():
     text = run("payload_robustness.py")
     radius = {float(m): float(r) for m, r in re.findall(r"payload\s+(\S+) kg: max spectral radius (\S+)", text)}
     assert radius[10.0] < radius[50.0] < 1.0 < radius[100.0]
+    assert radius[100.0] == pytest.approx(1.0038, abs=1e-4)     # the README's number
     assert "loses stability at 100 kg" in text

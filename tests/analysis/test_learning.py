@@ -77,3 +77,13 @@ def test_bisection_brackets_the_edge_and_is_reproducible_from_the_seed():
     stable = {c.eta: c.stable for c in a.candidates}
     assert stable[lo] and not stable[hi]      # a converging η below a diverging one
     assert a.bisection_steps >= 2
+
+
+def test_the_readme_numbers_of_the_scheme_b_model():
+    d = blocks.load_diagram(DIAGRAMS / "scheme_b.yaml")
+    setup, nn, traj = learning.setup_from(d)
+    assert setup.rho == pytest.approx(1.228, abs=5e-4)
+    assert learning.spectral_radius(setup, 0.06, "literal") == pytest.approx(765, rel=2e-3)
+    assert learning.spectral_radius(setup, 0.06, "residual") == pytest.approx(0.953, abs=5e-4)
+    assert learning.predicted_edge(setup, "residual") == pytest.approx(0.93, abs=5e-3)
+    assert learning.predicted_edge(setup, "literal") == pytest.approx(2.8e-4, abs=5e-6)
