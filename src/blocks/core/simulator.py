@@ -9,12 +9,14 @@ One tick k, at t = k·T::
 
 All outputs and states live side by side in one (batch, n) float64 array, the *arena*; block
 inputs are views into the driving block's outputs. So the run loop does no graph work, copies
-nothing but the recorded slice, and checks finiteness with one dot product. A block only
+nothing but the recorded slice, and checks finiteness with one dot product (element-wise for
+large batches, see _DOT_CHECK_MAX). A block only
 reads its own state, so updating states in place equals a simultaneous update.
 """
 from __future__ import annotations
 
 import zlib
+from functools import partial
 from typing import Any, Sequence
 
 import numpy as np
@@ -26,6 +28,22 @@ from .progress import Progress
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
 
+#: implementations a run may ask blocks for: "numpy" (the reference, the default) or "compiled"
+#: (C, where a block has it; blocks fall back to numpy with a one-line notice where it cannot
+#: be built). numpy is the default so that a diagram gives the same numbers on every machine,
+#: with or without a C compiler: the two agree to round-off, which a chaotic run amplifies
+ENGINES = ("numpy", "compiled")
+
+#: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
+#: finite x, NaN otherwise); BLAS runs larger dots on several threads, which stalls on a busy
+#: machine (2-25 ms for 325,000 values on two shared cores, 0.3 ms on one), so larger arenas
+#: are checked element-wise
+_DOT_CHECK_MAX = 10_000
+
+
+def _nonfinite_flag(values: np.ndarray) -> float:
+    """0.0 if every value is finite, else 1.0 (what the dot check returns, but thread-free)."""
+    return 0.0 if np.isfinite(values).all() else 1.0
 
 
 def _overrides(block: Block, method: str) -> bool:
@@ -84,13 +102,20 @@ class Simulator:
     on the order of blocks and a batched row draws what an unbatched run with that row's seed
     draws. Its numbers agree to round-off, not always bit for bit: numpy's batched matrix
     kernels sum in another order than the batch-1 ones, and a chaotic run amplifies that.
+
+    ``engine`` (one of :data:`ENGINES`) picks the implementation of blocks that have a compiled
+    one (the robot blocks and the NN prefilter): ``"numpy"`` (default) or ``"compiled"``.
     """
 
     def __init__(self, diagram: Diagram, *, batch: int | None = None,
-                 seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None):
+                 seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None,
+                 engine: str = "numpy"):
         """``batch`` and ``seed`` default to the diagram's (``diagram.batch``, ``diagram.seed``;
         a list of seeds alone sets the batch to its length). ``meta`` is added to the
         metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`)."""
+        if engine not in ENGINES:
+            raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+        self.engine = engine
         if batch is None:
             batch = len(seed) if seed is not None and np.ndim(seed) == 1 else diagram.batch
         self.diagram = diagram
@@ -101,7 +126,7 @@ class Simulator:
                 raise DiagramError(f"the diagram gives {len(seed)} seeds (one per batch row) but "
                                    f"the batch is {self.batch}; give seed= as well")
         self.T = diagram.T
-        self.meta = {**diagram.metadata(), **dict(meta or {})}
+        self.meta = {**diagram.metadata(), **dict(meta or {}), "engine": engine}
         self.seeds = seeds_per_row(seed, self.batch)
         self._layout()
         self._bind()
@@ -124,7 +149,10 @@ class Simulator:
         try:
             self.arena = np.zeros((self.batch, pos))
             self._flat = self.arena.reshape(-1)
-            self._zeros = np.zeros(self._flat.size)
+            # nonzero when the arena holds a non-finite value
+            self._nonfinite = (partial(self._flat.dot, np.zeros(self._flat.size))
+                               if self._flat.size <= _DOT_CHECK_MAX else
+                               partial(_nonfinite_flag, self._flat))
             self._recorder = _Recorder(self.arena[:, :n_rec])
         except (MemoryError, ValueError, OverflowError) as exc:  # absurd widths or batch
             raise DiagramError(f"the signals of {self.batch} configuration(s) x {pos} values "
@@ -142,7 +170,7 @@ class Simulator:
         self.contexts: dict[str, Context] = {}
         for bname, blk in d.blocks.items():
             ctx = Context()
-            ctx.name, ctx.batch, ctx.T = bname, self.batch, self.T
+            ctx.name, ctx.batch, ctx.T, ctx.engine = bname, self.batch, self.T, self.engine
             ctx.dt = self.T * blk.every
             ctx.rngs = []
             for p in blk.output_ports:
@@ -154,6 +182,7 @@ class Simulator:
                 setattr(ctx, p, self.view(f"{src[0]}.{src[1]}"))
             self.contexts[bname] = ctx
         for bname, blk in d.blocks.items():
+            blk.check_batch(self.batch)
             try:
                 blk.init(self.contexts[bname])
             except DiagramError:
@@ -236,6 +265,7 @@ class Simulator:
         self._recorder.n = 0
         self.status, self.message = "running", ""
         self.meta.pop("diverged_at", None)
+        self._clear_divergence()
         for bname, blk in self.diagram.blocks.items():
             ctx = self.contexts[bname]
             key = zlib.crc32(bname.encode())
@@ -282,7 +312,11 @@ class Simulator:
         outputs hold the last tick's values (k − 1) and states the next tick's (x[k])."""
         if name not in self.offsets:
             raise KeyError(f"no signal '{name}'; known: {', '.join(self.offsets)}")
-        return self.view(name).copy()
+        out = self.view(name).copy()
+        a, b = self.offsets[name]
+        for row, held in self._held.items():
+            out[row] = held[a:b]
+        return out
 
     def set_input(self, name: str, value) -> None:
         """Set the value an external input block (``Inport``) emits from the next tick on."""
@@ -345,12 +379,12 @@ class Simulator:
                 if bar is not None:
                     bar.update(done)
             # the last tick's update is only checked by the next tick: check x[k] now
-            if n and self._flat.dot(self._zeros) != 0.0:
+            if n and self._nonfinite() != 0.0:
                 self._diverged(self.k, self.k * self.T)
 
     def _loop(self, k0: int, k1: int) -> None:
         T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
-        flat, zeros, limits = self._flat, self._zeros, self._limits
+        nonfinite, limits = self._nonfinite, self._limits
         buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
         i0 = i
         f = None
@@ -364,21 +398,21 @@ class Simulator:
                 for f in outs:
                     f()
                 f = None
-                if flat.dot(zeros) != 0.0:
+                if self._parked is not None:
+                    self._park()
+                if nonfinite() != 0.0 or (limits and self._beyond_limits()):
+                    found = self._find_diverged(k, t, check_limits=True)
                     buf[i] = src
                     self._recorder.n = i + 1
-                    self._diverged(k, t)
-                if limits:
-                    for sig, view, bound in limits:
-                        if np.abs(view).max() > bound:
-                            buf[i] = src
-                            self._recorder.n = i + 1
-                            self._out_of_bounds(k, t, sig, view, bound)
-                buf[i] = src
+                    self._freeze(found)
+                else:
+                    buf[i] = src
                 i += 1
                 for f in upds:
                     f()
                 f = None
+                if self._parked is not None:
+                    self._park()
         except DivergenceError:
             self.k = k + 1
             raise
@@ -402,25 +436,81 @@ class Simulator:
         self.k = k1
 
     # ------------------------------------------------------------------ divergence
-    def _diverged(self, k: int, t: float) -> None:
-        for sig in self._state_signals + self._output_signals:
-            view = self.view(sig)
-            bad = ~np.isfinite(view)
-            if bad.any():
-                row = int(np.argwhere(bad)[0][0])
-                col = int(np.argwhere(bad)[0][1])
-                kind = "state" if sig in self._state_signals else "output"
-                blk, port = sig.split(".")
-                msg = (f"diverged at t = {t:.6g} s (tick {k}): {kind} '{sig}' of block '{blk}' is "
-                       f"{view[row, col]} (element {col}, batch row {row})")
-                self._raise_divergence(msg, blk, sig, t, row, float(view[row, col]))
-        raise AssertionError("non-finite arena without a non-finite signal")  # pragma: no cover
+    # A row that diverges is frozen: what Results and signal() show of it from then on is its
+    # values at the diverging tick. Inside the arena it is parked: after every output pass and
+    # every update it is overwritten with a copy of a running row (the "donor"), so it passes
+    # the finiteness and limit checks at no cost, cannot raise in a block, no NaN of it can reach
+    # another row, and a block that reads one row for the whole batch (a shared flag) still sees
+    # a running row's value. The run stops (DivergenceError) once every row has diverged.
+    def _clear_divergence(self) -> None:
+        self._parked = None           # (frozen rows, donor row), applied every tick
+        self._held: dict[int, np.ndarray] = {}    # row -> its arena at the diverging tick
+        self.divergences: list[dict[str, Any]] = []
 
-    def _out_of_bounds(self, k, t, sig, view, bound) -> None:
-        row, col = (int(x) for x in np.unravel_index(np.argmax(np.abs(view)), view.shape))
-        msg = (f"diverged at t = {t:.6g} s (tick {k}): |{sig}| = {abs(view[row, col]):.6g} exceeds "
-               f"its limit {bound:g} (element {col}, batch row {row})")
-        self._raise_divergence(msg, sig.split(".")[0], sig, t, row, float(view[row, col]))
+    @property
+    def diverged_rows(self) -> list[int]:
+        """Batch rows that have diverged since the last reset (in the order they did)."""
+        return [d["row"] for d in self.divergences]
+
+    def _park(self) -> None:
+        rows, donor = self._parked
+        self.arena[rows] = self.arena[donor]
+
+    def _beyond_limits(self) -> bool:
+        return any(np.abs(view).max() > bound for _, view, bound in self._limits)
+
+    def _find_diverged(self, k: int, t: float, *, check_limits: bool) -> list[dict[str, Any]]:
+        """Rows not yet frozen whose values at tick k are non-finite or beyond a limit, each with
+        the first offending signal (states, then outputs in order, then limits)."""
+        frozen = self._held
+        found: dict[int, dict[str, Any]] = {}
+        bad_rows = np.flatnonzero(~np.isfinite(self.arena).all(axis=1))
+        for row in (int(r) for r in bad_rows if int(r) not in frozen):
+            for sig in self._state_signals + self._output_signals:
+                values = self.view(sig)[row]
+                bad = np.flatnonzero(~np.isfinite(values))
+                if bad.size:
+                    col = int(bad[0])
+                    kind = "state" if sig in self._state_signals else "output"
+                    blk = sig.split(".")[0]
+                    msg = (f"diverged at t = {t:.6g} s (tick {k}): {kind} '{sig}' of block '{blk}' is "
+                           f"{values[col]} (element {col}, batch row {row})")
+                    found[row] = dict(row=row, time=t, tick=k, block=blk, signal=sig,
+                                      value=float(values[col]), message=msg)
+                    break
+        for sig, view, bound in self._limits if check_limits else ():
+            size = np.abs(view)
+            for row in (int(r) for r in np.flatnonzero(size.max(axis=1) > bound)):
+                if row in frozen or row in found:
+                    continue
+                col = int(np.argmax(size[row]))
+                msg = (f"diverged at t = {t:.6g} s (tick {k}): |{sig}| = {size[row, col]:.6g} exceeds "
+                       f"its limit {bound:g} (element {col}, batch row {row})")
+                found[row] = dict(row=row, time=t, tick=k, block=sig.split(".")[0], signal=sig,
+                                  value=float(view[row, col]), message=msg)
+        return [found[r] for r in sorted(found)]
+
+    def _freeze(self, found: list[dict[str, Any]]) -> None:
+        """Freeze the rows in ``found``; raise DivergenceError once no row is left running."""
+        if not found:
+            return
+        for d in found:
+            self._held[d["row"]] = self.arena[d["row"]].copy()
+            self.divergences.append(d)
+        running = [r for r in range(self.batch) if r not in self._held]
+        if running:
+            self._parked = (np.array(sorted(self._held)), running[0])
+            self._park()
+        else:
+            last = found[-1]
+            msg = last["message"] if self.batch == 1 else (
+                f"all {self.batch} batch rows diverged; the last: {last['message']}")
+            self._raise_divergence(msg, last["block"], last["signal"], last["time"], last["row"],
+                                   last["value"])
+
+    def _diverged(self, k: int, t: float) -> None:
+        """Check x[k] after the last tick's update (nothing recorded yet at tick k)."""
+        self._freeze(self._find_diverged(k, t, check_limits=False))
 
     def _raise_divergence(self, msg, blk, sig, t, row, value) -> None:
         self.status, self.message = "diverged", msg
@@ -439,8 +529,13 @@ class Simulator:
         for sig in self.diagram.recorded:
             w = self.diagram.widths[sig]
             signals[sig] = data[:, :, col:col + w].copy()
+            for d in self.divergences:
+                # frozen: held at the values of the diverging tick (the arena only parks it)
+                signals[sig][d["tick"] + 1:, d["row"]] = self._held[d["row"]][col:col + w]
             col += w
         meta = dict(self.meta)
+        if self.divergences:
+            meta["diverged_rows"] = [dict(d) for d in self.divergences]
         meta.update(T=self.T, batch=self.batch, seeds=list(self.seeds), steps=n, duration=n * self.T,
                     diagram_name=self.diagram.name, status=self.status, message=self.message)
         return Results(np.arange(n) * self.T, signals, meta)
@@ -448,10 +543,12 @@ class Simulator:
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
              batch: int | None = None, seed: int | Sequence[int] | None = None,
-             progress: bool | None = None) -> Results:
+             progress: bool | None = None, engine: str = "numpy") -> Results:
     """One-call run: ``simulate(diagram)`` runs the diagram's duration, batch and seed (as
-    ``blocks run`` does); each may be given to override it. Returns :class:`Results`."""
-    return Simulator(diagram, batch=batch, seed=seed).run(duration, steps=steps, progress=progress)
+    ``blocks run`` does); each may be given to override it; ``engine`` as for
+    :class:`Simulator`. Returns :class:`Results`."""
+    return Simulator(diagram, batch=batch, seed=seed, engine=engine).run(duration, steps=steps,
+                                                                       progress=progress)
 
 
 def initialization_order(diagram: Diagram) -> list[tuple[str, list]]:
