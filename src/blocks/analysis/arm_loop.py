@@ -67,6 +67,14 @@ def loop_diagram(diagram: Diagram, parts: LoopParts, *, T: float | None = None,
     return b.build()
 
 
+def trajectory_period(diagram: Diagram, name: str) -> float:
+    """The period (s) of the trajectory source ``name`` (of its first batch-row group), or the
+    diagram's duration for a path that does not repeat."""
+    src = diagram.blocks[name]
+    period = src.repeats_every(src.trajectories[0][2]) if hasattr(src, "trajectories") else None
+    return period or diagram.duration or 1.0
+
+
 def trajectory_points(diagram: Diagram, parts: LoopParts, n_points: int,
                       span: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Times (s, on the sample grid) and (q_d, q̇_d, q̈_d) stacked as (n_points, 9), spread over
@@ -76,7 +84,7 @@ def trajectory_points(diagram: Diagram, parts: LoopParts, n_points: int,
                            block=parts.ct)
     src = diagram.blocks[parts.trajectory]
     if span is None:
-        span = src.repeats_every() or diagram.duration or 1.0
+        span = trajectory_period(diagram, parts.trajectory)
     k = np.unique(np.round(np.linspace(0.0, span, n_points, endpoint=False) / diagram.T)).astype(int)
     t = k * diagram.T
     traj = src.trajectory(t)

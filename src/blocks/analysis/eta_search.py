@@ -4,7 +4,7 @@ stays within its limits through the end of its run (two cycles of the paper's di
 Each round runs several candidate η as batch rows of one Simulator (NNPrefilter's η takes one
 value per row); the bracket [largest stable, smallest diverging] shrinks by a factor of
 (rows + 1) in log η per round, i.e. log2(rows + 1) bisection steps. A row that diverges is
-isolated here: the rows still running continue from their own state in a smaller batch.
+set aside by the Simulator while the others run on.
 """
 from __future__ import annotations
 
@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.diagram import Diagram
-from ..core.errors import DivergenceError
-from .export import OneStepMap, rebuilt, with_params
+from ..core.errors import BlocksError, DivergenceError
+from ..core.simulator import Simulator
+from .export import with_params
 
 
 @dataclass
@@ -43,60 +44,33 @@ class EdgeSearch:
 
 
 def run_candidates(diagram: Diagram, nn: str, etas, form: str, *, seed: int = 0,
-                   steps: int | None = None) -> list[Candidate]:
+                   steps: int | None = None, engine: str = "compiled") -> list[Candidate]:
     """Run the diagram once with one batch row per η (gradient form ``form``); return which
     rows left the diagram's limits (or became non-finite) and when. ``steps`` defaults to the
-    diagram's duration.
+    diagram's duration. The Simulator sets a diverged row aside and runs the others on.
 
-    The limits are checked here, row by row, after every tick, with the scheduler's rule
-    (|signal| > bound). When rows diverge, the rows still running carry on from their state in
-    a new Simulator without them (same tick), so one diverging η never stops the others."""
+    ``engine``: the compiled engine gives the numpy engine's verdicts ten times faster; without
+    a C compiler the numpy engine is used."""
     etas = np.asarray(etas, dtype=float)
-    if steps is None:
-        steps = int(round(diagram.duration / diagram.T))
-    limits = list(diagram.limits.items())
-    diverged: list[float | None] = [None] * len(etas)
-    alive = list(range(len(etas)))
-
-    def simulator(rows, x=None, k=0):
-        d = rebuilt(with_params(diagram, nn, eta=etas[rows], gradient=form), limits=False)
-        step = OneStepMap(d, seed=seed, batch=len(rows))
-        if x is not None:
-            step.write_state(x)
-        step.sim.k = k
-        return step
-
-    step = simulator(alive)
-    k = 0
-    while k < steps and alive:
-        before = step.read_state()
-        try:
-            step.sim.step(1)
-        except DivergenceError as exc:   # non-finite within one tick: drop the row, redo tick k
-            diverged[alive[exc.batch_index]] = k * diagram.T
-            keep = [i for i in range(len(alive)) if i != exc.batch_index]
-            alive = [alive[i] for i in keep]
-            if alive:
-                step = simulator(alive, before[keep], k)
-            continue
-        bad = np.zeros(len(alive), dtype=bool)
-        for sig, bound in limits:
-            bad |= ~np.all(np.abs(step.sim.view(sig)) <= bound, axis=1)  # NaN fails too
-        k += 1
-        if bad.any():
-            for i in np.nonzero(bad)[0]:
-                diverged[alive[i]] = (k - 1) * diagram.T
-            keep = np.nonzero(~bad)[0]
-            after = step.read_state()
-            alive = [alive[i] for i in keep]
-            if alive:
-                step = simulator(alive, after[keep], k)
-    return [Candidate(float(e), t) for e, t in zip(etas, diverged)]
+    d = with_params(diagram, nn, eta=etas, gradient=form)
+    try:
+        sim = Simulator(d, batch=len(etas), seed=seed, engine=engine)
+    except BlocksError:
+        if engine == "numpy":
+            raise
+        sim = Simulator(d, batch=len(etas), seed=seed, engine="numpy")
+    try:
+        sim.run(steps=int(round(diagram.duration / diagram.T)) if steps is None else steps)
+    except DivergenceError:   # every row diverged
+        pass
+    times = {dv["row"]: float(dv["time"]) for dv in sim.divergences}
+    return [Candidate(float(e), times.get(i)) for i, e in enumerate(etas)]
 
 
 def measured_edge(diagram: Diagram, nn: str, form: str, guess: float, *, seed: int = 0,
                   rows: int = 7, refine_rows: int = 15, rounds: int = 1, span: float = 8.0,
-                  max_rounds: int = 6, steps: int | None = None) -> EdgeSearch:
+                  max_rounds: int = 6, steps: int | None = None,
+                  engine: str = "compiled") -> EdgeSearch:
     """Bracket and shrink the stability edge in η around ``guess`` (e.g. the prediction).
 
     Round 1 spreads ``rows`` candidates over [guess/span, guess·span] (log spaced); while every
@@ -119,7 +93,7 @@ def measured_edge(diagram: Diagram, nn: str, form: str, guess: float, *, seed: i
         else:
             etas = np.geomspace(*window, rows)
         n_round += 1
-        tried += run_candidates(diagram, nn, etas, form, seed=seed, steps=steps)
+        tried += run_candidates(diagram, nn, etas, form, seed=seed, steps=steps, engine=engine)
         stable = [c.eta for c in tried if c.stable]
         unstable = [c.eta for c in tried if not c.stable]
         # the largest stable η, and the smallest diverging η above it (a diverging η below a

@@ -129,7 +129,9 @@ def hidden_magnitude(diagram, nn_name: str, traj_name: str, seed: int = 0) -> di
     sl = Layout.of(diagram).state_slices()[f"{nn_name}.W1"]
     W1 = x0[sl].reshape(1, *blk.shape.w1_shape)
     src = diagram.blocks[traj_name]
-    period = src.repeats_every() or diagram.duration
+    from .arm_loop import trajectory_period
+
+    period = trajectory_period(diagram, traj_name)
     t = np.arange(int(round(period / diagram.T))) * diagram.T
     traj = src.trajectory(t)
     x = np.concatenate([traj.q, traj.qd, traj.qdd], axis=1)
