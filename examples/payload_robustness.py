@@ -22,7 +22,7 @@ masses = [10.0, 50.0, 100.0]
 sweep = arm_loop.payload_sweep(d, parts, masses, n_points=32)
 for m, r in zip(masses, sweep["spectral_radius"]):
     run = blocks.load_diagram(ROOT / "diagrams/ct_only.yaml", [f"plant.payload_mass={m}"])
-    res = blocks.Simulator(run).run(run.duration)
+    res = blocks.Simulator(run, engine="compiled").run(run.duration)
     Ep = tracking_metrics(res, 800, 1599, batch=0)["Ep"]
     print(f"payload {m:5.1f} kg: max spectral radius {r:.6f} ({'stable' if r < 1 else 'UNSTABLE'}), "
           f"E_p = {Ep:.4g} rad^2")

@@ -16,6 +16,7 @@ def run(script, *args):
     return out.stdout
 
 
+@pytest.mark.slow
 def test_error_dynamics_gains_are_checked_by_blocks_analyze(tmp_path):
     text = run("error_dynamics_gains.py", "20", "0.7", str(tmp_path / "a"))
     assert "K_P = 400 1/s^2, K_D = 28 1/s" in text
