@@ -15,15 +15,12 @@ import numpy as np
 from ..core.diagram import Diagram
 from ..core.params import positive_vector
 from . import arm_loop, error_dynamics, eta_search, learning
+from .error_dynamics import complex_pairs
 from .export import OneStepMap, is_flag
 from .linearize import central_jacobian, linearize, operating_point, spectrum
 
 PAYLOAD_MASSES = np.linspace(0.0, 40.0, 9)   # kg
 PATH_POINTS = 64                              # ≥ 50 survive the friction screen on our paths
-
-
-def _pairs(z) -> list[list[float]]:
-    return [[float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(z)]
 
 
 def diagram_seed(diagram: Diagram) -> int:
@@ -44,7 +41,7 @@ def section_linearised(diagram: Diagram, at: float, seed: int) -> dict:
     gap = np.abs(lin.A - J) / np.maximum(1.0, np.abs(J))
     mismatch = float(gap[:, smooth].max()) if smooth.any() else 0.0
     worst = lin.state_labels[int(np.argmax(gap[:, smooth].max(axis=0)))] if smooth.any() else None
-    return {"t": op.t, "n_states": int(n), "eigenvalues": _pairs(spec["eigenvalues"]),
+    return {"t": op.t, "n_states": int(n), "eigenvalues": complex_pairs(spec["eigenvalues"]),
             "spectral_radius": spec["spectral_radius"], "verdict": spec["verdict"],
             "stable": spec["verdict"] == "stable",
             "central_difference_mismatch": mismatch, "differentiable": mismatch < 1e-3,
@@ -72,8 +69,8 @@ def section_sampled_loop(diagram: Diagram, parts, at: float, seed: int) -> dict:
     eig_ratios = [rows[i]["eigenvalue_gap"] / rows[i + 1]["eigenvalue_gap"] for i in range(len(rows) - 1)]
     return {"t": res["t"],
             "T": [r["T"] for r in rows],
-            "eigenvalues": [_pairs(r["_eig"]) for r in rows],
-            "ideal_eigenvalues": [_pairs(r["_ideal"]) for r in rows],
+            "eigenvalues": [complex_pairs(r["_eig"]) for r in rows],
+            "ideal_eigenvalues": [complex_pairs(r["_ideal"]) for r in rows],
             "eigenvalue_gap": [r["eigenvalue_gap"] for r in rows],
             "matrix_gap": [r["matrix_gap"] for r in rows],
             "matrix_gap_per_second": [r["matrix_gap"] / r["T"] for r in rows],

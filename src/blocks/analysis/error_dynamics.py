@@ -14,7 +14,8 @@ import functools
 import numpy as np
 
 
-def _pairs(z) -> list[list[float]]:
+def complex_pairs(z) -> list[list[float]]:
+    """Complex numbers as [re, im] pairs (for JSON)."""
     return [[float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(z)]
 
 
@@ -59,7 +60,7 @@ def joint_error_dynamics(K_P: float, K_D: float, T: float) -> dict:
     return {
         "K_P": float(K_P), "K_D": float(K_D), "T": float(T),
         "wn": float(wn[0]), "zeta": float(zeta[0]),
-        "poles_s": _pairs(poles_s), "poles_z": _pairs(poles_z),
+        "poles_s": complex_pairs(poles_s), "poles_z": complex_pairs(poles_z),
         "settling_time": float(info_c["SettlingTime"]),
         "overshoot": float(info_c["Overshoot"]),
         "rise_time": float(info_c["RiseTime"]),
@@ -71,7 +72,7 @@ def joint_error_dynamics(K_P: float, K_D: float, T: float) -> dict:
         "phase_margin_deg": float(pm_c), "crossover": float(wc_c),
         "gain_margin": None if not np.isfinite(gm_c) else float(gm_c),
         "sampled_loop": {"phase_margin_deg": float(pm_d), "crossover": float(wc_d),
-                         "poles_z": _pairs(control.poles(closed_sampled))},
+                         "poles_z": complex_pairs(control.poles(closed_sampled))},
     }
 
 
@@ -95,5 +96,5 @@ def gains_for(wn: float, zeta: float) -> tuple[float, float]:
     return wn * wn, 2.0 * zeta * wn
 
 
-__all__ = ["error_system", "double_integrator", "sampled_loop_gain", "joint_error_dynamics",
+__all__ = ["complex_pairs", "error_system", "double_integrator", "sampled_loop_gain", "joint_error_dynamics",
            "error_dynamics", "gains_for"]
