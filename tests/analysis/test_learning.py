@@ -87,3 +87,15 @@ def test_the_readme_numbers_of_the_scheme_b_model():
     assert learning.spectral_radius(setup, 0.06, "residual") == pytest.approx(0.953, abs=5e-4)
     assert learning.predicted_edge(setup, "residual") == pytest.approx(0.93, abs=5e-3)
     assert learning.predicted_edge(setup, "literal") == pytest.approx(2.8e-4, abs=5e-6)
+
+
+def test_scheme_c_model_differences_phi_d():
+    s = learning.LearningSetup(np.full(3, 100.0), np.full(3, 20.0), 0.005, 0.9, 1.2, phi="pd")
+    d, r = learning.directions(100.0, 20.0, "residual", "pd")
+    assert d.shape == r.shape == (2,)
+    m = learning.joint_model(100.0, 20.0, 0.005, 0.05, 0.9, 1.2, "residual", "pd")
+    # Scheme C reads no ε̈: the measured-ε̈ state feeds nothing back
+    assert np.all(m.A[:, 2] == 0.0)
+    for form in learning.FORMS:
+        edge = learning.predicted_edge(s, form)
+        assert learning.spectral_radius(s, 0.99 * edge, form) < 1.0 < learning.spectral_radius(s, 1.01 * edge, form)
