@@ -43,11 +43,21 @@ def assert_same(a: Results, b: Results) -> None:
     assert comparable(a.meta) == comparable(b.meta)
 
 
+@pytest.fixture(scope="module")
+def plant_fmu(tmp_path_factory):
+    """The plant FMU that diagrams with an FMU block name, built for this module (never committed)."""
+    from blocks.fmu.plant import export_plant_fmu
+
+    return export_plant_fmu(tmp_path_factory.mktemp("fmu") / "PumaPlant.fmu", fmi_version=2)
+
+
 @pytest.mark.parametrize("path", DIAGRAMS, ids=[p.stem for p in DIAGRAMS])
-def test_cli_and_python_agree_on_every_shipped_diagram(path, tmp_path):
+def test_cli_and_python_agree_on_every_shipped_diagram(path, tmp_path, request):
     # the LQR example runs its file's duration; the paper's loops a shortened one (their full
     # runs are what tests/experiments pins)
     overrides = [] if path == LQR else ["duration=0.2"]
+    if "type: FMU" in path.read_text():  # the FMU it names is built, not shipped
+        overrides.append(f"plant.path={request.getfixturevalue('plant_fmu')}")
     from_cli, from_python = cli_and_python(path, overrides, tmp_path)
     assert_same(from_cli, from_python)
     assert len(from_cli) == round((8.0 if path == LQR else 0.2) / from_cli.meta["T"])
