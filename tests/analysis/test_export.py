@@ -133,3 +133,12 @@ def test_control_linearize_against_central_differences_of_the_scheduler(name, at
     err = np.abs(lin.A - J) / scale
     assert np.max(err[:, smooth]) < 1e-4
     assert np.max(np.abs(J)) > 0.5
+
+
+def test_find_operating_point_applies_to_the_export():
+    d = blocks.load_diagram(DIAGRAMS / "example_lqr.yaml")
+    sys = blocks.to_control(d)
+    # after the step (t = 0.5 s) the loop's equilibrium x = f(x) is the reference itself
+    op = control.find_operating_point(sys, np.full(6, 0.3), [], t=1.0, return_result=True)
+    assert op.result.success
+    np.testing.assert_allclose(op.states, [1, 0, -0.5, 0, 0.25, 0], atol=1e-9)
