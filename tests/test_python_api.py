@@ -143,12 +143,14 @@ def test_durations_follow_one_rule_in_python_and_cli(tmp_path, capsys):
     assert len(res) == 1600 and res.t[-1] == pytest.approx(8.0 - 0.005)
 
 
-def test_build_diagram_of_a_spec_knows_every_shipped_block_type():
+def test_build_diagram_of_a_spec_knows_every_shipped_block_type(plant_fmu):
     from blocks.io import build_diagram, load_spec
+    from blocks.io.spec import apply_overrides
 
-    for path in DIAGRAMS:  # robot, NN and generic blocks, no catalog import needed
-        d = build_diagram(load_spec(path))
-        assert d.blocks.keys() == blocks.load_diagram(path).blocks.keys()
+    for path in DIAGRAMS:  # robot, NN, FMU and generic blocks, no catalog import needed
+        overrides = [f"plant.path={plant_fmu}"] if "type: FMU" in path.read_text() else []
+        d = build_diagram(apply_overrides(load_spec(path), overrides))
+        assert d.blocks.keys() == blocks.load_diagram(path, overrides).blocks.keys()
 
 
 def test_kernels_without_the_method_are_an_error():
