@@ -2,8 +2,9 @@
 
 Times the same diagram with the compiled engine and with the numpy engine in the same run
 (best of N, the simulator built and the C compiled beforehand), checks that both give the
-same numbers, and prints microseconds per sample, the real-time factor (T / time per sample)
-and the speedup numpy / compiled.  Goal: compiled <= 33 us per sample (>= 150x real time).
+same numbers, and prints wall microseconds per sample, the real-time factor (T / time per
+sample), the speedup numpy / compiled, and the CPU time per sample (steadier than wall time
+on a shared machine).  Goal: compiled <= 33 us per sample (>= 150x real time).
 
 Usage: python benchmarks/bench_paper.py [--json PATH] [--repeat N]
 """
@@ -25,16 +26,19 @@ GOAL_US = 33.0
 
 
 def timed_engine(engine: str, repeat: int):
-    """(best µs per sample, results of the last run) of Scheme B on ``engine``."""
+    """(best wall µs per sample, results of the last run, T) of Scheme B on ``engine``; the best
+    CPU µs per sample in ``timed_engine.cpu_us`` (the machine may be shared)."""
     sim = Simulator(load_diagram(DIAGRAM), engine=engine)
     if engine == "compiled" and "_compiled_job" not in vars(sim.contexts["plant"]):
         raise SystemExit("bench_paper: the compiled engine is not available here (see the notice)")
-    best, results = float("inf"), None
+    best, best_cpu, results = float("inf"), float("inf"), None
     for _ in range(repeat):
         sim.reset()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         results = sim.run(steps=STEPS, progress=False)
         best = min(best, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    timed_engine.cpu_us = best_cpu / STEPS * 1e6
     return best / STEPS * 1e6, results, sim.T
 
 
@@ -45,7 +49,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     compiled_us, compiled, T = timed_engine("compiled", args.repeat)
+    compiled_cpu = timed_engine.cpu_us
     numpy_us, reference, _ = timed_engine("numpy", max(1, args.repeat // 2))
+    numpy_cpu = timed_engine.cpu_us
     for name in reference.names:  # same numbers, or the comparison means nothing
         np.testing.assert_allclose(compiled[name], reference[name], rtol=0,
                                    atol=1e-12 * max(1.0, np.abs(reference[name]).max()), err_msg=name)
@@ -53,11 +59,13 @@ def main(argv=None):
            "speedup": round(numpy_us / compiled_us, 2),
            "compiled_realtime_factor": round(T * 1e6 / compiled_us, 1),
            "numpy_realtime_factor": round(T * 1e6 / numpy_us, 2),
+           "compiled_cpu_us_per_sample": round(compiled_cpu, 3),
+           "numpy_cpu_us_per_sample": round(numpy_cpu, 3),
            "samples": STEPS, "goal_us_per_sample": GOAL_US}
     print(f"Scheme B, circle, {STEPS} samples of {T * 1e3:g} ms, batch 1")
-    print(f"{'engine':10s} {'us/sample':>10s} {'x real time':>12s}")
-    print(f"{'compiled':10s} {compiled_us:10.2f} {out['compiled_realtime_factor']:12.1f}")
-    print(f"{'numpy':10s} {numpy_us:10.2f} {out['numpy_realtime_factor']:12.2f}")
+    print(f"{'engine':10s} {'us/sample':>10s} {'x real time':>12s} {'CPU us/sample':>14s}")
+    print(f"{'compiled':10s} {compiled_us:10.2f} {out['compiled_realtime_factor']:12.1f} {compiled_cpu:14.2f}")
+    print(f"{'numpy':10s} {numpy_us:10.2f} {out['numpy_realtime_factor']:12.2f} {numpy_cpu:14.2f}")
     print(f"speedup {out['speedup']:.1f}x; goal compiled <= {GOAL_US:g} us/sample: "
           f"{'met' if compiled_us <= GOAL_US else 'not met'}")
     if args.json:
