@@ -29,7 +29,6 @@ def test_nonfinite_value_stops_the_run_at_its_tick(batch, bad):
         with pytest.raises(DivergenceError) as info:
             sim.run(steps=5)
         assert info.value.time == pytest.approx(0.03) and info.value.batch_index == 0
-    else:  # one row of a batch diverging is frozen and reported; the others run on
-        res = sim.run(steps=5)
-        (d,) = res.divergences
-        assert d["time"] == pytest.approx(0.03) and d["row"] == batch - 1
+    else:  # one row of a batch: that row is frozen, the others run on
+        (d,) = sim.run(steps=5).divergences
+        assert d["time"] == pytest.approx(0.03) and d["row"] == batch - 1 and d["signal"] == "u.y"
