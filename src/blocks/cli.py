@@ -21,12 +21,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}\n")
 
 
-def engine_option(sp) -> None:
+def engine_option(sp, default: str = "numpy") -> None:
     """--engine: which implementation blocks with a compiled path use (Simulator's engine)."""
     from .core.simulator import ENGINES
-    sp.add_argument("--engine", choices=ENGINES, default="numpy",
-                    help="numpy (the reference; default) or compiled (generated C, built with $CC "
-                         "at first use; falls back to numpy with a notice where it cannot be)")
+    sp.add_argument("--engine", choices=ENGINES, default=default,
+                    help=f"numpy (the reference) or compiled (generated C, built with $CC at first "
+                         f"use; falls back to numpy with a notice where it cannot be); default {default}")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -77,6 +77,8 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="results/reproduce", help="output folder")
     rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
     rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    from .experiments.paper import ENGINE as PAPER_ENGINE  # its runs and eta sweeps; see there
+    engine_option(rp, PAPER_ENGINE)
     _export_fmu_parser(sub)
     _add_sweep_parser(sub, overrides)
     return p
@@ -248,7 +250,7 @@ def cmd_plot(args) -> int:
 def cmd_reproduce(args) -> int:
     from .experiments.reproduce import reproduce
 
-    reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams)
+    reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams, engine=args.engine)
     return EXIT_OK
 
 

@@ -24,6 +24,10 @@ LINEAR_TYPES = frozenset({"Gain", "Sum", "Mux", "Demux", "UnitDelay", "Differenc
 SOURCE_TYPES = frozenset({"Constant", "Step", "Sine", "Inport"})
 # python-control reserves '.' in input and output names for 'subsystem.signal'
 SIGNAL_SEP = ":"
+# The one-step map runs on the compiled engine (numpy, with a one-line notice, where no C
+# compiler can be had): linearisations take thousands of evaluations, and the two engines agree
+# to 1e-12 (tests/codegen), far below the finite-difference steps.
+ANALYSIS_ENGINE = "compiled"
 _RESET_EVERY = 4096  # evaluations between simulator resets, so its record never grows far
 
 
@@ -97,13 +101,15 @@ class OneStepMap:
     It owns a Simulator of the diagram; each evaluation writes x and u into it, sets its
     tick to k and steps it once. Rows are independent (e.g. finite-difference perturbations).
     x: (batch, n_states), u: (batch, n_inputs); returns y (batch, n_outputs), x_next alike.
+    ``engine``: the Simulator's engine (default :data:`ANALYSIS_ENGINE`).
     """
 
-    def __init__(self, diagram: Diagram, *, seed: int = 0, batch: int = 1):
+    def __init__(self, diagram: Diagram, *, seed: int = 0, batch: int = 1,
+                 engine: str = ANALYSIS_ENGINE):
         _check_exportable(diagram)
         self.diagram, self.seed, self.batch = diagram, seed, batch
         self.layout = Layout.of(diagram)
-        self.sim = Simulator(diagram, batch=batch, seed=seed)
+        self.sim = Simulator(diagram, batch=batch, seed=seed, engine=engine)
         self._slices = self.layout.state_slices()
         self._count = 0
 

@@ -1,6 +1,11 @@
 """What Jung & Hsia report: the numbers of Tables 1 and 2 and the settings behind them."""
 
 T = 0.005  # s
+# The reproduction's engine: its runs agree with the numpy engine to 1e-12 (CT, A, B; tests/codegen),
+# and it makes the 16 runs and the η sweeps take seconds instead of minutes. Where no C compiler
+# can be had it falls back to numpy with a one-line notice. Scheme C's seed and η diagnostics are
+# chaotic, so they keep the numpy engine, which gives the same numbers on every machine.
+ENGINE = "compiled"
 CIRCLE_PERIOD = 4.0  # s
 COMPOSITE_PERIOD = 16.0  # s
 

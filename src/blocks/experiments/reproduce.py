@@ -30,7 +30,7 @@ def find_diagrams(folder: str | Path | None = None) -> Path:
                        "repository or pass --diagrams")
 
 
-def plan(diagrams: Path) -> list[Run]:
+def plan(diagrams: Path, engine: str = paper.ENGINE) -> list[Run]:
     runs = [Run("circle/CT", diagrams / "ct_only.yaml"),
             Run("composite/CT", diagrams / "composite_ct_only.yaml")]
     for s in SCHEMES:
@@ -45,6 +45,8 @@ def plan(diagrams: Path) -> list[Run]:
     # does the literal form fail because of eq. 16 itself or the one-step q̈ loop? (see README)
     runs.append(Run("eps_ddot/B_literal", diagrams / "scheme_b_eps_ddot_differenced.yaml",
                     ["nn.gradient=literal"]))
+    for run in runs:
+        run.engine = engine
     return runs
 
 
@@ -56,15 +58,16 @@ def summarise(outcome: Outcome, period: float) -> dict:
 
 
 def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path | None = None,
-              log=sys.stdout) -> dict:
-    """Run everything, write tables, metrics.json and figures into ``out``; return the metrics."""
+              log=sys.stdout, engine: str = paper.ENGINE) -> dict:
+    """Run everything, write tables, metrics.json and figures into ``out``; return the metrics.
+    ``engine`` runs the 16 runs and the η sweeps (see :data:`paper.ENGINE`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     folder = find_diagrams(diagrams)
     start = time.perf_counter()
     analysis_job = analysis_runs.start(folder, out)  # `blocks analyze` of B and A, beside the runs
     outcomes: dict[str, Outcome] = {}
-    runs = plan(folder)
+    runs = plan(folder, engine)
     for i, run in enumerate(runs, 1):
         o = execute(run, out / "runs", progress=progress)
         outcomes[run.name] = o
@@ -83,7 +86,7 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
     batched_start = time.perf_counter()
     seeds_c, etas_c = sweeps.scheme_c_diagnostics(folder, out / "sweeps", progress, log)
     metrics["scheme_C_seeds"], metrics["scheme_C_eta"] = seeds_c, etas_c
-    metrics["eta_sweep"], eta_tables = sweeps.eta_sweeps(folder, out / "sweeps", progress, log)
+    metrics["eta_sweep"], eta_tables = sweeps.eta_sweeps(folder, out / "sweeps", progress, log, engine)
     for s, m in metrics["eta_sweep"].items():
         best = "none without divergence" if m["best_eta"] is None else f"{m['best_eta']:.3g}"
         print(f"eta sweep {s}: best eta {best}, paper {m['paper_eta']} "

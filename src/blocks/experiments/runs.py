@@ -27,6 +27,7 @@ class Run:
     diagram: Path
     overrides: list[str] = field(default_factory=list)
     seed: int | None = None
+    engine: str = "numpy"  # see blocks.core.simulator.ENGINES
 
 
 @dataclass
@@ -59,10 +60,11 @@ _NUMERICAL = ("python", "numpy", "scipy", "control")
 
 def run_key(run: Run, diagram, *, code: str | None = None) -> str:
     """The cache key of ``run`` with its loaded ``diagram``: a hash of the diagram's texts
-    (every file of its ``extends`` chain), the overrides, the seed, the package source
+    (every file of its ``extends`` chain), the overrides, the seed, the engine, the package source
     (``code``: default :func:`code_fingerprint`) and the numerical packages' versions."""
     versions = {k: v for k, v in package_versions().items() if k in _NUMERICAL}
     payload = json.dumps({"texts": dict(diagram.texts), "overrides": run.overrides, "seed": run.seed,
+                          "engine": run.engine,
                           "code": code if code is not None else code_fingerprint(),
                           "versions": versions}, sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
@@ -80,7 +82,7 @@ def execute(run: Run, cache_dir: Path | None, *, progress: bool | None = None) -
             return Outcome(run, Results.load(results_path), summary["diverged_at"],
                            summary["message"], summary["seconds"], True)
     start = time.perf_counter()
-    sim = Simulator(diagram, seed=run.seed, meta={"run": run.name})
+    sim = Simulator(diagram, seed=run.seed, meta={"run": run.name}, engine=run.engine)
     diverged_at, message = None, ""
     try:
         results = sim.run(progress=progress, label=run.name)

@@ -24,10 +24,6 @@ ETAS_C = (0.05, 0.02, 0.01, 0.005)  # the paper "optimised" η per scheme; how s
 ETA_GRID = tuple(float(v) for v in np.logspace(-3, -0.5, 20))
 ETA_SEEDS = tuple(range(5))
 NEAR = 2.0  # the paper's η is "near" the best if within this factor of it
-# the η sweeps are the reproduction's bulk (315 runs of 8 s): they use the compiled engine
-# (numpy with a notice where it cannot be had); A and B agree with numpy to 1e-12, and the
-# best η per scheme does not hinge on round-off
-ETA_ENGINE = "compiled"
 
 
 def _run(diagram: Path, axes: list[Axis], out: Path, progress, log, engine=None) -> tuple:
@@ -58,7 +54,8 @@ def scheme_c_diagnostics(diagrams: Path, out: Path, progress=None, log=sys.stdou
     return seeds, etas
 
 
-def eta_sweeps(diagrams: Path, out: Path, progress=None, log=sys.stdout) -> tuple[dict, dict]:
+def eta_sweeps(diagrams: Path, out: Path, progress=None, log=sys.stdout,
+               engine: str = paper.ENGINE) -> tuple[dict, dict]:
     """η sweep of each scheme on the circle. Returns (metrics per scheme, tables per scheme):
     the best η (lowest median E_p over the seeds, none of them diverging), the paper's η, the
     median E_p at each, their ratios, and whether the paper's η is near the best: within a
@@ -69,11 +66,11 @@ def eta_sweeps(diagrams: Path, out: Path, progress=None, log=sys.stdout) -> tupl
         grid = tuple(sorted(set(ETA_GRID) | {ours}))
         table, _ = _run(diagrams / f"scheme_{s.lower()}.yaml",
                         [Axis("nn.eta", grid), Axis("seed", ETA_SEEDS)], out / f"eta_{s}", progress, log,
-                        ETA_ENGINE)
+                        engine)
         tables[s] = table
         best = best_value(table, "nn.eta")
         at_paper = next(v for v in by_value(table, "nn.eta") if v["value"] == ours)
-        m = {"paper_eta": ours, "etas": len(grid), "seeds": len(ETA_SEEDS), "engine": ETA_ENGINE,
+        m = {"paper_eta": ours, "etas": len(grid), "seeds": len(ETA_SEEDS), "engine": engine,
              "paper_median_Ep": at_paper["median"], "paper_diverged": at_paper["diverged"],
              "best_eta": None, "best_median_Ep": None, "eta_ratio": None, "Ep_ratio": None,
              "paper_near_best": False}
@@ -93,7 +90,7 @@ def eta_sweep_markdown(metrics: dict) -> str:
     lines = ["# η sweep per scheme, circle", "",
              f"{len(ETA_GRID)} η from 1e-3 to 10^-0.5 (log-spaced) plus the paper's, × seeds "
              f"{ETA_SEEDS[0]}–{ETA_SEEDS[-1]}, each configuration a row of one batched run "
-             f"({ETA_ENGINE} engine); E_p over "
+             f"({next(iter(metrics.values()))['engine']} engine); E_p over "
              f"the second period, median over the seeds. The best η has the lowest median E_p "
              f"among the η where no seed diverged. The paper's η is *near* it if it is within "
              f"×{NEAR:g} in η and in E_p, with no seed diverging.", "",
