@@ -191,7 +191,7 @@ class Param:
         if kind == "choice":
             if isinstance(value, str) and value in self.choices:
                 return value
-            raise ParamError(f"expected {self.describe_type()}, got {brief_repr(value)}")
+            raise ParamError(f"expected {self._describe_one()}, got {brief_repr(value)}")
         if kind == "int":
             if isinstance(value, bool) or not isinstance(value, numbers.Integral):
                 if isinstance(value, float) and value.is_integer():
@@ -229,19 +229,19 @@ class Param:
 
     def _coerce_array(self, value: Any) -> np.ndarray:
         if isinstance(value, (str, bytes, dict)) or value is None or _has_bool(value):
-            raise ParamError(f"expected {self.describe_type()}, got {brief_repr(value)}")
+            raise ParamError(f"expected {self._describe_one()}, got {brief_repr(value)}")
         try:
             arr = np.array(value, dtype=float)
         except (TypeError, ValueError, OverflowError):
-            raise ParamError(f"expected {self.describe_type()}, got {brief_repr(value)}") from None
+            raise ParamError(f"expected {self._describe_one()}, got {brief_repr(value)}") from None
         if arr.dtype == object:
-            raise ParamError(f"expected {self.describe_type()} (rows of equal length), got {brief_repr(value)}")
+            raise ParamError(f"expected {self._describe_one()} (rows of equal length), got {brief_repr(value)}")
         if self.ndim is not None and arr.ndim not in self.ndim:
-            raise ParamError(f"expected {self.describe_type()}, got an array of shape {arr.shape}")
+            raise ParamError(f"expected {self._describe_one()}, got an array of shape {arr.shape}")
         if self.shape is not None:
             if arr.ndim != len(self.shape) or any(s is not None and s != a
                                                    for s, a in zip(self.shape, arr.shape)):
-                raise ParamError(f"expected {self.describe_type()}, got shape {arr.shape}")
+                raise ParamError(f"expected {self._describe_one()}, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise ParamError("expected finite numbers")
         arr.setflags(write=False)
