@@ -65,10 +65,19 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", help="PNG path (default: next to the results file)")
     pl.add_argument("--batch", type=int, help="plot only this batch row")
 
+    an = sub.add_parser("analyze", help="linear analysis with python-control: report.md, "
+                                         "analysis.json and figures")
+    an.add_argument("diagram", help="diagram file (YAML)")
+    overrides(an)
+    an.add_argument("--out", help="output folder (default: results/<diagram name>/analysis)")
+    an.add_argument("--at", type=float, default=0.0, metavar="TIME",
+                    help="linearise about the state at this time of the run, s (default 0)")
+
     rp = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-2 and Figures 4-6")
     rp.add_argument("--out", default="results/reproduce", help="output folder")
     rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
     rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    _export_fmu_parser(sub)
     _add_sweep_parser(sub, overrides)
     return p
 
@@ -93,11 +102,32 @@ def _add_sweep_parser(sub, overrides) -> None:
                     help="progress bar on stderr (default: when stderr is a terminal)")
 
 
+def _export_fmu_parser(sub) -> None:
+    ex = sub.add_parser("export-fmu", help="build a co-simulation FMU (FMI 2.0 or 3.0)")
+    kinds = ex.add_subparsers(dest="fmu_kind", required=True, parser_class=_Parser)
+    pl = kinds.add_parser("plant", help="the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu)")
+    pl.add_argument("--set", dest="overrides", action="append", default=[], metavar="plant.PARAM=VALUE",
+                    help="start value of a plant parameter, e.g. plant.payload_mass=5 (repeatable)")
+    lt = kinds.add_parser("lti", help="a discrete (or discretised) state-space system as an FMU")
+    src = lt.add_mutually_exclusive_group(required=True)
+    src.add_argument("--from", dest="reference", metavar="MODULE:ATTR",
+                     help="a python-control system (or a function returning one) in MODULE")
+    src.add_argument("--ss", nargs="+", metavar="A,B,C,D",
+                     help="matrices A,B,C,D: '[[..]],[[..]],[[..]],[[..]]' or four args like '0.9 0.1; 0 0.8'")
+    lt.add_argument("--dt", type=float, help="sample time, s (discretises a continuous system, zoh)")
+    lt.add_argument("--name", default="LTISystem", help="model identifier (default LTISystem)")
+    for kp in (pl, lt):
+        kp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+        kp.add_argument("-o", "--out", help="FMU path" + (" (required)" if kp is lt else ""),
+                        required=kp is lt)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": cmd_run, "check": cmd_check, "list": cmd_list, "schema": cmd_schema,
-                "plot": cmd_plot, "reproduce": cmd_reproduce, "sweep": cmd_sweep}[args.command](args)
+                "plot": cmd_plot, "reproduce": cmd_reproduce, "sweep": cmd_sweep,
+                "export-fmu": cmd_export_fmu, "analyze": cmd_analyze}[args.command](args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -219,6 +249,32 @@ def cmd_reproduce(args) -> int:
     from .experiments.reproduce import reproduce
 
     reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams)
+    return EXIT_OK
+
+
+def cmd_export_fmu(args) -> int:
+    from .fmu import cli as fmu_cli
+
+    path = fmu_cli.export(args.fmu_kind, fmi_version=args.fmi, out=args.out,
+                          overrides=getattr(args, "overrides", []), reference=getattr(args, "reference", None),
+                          matrices=getattr(args, "ss", None), dt=getattr(args, "dt", None),
+                          name=getattr(args, "name", "LTISystem"))
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_analyze(args) -> int:
+    from .analysis.analyze import analyze
+    from .analysis.report import summary, write
+    from .io import load_diagram
+
+    diagram = load_diagram(args.diagram, args.overrides)
+    out = Path(args.out or Path("results") / diagram.name / "analysis")
+    out.mkdir(parents=True, exist_ok=True)
+    result = analyze(diagram, at=args.at)
+    write(result, out)
+    print("\n".join(summary(result)))
+    print(f"wrote {out}/report.md, analysis.json and figures")
     return EXIT_OK
 
 

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from ..core.errors import DiagramError
-from . import figures, paper, sweeps
+from . import analysis_runs, figures, paper, sweeps
 from .metrics import tracking_metrics
 from .runs import Outcome, Run, execute
 
@@ -62,6 +62,7 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
     out.mkdir(parents=True, exist_ok=True)
     folder = find_diagrams(diagrams)
     start = time.perf_counter()
+    analysis_job = analysis_runs.start(folder, out)  # `blocks analyze` of B and A, beside the runs
     outcomes: dict[str, Outcome] = {}
     runs = plan(folder)
     for i, run in enumerate(runs, 1):
@@ -96,7 +97,7 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
                                          "Table 1: circular tracking errors, second cycle"))
     (out / "table2.md").write_text(table(metrics["composite"], paper.TABLE2, ("Ep", "Ev", "Ec"),
                                          "Table 2: composite tracking errors, second cycle"))
-    (out / "diagnostics.md").write_text(diagnostics(metrics))
+    (out / "diagnostics.md").write_text(diagnostics(metrics) + analysis_runs.finish(analysis_job, log))
     (out / "eta_sweep.md").write_text(sweeps.eta_sweep_markdown(metrics["eta_sweep"]))
     sweeps.eta_sweep_figure(eta_tables, out / "fig_eta_sweep.png")
     figures.fig4_circle({s: outcomes[f"circle/{s}"].results for s in ("A", "B")}, out / "fig4.png")
