@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -267,7 +268,10 @@ def test_blocks_reproduce_cli(reproduction):
                            "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     progress = [l for l in proc.stdout.splitlines() if l.startswith("[")]
-    assert len(progress) == 16 + 5 and all("cached" in l for l in progress), proc.stdout
+    runs = [l for l in progress if re.match(r"^\[\s*\d+/16\]", l)]
+    sweeps = [l for l in progress if l.startswith("[sweep]")]
+    assert len(runs) == 16 and len(sweeps) == 5, proc.stdout
+    assert all("cached" in l for l in progress), proc.stdout
     for name in ("table1.md", "table2.md", "diagnostics.md", "metrics.json",
                  "fig4.png", "fig5.png", "fig6.png"):
         assert (out / name).is_file(), name
