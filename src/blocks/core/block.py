@@ -84,6 +84,12 @@ class Block:
     #: :meth:`Simulator.set_input <blocks.core.simulator.Simulator.set_input>` last wrote, so
     #: the block may not compute it (no :meth:`outputs`, no output kernels).
     external_input: ClassVar[bool] = False
+    #: True if the block's kernels keep everything that lasts from tick to tick in its arena
+    #: views (ports and states) and draw no random numbers, so that running ticks again from a
+    #: saved arena gives the same values. The run loop may then run a chunk of ticks with one
+    #: finiteness check at its end and, if that check fails or a kernel raises, restore the
+    #: arena and run the chunk again tick by tick (see Simulator._speculate). Default False.
+    replayable: ClassVar[bool] = False
 
     every = Param(1, kind="int", minimum=1,
                   doc="run at every n-th base sample (multirate); outputs are held in between")

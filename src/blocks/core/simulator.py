@@ -40,6 +40,11 @@ ENGINES = ("numpy", "compiled")
 #: are checked element-wise
 _DOT_CHECK_MAX = 10_000
 
+#: a replayable diagram runs chunks of up to this many ticks with one finiteness check per
+#: chunk (see Simulator._speculate), keeping at most _SNAPSHOT_VALUES arena values of
+#: snapshots; chunks shorter than _SPECULATE_MIN ticks are not worth the chunk's copies
+_SPECULATE_TICKS, _SNAPSHOT_VALUES, _SPECULATE_MIN = 256, 1 << 16, 8
+
 
 def _nonfinite_flag(values: np.ndarray) -> float:
     """0.0 if every value is finite, else 1.0 (what the dot check returns, but thread-free)."""
@@ -201,6 +206,7 @@ class Simulator:
         self._owner: dict[int, str] = {}
         kernels = {b: blk.kernels(self.contexts[b]) for b, blk in d.blocks.items()}
         calls: dict[tuple, list] = {}
+        timed: list[str] = []  # blocks the loop calls through a method, with the time
 
         def steps(bname: str, which: str, method, port: str = "") -> list:
             key = (bname, which, port)
@@ -208,6 +214,8 @@ class Simulator:
                 fast = kernels[bname][0 if which == "outputs" else 1] if which != "compute" else None
                 found = list(fast) if fast is not None else [_at_clock(method, self._clock,
                                                                        self.contexts[bname])]
+                if fast is None:
+                    timed.append(bname)
                 for f in found:
                     self._owner[id(f)] = bname
                 calls[key] = found
@@ -234,6 +242,22 @@ class Simulator:
         self._init_plan = [(bname, [f for u in units for f in unit_steps(u)])
                            for bname, units in initialization_order(d)]
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
+        self._plan_speculation(replayable=not timed and not self._limits and all(
+            blk.replayable for blk in d.blocks.values()))
+
+    def _plan_speculation(self, replayable: bool) -> None:
+        """Buffers for :meth:`_speculate`: a copy of the arena at the chunk's start and one
+        arena snapshot per tick, taken where the tick-by-tick loop checks finiteness."""
+        size = self.arena.size
+        self._chunk = min(_SPECULATE_TICKS, _SNAPSHOT_VALUES // size) if replayable else 0
+        if self._chunk < _SPECULATE_MIN:
+            self._chunk = 0
+            return
+        self._saved = np.empty_like(self.arena)
+        self._snapshots = np.empty((self._chunk,) + self.arena.shape)
+        rows = self._snapshots.reshape(self._chunk, -1)
+        self._snap = [partial(rows[j].__setitem__, Ellipsis, self._flat) for j in range(self._chunk)]
+        self._chunk_plans: dict[tuple[int, int], list] = {}
 
     def _check_contract(self, kernels) -> None:
         """Kernels are a fast path for methods, never a replacement; an external input's
@@ -383,6 +407,55 @@ class Simulator:
                 self._diverged(self.k, self.k * self.T)
 
     def _loop(self, k0: int, k1: int) -> None:
+        k = k0
+        while k < k1:
+            m = k1 - k
+            if self._chunk and self._parked is None and m >= _SPECULATE_MIN:
+                m = min(m, self._chunk)
+                if self._speculate(k, k + m):
+                    k += m
+                    continue
+            self._ticks(k, k + m)
+            k += m
+
+    def _speculate(self, k0: int, k1: int) -> bool:
+        """Run ticks k0 … k1 − 1 of a replayable diagram (every block ``replayable``, all
+        called through kernels, no limits, no frozen row) with one finiteness check at the end,
+        over the arena snapshots each tick took where :meth:`_ticks` checks. True: the ticks
+        are recorded. False: a value was non-finite or a kernel raised; the arena, clock and
+        record are as they were at k0, and the caller runs the chunk again tick by tick, which
+        computes the same values, stops at the tick it should and names block, signal, time."""
+        m = k1 - k0
+        key = (k0 % len(self._phases), m)
+        calls = self._chunk_plans.get(key)
+        if calls is None:
+            if len(self._chunk_plans) > 8:  # step(n) with many different n
+                self._chunk_plans.clear()
+            calls = self._chunk_plans[key] = [
+                f for j in range(m) for outs, upds in [self._phases[(k0 + j) % len(self._phases)]]
+                for f in (*outs, self._snap[j], *upds)]
+        np.copyto(self._saved, self.arena)
+        try:
+            for f in calls:
+                f()
+        except Exception:
+            np.copyto(self.arena, self._saved)
+            return False
+        except BaseException:  # KeyboardInterrupt: back to k0, clock and record in step
+            np.copyto(self.arena, self._saved)
+            raise
+        snaps = self._snapshots[:m]
+        if not np.isfinite(snaps).all():
+            np.copyto(self.arena, self._saved)
+            return False
+        rec = self._recorder
+        rec.buffer[rec.n:rec.n + m] = snaps[:, :, :rec.source.shape[1]]
+        rec.n += m
+        self.k = k1
+        return True
+
+    def _ticks(self, k0: int, k1: int) -> None:
+        """Run ticks k0 … k1 − 1 one by one, checking every tick."""
         T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
         nonfinite, limits = self._nonfinite, self._limits
         buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n

@@ -6,12 +6,14 @@ from functools import partial
 import numpy as np
 
 from ..core import Block, Param, register
+from .math import copy_kernel
 
 
 @register
 class UnitDelay(Block):
     """y[k] = u[k-1]; y[0] = initial. No feedthrough: it breaks algebraic loops."""
 
+    replayable = True  # kernels read and write arena views and scratch only
     summary = "one-sample delay"
     initial = Param(0.0, kind="array", ndim=(0, 1), doc="output at the first tick")
     width = Param(None, kind="int", optional=True, minimum=1, doc="width (default: from the driver)")
@@ -28,7 +30,7 @@ class UnitDelay(Block):
         np.copyto(ctx.x, ctx.u)
 
     def kernels(self, ctx):
-        return [partial(np.copyto, ctx.y, ctx.x)], [partial(np.copyto, ctx.x, ctx.u)]
+        return [copy_kernel(ctx.y, ctx.x)], [copy_kernel(ctx.x, ctx.u)]
 
 
 @register

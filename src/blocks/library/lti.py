@@ -6,7 +6,7 @@ from functools import partial
 import numpy as np
 
 from ..core import Block, Param, register
-from .math import matmul_into
+from .math import copy_kernel, matmul_into, matmul_kernel
 
 C2D_METHODS = ("zoh", "foh", "tustin", "bilinear", "euler", "backward_diff", "impulse", "matched")
 
@@ -34,6 +34,7 @@ class LTISystem(Block):
     x0 must be 0. For a system given as discrete, x0 is its own state.
     """
 
+    replayable = True  # kernels read and write arena views and scratch only
     summary = "python-control state-space or transfer function"
     sys = Param(None, kind="object", optional=True, doc="control.StateSpace or TransferFunction")
     A = Param(None, kind="array", ndim=(0, 2), optional=True, doc="state matrix")
@@ -209,11 +210,11 @@ class LTISystem(Block):
         if ctx._has_d:
             outputs = None
         elif ctx._CT.shape[0] == ctx._CT.shape[1] and np.array_equal(ctx._CT, np.eye(ctx._CT.shape[0])):
-            outputs = [partial(np.copyto, y, x)]  # full-state output: y = x
+            outputs = [copy_kernel(y, x)]  # full-state output: y = x
         else:
-            outputs = [partial(ctx._dot, x, ctx._CT, y)]
-        update = [partial(ctx._dot, x, ctx._AT, ctx._ax), partial(ctx._dot, u, ctx._BT, ctx._bu),
-                  partial(np.add, ctx._ax, ctx._bu, x)]
+            outputs = [matmul_kernel(x, ctx._CT, y, ctx.batch)]
+        update = [matmul_kernel(x, ctx._AT, ctx._ax, ctx.batch),
+                  matmul_kernel(u, ctx._BT, ctx._bu, ctx.batch), partial(np.add, ctx._ax, ctx._bu, x)]
         return outputs, update
 
 

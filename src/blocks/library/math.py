@@ -15,10 +15,24 @@ def matmul_into(batch: int):
     return np.dot if batch == 1 else np.matmul
 
 
+def matmul_kernel(a: np.ndarray, b: np.ndarray, out: np.ndarray, batch: int):
+    """A zero-argument kernel out = a @ b. For batch 1 the array's own ``dot`` method: the
+    function np.dot pays numpy's ``__array_function__`` dispatch on every call (about a third
+    of its cost on the tiny arrays of a block diagram)."""
+    return partial(a.dot, b, out) if batch == 1 else partial(np.matmul, a, b, out)
+
+
+def copy_kernel(dst: np.ndarray, src: np.ndarray):
+    """A zero-argument kernel dst[...] = src: the array's own ``__setitem__`` skips the
+    ``__array_function__`` dispatch np.copyto pays (a few times cheaper on tiny arrays)."""
+    return partial(dst.__setitem__, Ellipsis, src)
+
+
 @register
 class Gain(Block):
     """y = K·u, with K a matrix (m×n) or a scalar."""
 
+    replayable = True  # kernels read and write arena views and scratch only
     summary = "matrix or scalar gain"
     K = Param(kind="array", ndim=(0, 1, 2), per_row=True,
               doc="gain: scalar, or m×n matrix (a vector is 1×n)")
@@ -59,6 +73,8 @@ class Gain(Block):
         ctx._mul(ctx.u, ctx._KT, out=ctx.y)
 
     def kernels(self, ctx):
+        if ctx._mul is np.dot:  # one (m, n) gain, batch 1
+            return [matmul_kernel(ctx.u, ctx._KT, ctx.y, ctx.batch)], None
         return [partial(ctx._mul, ctx.u, ctx._KT, ctx.y)], None
 
 
@@ -71,6 +87,7 @@ def _rowwise_matmul(u, KT, out):
 class Sum(Block):
     """y = ±u1 ± u2 ± …, signs from a string such as '+-'."""
 
+    replayable = True  # kernels read and write arena views and scratch only
     summary = "signed sum of inputs"
     signs = Param("++", kind="str", doc="one '+' or '-' per input, e.g. '+-' for u1 - u2")
     width = Param(None, kind="int", optional=True, minimum=1,

@@ -15,6 +15,7 @@ def _vector(value) -> np.ndarray:
 class Constant(Block):
     """y = value, for ever."""
 
+    replayable = True  # kernels read and write arena views and scratch only
     summary = "constant vector"
     value = Param(kind="array", ndim=(0, 1), per_row=True, doc="output value (scalar or vector)")
 
