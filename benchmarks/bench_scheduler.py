@@ -117,10 +117,15 @@ def control_loop(sysd, K, r):
     return run
 
 
-def timed(fn):
-    t0 = time.perf_counter()
+def timed(fn, cpu=None):
+    """Wall µs per step of fn(); appends the CPU µs per step (this process only, so less
+    moved by other jobs on a shared machine) to ``cpu`` if given."""
+    t0, c0 = time.perf_counter(), time.process_time()
     fn()
-    return (time.perf_counter() - t0) / STEPS * 1e6
+    wall, used = time.perf_counter() - t0, time.process_time() - c0
+    if cpu is not None:
+        cpu.append(used / STEPS * 1e6)
+    return wall / STEPS * 1e6
 
 
 def spread(samples):
@@ -148,20 +153,22 @@ def main(argv=None):
         sim.reset()
         sim.run(steps=STEPS)
 
-    blocks_t, numpy_t = [], []
+    blocks_t, numpy_t, blocks_cpu, numpy_cpu = [], [], [], []
     for _ in range(args.repeat):  # alternately, so both see the same load
-        blocks_t.append(timed(run_blocks))
-        numpy_t.append(timed(lambda: numpy_loop(sysd, K, r, STEPS)))
+        blocks_t.append(timed(run_blocks, blocks_cpu))
+        numpy_t.append(timed(lambda: numpy_loop(sysd, K, r, STEPS), numpy_cpu))
     blocks_us, numpy_us = min(blocks_t), min(numpy_t)
     out = {"blocks_us_per_step": round(blocks_us, 3), "numpy_us_per_step": round(numpy_us, 3),
            "ratio": round(blocks_us / numpy_us, 3), "steps": STEPS, "goal_ratio": 1.25,
            "repeat": args.repeat,
            "blocks_median_us_per_step": round(statistics.median(blocks_t), 3),
-           "numpy_median_us_per_step": round(statistics.median(numpy_t), 3)}
+           "numpy_median_us_per_step": round(statistics.median(numpy_t), 3),
+           "cpu_ratio": round(min(blocks_cpu) / min(numpy_cpu), 3)}
     print(f"blocks scheduler: {spread(blocks_t)}  (of {args.repeat})")
     print(f"numpy loop:       {spread(numpy_t)}")
     print(f"ratio:            {out['ratio']:7.2f}  best/best (goal <= 1.25); median/median "
-          f"{statistics.median(blocks_t) / statistics.median(numpy_t):.2f}")
+          f"{statistics.median(blocks_t) / statistics.median(numpy_t):.2f}; CPU time best/best "
+          f"{out['cpu_ratio']:.2f}")
     peers = {"bdsim": bdsim_loop, "python-control": control_loop}
     for name, make in peers.items():
         try:

@@ -12,6 +12,10 @@ inputs are views into the driving block's outputs. So the run loop does no graph
 nothing but the recorded slice, and checks finiteness with one dot product (element-wise for
 large batches, see _DOT_CHECK_MAX). A block only
 reads its own state, so updating states in place equals a simultaneous update.
+
+A diagram of replayable blocks (:attr:`Block.replayable`) runs chunks of ticks with one check
+per chunk over arena snapshots taken where the check would run; if it fails, the chunk runs again
+tick by tick from a copy of the arena, so what a run computes, records and reports is the same.
 """
 from __future__ import annotations
 
