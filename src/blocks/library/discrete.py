@@ -1,8 +1,6 @@
 """Blocks with memory: unit delay, differencer (eq. 19 of Jung & Hsia), integrator."""
 from __future__ import annotations
 
-from functools import partial
-
 import numpy as np
 
 from ..core import Block, Param, register
