@@ -229,12 +229,14 @@ def test_export_fmu_command(tmp_path, monkeypatch, capsys):
                  "--fmi", "3", "-o", "a.fmu"]) == 0
     md = read_model_description(str(tmp_path / "a.fmu"))
     assert md.fmiVersion == "3.0" and float(md.defaultExperiment.stepSize) == 0.1
-    (tmp_path / "mysystems_fmu_test.py").write_text("import control\nplant = control.tf([1.0], [1.0, 1.0])\n")
+    (tmp_path / "mysystems_fmu_test.py").write_text("import control\nplant = control.tf([1.0], [1.0, 1.0])\n"
+                                                       "label = 'not a system'\n")
     assert main(["export-fmu", "lti", "--from", "mysystems_fmu_test:plant", "--dt", "0.05", "-o", "b.fmu"]) == 0
     assert validate_fmu(str(tmp_path / "b.fmu")) == []
     capsys.readouterr()
     for bad in (["lti", "--ss", "1", "2", "3", "--dt", "0.1", "-o", "c.fmu"],         # three matrices
                 ["lti", "--from", "mysystems_fmu_test:nothing", "--dt", "0.1", "-o", "c.fmu"],
+                ["lti", "--from", "mysystems_fmu_test:label", "--dt", "0.1", "-o", "c.fmu"],  # not a system
                 ["lti", "--ss", "[[1, 2]],[[1]],[[1]],[[0]]", "--dt", "0.1", "-o", "c.fmu"],  # A not square
                 ["plant", "--set", "plant.payload_mass=-1", "-o", "c.fmu"],
                 ["plant", "--set", "plant.mass=1", "-o", "c.fmu"]):

@@ -20,7 +20,10 @@ def lti_model(system, dt: float | None = None, *, name: str = "LTISystem",
     """
     import control
 
-    sys_ = control.ss(system)
+    try:
+        sys_ = control.ss(system)
+    except TypeError:
+        raise ValueError(f"not a state-space system or transfer function: a {type(system).__name__}") from None
     if sys_.isctime(strict=True):
         if dt is None:
             raise ValueError("a continuous-time system needs a sample time dt to be discretised")
