@@ -231,3 +231,37 @@ record: [plant.q]
     single = Simulator(diagram_from_text(text))
     single.set_input("tau.y", [[5.0, 20.0, 1.0]])
     np.testing.assert_array_equal(res["plant.q"][:, 0], single.run(0.05)["plant.q"][:, 0])
+
+
+# an FMU with an Integer output beside a Real one: y = 1.5, count = 7 (set at initialisation)
+COUNTER_C = """
+typedef struct { double unused; } ModelState;
+static int model_start(ModelState *s, double f[], const int n[], char *why, size_t len) {
+    (void)s; (void)f; (void)why; (void)len;
+    ((int *)n)[SLOT_count] = 7;
+    return 0;
+}
+static void model_outputs(ModelState *s, double f[]) { (void)s; f[SLOT_y] = 1.5; }
+static int model_step(ModelState *s, double f[], const int n[], double h, double *reached,
+                      char *why, size_t len) {
+    (void)s; (void)f; (void)n; (void)why; (void)len;
+    *reached = h;
+    return STEP_DONE;
+}
+"""
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_integer_outputs_are_read_as_integers(tmp_path, version):
+    from blocks.fmu.export import FMUModel, build_fmu
+    from blocks.fmu.variables import Variable
+
+    model = FMUModel(identifier="Counter", description="", step_size=0.1, stop_time=1.0,
+                     variables=(Variable("y", "output", unit="1"), Variable("count", "output", type="Int32")),
+                     sources={"model.c": COUNTER_C})
+    path = build_fmu(model, tmp_path / "counter.fmu", version)
+    d = diagram_from_text(f"T: 0.1\nblocks:\n  f: {{type: FMU, params: {{path: '{path}'}}}}\n"
+                          "record: [f.y, f.count]\n")
+    res = Simulator(d).run(steps=3)
+    np.testing.assert_array_equal(res["f.y"][:, 0, 0], [1.5] * 3)
+    np.testing.assert_array_equal(res["f.count"][:, 0, 0], [7] * 3)

@@ -258,8 +258,17 @@ class _Instance:
             raise DiagramError(f"cannot instantiate {block.fmu_path.name}: {exc}{self._last_log()}",
                                block=block.name, location=block.location) from None
         self.live = True
-        self.out_refs = [r for g in block.outputs_fmu for r in g.refs]
-        self.n_out = block.n_outputs
+        # Real and Integer outputs are read with one get call per type, into their columns
+        self.out_reads = []
+        for kind in ("float", "int"):
+            refs, columns, offset = [], [], 0
+            for g in block.outputs_fmu:
+                if g.type == kind:
+                    refs += g.refs
+                    columns += range(offset, offset + g.width)
+                offset += g.width
+            if refs:
+                self.out_reads.append((kind, refs, np.array(columns)))
 
     def _on_log2(self, env, instance, status, category, message):
         self.log.append((status, (message or b"").decode(errors="replace").replace("%%", "%")))
@@ -314,7 +323,11 @@ class _Instance:
 
     def read_outputs(self, out: np.ndarray):
         s = self.slave
-        out[:] = s.getFloat64(self.out_refs, nValues=self.n_out) if self.v3 else s.getReal(self.out_refs)
+        for kind, refs, columns in self.out_reads:
+            if kind == "int":
+                out[columns] = s.getInt32(refs, nValues=len(columns)) if self.v3 else s.getInteger(refs)
+            else:
+                out[columns] = s.getFloat64(refs, nValues=len(columns)) if self.v3 else s.getReal(refs)
 
     def step(self, t: float, dt: float, row: int):
         from fmpy.fmi1 import FMICallException
