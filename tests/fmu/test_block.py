@@ -265,3 +265,14 @@ def test_integer_outputs_are_read_as_integers(tmp_path, version):
     res = Simulator(d).run(steps=3)
     np.testing.assert_array_equal(res["f.y"][:, 0, 0], [1.5] * 3)
     np.testing.assert_array_equal(res["f.count"][:, 0, 0], [7] * 3)
+
+
+def test_ports_of_types_the_block_cannot_call_are_refused_at_build_time(lti_fmus, tmp_path):
+    """An FMI 3 Float32 port would be written with fmi3SetFloat64: refused, not garbled."""
+    with zipfile.ZipFile(lti_fmus[3]) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    md = files["modelDescription.xml"].decode().replace('<Float64 name="u"', '<Float32 name="u"')
+    float32 = _write(tmp_path / "float32.fmu", {**files, "modelDescription.xml": md.encode()})
+    with pytest.raises(DiagramError, match="input 'u' is of type Float32") as err:
+        diagram_from_text(f"T: 0.01\nblocks:\n  f: {{type: FMU, params: {{path: '{float32}'}}}}\n")
+    assert err.value.block == "f" and "\n" not in str(err.value)

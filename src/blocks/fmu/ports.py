@@ -7,8 +7,10 @@ import re
 from dataclasses import dataclass
 
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
-FLOAT_TYPES = ("Real", "Float64", "Float32")
-INT_TYPES = ("Integer", "Int32", "Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")
+# the types the block reads and writes (with get/setReal, Float64, Integer, Int32); an FMI 3
+# Float32 or Int8..UInt64 port would need its own calls
+FLOAT_TYPES = ("Real", "Float64")
+INT_TYPES = ("Integer", "Int32")
 
 
 @dataclass
@@ -66,7 +68,7 @@ def group_variables(model_description) -> dict[str, Group]:
             continue  # Boolean/String parameters keep their start values
         else:
             raise ValueError(f"{v.causality} '{v.name}' is of type {v.type}; the FMU block "
-                             "connects Real/Float64 and Integer ports only")
+                             "connects Real/Float64 and Integer/Int32 ports only")
         m = _ELEMENT.match(v.name)
         base, index = (m["base"], int(m["index"])) if m else (v.name, 0)
         elements.setdefault(base, []).append((index, v))
