@@ -145,6 +145,11 @@ def test_unknown_or_bad_fmu_parameters_are_located_diagram_errors(plant_fmus):
         load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.coulomb=[1, 2]"])
     with pytest.raises(DiagramError, match=r"\{input: PORT\}"):
         load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.q0={inputs: x}"])
+    # an Integer parameter takes whole numbers that fit an Int32, never a rounded 2.5
+    for bad in ("2.5", "3000000000"):
+        with pytest.raises(DiagramError, match="parameter 'substeps'.*whole numbers"):
+            load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", f"plant.substeps={bad}"])
+    load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.substeps=4.0"])
 
 
 DISCARD_DIAGRAM = """

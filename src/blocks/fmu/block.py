@@ -99,7 +99,8 @@ class FMU(Block):
                 self.bound.append((group, value["input"]))
                 continue
             try:
-                values = check_values(key, value.tolist() if isinstance(value, np.ndarray) else value, group.width)
+                values = check_values(key, value.tolist() if isinstance(value, np.ndarray) else value,
+                                      group.width, integer=group.type == "int")
             except ValueError as exc:
                 raise self.param_error(key, str(exc)) from None
             self.fixed.append((group, values))

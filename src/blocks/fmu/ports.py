@@ -98,9 +98,12 @@ def port_name(name: str) -> str:
     return text if text and not text[0].isdigit() else "_" + text
 
 
-def check_values(name: str, value, width: int) -> list[float]:
+INT32 = (-2 ** 31, 2 ** 31 - 1)
+
+
+def check_values(name: str, value, width: int, integer: bool = False) -> list[float]:
     """A diagram value for an FMU parameter of ``width`` elements: a number (for every element)
-    or a list of ``width`` finite numbers."""
+    or a list of ``width`` finite numbers; with ``integer``, whole numbers in the Int32 range."""
     items = value if isinstance(value, (list, tuple)) else [value]
     if len(items) == 1 and width > 1:
         items = list(items) * width
@@ -110,5 +113,8 @@ def check_values(name: str, value, width: int) -> list[float]:
     for x in items:
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
             raise ValueError(f"expected finite numbers, got {value!r}")
+        if integer and not (float(x).is_integer() and INT32[0] <= x <= INT32[1]):
+            raise ValueError(f"expected whole numbers in [{INT32[0]}, {INT32[1]}] (an Integer "
+                             f"parameter), got {value!r}")
         out.append(float(x))
     return out
