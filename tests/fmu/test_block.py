@@ -150,6 +150,10 @@ def test_unknown_or_bad_fmu_parameters_are_located_diagram_errors(plant_fmus):
         with pytest.raises(DiagramError, match="parameter 'substeps'.*whole numbers"):
             load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", f"plant.substeps={bad}"])
     load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.substeps=4.0"])
+    # a value the FMU itself refuses (below its min): its log message, once, when the run starts
+    with pytest.raises(DiagramError, match="rejected payload_mass") as err:
+        Simulator(load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.payload_mass=-3"])).run(steps=1)
+    assert str(err.value).count("FMU log:") == 1, str(err.value)
 
 
 DISCARD_DIAGRAM = """

@@ -281,7 +281,8 @@ class _Instance:
         return f" (FMU log: {self.log[-1][1]})" if self.log else ""
 
     def _fail(self, what: str, exc: Exception) -> DiagramError:
-        return DiagramError(f"{self.block.fmu_path.name}: {what} failed: {exc}{self._last_log()}",
+        log = "" if isinstance(exc, FMUError) else self._last_log()  # an FMUError has it already
+        return DiagramError(f"{self.block.fmu_path.name}: {what} failed: {exc}{log}",
                             block=self.block.name, location=self.block.location)
 
     def start(self, fixed):
