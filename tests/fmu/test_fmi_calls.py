@@ -220,3 +220,15 @@ def test_logging_goes_through_the_callback_with_categories(raw_plant):
     assert quiet.step(0.0, DT) == ERROR
     assert quiet.log[-1][:2] == (ERROR, "logStatusError")
     quiet.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_lti_step_of_more_samples_than_it_can_count_is_an_error(lti_fmus, tmp_path, version):
+    """h = 1e300 s is a whole number of samples in floating point, but no count of them fits
+    the step loop: Error, not an OK step that left the state as it was."""
+    raw = RawFMU(lti_fmus[version], tmp_path)
+    inst = instance(raw)
+    inst.initialise(x0=[1.0, 0.0])
+    assert inst.step(0.0, 1e300) == ERROR
+    assert "whole number" in inst.messages(ERROR)[-1]
+    inst.free()

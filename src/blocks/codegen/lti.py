@@ -58,8 +58,8 @@ static int model_step(ModelState *s, double f[], const int n[], double h, double
     long k, count;
     int i, j;
     (void)n;
-    if (samples < 1.0 || fabs(samples * LTI_DT - h) > 1e-9 * h) {{
-        snprintf(why, len, "step size %.17g s is not a whole number of samples of %.17g s", h, LTI_DT);
+    if (samples < 1.0 || samples > 1e9 || fabs(samples * LTI_DT - h) > 1e-9 * h) {{
+        snprintf(why, len, "step size %.17g s is not a whole number of samples of %.17g s (1 to 1e9 of them)", h, LTI_DT);
         return STEP_REFUSED;
     }}
     count = (long)samples;
