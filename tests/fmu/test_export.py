@@ -270,3 +270,13 @@ def test_fmu_readme_example_runs_and_matches_the_native_plant(plant_fmus, tmp_pa
     got = np.array([result["q[1]"][-1], result["q[2]"][-1], result["q[3]"][-1]])
     assert result["time"][-1] == pytest.approx(1.0)
     assert np.abs(got - native[-1, :3]).max() <= 1e-12
+
+
+def test_export_does_not_depend_on_the_locale_encoding(tmp_path):
+    """The templates hold UTF-8 (q̇ in comments): read and written as UTF-8 under an ASCII
+    locale too (as on a Windows code page), never with the locale's encoding."""
+    env = {**SOURCE_ENV, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
+    proc = subprocess.run([sys.executable, "-m", "blocks", "export-fmu", "plant", "-o", "p.fmu"],
+                          capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert validate_fmu(str(tmp_path / "p.fmu")) == []

@@ -53,7 +53,7 @@ class FMUModel:
 
 def template(name: str) -> str:
     """A C template shipped as package data (works from an installed wheel)."""
-    return resources.files("blocks.fmu").joinpath("templates").joinpath(name).read_text()
+    return resources.files("blocks.fmu").joinpath("templates").joinpath(name).read_text(encoding="utf-8")
 
 
 def _token(model: FMUModel, fmi_version: int) -> str:
@@ -91,7 +91,7 @@ def build_fmu(model: FMUModel, path: str | Path, fmi_version: int = 2) -> Path:
         src = Path(tmp) / "sources"
         src.mkdir()
         for name, text in sources.items():
-            (src / name).write_text(text)
+            (src / name).write_text(text, encoding="utf-8")
         binary = Path(tmp) / "bin" / (model.identifier + library_suffix())
         compile_library(src, main, binary)
         return write_fmu(Path(path), description, binary, platform_folder(fmi_version), sources)
