@@ -1,6 +1,7 @@
 """What the FMI standard asks of the FMUs, through raw FMI 2 and FMI 3 calls (ctypes)."""
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
@@ -232,3 +233,26 @@ def test_lti_step_of_more_samples_than_it_can_count_is_an_error(lti_fmus, tmp_pa
     assert inst.step(0.0, 1e300) == ERROR
     assert "whole number" in inst.messages(ERROR)[-1]
     inst.free()
+
+
+def test_calls_for_types_without_variables_are_errors_even_with_null_references(raw_plant):
+    """Boolean/String (FMI 3 also Int8.., Binary) calls: Error naming the reference; NULL
+    references with nvr > 0 are an Error too, never a read through NULL."""
+    from ctypes import c_size_t, c_uint, c_void_p
+
+    for function in ("GetBoolean", "SetString") + (("GetUInt8", "SetBinary") if raw_plant.version == 3 else ()):
+        inst = instance(raw_plant)
+        assert enter(inst)
+        call = getattr(inst.lib, f"fmi{raw_plant.version}{function}")
+        refs, values = (c_uint * 1)(7), (ctypes.c_double * 4)()
+        extra = (() if raw_plant.version == 2 else (c_size_t(1),))
+        if function == "SetBinary":  # (..., valueSizes, values, nValues)
+            extra = (c_void_p(ctypes.addressof(values)), c_size_t(1))
+        assert call(c_void_p(inst.c), refs, c_size_t(1), values, *extra) == ERROR, function
+        assert "value reference 7" in inst.messages(ERROR)[-1]
+        inst.free()
+        inst = instance(raw_plant)
+        assert enter(inst)
+        assert call(c_void_p(inst.c), None, c_size_t(1), values, *extra) == ERROR, function
+        assert "NULL" in inst.messages(ERROR)[-1]
+        inst.free()

@@ -138,15 +138,13 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     BEGIN("fmi2GetBoolean", GET_STATES)
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    return (fmi2Status)core_fail(&inst->core, "fmi2GetBoolean: no Boolean variable has value reference %u", vr[0]);
+    return (fmi2Status)core_no_variables(&inst->core, "fmi2GetBoolean", vr, nvr);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     BEGIN("fmi2GetString", GET_STATES)
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    return (fmi2Status)core_fail(&inst->core, "fmi2GetString: no String variable has value reference %u", vr[0]);
+    return (fmi2Status)core_no_variables(&inst->core, "fmi2GetString", vr, nvr);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
@@ -164,15 +162,13 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
     BEGIN("fmi2SetBoolean", M_INSTANTIATED | M_INITIALIZATION | M_STEP)
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    return (fmi2Status)core_fail(&inst->core, "fmi2SetBoolean: no Boolean variable has value reference %u", vr[0]);
+    return (fmi2Status)core_no_variables(&inst->core, "fmi2SetBoolean", vr, nvr);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     BEGIN("fmi2SetString", M_INSTANTIATED | M_INITIALIZATION | M_STEP)
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    return (fmi2Status)core_fail(&inst->core, "fmi2SetString: no String variable has value reference %u", vr[0]);
+    return (fmi2Status)core_no_variables(&inst->core, "fmi2SetString", vr, nvr);
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {

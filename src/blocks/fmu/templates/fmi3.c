@@ -164,18 +164,16 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
                              size_t nValueReferences, T values[], size_t nValues) {          \
         (void)values; (void)nValues;                                                         \
         CHECK("fmi3Get" #Name, GET_STATES)                                                   \
-        if (nValueReferences == 0) return fmi3OK;                                            \
-        return FAIL("fmi3Get" #Name ": no " #Name " variable has value reference %u",        \
-                    valueReferences[0]);                                                     \
+        return (fmi3Status)core_no_variables(&INST->core, "fmi3Get" #Name, valueReferences,    \
+                                             nValueReferences);                              \
     }
 #define NO_SETTER(Name, T)                                                                   \
     fmi3Status fmi3Set##Name(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
                              size_t nValueReferences, const T values[], size_t nValues) {    \
         (void)values; (void)nValues;                                                         \
         CHECK("fmi3Set" #Name, M_INSTANTIATED | M_INITIALIZATION | M_STEP)                   \
-        if (nValueReferences == 0) return fmi3OK;                                            \
-        return FAIL("fmi3Set" #Name ": no " #Name " variable has value reference %u",        \
-                    valueReferences[0]);                                                     \
+        return (fmi3Status)core_no_variables(&INST->core, "fmi3Set" #Name, valueReferences,    \
+                                             nValueReferences);                              \
     }
 NO_GETTER(Float32, fmi3Float32)
 NO_GETTER(Int8, fmi3Int8)
@@ -203,8 +201,7 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
                          size_t nValues) {
     (void)valueSizes; (void)values; (void)nValues;
     CHECK("fmi3GetBinary", GET_STATES)
-    if (nValueReferences == 0) return fmi3OK;
-    return FAIL("fmi3GetBinary: no Binary variable has value reference %u", valueReferences[0]);
+    return (fmi3Status)core_no_variables(&INST->core, "fmi3GetBinary", valueReferences, nValueReferences);
 }
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -212,8 +209,7 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
                          const fmi3Binary values[], size_t nValues) {
     (void)valueSizes; (void)values; (void)nValues;
     CHECK("fmi3SetBinary", M_INSTANTIATED | M_INITIALIZATION | M_STEP)
-    if (nValueReferences == 0) return fmi3OK;
-    return FAIL("fmi3SetBinary: no Binary variable has value reference %u", valueReferences[0]);
+    return (fmi3Status)core_no_variables(&INST->core, "fmi3SetBinary", valueReferences, nValueReferences);
 }
 
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],

@@ -189,6 +189,14 @@ static const VarInfo *core_find(Core *c, const char *function, unsigned int vr, 
     return NULL;
 }
 
+/* A get or set of a type this FMU has no variables of: an error naming the first reference
+   (nothing to do for none; NULL references are the importer's error, never read). */
+static int core_no_variables(Core *c, const char *function, const unsigned int vr[], size_t nvr) {
+    if (nvr == 0) return S_OK;
+    if (vr == NULL) return core_fail(c, "%s: NULL value references", function);
+    return core_fail(c, "%s: no variable of this type has value reference %u", function, vr[0]);
+}
+
 /* Where a set of this kind of variable is allowed (FMI 2 Table 2.1, FMI 3 §2.3.3). */
 static int settable(int kind, int machine) {
     if (kind == KIND_PARAMETER) return machine & (M_INSTANTIATED | M_INITIALIZATION);
