@@ -239,7 +239,8 @@ def test_export_fmu_command(tmp_path, monkeypatch, capsys):
                 ["lti", "--from", "mysystems_fmu_test:label", "--dt", "0.1", "-o", "c.fmu"],  # not a system
                 ["lti", "--ss", "[[1, 2]],[[1]],[[1]],[[0]]", "--dt", "0.1", "-o", "c.fmu"],  # A not square
                 ["plant", "--set", "plant.payload_mass=-1", "-o", "c.fmu"],
-                ["plant", "--set", "plant.mass=1", "-o", "c.fmu"]):
+                ["plant", "--set", "plant.mass=1", "-o", "c.fmu"],
+                ["plant", "--set", "plant.payload_mass={per_row: [1, 2]}", "-o", "c.fmu"]):  # one FMU, one value
         assert main(["export-fmu", *bad]) == 2, bad
         err = capsys.readouterr().err
         assert err.startswith("blocks: error:") and err.count("\n") == 1, err

@@ -32,6 +32,8 @@ def _values(params: dict) -> dict:
     given.setdefault("qd0", [0.0, 0.0, 0.0])
     block = PumaPlant(**given)
     block._configure("plant")
+    for name in block.per_row_params():
+        raise block.param_error(name, "an FMU has one start value, not one per batch row")
     vec = lambda name: tuple(float(v) for v in np.broadcast_to(getattr(block, name), (3,)))
     return {"payload_mass": (float(block.payload_mass),), "payload_point": vec("payload_point"),
             "coulomb": vec("coulomb"), "viscous": vec("viscous"), "substeps": (int(block.substeps),),
