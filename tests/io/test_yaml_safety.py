@@ -37,6 +37,7 @@ def test_aliases_inside_params_are_shared_not_copied():
     ("1_000", "1_000"),        # YAML 1.1: 1000
     ("2024-01-01", "2024-01-01"),  # YAML 1.1: a date
     ("~", None), ("null", None),
+    ("<<", "<<"), ("=", "="),   # a merge key only as a key; YAML 1.1: "=" is a value tag
 ])
 def test_plain_scalars_are_read_as_yaml_1_2_core(text, value):
     from blocks.io.located_yaml import load_located

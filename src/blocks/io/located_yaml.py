@@ -87,6 +87,8 @@ def _make_loader(file: str):
         Loader.add_implicit_resolver(tag, re.compile(pattern), first)
     Loader.add_constructor("tag:yaml.org,2002:int", _construct_int_12)
     Loader.add_constructor("tag:yaml.org,2002:float", _construct_float_12)
+    # '<<' as a key is merged by flatten_mapping before construction; as a value it is text
+    Loader.add_constructor("tag:yaml.org,2002:merge", lambda loader, node: loader.construct_scalar(node))
 
     def construct_mapping(loader, node):
         loader.flatten_mapping(node)
