@@ -44,7 +44,9 @@ class FMU(Block):
     """Any co-simulation FMU (FMI 2.0 or 3.0) as a block, stepped at the block's sample time.
 
     Ports are read from the model description, with their units: every input and output of
-    the FMU (scalars ``x[1]``..``x[n]`` and FMI 3 arrays become one port ``x`` of width n).
+    the FMU (scalars ``x[1]``..``x[n]`` and FMI 3 arrays become one port ``x`` of width n), of
+    type Real/Float64 or Integer/Int32 (other types are a DiagramError; Boolean and String
+    parameters keep their start values).
     Every other parameter given to the block sets an FMU parameter of that name (a number for
     all elements, or one per element); ``{input: PORT}`` instead binds it to a new input port
     PORT, read once at t = 0 and set before the FMU leaves initialisation mode (how PumaPlant
