@@ -121,6 +121,8 @@ def _write(path: Path, entries: dict[str, bytes]) -> Path:
 
 
 def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_fmus, tmp_path):
+    import fmpy
+
     garbage = tmp_path / "garbage.fmu"
     garbage.write_bytes(b"not a zip at all")
     with zipfile.ZipFile(plant_fmus[2]) as z:
@@ -131,8 +133,12 @@ def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_
     me_only = _write(tmp_path / "me.fmu", {**files, "modelDescription.xml":
                      (md[:start] + '<ModelExchange modelIdentifier="PumaPlant"/>' + md[end:]).encode()})
     no_binary = _write(tmp_path / "nobin.fmu", {k: v for k, v in files.items() if not k.startswith("binaries/")})
+    # a binary for another platform only: refused when the diagram is built, not when it runs
+    other_platform = _write(tmp_path / "win.fmu", {**{k: v for k, v in files.items() if not k.startswith("binaries/")},
+                                                   "binaries/win64/PumaPlant.dll": b"MZ"})
     for path, words in ((garbage, "cannot read the FMU"), (no_description, "cannot read the FMU"),
-                        (me_only, "model-exchange-only"), (no_binary, "no binary")):
+                        (me_only, "model-exchange-only"), (no_binary, "no binary"),
+                        (other_platform, f"no binary PumaPlant for this platform ({fmpy.platform}); it has: win64")):
         with pytest.raises(DiagramError) as err:
             load_diagram(SCHEME_B_FMU, [f"plant.path={path}"])
         assert words in str(err.value) and "\n" not in str(err.value), str(err.value)

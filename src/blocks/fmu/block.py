@@ -148,10 +148,18 @@ class FMU(Block):
         self.fmi_version = int(str(self.md.fmiVersion)[0])
         if self.fmi_version not in (2, 3):
             raise self.param_error("path", f"{path.name} is FMI {self.md.fmiVersion}; the FMU block runs FMI 2 and 3")
+        import fmpy
+
         identifier = self.md.coSimulation.modelIdentifier
         with zipfile.ZipFile(path) as z:
-            if not any(n.startswith("binaries/") and Path(n).stem == identifier for n in z.namelist()):
-                raise self.param_error("path", f"{path.name} has no binary {identifier} for any platform")
+            platforms = sorted({n.split("/")[1] for n in z.namelist()
+                                if n.startswith("binaries/") and n.count("/") == 2 and Path(n).stem == identifier})
+        if not platforms:
+            raise self.param_error("path", f"{path.name} has no binary {identifier} for any platform")
+        here = fmpy.platform if self.fmi_version == 2 else fmpy.platform_tuple
+        if here not in platforms:
+            raise self.param_error("path", f"{path.name} has no binary {identifier} for this platform "
+                                           f"({here}); it has: {', '.join(platforms)}")
 
     # ------------------------------------------------------------------ run time
     def init(self, ctx):
