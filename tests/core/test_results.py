@@ -142,3 +142,28 @@ def test_plot_leaves_the_matplotlib_backend_alone(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["svg", "False", "Figure"]
     assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_sweep_and_analysis_figures_leave_the_backend_alone(tmp_path):
+    """The same for the sweep's summary plot and `blocks analyze`'s figures."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, matplotlib\n"
+            "import numpy as np\n"
+            "from pathlib import Path\n"
+            "from blocks.sweep.summary import plot_against\n"
+            "from blocks.analysis.figures import z_plane\n"
+            "t = np.array([(0.01, 1.0, np.nan), (0.1, 2.0, np.nan)],\n"
+            "             dtype=[('nn.eta', float), ('Ep', float), ('diverged_at', float)])\n"
+            f"out = Path({str(tmp_path)!r})\n"
+            "plot_against({'B': t}, 'nn.eta', out / 's.png')\n"
+            "z_plane(np.array([0.5 + 0.1j, 0.9]), 'z', out / 'z.png')\n"
+            "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "MPLBACKEND": "svg"})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["svg", "False"]
+    for name in ("s.png", "z.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -144,12 +144,10 @@ def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric
     other axes (seeds), a band from min to max, values where a configuration diverged as crosses
     along the top, the best value as a star; ``mark`` draws a labelled vertical line per entry (e.g. the
     paper's η)."""
-    import matplotlib
+    from ..core.results import new_figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(10, 4.8))
+    fig = new_figure(figsize=(10, 4.8))  # never pyplot: the caller's backend stays as it is
+    ax = fig.subplots()
     logx = all(np.all(np.asarray(t[axis], float) > 0) for t in tables.values())
     for i, (label, table) in enumerate(tables.items()):
         stats = by_value(table, axis, metric)
@@ -183,7 +181,6 @@ def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
