@@ -19,6 +19,7 @@ from blocks.core import Results, Simulator
 from blocks.experiments import figures, paper
 from blocks.experiments.metrics import tracking_metrics
 from blocks.experiments.reproduce import diagnostics, table
+from blocks.experiments.reproduce import plan as reproduce_plan
 from blocks.experiments.runs import Run, execute
 from blocks.io import load_diagram
 
@@ -220,10 +221,8 @@ def ep_or_inf(outcome) -> float:
 @pytest.fixture(scope="module")
 def circle_runs(reproduction):
     cache = reproduction[0] / "runs"
-    runs = {"CT": Run("circle/CT", DIAGRAMS / "ct_only.yaml"),
-            "A": Run("circle/A", DIAGRAMS / "scheme_a.yaml"),
-            "B": Run("circle/B", DIAGRAMS / "scheme_b.yaml"),
-            "C": Run("circle/C", DIAGRAMS / "scheme_c.yaml")}
+    planned = {r.name: r for r in reproduce_plan(DIAGRAMS)}  # with the reproduction's engine
+    runs = {k: planned[f"circle/{k}"] for k in ("CT", "A", "B", "C")}
     outcomes = {k: execute(r, cache) for k, r in runs.items()}
     assert all(o.cached for o in outcomes.values())  # the reproduction's own runs
     return outcomes
