@@ -105,7 +105,7 @@ def test_missing_required_parameter(tmp_path):
 
 
 @pytest.mark.parametrize("bad, needle, fragment", [
-    ("{value: hello}", "hello", "expected number or list of numbers (or {per_row: [...]}, one per batch row), got 'hello'"),
+    ("{value: hello}", "hello", "expected number or list of numbers, got 'hello'"),
     ("{value: {a: 1}}", "{a: 1}", "expected number or list of numbers"),
     ("{value: true}", "true", "expected number or list of numbers"),
     ("{value: [1, x]}", "[1, x]", "expected number or list of numbers"),
