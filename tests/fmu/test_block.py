@@ -121,6 +121,8 @@ def _write(path: Path, entries: dict[str, bytes]) -> Path:
 
 
 def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_fmus, tmp_path):
+    import fmpy
+
     garbage = tmp_path / "garbage.fmu"
     garbage.write_bytes(b"not a zip at all")
     with zipfile.ZipFile(plant_fmus[2]) as z:
@@ -131,8 +133,12 @@ def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_
     me_only = _write(tmp_path / "me.fmu", {**files, "modelDescription.xml":
                      (md[:start] + '<ModelExchange modelIdentifier="PumaPlant"/>' + md[end:]).encode()})
     no_binary = _write(tmp_path / "nobin.fmu", {k: v for k, v in files.items() if not k.startswith("binaries/")})
+    # a binary for another platform only: refused when the diagram is built, not when it runs
+    other_platform = _write(tmp_path / "win.fmu", {**{k: v for k, v in files.items() if not k.startswith("binaries/")},
+                                                   "binaries/win64/PumaPlant.dll": b"MZ"})
     for path, words in ((garbage, "cannot read the FMU"), (no_description, "cannot read the FMU"),
-                        (me_only, "model-exchange-only"), (no_binary, "no binary")):
+                        (me_only, "model-exchange-only"), (no_binary, "no binary"),
+                        (other_platform, f"no binary PumaPlant for this platform ({fmpy.platform}); it has: win64")):
         with pytest.raises(DiagramError) as err:
             load_diagram(SCHEME_B_FMU, [f"plant.path={path}"])
         assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
@@ -145,6 +151,15 @@ def test_unknown_or_bad_fmu_parameters_are_located_diagram_errors(plant_fmus):
         load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.coulomb=[1, 2]"])
     with pytest.raises(DiagramError, match=r"\{input: PORT\}"):
         load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.q0={inputs: x}"])
+    # an Integer parameter takes whole numbers that fit an Int32, never a rounded 2.5
+    for bad in ("2.5", "3000000000"):
+        with pytest.raises(DiagramError, match="parameter 'substeps'.*whole numbers"):
+            load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", f"plant.substeps={bad}"])
+    load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.substeps=4.0"])
+    # a value the FMU itself refuses (below its min): its log message, once, when the run starts
+    with pytest.raises(DiagramError, match="rejected payload_mass") as err:
+        Simulator(load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.payload_mass=-3"])).run(steps=1)
+    assert str(err.value).count("FMU log:") == 1, str(err.value)
 
 
 DISCARD_DIAGRAM = """
@@ -231,3 +246,48 @@ record: [plant.q]
     single = Simulator(diagram_from_text(text))
     single.set_input("tau.y", [[5.0, 20.0, 1.0]])
     np.testing.assert_array_equal(res["plant.q"][:, 0], single.run(0.05)["plant.q"][:, 0])
+
+
+# an FMU with an Integer output beside a Real one: y = 1.5, count = 7 (set at initialisation)
+COUNTER_C = """
+typedef struct { double unused; } ModelState;
+static int model_start(ModelState *s, double f[], const int n[], char *why, size_t len) {
+    (void)s; (void)f; (void)why; (void)len;
+    ((int *)n)[SLOT_count] = 7;
+    return 0;
+}
+static void model_outputs(ModelState *s, double f[]) { (void)s; f[SLOT_y] = 1.5; }
+static int model_step(ModelState *s, double f[], const int n[], double h, double *reached,
+                      char *why, size_t len) {
+    (void)s; (void)f; (void)n; (void)why; (void)len;
+    *reached = h;
+    return STEP_DONE;
+}
+"""
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_integer_outputs_are_read_as_integers(tmp_path, version):
+    from blocks.fmu.export import FMUModel, build_fmu
+    from blocks.fmu.variables import Variable
+
+    model = FMUModel(identifier="Counter", description="", step_size=0.1, stop_time=1.0,
+                     variables=(Variable("y", "output", unit="1"), Variable("count", "output", type="Int32")),
+                     sources={"model.c": COUNTER_C})
+    path = build_fmu(model, tmp_path / "counter.fmu", version)
+    d = diagram_from_text(f"T: 0.1\nblocks:\n  f: {{type: FMU, params: {{path: '{path}'}}}}\n"
+                          "record: [f.y, f.count]\n")
+    res = Simulator(d).run(steps=3)
+    np.testing.assert_array_equal(res["f.y"][:, 0, 0], [1.5] * 3)
+    np.testing.assert_array_equal(res["f.count"][:, 0, 0], [7] * 3)
+
+
+def test_ports_of_types_the_block_cannot_call_are_refused_at_build_time(lti_fmus, tmp_path):
+    """An FMI 3 Float32 port would be written with fmi3SetFloat64: refused, not garbled."""
+    with zipfile.ZipFile(lti_fmus[3]) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    md = files["modelDescription.xml"].decode().replace('<Float64 name="u"', '<Float32 name="u"')
+    float32 = _write(tmp_path / "float32.fmu", {**files, "modelDescription.xml": md.encode()})
+    with pytest.raises(DiagramError, match="input 'u' is of type Float32") as err:
+        diagram_from_text(f"T: 0.01\nblocks:\n  f: {{type: FMU, params: {{path: '{float32}'}}}}\n")
+    assert err.value.block == "f" and "\n" not in str(err.value)

@@ -44,7 +44,9 @@ class FMU(Block):
     """Any co-simulation FMU (FMI 2.0 or 3.0) as a block, stepped at the block's sample time.
 
     Ports are read from the model description, with their units: every input and output of
-    the FMU (scalars ``x[1]``..``x[n]`` and FMI 3 arrays become one port ``x`` of width n).
+    the FMU (scalars ``x[1]``..``x[n]`` and FMI 3 arrays become one port ``x`` of width n), of
+    type Real/Float64 or Integer/Int32 (other types are a DiagramError; Boolean and String
+    parameters keep their start values).
     Every other parameter given to the block sets an FMU parameter of that name (a number for
     all elements, or one per element); ``{input: PORT}`` instead binds it to a new input port
     PORT, read once at t = 0 and set before the FMU leaves initialisation mode (how PumaPlant
@@ -99,7 +101,8 @@ class FMU(Block):
                 self.bound.append((group, value["input"]))
                 continue
             try:
-                values = check_values(key, value.tolist() if isinstance(value, np.ndarray) else value, group.width)
+                values = check_values(key, value.tolist() if isinstance(value, np.ndarray) else value,
+                                      group.width, integer=group.type == "int")
             except ValueError as exc:
                 raise self.param_error(key, str(exc)) from None
             self.fixed.append((group, values))
@@ -145,10 +148,18 @@ class FMU(Block):
         self.fmi_version = int(str(self.md.fmiVersion)[0])
         if self.fmi_version not in (2, 3):
             raise self.param_error("path", f"{path.name} is FMI {self.md.fmiVersion}; the FMU block runs FMI 2 and 3")
+        import fmpy
+
         identifier = self.md.coSimulation.modelIdentifier
         with zipfile.ZipFile(path) as z:
-            if not any(n.startswith("binaries/") and Path(n).stem == identifier for n in z.namelist()):
-                raise self.param_error("path", f"{path.name} has no binary {identifier} for any platform")
+            platforms = sorted({n.split("/")[1] for n in z.namelist()
+                                if n.startswith("binaries/") and n.count("/") == 2 and Path(n).stem == identifier})
+        if not platforms:
+            raise self.param_error("path", f"{path.name} has no binary {identifier} for any platform")
+        here = fmpy.platform if self.fmi_version == 2 else fmpy.platform_tuple
+        if here not in platforms:
+            raise self.param_error("path", f"{path.name} has no binary {identifier} for this platform "
+                                           f"({here}); it has: {', '.join(platforms)}")
 
     # ------------------------------------------------------------------ run time
     def init(self, ctx):
@@ -258,8 +269,17 @@ class _Instance:
             raise DiagramError(f"cannot instantiate {block.fmu_path.name}: {exc}{self._last_log()}",
                                block=block.name, location=block.location) from None
         self.live = True
-        self.out_refs = [r for g in block.outputs_fmu for r in g.refs]
-        self.n_out = block.n_outputs
+        # Real and Integer outputs are read with one get call per type, into their columns
+        self.out_reads = []
+        for kind in ("float", "int"):
+            refs, columns, offset = [], [], 0
+            for g in block.outputs_fmu:
+                if g.type == kind:
+                    refs += g.refs
+                    columns += range(offset, offset + g.width)
+                offset += g.width
+            if refs:
+                self.out_reads.append((kind, refs, np.array(columns)))
 
     def _on_log2(self, env, instance, status, category, message):
         self.log.append((status, (message or b"").decode(errors="replace").replace("%%", "%")))
@@ -271,7 +291,8 @@ class _Instance:
         return f" (FMU log: {self.log[-1][1]})" if self.log else ""
 
     def _fail(self, what: str, exc: Exception) -> DiagramError:
-        return DiagramError(f"{self.block.fmu_path.name}: {what} failed: {exc}{self._last_log()}",
+        log = "" if isinstance(exc, FMUError) else self._last_log()  # an FMUError has it already
+        return DiagramError(f"{self.block.fmu_path.name}: {what} failed: {exc}{log}",
                             block=self.block.name, location=self.block.location)
 
     def start(self, fixed):
@@ -314,7 +335,11 @@ class _Instance:
 
     def read_outputs(self, out: np.ndarray):
         s = self.slave
-        out[:] = s.getFloat64(self.out_refs, nValues=self.n_out) if self.v3 else s.getReal(self.out_refs)
+        for kind, refs, columns in self.out_reads:
+            if kind == "int":
+                out[columns] = s.getInt32(refs, nValues=len(columns)) if self.v3 else s.getInteger(refs)
+            else:
+                out[columns] = s.getFloat64(refs, nValues=len(columns)) if self.v3 else s.getReal(refs)
 
     def step(self, t: float, dt: float, row: int):
         from fmpy.fmi1 import FMICallException

@@ -7,8 +7,10 @@ import re
 from dataclasses import dataclass
 
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
-FLOAT_TYPES = ("Real", "Float64", "Float32")
-INT_TYPES = ("Integer", "Int32", "Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")
+# the types the block reads and writes (with get/setReal, Float64, Integer, Int32); an FMI 3
+# Float32 or Int8..UInt64 port would need its own calls
+FLOAT_TYPES = ("Real", "Float64")
+INT_TYPES = ("Integer", "Int32")
 
 
 @dataclass
@@ -66,7 +68,7 @@ def group_variables(model_description) -> dict[str, Group]:
             continue  # Boolean/String parameters keep their start values
         else:
             raise ValueError(f"{v.causality} '{v.name}' is of type {v.type}; the FMU block "
-                             "connects Real/Float64 and Integer ports only")
+                             "connects Real/Float64 and Integer/Int32 ports only")
         m = _ELEMENT.match(v.name)
         base, index = (m["base"], int(m["index"])) if m else (v.name, 0)
         elements.setdefault(base, []).append((index, v))
@@ -96,9 +98,12 @@ def port_name(name: str) -> str:
     return text if text and not text[0].isdigit() else "_" + text
 
 
-def check_values(name: str, value, width: int) -> list[float]:
+INT32 = (-2 ** 31, 2 ** 31 - 1)
+
+
+def check_values(name: str, value, width: int, integer: bool = False) -> list[float]:
     """A diagram value for an FMU parameter of ``width`` elements: a number (for every element)
-    or a list of ``width`` finite numbers."""
+    or a list of ``width`` finite numbers; with ``integer``, whole numbers in the Int32 range."""
     items = value if isinstance(value, (list, tuple)) else [value]
     if len(items) == 1 and width > 1:
         items = list(items) * width
@@ -108,5 +113,8 @@ def check_values(name: str, value, width: int) -> list[float]:
     for x in items:
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
             raise ValueError(f"expected finite numbers, got {value!r}")
+        if integer and not (float(x).is_integer() and INT32[0] <= x <= INT32[1]):
+            raise ValueError(f"expected whole numbers in [{INT32[0]}, {INT32[1]}] (an Integer "
+                             f"parameter), got {value!r}")
         out.append(float(x))
     return out

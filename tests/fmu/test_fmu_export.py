@@ -229,15 +229,18 @@ def test_export_fmu_command(tmp_path, monkeypatch, capsys):
                  "--fmi", "3", "-o", "a.fmu"]) == 0
     md = read_model_description(str(tmp_path / "a.fmu"))
     assert md.fmiVersion == "3.0" and float(md.defaultExperiment.stepSize) == 0.1
-    (tmp_path / "mysystems_fmu_test.py").write_text("import control\nplant = control.tf([1.0], [1.0, 1.0])\n")
+    (tmp_path / "mysystems_fmu_test.py").write_text("import control\nplant = control.tf([1.0], [1.0, 1.0])\n"
+                                                       "label = 'not a system'\n")
     assert main(["export-fmu", "lti", "--from", "mysystems_fmu_test:plant", "--dt", "0.05", "-o", "b.fmu"]) == 0
     assert validate_fmu(str(tmp_path / "b.fmu")) == []
     capsys.readouterr()
     for bad in (["lti", "--ss", "1", "2", "3", "--dt", "0.1", "-o", "c.fmu"],         # three matrices
                 ["lti", "--from", "mysystems_fmu_test:nothing", "--dt", "0.1", "-o", "c.fmu"],
+                ["lti", "--from", "mysystems_fmu_test:label", "--dt", "0.1", "-o", "c.fmu"],  # not a system
                 ["lti", "--ss", "[[1, 2]],[[1]],[[1]],[[0]]", "--dt", "0.1", "-o", "c.fmu"],  # A not square
                 ["plant", "--set", "plant.payload_mass=-1", "-o", "c.fmu"],
-                ["plant", "--set", "plant.mass=1", "-o", "c.fmu"]):
+                ["plant", "--set", "plant.mass=1", "-o", "c.fmu"],
+                ["plant", "--set", "plant.payload_mass={per_row: [1, 2]}", "-o", "c.fmu"]):  # one FMU, one value
         assert main(["export-fmu", *bad]) == 2, bad
         err = capsys.readouterr().err
         assert err.startswith("blocks: error:") and err.count("\n") == 1, err
@@ -268,3 +271,13 @@ def test_fmu_readme_example_runs_and_matches_the_native_plant(plant_fmus, tmp_pa
     got = np.array([result["q[1]"][-1], result["q[2]"][-1], result["q[3]"][-1]])
     assert result["time"][-1] == pytest.approx(1.0)
     assert np.abs(got - native[-1, :3]).max() <= 1e-12
+
+
+def test_export_does_not_depend_on_the_locale_encoding(tmp_path):
+    """The templates hold UTF-8 (q̇ in comments): read and written as UTF-8 under an ASCII
+    locale too (as on a Windows code page), never with the locale's encoding."""
+    env = {**SOURCE_ENV, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
+    proc = subprocess.run([sys.executable, "-m", "blocks", "export-fmu", "plant", "-o", "p.fmu"],
+                          capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert validate_fmu(str(tmp_path / "p.fmu")) == []
