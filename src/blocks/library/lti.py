@@ -1,12 +1,10 @@
 """Linear time-invariant systems from python-control as blocks."""
 from __future__ import annotations
 
-from functools import partial
-
 import numpy as np
 
 from ..core import Block, Param, register
-from .math import copy_kernel, matmul_into, matmul_kernel
+from .math import copy_kernel, matmul_into, matmul_kernel, ufunc_kernel
 
 C2D_METHODS = ("zoh", "foh", "tustin", "bilinear", "euler", "backward_diff", "impulse", "matched")
 
@@ -214,7 +212,7 @@ class LTISystem(Block):
         else:
             outputs = [matmul_kernel(x, ctx._CT, y, ctx.batch)]
         update = [matmul_kernel(x, ctx._AT, ctx._ax, ctx.batch),
-                  matmul_kernel(u, ctx._BT, ctx._bu, ctx.batch), partial(np.add, ctx._ax, ctx._bu, x)]
+                  matmul_kernel(u, ctx._BT, ctx._bu, ctx.batch), ufunc_kernel(np.add, ctx._ax, ctx._bu, x)]
         return outputs, update
 
 

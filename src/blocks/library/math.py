@@ -15,16 +15,31 @@ def matmul_into(batch: int):
     return np.dot if batch == 1 else np.matmul
 
 
+def _rows(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Batch 1: the arrays' one row, a 1-D view (numpy's small-array calls cost a few per cent
+    less on 1-D arrays than on (1, n) ones); otherwise the arrays themselves."""
+    return tuple(a[0] for a in arrays) if all(a.shape[0] == 1 for a in arrays) else arrays
+
+
 def matmul_kernel(a: np.ndarray, b: np.ndarray, out: np.ndarray, batch: int):
     """A zero-argument kernel out = a @ b. For batch 1 the array's own ``dot`` method: the
     function np.dot pays numpy's ``__array_function__`` dispatch on every call (about a third
     of its cost on the tiny arrays of a block diagram)."""
-    return partial(a.dot, b, out) if batch == 1 else partial(np.matmul, a, b, out)
+    if batch != 1:
+        return partial(np.matmul, a, b, out)
+    a, out = _rows(a, out)
+    return partial(a.dot, b, out)
+
+
+def ufunc_kernel(ufunc, *arrays: np.ndarray):
+    """A zero-argument kernel ufunc(*inputs, out) on (batch, n) arena views."""
+    return partial(ufunc, *_rows(*arrays))
 
 
 def copy_kernel(dst: np.ndarray, src: np.ndarray):
     """A zero-argument kernel dst[...] = src: the array's own ``__setitem__`` skips the
     ``__array_function__`` dispatch np.copyto pays (a few times cheaper on tiny arrays)."""
+    dst, src = _rows(dst, src)
     return partial(dst.__setitem__, Ellipsis, src)
 
 
@@ -133,7 +148,7 @@ class Sum(Block):
     def kernels(self, ctx):
         if ctx._ufunc is None:
             return None, None
-        return [partial(ctx._ufunc, ctx._u1, ctx._u2, ctx.y)], None
+        return [ufunc_kernel(ctx._ufunc, ctx._u1, ctx._u2, ctx.y)], None
 
 
 @register
