@@ -8,11 +8,9 @@ import numpy as np
 
 
 def _figure(rows: int = 1, cols: int = 1, size=(6.4, 4.8)):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from ..core.results import new_figure
 
-    fig = Figure(figsize=size, layout="tight")  # constrained layout costs half the report time
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=size, layout="tight")  # constrained layout costs half the report time
     axes = fig.subplots(rows, cols, squeeze=False)
     return fig, axes
 
