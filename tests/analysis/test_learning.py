@@ -27,6 +27,9 @@ def test_loop_gains_of_the_two_forms():
     np.testing.assert_allclose(np.outer(d, r), J)
     d, r = learning.directions(100.0, 20.0, "literal")
     np.testing.assert_allclose(np.outer(d, r), J.T)
+    # rank n, as the README says: for the 3 joints of the arm, J (9 × 9) has rank 3
+    J3 = plant_jacobian(np.full(3, 100.0), np.full(3, 20.0), 9)
+    assert J3.shape == (9, 9) and np.linalg.matrix_rank(J3) == 3
 
 
 def test_predicted_edge_is_where_the_radius_crosses_one():

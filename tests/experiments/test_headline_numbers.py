@@ -53,7 +53,12 @@ def test_headline_number(reproduction, group, label):
 @pytest.mark.slow
 def test_scheme_c_diverges_for_eight_of_ten_seeds(reproduction):
     seeds = reproduction[1]["scheme_C_seeds"]
+    assert sorted(seeds) == [str(s) for s in range(10)]  # the README's "10 seeds" and "4 η"
+    assert len(reproduction[1]["scheme_C_eta"]) == 4
     assert sorted(s for s, m in seeds.items() if "diverged_at" not in m) == ["5", "8"]
+    for scheme in "ABC":  # the η sweeps' "3 × 105 configurations": 21 η × 5 seeds
+        sweep = reproduction[1]["eta_sweep"][scheme]
+        assert (sweep["etas"], sweep["seeds"]) == (21, 5)
 
 
 def table_row(text: str, title: str, label: str) -> list[str]:

@@ -334,11 +334,11 @@ def test_run_key_changes_with_source_parent_diagram_and_versions(tmp_path, monke
     assert code == runs.code_fingerprint()  # the copy is the package
     target = src / "blocks" / "library" / "math.py"
     target.write_text(target.read_text() + "\n# an edit\n")
-    runs._fingerprint.cache_clear()
+    results_module._fingerprint.cache_clear()
     edited = runs.code_fingerprint(src / "blocks")
     assert edited != code
     assert runs.run_key(run, load_diagram(child), code=edited) != key
 
-    versions = dict(results_module.package_versions(), scipy="0.0.1")
-    monkeypatch.setattr(runs, "package_versions", lambda: versions)
+    versions = dict(results_module.numerical_versions(), scipy="0.0.1")
+    monkeypatch.setattr(runs, "numerical_versions", lambda: versions)
     assert runs.run_key(run, load_diagram(child)) != key

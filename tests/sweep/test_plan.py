@@ -87,3 +87,9 @@ def test_configuration_list_and_sweep_section(tmp_path):
     assert plan.names == ["nn.eta", "seed"] and len(plan.configs) == 8
     assert [len(c.configs) for c in plan.chunks] == [3, 3, 2]
     assert (plan.metrics.start, plan.metrics.stop, plan.metrics.names) == (1.0, 2.0, ["E"])
+
+
+def test_default_chunk_is_250_rows():
+    """The README's "chunks of --chunk, default 250"."""
+    plan = make_plan(B, grid=[parse_grid_option("nn.eta=linspace(0.01,0.06,300)")])
+    assert [len(c.configs) for c in plan.chunks] == [250, 50]

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.diagram import Diagram
-from ..core.errors import BlocksError, DivergenceError
+from ..core.errors import DivergenceError
 from ..core.simulator import Simulator
 from .export import with_params
 
@@ -53,14 +53,9 @@ def run_candidates(diagram: Diagram, nn: str, etas, form: str, *, seed: int = 0,
     a C compiler the numpy engine is used."""
     etas = np.asarray(etas, dtype=float)
     d = with_params(diagram, nn, eta=etas, gradient=form)
+    sim = Simulator(d, batch=len(etas), seed=seed, engine=engine)  # compiled falls back itself
     try:
-        sim = Simulator(d, batch=len(etas), seed=seed, engine=engine)
-    except BlocksError:
-        if engine == "numpy":
-            raise
-        sim = Simulator(d, batch=len(etas), seed=seed, engine="numpy")
-    try:
-        sim.run(steps=int(round(diagram.duration / diagram.T)) if steps is None else steps)
+        sim.run(steps=steps)  # None: the diagram's duration
     except DivergenceError:   # every row diverged
         pass
     times = {dv["row"]: float(dv["time"]) for dv in sim.divergences}

@@ -20,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["BuildError", "cache_dir", "compiler", "build_library", "load_library", "CFLAGS"]
+__all__ = ["BuildError", "cache_dir", "compiler", "build_library", "load_library", "library_suffix", "CFLAGS"]
 
 #: the flags the FMU is built with too: warnings are errors, so generated C stays clean
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
@@ -46,7 +46,8 @@ def compiler() -> list[str]:
     return shlex.split(os.environ.get("CC") or "gcc")
 
 
-def _suffix() -> str:
+def library_suffix() -> str:
+    """File suffix of a shared library on this platform."""
     return ".dll" if sys.platform == "win32" else ".dylib" if sys.platform == "darwin" else ".so"
 
 
@@ -70,13 +71,13 @@ def _build(name: str, sources: dict[str, str], compile_files: list[str], flags: 
         key.update(part.encode() + b"\0")
     for fname in sorted(sources):
         key.update(fname.encode() + b"\0" + sources[fname].encode() + b"\0")
-    target = cache_dir() / f"{name}-{key.hexdigest()[:20]}{_suffix()}"
+    target = cache_dir() / f"{name}-{key.hexdigest()[:20]}{library_suffix()}"
     if target.exists():
         return target
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=f".{name}-") as tmp:
         for fname, text in sources.items():
             Path(tmp, fname).write_text(text)
-        out = Path(tmp, "lib" + _suffix())
+        out = Path(tmp, "lib" + library_suffix())
         cmd = [*cc, *flags, "-o", str(out), *compile_files, "-lm"]
         try:
             proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, timeout=300)

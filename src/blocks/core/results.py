@@ -34,6 +34,32 @@ def _package_versions() -> dict[str, str]:
     return out
 
 
+NUMERICAL_PACKAGES = ("python", "numpy", "scipy", "control")
+
+
+def numerical_versions() -> dict[str, str]:
+    """The versions that can move a number (Python, numpy, scipy, control), for cache keys."""
+    versions = _package_versions()
+    return {k: versions[k] for k in NUMERICAL_PACKAGES}
+
+
+def code_fingerprint(root: Path | None = None) -> str:
+    """Hash of every module of the package (or of the ``*.py`` under ``root``): a code change
+    that could move a number must not be served from a cache written by older code."""
+    return _fingerprint(Path(root).resolve() if root is not None else Path(__file__).resolve().parents[1])
+
+
+@functools.lru_cache(maxsize=4)
+def _fingerprint(root: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 class Results:
     """Signals recorded by a run.
 

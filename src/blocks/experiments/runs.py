@@ -8,7 +8,6 @@ loaded instead of recomputed.
 """
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import time
@@ -16,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.errors import DivergenceError
-from ..core.results import Results, package_versions
+from ..core.results import Results, code_fingerprint, numerical_versions
 from ..core.simulator import Simulator
 from ..io import load_diagram
 
@@ -40,29 +39,11 @@ class Outcome:
     cached: bool
 
 
-def code_fingerprint(root: Path | None = None) -> str:
-    """Hash of every module of the package (or of the ``*.py`` under ``root``): a code change
-    that could move a number must not be served from a cache written by older code."""
-    return _fingerprint(Path(root).resolve() if root is not None else Path(__file__).resolve().parents[1])
-
-
-@functools.lru_cache(maxsize=4)
-def _fingerprint(root: Path) -> str:
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
-
-
-_NUMERICAL = ("python", "numpy", "scipy", "control")
-
-
 def run_key(run: Run, diagram, *, code: str | None = None) -> str:
     """The cache key of ``run`` with its loaded ``diagram``: a hash of the diagram's texts
     (every file of its ``extends`` chain), the overrides, the seed, the engine, the package source
     (``code``: default :func:`code_fingerprint`) and the numerical packages' versions."""
-    versions = {k: v for k, v in package_versions().items() if k in _NUMERICAL}
+    versions = numerical_versions()
     payload = json.dumps({"texts": dict(diagram.texts), "overrides": run.overrides, "seed": run.seed,
                           "engine": run.engine,
                           "code": code if code is not None else code_fingerprint(),

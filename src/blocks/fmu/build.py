@@ -8,9 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ..codegen.build import CFLAGS, library_suffix
 from ..core.errors import BlocksError
-
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
 
 
 class FMUBuildError(BlocksError):
@@ -35,10 +34,6 @@ def platform_folder(fmi_version: int) -> str:
         return f"{arch}-{system}"
     bits = "64" if sys.maxsize > 2**32 else "32"
     return {"linux": "linux", "darwin": "darwin", "windows": "win"}[system] + bits
-
-
-def library_suffix() -> str:
-    return {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
 
 
 def compile_library(source_dir: Path, main_source: str, output: Path) -> None:

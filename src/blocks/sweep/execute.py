@@ -32,7 +32,7 @@ class ChunkTask:
     duration: float
     metrics: _metrics.MetricSpec
     keep_history: bool = False
-    engine: str | None = None    # the Simulator's engine (None: its default)
+    engine: str = "numpy"        # the Simulator's engine
 
 
 @dataclass
@@ -56,9 +56,8 @@ def run_chunk(task: ChunkTask) -> ChunkOutcome:
 
     start = time.perf_counter()
     diagram = build_diagram(task.spec, _metrics.registry_with_metrics(catalog.registry()))
-    engine = {} if task.engine is None else {"engine": task.engine}
     sim = Simulator(diagram, batch=task.rows, seed=task.seed, meta={"sweep_chunk": task.key},
-                    **engine)
+                    engine=task.engine)
     try:
         sim.run(task.duration, progress=False)
     except DivergenceError:

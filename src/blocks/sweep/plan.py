@@ -18,7 +18,7 @@ from typing import Any
 
 from .. import catalog
 from ..core.errors import DiagramError, SourceLocation
-from ..core.results import package_versions
+from ..core.results import code_fingerprint, numerical_versions
 from ..core.simulator import ENGINES
 from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec
 from . import metrics as _metrics
@@ -32,14 +32,8 @@ DEFAULT_CHUNK = 250
 def code_version() -> str:
     """Hash of every module of the package and of the numerical packages' versions: results of
     other code are never reused."""
-    root = Path(__file__).resolve().parents[1]
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(path.read_bytes())
-    versions = package_versions()
-    digest.update(json.dumps({k: versions[k] for k in ("python", "numpy", "scipy", "control")}).encode())
-    return digest.hexdigest()
+    payload = json.dumps({"code": code_fingerprint(), "versions": numerical_versions()}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()
 
 
 def _digest(obj: Any) -> str:
