@@ -180,5 +180,7 @@ def test_matched_coulomb_compensation_with_sampled_sign():
     not vanish with T, but is still far below the uncompensated one."""
     matched = ["ct.payload_mass=10", "ct.coulomb=5", "ct.viscous=8"]
     e_matched = max_eps(run_ct(matched))
+    # the README's "about 6e-3 rad" (measured 6.67e-3); 15 % is the slack of "about"
+    assert e_matched == pytest.approx(6e-3, rel=0.15)
     assert e_matched < 0.1 * max_eps(run_ct([]))
     assert e_matched > 10 * max_eps(run_ct(MATCHED_NO_COULOMB))

@@ -338,6 +338,10 @@ def test_run_key_changes_with_source_parent_diagram_and_versions(tmp_path, monke
     edited = runs.code_fingerprint(src / "blocks")
     assert edited != code
     assert runs.run_key(run, load_diagram(child), code=edited) != key
+    template = src / "blocks" / "fmu" / "templates" / "fmu_core.h"  # C shipped as data
+    template.write_text(template.read_text() + "\n/* an edit */\n")
+    results_module._fingerprint.cache_clear()
+    assert runs.code_fingerprint(src / "blocks") not in (code, edited)
 
     versions = dict(results_module.numerical_versions(), scipy="0.0.1")
     monkeypatch.setattr(runs, "numerical_versions", lambda: versions)

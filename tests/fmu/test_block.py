@@ -144,6 +144,18 @@ def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_
         assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
 
 
+BOUND_SUBSTEPS = """
+T: 0.005
+blocks:
+  zero:  {{type: Constant, params: {{value: [0.0, 0.0, 0.0]}}}}
+  n:     {{type: Constant, params: {{value: N_VALUE}}}}
+  plant: {{type: FMU, params: {{path: '{path}', substeps: {{input: n}}}}}}
+wires:
+  - zero.y -> plant.tau
+  - n.y -> plant.n
+"""
+
+
 def test_unknown_or_bad_fmu_parameters_are_located_diagram_errors(plant_fmus):
     with pytest.raises(DiagramError, match="has no parameter 'payload_mas'; its parameters: coulomb"):
         load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.payload_mas=3"])
@@ -156,6 +168,11 @@ def test_unknown_or_bad_fmu_parameters_are_located_diagram_errors(plant_fmus):
         with pytest.raises(DiagramError, match="parameter 'substeps'.*whole numbers"):
             load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", f"plant.substeps={bad}"])
     load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.substeps=4.0"])
+    # bound to an input, the same rule holds for the value read at t = 0
+    bound = BOUND_SUBSTEPS.format(path=plant_fmus[2])
+    with pytest.raises(DiagramError, match="parameter 'substeps'.*input 'n' at t = 0.*whole numbers"):
+        Simulator(diagram_from_text(bound.replace("N_VALUE", "2.5"))).run(steps=1)
+    assert Simulator(diagram_from_text(bound.replace("N_VALUE", "4.0"))).run(steps=2).status == "complete"
     # a value the FMU itself refuses (below its min): its log message, once, when the run starts
     with pytest.raises(DiagramError, match="rejected payload_mass") as err:
         Simulator(load_diagram(SCHEME_B_FMU, [f"plant.path={plant_fmus[2]}", "plant.payload_mass=-3"])).run(steps=1)

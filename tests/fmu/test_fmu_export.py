@@ -215,8 +215,8 @@ def test_a_failing_compile_is_one_line_with_the_compiler_message(tmp_path):
 
 
 def test_missing_gcc_is_one_line(tmp_path, monkeypatch):
-    monkeypatch.setenv("BLOCKS_CC", str(tmp_path / "no-such-gcc"))
-    with pytest.raises(FMUBuildError, match="gcc was not found on PATH"):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-gcc"))
+    with pytest.raises(FMUBuildError, match="no-such-gcc.* was not found on PATH"):
         build_fmu(broken_model(""), tmp_path / "x.fmu")
 
 

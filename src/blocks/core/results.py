@@ -44,9 +44,14 @@ def numerical_versions() -> dict[str, str]:
 
 
 def code_fingerprint(root: Path | None = None) -> str:
-    """Hash of every module of the package (or of the ``*.py`` under ``root``): a code change
-    that could move a number must not be served from a cache written by older code."""
+    """Hash of every module and C template of the package (or of the ``*.py``, ``*.c`` and
+    ``*.h`` under ``root``): a code change that could move a number must not be served from
+    a cache written by older code."""
     return _fingerprint(Path(root).resolve() if root is not None else Path(__file__).resolve().parents[1])
+
+
+#: what code_fingerprint hashes: the Python and the C the FMU templates ship
+_CODE_SUFFIXES = (".py", ".c", ".h")
 
 
 @functools.lru_cache(maxsize=4)
@@ -54,7 +59,7 @@ def _fingerprint(root: Path) -> str:
     import hashlib
 
     digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
+    for path in sorted(p for p in root.rglob("*") if p.suffix in _CODE_SUFFIXES):
         digest.update(path.relative_to(root).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()

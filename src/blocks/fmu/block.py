@@ -185,7 +185,14 @@ class FMU(Block):
     def initialize(self, ctx):
         for row, fmu in enumerate(ctx.fmus):
             for group, port in self.bound:
-                fmu.set(group, getattr(ctx, port)[row])
+                values = getattr(ctx, port)[row]
+                if group.type == "int":  # whole numbers in range, as a value in the file must be
+                    try:
+                        check_values(group.name, values.tolist(), group.width, integer=True)
+                    except ValueError as exc:
+                        raise self.param_error(group.name, f"input '{port}' at t = 0 (batch row "
+                                                           f"{row}): {exc}") from None
+                fmu.set(group, values)
         self._leave_initialisation(ctx)
 
     def _leave_initialisation(self, ctx):

@@ -1,14 +1,13 @@
 """Compile an FMU's C sources into its shared library with gcc (the only compiler step)."""
 from __future__ import annotations
 
-import os
 import platform
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-from ..codegen.build import CFLAGS, library_suffix
+from ..codegen.build import CFLAGS, compiler, library_suffix
 from ..core.errors import BlocksError
 
 
@@ -37,16 +36,18 @@ def platform_folder(fmi_version: int) -> str:
 
 
 def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
-    """gcc -std=c99 -O2 -fPIC -shared -Wall -Wextra -Werror sources/<main_source> -> ``output``.
+    """$CC (default gcc) with codegen.build.CFLAGS on sources/<main_source> -> ``output``: the
+    compiler and flags of the compiled engine, so one setting serves both.
 
-    Raises FMUBuildError in one line: gcc missing, or the first error gcc reported.
+    Raises FMUBuildError in one line: the compiler missing, or the first error it reported.
     """
-    gcc = os.environ.get("BLOCKS_CC") or shutil.which("gcc")
-    if not gcc or not shutil.which(gcc):
-        raise FMUBuildError("cannot build the FMU: gcc was not found on PATH (install gcc, "
-                            "or set BLOCKS_CC to a C99 compiler)")
+    cc = compiler()
+    gcc = cc[0] if cc else "gcc"
+    if not shutil.which(gcc):
+        raise FMUBuildError(f"cannot build the FMU: the C compiler {gcc!r} was not found on PATH "
+                            "(install gcc, or set CC to a C99 compiler)")
     output.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [gcc, *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
+    cmd = [shutil.which(gcc), *cc[1:], *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
            "-o", str(output), str(source_dir / main_source), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
