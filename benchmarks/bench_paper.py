@@ -6,7 +6,7 @@ same numbers, and prints wall microseconds per sample, the real-time factor (T /
 sample), the speedup numpy / compiled, and the CPU time per sample (steadier than wall time
 on a shared machine).  Goal: compiled <= 33 us per sample (>= 150x real time).
 
-Usage: python benchmarks/bench_paper.py [--json PATH] [--repeat N]
+Usage: python benchmarks/bench_paper.py [--json PATH] [--repeat N] [--steps N]
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ STEPS = 1600
 GOAL_US = 33.0
 
 
-def timed_engine(engine: str, repeat: int):
+def timed_engine(engine: str, repeat: int, steps: int = STEPS):
     """(best wall µs per sample, results of the last run, T) of Scheme B on ``engine``; the best
     CPU µs per sample in ``timed_engine.cpu_us`` (the machine may be shared)."""
     sim = Simulator(load_diagram(DIAGRAM), engine=engine)
@@ -35,22 +35,24 @@ def timed_engine(engine: str, repeat: int):
     for _ in range(repeat):
         sim.reset()
         t0, c0 = time.perf_counter(), time.process_time()
-        results = sim.run(steps=STEPS, progress=False)
+        results = sim.run(steps=steps, progress=False)
         best = min(best, time.perf_counter() - t0)
         best_cpu = min(best_cpu, time.process_time() - c0)
-    timed_engine.cpu_us = best_cpu / STEPS * 1e6
-    return best / STEPS * 1e6, results, sim.T
+    timed_engine.cpu_us = best_cpu / steps * 1e6
+    return best / steps * 1e6, results, sim.T
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", help="write the figures to this JSON file")
     ap.add_argument("--repeat", type=int, default=5, help="best of N runs per engine (default 5)")
+    ap.add_argument("--steps", type=int, default=STEPS,
+                    help=f"samples per run (default {STEPS}, the paper's two cycles)")
     args = ap.parse_args(argv)
 
-    compiled_us, compiled, T = timed_engine("compiled", args.repeat)
+    compiled_us, compiled, T = timed_engine("compiled", args.repeat, args.steps)
     compiled_cpu = timed_engine.cpu_us
-    numpy_us, reference, _ = timed_engine("numpy", max(1, args.repeat // 2))
+    numpy_us, reference, _ = timed_engine("numpy", max(1, args.repeat // 2), args.steps)
     numpy_cpu = timed_engine.cpu_us
     for name in reference.names:  # same numbers, or the comparison means nothing
         np.testing.assert_allclose(compiled[name], reference[name], rtol=0,
@@ -61,8 +63,8 @@ def main(argv=None):
            "numpy_realtime_factor": round(T * 1e6 / numpy_us, 2),
            "compiled_cpu_us_per_sample": round(compiled_cpu, 3),
            "numpy_cpu_us_per_sample": round(numpy_cpu, 3),
-           "samples": STEPS, "goal_us_per_sample": GOAL_US}
-    print(f"Scheme B, circle, {STEPS} samples of {T * 1e3:g} ms, batch 1")
+           "samples": args.steps, "goal_us_per_sample": GOAL_US}
+    print(f"Scheme B, circle, {args.steps} samples of {T * 1e3:g} ms, batch 1")
     print(f"{'engine':10s} {'us/sample':>10s} {'x real time':>12s} {'CPU us/sample':>14s}")
     print(f"{'compiled':10s} {compiled_us:10.2f} {out['compiled_realtime_factor']:12.1f} {compiled_cpu:14.2f}")
     print(f"{'numpy':10s} {numpy_us:10.2f} {out['numpy_realtime_factor']:12.2f} {numpy_cpu:14.2f}")

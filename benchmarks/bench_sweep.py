@@ -100,7 +100,8 @@ def main(argv=None):
            "numpy_us_per_config_sample": round(numpy_s / (configs * samples) * 1e6, 3),
            "peak_mb": round(memory, 1), "diverged": int(np.sum(~np.isnan(table["diverged_at"]))),
            # the machine may be shared: CPU time of the batched run, for comparison with wall time
-           "batched_cpu_s": round(batched_cpu, 2)}
+           "batched_cpu_s": round(batched_cpu, 2),
+           "numpy_over_batched": round(numpy_s / batched_s, 2)}
     print(f"Scheme B sweep: {configs} configurations x {samples} samples, batches of {args.chunk}, "
           f"metrics only ({out['diverged']} diverged)")
     print(f"{'':34s} {'seconds':>9s} {'us/config/sample':>17s}")
@@ -111,6 +112,8 @@ def main(argv=None):
           f"{one_by_one / (configs * samples) * 1e6:17.3f}")
     print(f"speedup one by one / batched: {out['speedup']:.1f}x (goal >= 10x); "
           f"peak memory {out['peak_mb']:.0f} MB (goal <= 500 MB)")
+    print(f"{engine} batch / numpy batch: {out['numpy_over_batched']:.1f}x faster per configuration "
+          f"and sample (goal >= 7x); {out['us_per_config_sample']:.2f} us (goal <= 3 us)")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     return out

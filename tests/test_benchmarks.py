@@ -1,0 +1,52 @@
+"""The benchmarks run and write the figures issue 8 names (small sizes; no time is asserted:
+speed targets are for the benchmarks' own output, not for tests)."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def run_bench(name: str, tmp_path: Path, *args: str) -> dict:
+    out = tmp_path / f"{name}.json"
+    proc = subprocess.run([sys.executable, str(BENCHMARKS / f"{name}.py"), "--json", str(out), *args],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip(), "a benchmark prints its table"
+    return json.loads(out.read_text())
+
+
+def positive(*values) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values)
+
+
+def test_bench_paper_writes_both_engines_and_their_ratio(tmp_path):
+    out = run_bench("bench_paper", tmp_path, "--repeat", "1", "--steps", "200")
+    assert positive(out["compiled_us_per_sample"], out["numpy_us_per_sample"], out["speedup"])
+    assert out["samples"] == 200
+    assert out["speedup"] == pytest.approx(out["numpy_us_per_sample"] / out["compiled_us_per_sample"],
+                                           rel=0.01)
+
+
+def test_bench_sweep_writes_the_issue_keys(tmp_path):
+    out = run_bench("bench_sweep", tmp_path, "--duration", "0.05", "--sample", "2", "--chunk", "500")
+    for key in ("configs", "batched_s", "one_by_one_s_estimated", "speedup", "us_per_config_sample",
+                "numpy_us_per_config_sample", "peak_mb"):
+        assert key in out, key
+    assert out["configs"] == 1000 and out["samples"] == 10
+    assert positive(out["batched_s"], out["one_by_one_s_estimated"], out["us_per_config_sample"],
+                    out["numpy_us_per_config_sample"], out["peak_mb"])
+    assert out["speedup"] == pytest.approx(out["one_by_one_s_estimated"] / out["batched_s"], rel=0.02)
+
+
+def test_bench_scheduler_keeps_its_keys(tmp_path):
+    out = run_bench("bench_scheduler", tmp_path, "--repeat", "1", "--peer-repeat", "1")
+    assert positive(out["blocks_us_per_step"], out["numpy_us_per_step"], out["ratio"])
+    assert out["ratio"] == pytest.approx(out["blocks_us_per_step"] / out["numpy_us_per_step"], rel=0.01)
+    assert out["goal_ratio"] == 1.25
