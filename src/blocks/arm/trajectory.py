@@ -70,6 +70,16 @@ class _TrajectorySource(Block):
             ctx.qdd_d[where] = row[6:9]
             ctx.x_d[where] = row[9:12]
 
+    def native_kernels(self, ctx):
+        # the compiled engine's tick runner: the same table rows, looked up in C by tick;
+        # aperiodic paths (sampled chunk by chunk) keep the method
+        if any(path.cycle is None for path in ctx._paths):
+            return None, None
+        from ..codegen.runner import table_kernel
+        outputs = [ctx.q_d, ctx.qd_d, ctx.qdd_d, ctx.x_d]
+        return [table_kernel(path.periodic_table(ctx.dt), self.every, outputs, path.rows)
+                for path in ctx._paths], None
+
 
 class _Tabulated:
     """Samples of one trajectory, computed a period (or a chunk) at a time, for some rows."""
@@ -84,6 +94,12 @@ class _Tabulated:
         traj = self.trajectory(t)
         self.table = np.concatenate([traj.q, traj.qd, traj.qdd, traj.x], axis=1)
         self.first = first
+
+    def periodic_table(self, dt: float) -> np.ndarray:
+        """The (cycle, 12) table of a periodic path: row k % cycle is tick k's sample."""
+        if self.table is None:
+            self._fill(0, dt)
+        return self.table
 
     def row(self, k: int, dt: float) -> np.ndarray:
         if self.cycle:

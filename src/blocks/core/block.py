@@ -269,6 +269,18 @@ class Block:
         """
         return None, None
 
+    def native_kernels(self, ctx: Context) -> tuple[list | None, list | None]:
+        """Optional, for the compiled engine's tick runner (``blocks.codegen.runner``):
+        ``(outputs, update)``, each a list of ``NativeKernel`` (a C function and its job) or
+        None (none). Where :meth:`kernels` gives a list, a native list has one kernel per
+        callable, computing bit for bit what it does; where the loop calls the method, the
+        native list replaces that call (a kernel reading the time gets the tick k). A run
+        whose every callable has a native form runs chunks of ticks in one C call; kernels
+        that are already ``functools.partial(ctypes_function, ctypes.byref(job))`` need none.
+        Called once per compiled run, after :meth:`kernels`.
+        """
+        return None, None
+
     def reset(self, ctx: Context) -> None:
         """Set the initial state x[0] (default: each state's declared ``initial``)."""
         for spec in self.states.values():

@@ -16,6 +16,10 @@ reads its own state, so updating states in place equals a simultaneous update.
 A diagram of replayable blocks (:attr:`Block.replayable`) runs chunks of ticks with one check
 per chunk over arena snapshots taken where the check would run; if it fails, the chunk runs again
 tick by tick from a copy of the arena, so what a run computes, records and reports is the same.
+
+On the compiled engine, a plan whose every callable has a native form (a C function, see
+:meth:`Block.native_kernels`) runs chunks of these ticks in one C call instead
+(:mod:`blocks.codegen.runner`, imported only then), bit-identical to this loop.
 """
 from __future__ import annotations
 
@@ -246,6 +250,11 @@ class Simulator:
         self._init_plan = [(bname, [f for u in units for f in unit_steps(u)])
                            for bname, units in initialization_order(d)]
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
+        self._calls, self._timed = calls, set(timed)
+        self._runner = None
+        if self.engine == "compiled":  # whole chunks of ticks in one C call, where all is native
+            from ..codegen.runner import tick_runner
+            self._runner = tick_runner(self)
         self._plan_speculation(replayable=not timed and not self._limits and all(
             blk.replayable for blk in d.blocks.values()))
 
@@ -411,6 +420,9 @@ class Simulator:
                 self._diverged(self.k, self.k * self.T)
 
     def _loop(self, k0: int, k1: int) -> None:
+        if self._runner is not None:
+            self._runner.run(k0, k1)
+            return
         k = k0
         while k < k1:
             m = k1 - k

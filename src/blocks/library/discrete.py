@@ -30,6 +30,10 @@ class UnitDelay(Block):
     def kernels(self, ctx):
         return [copy_kernel(ctx.y, ctx.x)], [copy_kernel(ctx.x, ctx.u)]
 
+    def native_kernels(self, ctx):
+        from ..codegen import runner  # the compiled engine's tick runner
+        return [runner.copy_kernel(ctx.y, ctx.x)], [runner.copy_kernel(ctx.x, ctx.u)]
+
 
 @register
 class Differencer(Block):
@@ -68,6 +72,11 @@ class Differencer(Block):
     def update(self, t, ctx):
         np.copyto(ctx.previous, ctx.u)
         ctx.primed[...] = 1.0
+
+    def native_kernels(self, ctx):
+        from ..codegen.runner import difference_kernels  # the compiled engine's tick runner
+        outputs, update = difference_kernels(ctx.y, ctx.u, ctx.previous, ctx.primed, ctx.dt)
+        return [outputs], [update]
 
 
 @register

@@ -150,6 +150,11 @@ class Sum(Block):
             return None, None
         return [ufunc_kernel(ctx._ufunc, ctx._u1, ctx._u2, ctx.y)], None
 
+    def native_kernels(self, ctx):
+        # the compiled engine's tick runner: the same adds, left to right, in C
+        from ..codegen.runner import sum_kernel
+        return [sum_kernel(ctx.y, ctx._ins, self.signs)], None
+
 
 @register
 class Mux(Block):

@@ -1,0 +1,504 @@
+"""The native tick runner of the compiled engine: whole chunks of ticks in one C call.
+
+On the compiled engine the robot blocks' kernels are C functions, so a tick of the Python loop
+(:meth:`blocks.core.simulator.Simulator._ticks`) spends most of its time crossing from Python
+into C, a dozen times per tick. When *every* callable of a run's plan has a native form (a C
+function and its job, :class:`NativeKernel`), :func:`tick_runner` plans the run for
+``runner_ticks`` below, which performs exactly the tick of ``_ticks`` for a chunk of ticks:
+
+    for each tick k:  the output kernels of k's phase, in order;  park the frozen rows;
+                      if a value of the arena is non-finite or a limited signal is beyond its
+                      bound: stop before recording tick k;
+                      record the recorded columns;  the update kernels;  park again.
+
+The Python loop then runs the tick that stopped it (outputs are pure, so running them again
+gives the same values), which finds, records and freezes the diverged rows or raises exactly as
+it does without the runner, and the runner goes on from the next tick with the new frozen rows.
+The check after the last tick's update stays where it is, in ``Simulator._advance``. Results are
+bit-identical to the Python loop's: the same C functions run in the same order on the same
+arena, and the runner's own kernels (Sum, the trajectory table, UnitDelay, Differencer) do the
+same IEEE operations in the same order as numpy.
+
+A native kernel comes from one of two places: a ``functools.partial`` of a ctypes function
+with a ``ctypes.byref(job)`` first argument (how :mod:`blocks.codegen.engine` binds the robot
+and NN kernels) is turned into one here; other blocks give them from
+:meth:`Block.native_kernels <blocks.core.block.Block.native_kernels>`, built with the
+functions below. A plan with any other callable keeps the Python loop.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from .build import BuildError, build_library, load_library
+
+__all__ = ["NativeKernel", "runner_library", "tick_runner", "TickRunner", "sum_kernel",
+           "copy_kernel", "table_kernel", "difference_kernels"]
+
+#: ticks per C call at most, so that Ctrl-C is seen within a few milliseconds even without a
+#: progress bar (a Python call per chunk costs nothing next to a chunk)
+_MAX_CHUNK = 1024
+
+_RUNNER_C = r"""/* blocks_runner.c: the compiled engine's tick runner (see blocks.codegen.runner) */
+#include <math.h>
+#include <string.h>
+
+typedef void (*runner_fn)(void);          /* the kernel's real type is given by its kind */
+typedef void (*job_fn)(void *);
+typedef void (*job_long_fn)(void *, long);
+
+enum { KERNEL_JOB = 0, KERNEL_JOB_LONG = 1, KERNEL_JOB_TICK = 2 };
+
+typedef struct {
+    runner_fn fn; void *job;
+    long kind;                             /* f(job), f(job, extra), f(job, tick) */
+    long extra;
+} RunnerKernel;
+
+typedef struct {
+    double *arena; long rows, width;       /* the (rows, width) C-contiguous arena */
+    long n_rec;                            /* recorded columns: arena[:, :n_rec] */
+    long n_phases;
+    const RunnerKernel *kernels;
+    const long *bounds;                    /* phase p: outputs [b[3p], b[3p+1]), updates to b[3p+2] */
+    long n_limits;
+    const long *limit_cols;                /* limit i: columns [c[2i], c[2i+1]) */
+    const double *limit_bounds;
+    long n_parked; const long *parked; long donor;   /* frozen rows and the row copied over them */
+    long done;                             /* ticks the last call completed */
+} Runner;
+
+static void run_kernels(const RunnerKernel *k, const RunnerKernel *end, long tick)
+{
+    for (; k < end; ++k) {
+        if (k->kind == KERNEL_JOB) ((job_fn)k->fn)(k->job);
+        else ((job_long_fn)k->fn)(k->job, k->kind == KERNEL_JOB_LONG ? k->extra : tick);
+    }
+}
+
+static void park(const Runner *job)
+{
+    long i;
+    const double *donor = job->arena + job->donor * job->width;
+    for (i = 0; i < job->n_parked; ++i)
+        memcpy(job->arena + job->parked[i] * job->width, donor, (size_t)job->width * sizeof(double));
+}
+
+/* 1 if a value is non-finite (x * 0 is 0 for finite x, NaN otherwise: the simulator's dot
+   check) or a limited signal's magnitude exceeds its bound */
+static int tripped(const Runner *job)
+{
+    const double *a = job->arena;
+    const long n = job->rows * job->width;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    long i, r, c;
+    for (i = 0; i + 4 <= n; i += 4) {
+        s0 += a[i] * 0.0; s1 += a[i + 1] * 0.0; s2 += a[i + 2] * 0.0; s3 += a[i + 3] * 0.0;
+    }
+    for (; i < n; ++i) s0 += a[i] * 0.0;
+    if ((s0 + s1) + (s2 + s3) != 0.0) return 1;
+    for (i = 0; i < job->n_limits; ++i)
+        for (r = 0; r < job->rows; ++r)
+            for (c = job->limit_cols[2 * i]; c < job->limit_cols[2 * i + 1]; ++c)
+                if (fabs(a[r * job->width + c]) > job->limit_bounds[i]) return 1;
+    return 0;
+}
+
+/* ticks k0 ... k1 - 1, recording tick k0 + j into record + j * rows * n_rec; stops before
+   recording a tick whose outputs trip the check. Returns the tick it stopped at (k1: all done);
+   job->done is the number of ticks completed, kept current for an interrupted caller. */
+long runner_ticks(Runner *job, long k0, long k1, double *record)
+{
+    const long per_tick = job->rows * job->n_rec;
+    long k, r;
+    job->done = 0;
+    for (k = k0; k < k1; ++k) {
+        const long *b = job->bounds + 3 * (k % job->n_phases);
+        run_kernels(job->kernels + b[0], job->kernels + b[1], k);
+        if (job->n_parked) park(job);
+        if (tripped(job)) return k;
+        for (r = 0; r < job->rows; ++r)
+            memcpy(record + r * job->n_rec, job->arena + r * job->width,
+                   (size_t)job->n_rec * sizeof(double));
+        record += per_tick;
+        run_kernels(job->kernels + b[1], job->kernels + b[2], k);
+        if (job->n_parked) park(job);
+        job->done = k + 1 - k0;
+    }
+    return k1;
+}
+
+/* ---- kernels of library blocks; every view is a pointer to row 0 and a row step in doubles */
+
+typedef struct { const double *p; long step; } View;
+
+/* y = s0 u0 + s1 u1 + ..., summed left to right as blocks.library.Sum (signs +1 / -1) */
+typedef struct {
+    long rows, width, n;
+    View y; const View *u; const long *signs;
+} SumJob;
+
+void runner_sum(const SumJob *job)
+{
+    long r, c, i;
+    for (r = 0; r < job->rows; ++r) {
+        double *y = (double *)job->y.p + r * job->y.step;
+        const double *u0 = job->u[0].p + r * job->u[0].step;
+        if (job->n == 2) {
+            const double *u1 = job->u[1].p + r * job->u[1].step;
+            if (job->signs[1] > 0) for (c = 0; c < job->width; ++c) y[c] = u0[c] + u1[c];
+            else for (c = 0; c < job->width; ++c) y[c] = u0[c] - u1[c];
+            if (job->signs[0] > 0) continue;
+        }
+        for (c = 0; c < job->width; ++c) y[c] = job->signs[0] > 0 ? u0[c] : -u0[c];
+        for (i = 1; i < job->n; ++i) {
+            const double *u = job->u[i].p + r * job->u[i].step;
+            if (job->signs[i] > 0) for (c = 0; c < job->width; ++c) y[c] = y[c] + u[c];
+            else for (c = 0; c < job->width; ++c) y[c] = y[c] - u[c];
+        }
+    }
+}
+
+/* dst = src */
+typedef struct { long rows, width; View dst, src; } CopyJob;
+
+void runner_copy(const CopyJob *job)
+{
+    long r;
+    for (r = 0; r < job->rows; ++r)
+        memcpy((double *)job->dst.p + r * job->dst.step, job->src.p + r * job->src.step,
+               (size_t)job->width * sizeof(double));
+}
+
+/* row (tick / every) % cycle of a (cycle, sum of widths) table, split into the outputs, for
+   the listed rows (NULL: rows 0 ... rows - 1) */
+typedef struct {
+    const double *table; long cycle, columns, every;
+    long rows; const long *row_index;
+    long n_out; const View *out; const long *widths;
+} TableJob;
+
+void runner_table(const TableJob *job, long tick)
+{
+    const double *row = job->table + ((tick / job->every) % job->cycle) * job->columns;
+    long i, j, o;
+    for (i = 0; i < job->rows; ++i) {
+        const long r = job->row_index ? job->row_index[i] : i;
+        const double *src = row;
+        for (o = 0; o < job->n_out; ++o) {
+            double *dst = (double *)job->out[o].p + r * job->out[o].step;
+            for (j = 0; j < job->widths[o]; ++j) dst[j] = src[j];
+            src += job->widths[o];
+        }
+    }
+}
+
+/* y = ((u - previous) * inv_dt) * primed, as blocks.library.Differencer.outputs; the update
+   copies u into previous and sets primed */
+typedef struct { long rows, width; double inv_dt; View y, u, previous, primed; } DifferenceJob;
+
+void runner_difference(const DifferenceJob *job)
+{
+    long r, c;
+    for (r = 0; r < job->rows; ++r) {
+        double *y = (double *)job->y.p + r * job->y.step;
+        const double *u = job->u.p + r * job->u.step, *p = job->previous.p + r * job->previous.step;
+        const double primed = job->primed.p[r * job->primed.step];
+        for (c = 0; c < job->width; ++c) y[c] = ((u[c] - p[c]) * job->inv_dt) * primed;
+    }
+}
+
+void runner_difference_update(const DifferenceJob *job)
+{
+    long r;
+    for (r = 0; r < job->rows; ++r) {
+        memcpy((double *)job->previous.p + r * job->previous.step, job->u.p + r * job->u.step,
+               (size_t)job->width * sizeof(double));
+        ((double *)job->primed.p)[r * job->primed.step] = 1.0;
+    }
+}
+"""
+
+_c_long, _c_double, _c_void_p = ctypes.c_long, ctypes.c_double, ctypes.c_void_p
+_LONG = np.int64 if ctypes.sizeof(_c_long) == 8 else np.int32
+
+#: kinds of native kernel: f(job), f(job, extra), f(job, tick)
+JOB, JOB_LONG, JOB_TICK = 0, 1, 2
+
+
+class _Kernel(ctypes.Structure):
+    _fields_ = [("fn", _c_void_p), ("job", _c_void_p), ("kind", _c_long), ("extra", _c_long)]
+
+
+class _Runner(ctypes.Structure):
+    _fields_ = [("arena", _c_void_p), ("rows", _c_long), ("width", _c_long), ("n_rec", _c_long),
+                ("n_phases", _c_long), ("kernels", _c_void_p), ("bounds", _c_void_p),
+                ("n_limits", _c_long), ("limit_cols", _c_void_p), ("limit_bounds", _c_void_p),
+                ("n_parked", _c_long), ("parked", _c_void_p), ("donor", _c_long),
+                ("done", _c_long)]
+
+
+class _View(ctypes.Structure):
+    _fields_ = [("p", _c_void_p), ("step", _c_long)]
+
+
+class _SumJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("n", _c_long), ("y", _View),
+                ("u", _c_void_p), ("signs", _c_void_p)]
+
+
+class _CopyJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("dst", _View), ("src", _View)]
+
+
+class _TableJob(ctypes.Structure):
+    _fields_ = [("table", _c_void_p), ("cycle", _c_long), ("columns", _c_long), ("every", _c_long),
+                ("rows", _c_long), ("row_index", _c_void_p), ("n_out", _c_long), ("out", _c_void_p),
+                ("widths", _c_void_p)]
+
+
+class _DifferenceJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("inv_dt", _c_double), ("y", _View),
+                ("u", _View), ("previous", _View), ("primed", _View)]
+
+
+@dataclass(eq=False)
+class NativeKernel:
+    """A C function the tick runner calls: ``f(job)``, ``f(job, extra)`` (kind
+    :data:`JOB_LONG`) or ``f(job, tick)`` (kind :data:`JOB_TICK`: a kernel that reads the time
+    gets the tick k, t = k·T). ``address`` and ``job`` are addresses; ``keep`` holds whatever
+    they point into, for as long as the kernel lives."""
+
+    address: int
+    job: int
+    kind: int = JOB
+    extra: int = 0
+    keep: Any = field(default=None, repr=False)
+
+
+@functools.lru_cache(maxsize=None)
+def _load(cc_key: tuple):
+    try:
+        return load_library(build_library("blocks_runner", {"blocks_runner.c": _RUNNER_C},
+                                          ["blocks_runner.c"]))
+    except BuildError as exc:
+        return exc
+
+
+def runner_library() -> ctypes.CDLL:
+    """The runner's compiled library; raises :class:`BuildError` when it cannot be had."""
+    found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
+    if isinstance(found, BuildError):
+        raise found
+    lib = found
+    lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
+    lib.runner_ticks.restype = _c_long
+    return lib
+
+
+def _address(lib, name: str) -> int:
+    return ctypes.cast(getattr(lib, name), _c_void_p).value
+
+
+def _view(a: np.ndarray, width: int) -> _View:
+    """A (batch, width) float64 view with unit column step as (pointer to row 0, row step)."""
+    if a.dtype != np.float64 or a.ndim != 2 or a.shape[1] != width or (
+            width > 1 and a.strides[1] != 8) or a.strides[0] % 8:
+        raise ValueError(f"expected a (batch, {width}) float64 row view, got {a.shape} {a.dtype} "
+                         f"strides {a.strides}")
+    return _View(a.ctypes.data, a.strides[0] // 8)
+
+
+def _kernel(name: str, job, kind: int = JOB, keep=()) -> NativeKernel:
+    return NativeKernel(_address(runner_library(), name), ctypes.addressof(job), kind,
+                        keep=(job, keep))
+
+
+def sum_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], signs: str) -> NativeKernel:
+    """y = ±u1 ± u2 ± …, left to right, for (batch, width) arena views; ``signs`` as
+    :class:`blocks.library.Sum`'s ('+-': u1 − u2)."""
+    rows, width = y.shape
+    views = (_View * len(inputs))(*(_view(u, width) for u in inputs))
+    sign_values = np.array([1 if s == "+" else -1 for s in signs], dtype=_LONG)
+    job = _SumJob(rows=rows, width=width, n=len(inputs), y=_view(y, width),
+                  u=ctypes.addressof(views), signs=sign_values.ctypes.data)
+    return _kernel("runner_sum", job, keep=(views, sign_values, y, inputs))
+
+
+def copy_kernel(dst: np.ndarray, src: np.ndarray) -> NativeKernel:
+    """dst = src for (batch, width) arena views."""
+    rows, width = dst.shape
+    job = _CopyJob(rows=rows, width=width, dst=_view(dst, width), src=_view(src, width))
+    return _kernel("runner_copy", job, keep=(dst, src))
+
+
+def table_kernel(table: np.ndarray, every: int, outputs: Sequence[np.ndarray],
+                 rows: np.ndarray | None) -> NativeKernel:
+    """A tick-reading kernel copying row (k // every) % len(table) of ``table`` (its columns
+    the outputs' side by side) into ``outputs`` ((batch, width) views) at ``rows`` (an index
+    array, or None: every row), as a periodic trajectory source looks its samples up."""
+    table = np.ascontiguousarray(table, dtype=np.float64)
+    widths = np.array([o.shape[1] for o in outputs], dtype=_LONG)
+    if table.ndim != 2 or table.shape[1] != widths.sum():
+        raise ValueError(f"the table has shape {table.shape}, the outputs {widths.sum()} columns")
+    views = (_View * len(outputs))(*(_view(o, int(w)) for o, w in zip(outputs, widths)))
+    index = None if rows is None else np.ascontiguousarray(rows, dtype=_LONG)
+    job = _TableJob(table=table.ctypes.data, cycle=len(table), columns=table.shape[1],
+                    every=every, rows=outputs[0].shape[0] if index is None else len(index),
+                    row_index=None if index is None else index.ctypes.data,
+                    n_out=len(outputs), out=ctypes.addressof(views), widths=widths.ctypes.data)
+    return _kernel("runner_table", job, JOB_TICK, keep=(table, widths, views, index, outputs))
+
+
+def difference_kernels(y, u, previous, primed, dt: float) -> tuple[NativeKernel, NativeKernel]:
+    """(outputs, update) of :class:`blocks.library.Differencer`: y = (u − previous)/dt·primed,
+    then previous = u, primed = 1 (``dt`` in s)."""
+    rows, width = y.shape
+    job = _DifferenceJob(rows=rows, width=width, inv_dt=1.0 / dt, y=_view(y, width),
+                         u=_view(u, width), previous=_view(previous, width), primed=_view(primed, 1))
+    keep = (y, u, previous, primed)
+    return _kernel("runner_difference", job, keep=keep), _kernel("runner_difference_update", job,
+                                                                 keep=keep)
+
+
+def _from_partial(f) -> NativeKernel | None:
+    """The native form of ``functools.partial(cfunc, ctypes.byref(job)[, n])`` with cfunc a
+    ctypes function of a job pointer (and a C long), as the compiled engine binds its kernels;
+    None for anything else."""
+    if not isinstance(f, functools.partial) or f.keywords or not f.args:
+        return None
+    fn, (ref, *extra) = f.func, f.args
+    argtypes = getattr(fn, "argtypes", None)
+    if (not isinstance(fn, ctypes._CFuncPtr) or fn.restype is not None or argtypes is None
+            or len(argtypes) != 1 + len(extra) or type(ref).__name__ != "CArgObject"
+            or not isinstance(getattr(ref, "_obj", None), ctypes.Structure)):
+        return None
+    if extra and not (len(extra) == 1 and argtypes[1] is _c_long and isinstance(extra[0], int)):
+        return None
+    return NativeKernel(ctypes.cast(fn, _c_void_p).value, ctypes.addressof(ref._obj),
+                        JOB_LONG if extra else JOB, int(extra[0]) if extra else 0, keep=f)
+
+
+class TickRunner:
+    """A run's plan for ``runner_ticks``: its native kernels by phase, the limits, the arena
+    and the recorder, and the frozen rows as of the last call."""
+
+    def __init__(self, sim, phases: list[tuple[list, list]]):
+        self.sim = sim
+        self._lib = runner_library()
+        arena = sim.arena
+        if not arena.flags.c_contiguous or arena.dtype != np.float64:
+            raise ValueError("the arena must be a C-contiguous float64 array")
+        kernels, bounds = [], []
+        for outs, upds in phases:
+            bounds += [len(kernels), len(kernels) + len(outs), len(kernels) + len(outs) + len(upds)]
+            kernels += outs + upds
+        self._natives = kernels
+        self._kernels = (_Kernel * max(1, len(kernels)))(
+            *(_Kernel(k.address, k.job, k.kind, k.extra) for k in kernels))
+        self._bounds = np.array(bounds, dtype=_LONG)
+        cols = [sim.offsets[sig] for sig, _, _ in sim._limits]
+        self._limit_cols = np.array([c for pair in cols for c in pair] or [0], dtype=_LONG)
+        self._limit_bounds = np.array([float(b) for _, _, b in sim._limits] or [0.0])
+        self._job = _Runner(arena=arena.ctypes.data, rows=arena.shape[0], width=arena.shape[1],
+                            n_rec=sim._recorder.source.shape[1], n_phases=len(phases),
+                            kernels=ctypes.addressof(self._kernels),
+                            bounds=self._bounds.ctypes.data, n_limits=len(cols),
+                            limit_cols=self._limit_cols.ctypes.data,
+                            limit_bounds=self._limit_bounds.ctypes.data)
+        self._ref = ctypes.byref(self._job)
+        self._parked_for = None
+        self._parked_rows = None
+
+    def _sync_parked(self) -> None:
+        parked = self.sim._parked
+        if parked is self._parked_for:
+            return
+        self._parked_for = parked
+        if parked is None:
+            self._job.n_parked, self._job.parked, self._parked_rows = 0, None, None
+            return
+        rows, donor = parked
+        self._parked_rows = np.ascontiguousarray(rows, dtype=_LONG)
+        self._job.parked = self._parked_rows.ctypes.data
+        self._job.n_parked, self._job.donor = len(self._parked_rows), int(donor)
+
+    def run(self, k0: int, k1: int) -> None:
+        """Ticks k0 … k1 − 1, as ``Simulator._ticks`` runs them; a tick whose outputs trip
+        the finiteness or limit check runs in ``_ticks`` (which records, freezes or raises)."""
+        sim, rec = self.sim, self.sim._recorder
+        row_bytes = rec.source.size * 8
+        k = k0
+        while k < k1:
+            self._sync_parked()
+            m = min(k1 - k, _MAX_CHUNK)
+            self._job.done = 0
+            try:
+                self._lib.runner_ticks(self._ref, k, k + m, rec.buffer.ctypes.data + rec.n * row_bytes)
+            finally:  # even if interrupted on the way back: clock and record in step
+                done = self._job.done
+                self._job.done = 0
+                rec.n += done
+                sim.k = k = k + done
+            if done < m:
+                sim._ticks(k, k + 1)
+                k = sim.k
+
+
+def _natives_of(sim) -> list[tuple[list, list]] | None:
+    """The run's phases with every callable replaced by its native kernels, or None if one
+    has none."""
+    owner_of: dict[int, tuple] = {}
+    for key, found in sim._calls.items():
+        for i, f in enumerate(found):
+            owner_of[id(f)] = (key, i)
+    given: dict[str, tuple] = {}
+
+    def native(f) -> list | None:
+        found = _from_partial(f)
+        if found is not None:
+            return [found]
+        (bname, which, _port), i = owner_of[id(f)]
+        if which == "compute":
+            return None
+        if bname not in given:
+            given[bname] = sim.diagram.blocks[bname].native_kernels(sim.contexts[bname])
+        natives = given[bname][0 if which == "outputs" else 1]
+        if natives is None:
+            return None
+        if bname in sim._timed:  # called through its method: the natives replace that call
+            return list(natives)
+        python = sim._calls[(bname, which, "")]
+        return [natives[i]] if len(natives) == len(python) else None
+
+    phases = []
+    for outs, upds in sim._phases:
+        lists = []
+        for calls in (outs, upds):
+            mapped = []
+            for f in calls:
+                found = native(f)
+                if found is None:
+                    return None
+                mapped += found
+            lists.append(mapped)
+        phases.append(tuple(lists))
+    return phases
+
+
+def tick_runner(sim) -> TickRunner | None:
+    """The native runner for a Simulator on the compiled engine, or None when a callable of
+    its plan has no native form (the run keeps the Python loop) or the runner's C cannot be
+    built (then with the compiled engine's one-line notice)."""
+    from .engine import _notice
+    try:
+        phases = _natives_of(sim)
+        return None if phases is None else TickRunner(sim, phases)
+    except BuildError as exc:
+        _notice(str(exc))
+        return None
