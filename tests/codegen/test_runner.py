@@ -1,0 +1,156 @@
+"""The compiled engine's native tick runner computes, records and reports bit for bit what the
+Python loop does with the same kernels, and falls back to it cleanly."""
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blocks.arm import CircleTrajectory
+from blocks.codegen import engine, runner
+from blocks.core import DiagramBuilder, DivergenceError, Simulator
+from blocks.core.params import PerRow
+from blocks.io import load_diagram
+from blocks.library import Differencer, Sum, UnitDelay
+
+DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
+
+
+def _outcome(sim, steps):
+    """(results, divergence message or None, tick reached, final arena) of a run."""
+    try:
+        res, error = sim.run(steps=steps, progress=False), None
+    except DivergenceError as exc:
+        res, error = exc.results, str(exc)
+    return res, error, sim.k, sim.arena.copy()
+
+
+def _both(diagram, steps, **kw):
+    """The same run through the runner and through the Python loop."""
+    native = Simulator(diagram, engine="compiled", **kw)
+    assert native._runner is not None  # the runner did run
+    python = Simulator(diagram, engine="compiled", **kw)
+    python._runner = None
+    return _outcome(native, steps), _outcome(python, steps)
+
+
+def _assert_identical(a, b):
+    (ra, ea, ka, arena_a), (rb, eb, kb, arena_b) = a, b
+    assert (ea, ka, len(ra)) == (eb, kb, len(rb))
+    # repr: a diverged row's value may be NaN, which equals nothing
+    assert repr({**ra.meta, "created": None}) == repr({**rb.meta, "created": None})
+    for name in rb.names:
+        np.testing.assert_array_equal(ra[name], rb[name], err_msg=name)
+    np.testing.assert_array_equal(arena_a, arena_b)
+
+
+@pytest.mark.parametrize("name, steps, overrides, batch", [
+    ("scheme_b", 1600, [], 1),
+    ("ct_only", 1600, [], 1),
+    ("scheme_a", 1600, [], 1),
+    ("scheme_c", 1600, [], 1),             # leaves its limit (|e_p.y| > 2) at t = 5.075 s
+    ("scheme_c_direct", 400, [], 1),
+    # row 1 diverges (NaN) and is frozen, row 0 runs on past it
+    ("scheme_b", 400, ["nn.eta={per_row: [0.06, 50.0]}"], 2),
+    # row 0 leaves the limit at 5.075 s and is frozen; row 1 does not learn and runs on
+    ("scheme_c", 1100, ["nn.eta={per_row: [0.05, 0.0]}"], 2),
+])
+def test_runner_equals_the_python_loop(name, steps, overrides, batch):
+    diagram = load_diagram(DIAGRAMS / f"{name}.yaml", overrides)
+    native, python = _both(diagram, steps, batch=batch, seed=list(range(batch)))
+    _assert_identical(native, python)
+    if overrides:
+        assert len(native[0].meta["diverged_rows"]) == 1 and native[1] is None
+
+
+def test_the_paper_case_diverges_at_its_limit_alike():
+    (res, error, k, _), _ = _both(load_diagram(DIAGRAMS / "scheme_c.yaml"), 1100)
+    assert error is not None and "e_p.y" in error and "exceeds its limit 2" in error
+    assert len(res) == k == 1016
+
+
+def test_library_kernels_per_row_paths_and_reset():
+    """Sum with general signs, UnitDelay, Differencer and one circle per distinct radius."""
+    b = DiagramBuilder(0.01)
+    b.add("traj", CircleTrajectory(radius=PerRow([0.15, 0.1, 0.15]), period=0.5))
+    b.add("s", Sum(signs="-+-"))
+    b.add("delay", UnitDelay())
+    b.add("diff", Differencer())
+    for src, dst in (("traj.q_d", "s.u1"), ("traj.qd_d", "s.u2"), ("traj.qdd_d", "s.u3"),
+                     ("s.y", "delay.u"), ("delay.y", "diff.u")):
+        b.connect(src, dst)
+    b.record("traj.x_d", "s.y", "delay.y", "diff.y")
+    diagram = b.build()
+    native, python = _both(diagram, 120, batch=3)
+    _assert_identical(native, python)
+    y = native[0]["diff.y"]
+    assert np.abs(y[:, 0] - y[:, 1]).max() > 1e-3 and np.array_equal(y[:, 0], y[:, 2])
+    sim = Simulator(diagram, engine="compiled", batch=3)
+    sim.run(steps=50, progress=False)
+    sim.reset()
+    for _ in range(4):  # step by step from a reset: the same ticks
+        sim.step(30)
+    again = sim.results()
+    for name in again.names:
+        np.testing.assert_array_equal(again[name], native[0][name])
+
+
+def test_a_non_native_callable_keeps_the_python_loop():
+    # with freeze_after the NN's outputs depend on t and stay a method
+    diagram = load_diagram(DIAGRAMS / "scheme_b.yaml", ["nn.freeze_after=0.5"])
+    assert Simulator(diagram, engine="compiled")._runner is None
+    assert Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), engine="numpy")._runner is None
+
+
+def test_ctrl_c_leaves_clock_and_record_in_step():
+    diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
+    sim = Simulator(diagram, engine="compiled")
+    timer = threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sim.run(steps=100_000, progress=False)
+    finally:
+        timer.cancel()
+    k = sim.k
+    assert 0 < k < 100_000 and len(sim.results()) == k
+    sim.step(7)
+    reference = Simulator(diagram, engine="compiled").run(steps=k + 7, progress=False)
+    for name in reference.names:
+        np.testing.assert_array_equal(sim.results()[name], reference[name], err_msg=name)
+
+
+def test_runner_build_failure_falls_back_with_one_line(monkeypatch, tmp_path, capsys):
+    monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
+    monkeypatch.setattr(runner, "_RUNNER_C", "int broken(void) { return }\n")
+    monkeypatch.setattr(engine, "_notice_given", False)
+    runner._load.cache_clear()
+    try:
+        diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
+        sim = Simulator(diagram, engine="compiled")
+        assert sim._runner is None and hasattr(sim.contexts["plant"], "_compiled_job")
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "compiled engine unavailable" in err and "blocks_runner" in err
+        fallback = sim.run(steps=50, progress=False)
+    finally:
+        runner._load.cache_clear()
+    monkeypatch.undo()
+    native = Simulator(diagram, engine="compiled")
+    assert native._runner is not None
+    reference = native.run(steps=50, progress=False)
+    for name in reference.names:
+        np.testing.assert_array_equal(fallback[name], reference[name])
+
+
+def test_without_a_compiler_the_runner_is_not_used(monkeypatch, tmp_path, capsys):
+    monkeypatch.setenv("CC", "false")
+    monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
+    monkeypatch.setattr(engine, "_notice_given", False)
+    sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), engine="compiled")
+    assert sim._runner is None and not hasattr(sim.contexts["plant"], "_compiled_job")
+    assert "compiled engine unavailable, using numpy" in capsys.readouterr().err
+    assert len(sim.run(steps=20, progress=False)) == 20
