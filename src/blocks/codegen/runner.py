@@ -35,6 +35,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..core.block import Block
 from .build import BuildError, build_library, load_library
 
 __all__ = ["NativeKernel", "runner_library", "tick_runner", "TickRunner", "sum_kernel",
@@ -453,6 +454,8 @@ class TickRunner:
 def _natives_of(sim) -> list[tuple[list, list]] | None:
     """The run's phases with every callable replaced by its native kernels, or None if one
     has none."""
+    offered = {b for b, blk in sim.diagram.blocks.items()
+               if type(blk).native_kernels is not Block.native_kernels}
     owner_of: dict[int, tuple] = {}
     for key, found in sim._calls.items():
         for i, f in enumerate(found):
@@ -464,14 +467,14 @@ def _natives_of(sim) -> list[tuple[list, list]] | None:
         if found is not None:
             return [found]
         (bname, which, _port), i = owner_of[id(f)]
-        if which == "compute":
+        if which == "compute" or bname not in offered:
             return None
         if bname not in given:
             given[bname] = sim.diagram.blocks[bname].native_kernels(sim.contexts[bname])
         natives = given[bname][0 if which == "outputs" else 1]
         if natives is None:
             return None
-        if bname in sim._timed:  # called through its method: the natives replace that call
+        if (bname, which, "") in sim._timed:  # called through its method: natives replace it
             return list(natives)
         python = sim._calls[(bname, which, "")]
         return [natives[i]] if len(natives) == len(python) else None
@@ -501,4 +504,6 @@ def tick_runner(sim) -> TickRunner | None:
         return None if phases is None else TickRunner(sim, phases)
     except BuildError as exc:
         _notice(str(exc))
-        return None
+    except ValueError:  # a view the C cannot take (not a row view): the Python loop can
+        pass
+    return None

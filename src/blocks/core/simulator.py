@@ -214,7 +214,7 @@ class Simulator:
         self._owner: dict[int, str] = {}
         kernels = {b: blk.kernels(self.contexts[b]) for b, blk in d.blocks.items()}
         calls: dict[tuple, list] = {}
-        timed: list[str] = []  # blocks the loop calls through a method, with the time
+        timed: list[tuple] = []  # (block, which, port) the loop calls through a method, with t
 
         def steps(bname: str, which: str, method, port: str = "") -> list:
             key = (bname, which, port)
@@ -223,7 +223,7 @@ class Simulator:
                 found = list(fast) if fast is not None else [_at_clock(method, self._clock,
                                                                        self.contexts[bname])]
                 if fast is None:
-                    timed.append(bname)
+                    timed.append(key)
                 for f in found:
                     self._owner[id(f)] = bname
                 calls[key] = found
@@ -250,7 +250,7 @@ class Simulator:
         self._init_plan = [(bname, [f for u in units for f in unit_steps(u)])
                            for bname, units in initialization_order(d)]
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
-        self._calls, self._timed = calls, set(timed)
+        self._calls, self._timed = calls, set(timed)  # for the runner's plan
         self._runner = None
         if self.engine == "compiled":  # whole chunks of ticks in one C call, where all is native
             from ..codegen.runner import tick_runner
