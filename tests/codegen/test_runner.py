@@ -99,6 +99,31 @@ def test_library_kernels_per_row_paths_and_reset():
         np.testing.assert_array_equal(again[name], native[0][name])
 
 
+def test_a_sweep_chunk_with_its_metric_blocks_runs_native():
+    from blocks import catalog
+    from blocks.io.spec import build_diagram
+    from blocks.sweep import make_plan, metrics
+    from blocks.sweep.axes import parse_grid_option
+
+    plan = make_plan(DIAGRAMS / "scheme_b.yaml", engine="compiled", chunk_size=3,
+                     grid=[parse_grid_option("nn.eta=0.03,0.06,40")])
+    spec, rows, seed = plan.chunk_spec(plan.chunks[0])
+    diagram = build_diagram(spec, metrics.registry_with_metrics(catalog.registry()))
+    native, python = _both(diagram, 400, batch=rows, seed=seed)
+    _assert_identical(native, python)
+    assert [d["row"] for d in native[0].meta["diverged_rows"]] == [2]
+    sim = Simulator(diagram, engine="compiled", batch=rows, seed=seed)
+    sim.run(steps=400, progress=False)
+    # the window is the run's second half (duration 8 s): nothing summed before 4 s
+    assert np.all(sim.signal("sweep_metric_Ep.total")[:2] == 0.0)
+    sim.step(1200)
+    e = sim.signal("sweep_metric_Ep_diff.y")[:2]
+    np.testing.assert_array_equal(sim.signal("sweep_metric_Ep.last")[:2, 0],
+                                  (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]) + e[:, 2] * e[:, 2])
+    values = metrics.read(sim, plan.metrics)
+    assert np.all(values["Ep"][:2] > 0) and np.all(np.isfinite(values["final_error"][:2]))
+
+
 def test_a_non_native_callable_keeps_the_python_loop():
     # with freeze_after the NN's outputs depend on t and stay a method
     diagram = load_diagram(DIAGRAMS / "scheme_b.yaml", ["nn.freeze_after=0.5"])

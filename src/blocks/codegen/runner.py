@@ -39,7 +39,7 @@ from ..core.block import Block
 from .build import BuildError, build_library, load_library
 
 __all__ = ["NativeKernel", "runner_library", "tick_runner", "TickRunner", "sum_kernel",
-           "copy_kernel", "table_kernel", "difference_kernels"]
+           "copy_kernel", "table_kernel", "difference_kernels", "square_sum_kernel"]
 
 #: ticks per C call at most, so that Ctrl-C is seen within a few milliseconds even without a
 #: progress bar (a Python call per chunk costs nothing next to a chunk)
@@ -214,6 +214,27 @@ void runner_difference(const DifferenceJob *job)
     }
 }
 
+/* last = sum of u_i * u_i, left to right; total += last for ticks k with t = k T in the
+   window [start, stop) (less half a sample: a tick belongs to it by its index), as
+   blocks.sweep.metrics.WindowedSquareSum.update */
+typedef struct {
+    long rows, width; double T, half, start, stop; long has_stop; View u, total, last;
+} SquareSumJob;
+
+void runner_square_sum(const SquareSumJob *job, long tick)
+{
+    const double t = (double)tick * job->T;
+    const int inside = t >= job->start - job->half && (!job->has_stop || t < job->stop - job->half);
+    long r, c;
+    for (r = 0; r < job->rows; ++r) {
+        const double *u = job->u.p + r * job->u.step;
+        double s = job->width ? u[0] * u[0] : 0.0;
+        for (c = 1; c < job->width; ++c) s = s + u[c] * u[c];
+        ((double *)job->last.p)[r * job->last.step] = s;
+        if (inside) ((double *)job->total.p)[r * job->total.step] += s;
+    }
+}
+
 void runner_difference_update(const DifferenceJob *job)
 {
     long r;
@@ -365,6 +386,24 @@ def difference_kernels(y, u, previous, primed, dt: float) -> tuple[NativeKernel,
     keep = (y, u, previous, primed)
     return _kernel("runner_difference", job, keep=keep), _kernel("runner_difference_update", job,
                                                                  keep=keep)
+
+
+class _SquareSumJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("T", _c_double), ("half", _c_double),
+                ("start", _c_double), ("stop", _c_double), ("has_stop", _c_long), ("u", _View),
+                ("total", _View), ("last", _View)]
+
+
+def square_sum_kernel(u, total, last, T: float, dt: float, start: float,
+                      stop: float | None) -> NativeKernel:
+    """A tick-reading kernel: last = Σ u_i² (left to right) per row, added to total at the ticks
+    k with start ≤ k·T < stop (s, each less dt/2: a tick belongs to the window by its index);
+    ``T`` the diagram's sample time, ``dt`` the block's, s."""
+    rows, width = u.shape
+    job = _SquareSumJob(rows=rows, width=width, T=T, half=0.5 * dt, start=start,
+                        stop=0.0 if stop is None else stop, has_stop=stop is not None,
+                        u=_view(u, width), total=_view(total, 1), last=_view(last, 1))
+    return _kernel("runner_square_sum", job, JOB_TICK, keep=(u, total, last))
 
 
 def _from_partial(f) -> NativeKernel | None:

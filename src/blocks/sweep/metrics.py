@@ -48,11 +48,23 @@ class WindowedSquareSum(Block):
         np.copyto(ctx.y, ctx.total)
 
     def update(self, t, ctx):
-        sq = np.einsum("bi,bi->b", ctx.u, ctx.u)[:, None]
-        ctx.last[...] = sq
+        # Σ u_i² summed left to right, as the compiled engine's runner sums it (einsum's order
+        # depends on numpy's SIMD width)
+        sq, u = ctx.last, ctx.u
+        if u.shape[1]:
+            np.multiply(u[:, :1], u[:, :1], out=sq)
+        else:
+            sq[...] = 0.0
+        for i in range(1, u.shape[1]):
+            sq += u[:, i:i + 1] * u[:, i:i + 1]
         half = 0.5 * ctx.dt  # a tick belongs to the window by its index, not by round-off
         if t >= self.start - half and (self.stop is None or t < self.stop - half):
             ctx.total += sq
+
+    def native_kernels(self, ctx):
+        from ..codegen import runner  # the compiled engine's tick runner
+        return [runner.copy_kernel(ctx.y, ctx.total)], [runner.square_sum_kernel(
+            ctx.u, ctx.total, ctx.last, ctx.T, ctx.dt, self.start, self.stop)]
 
 
 @dataclass(frozen=True)
