@@ -74,11 +74,12 @@ def test_the_paper_case_diverges_at_its_limit_alike():
 
 
 def test_library_kernels_per_row_paths_and_reset():
-    """Sum with general signs, UnitDelay, Differencer and one circle per distinct radius."""
+    """Sum with general signs, UnitDelay, Differencer and one circle per distinct radius, at
+    three rates (six phases)."""
     b = DiagramBuilder(0.01)
-    b.add("traj", CircleTrajectory(radius=PerRow([0.15, 0.1, 0.15]), period=0.5))
+    b.add("traj", CircleTrajectory(radius=PerRow([0.15, 0.1, 0.15]), period=0.5, every=2))
     b.add("s", Sum(signs="-+-"))
-    b.add("delay", UnitDelay())
+    b.add("delay", UnitDelay(every=3))
     b.add("diff", Differencer())
     for src, dst in (("traj.q_d", "s.u1"), ("traj.qd_d", "s.u2"), ("traj.qdd_d", "s.u3"),
                      ("s.y", "delay.u"), ("delay.y", "diff.u")):
