@@ -289,6 +289,12 @@ class _DifferenceJob(ctypes.Structure):
                 ("u", _View), ("previous", _View), ("primed", _View)]
 
 
+class _SquareSumJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("T", _c_double), ("half", _c_double),
+                ("start", _c_double), ("stop", _c_double), ("has_stop", _c_long), ("u", _View),
+                ("total", _View), ("last", _View)]
+
+
 @dataclass(eq=False)
 class NativeKernel:
     """A C function the tick runner calls: ``f(job)``, ``f(job, extra)`` (kind
@@ -306,10 +312,13 @@ class NativeKernel:
 @functools.lru_cache(maxsize=None)
 def _load(cc_key: tuple):
     try:
-        return load_library(build_library("blocks_runner", {"blocks_runner.c": _RUNNER_C},
-                                          ["blocks_runner.c"]))
+        lib = load_library(build_library("blocks_runner", {"blocks_runner.c": _RUNNER_C},
+                                         ["blocks_runner.c"]))
     except BuildError as exc:
         return exc
+    lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
+    lib.runner_ticks.restype = _c_long
+    return lib
 
 
 def runner_library() -> ctypes.CDLL:
@@ -317,10 +326,7 @@ def runner_library() -> ctypes.CDLL:
     found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
     if isinstance(found, BuildError):
         raise found
-    lib = found
-    lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
-    lib.runner_ticks.restype = _c_long
-    return lib
+    return found
 
 
 def _address(lib, name: str) -> int:
@@ -386,12 +392,6 @@ def difference_kernels(y, u, previous, primed, dt: float) -> tuple[NativeKernel,
     keep = (y, u, previous, primed)
     return _kernel("runner_difference", job, keep=keep), _kernel("runner_difference_update", job,
                                                                  keep=keep)
-
-
-class _SquareSumJob(ctypes.Structure):
-    _fields_ = [("rows", _c_long), ("width", _c_long), ("T", _c_double), ("half", _c_double),
-                ("start", _c_double), ("stop", _c_double), ("has_stop", _c_long), ("u", _View),
-                ("total", _View), ("last", _View)]
 
 
 def square_sum_kernel(u, total, last, T: float, dt: float, start: float,
