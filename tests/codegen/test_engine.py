@@ -248,16 +248,20 @@ def _per_row_runs(overrides, batch, steps):
         sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml", overrides), batch=batch,
                         seed=list(range(batch)), engine=eng)
         runs[eng] = sim.run(steps=steps, progress=False)
+        assert (sim.contexts["nn"]._compiled is not None) == (eng == "compiled")  # the C did run
     return runs
 
 
 def test_per_row_parameters_equal_numpy():
-    """Payload, payload point, friction and gains given per batch row (YAML per_row) run in
-    the one C call per block and equal the numpy engine."""
+    """Payload, payload point, friction, gains (the CT law's and the NN's) and the NN's input
+    scale given per batch row (YAML per_row) run in the one C call per block and equal the
+    numpy engine."""
     overrides = ["plant.payload_mass={per_row: [0, 10, 25]}",
                  "plant.payload_point={per_row: [[0, 0, 0.4318], [0.05, 0, 0.4], [0, 0.1, 0.3]]}",
                  "plant.coulomb={per_row: [5.0, [5, 5, 0], 0.0]}",
-                 "ct.K_P={per_row: [100, 150, [100, 120, 140]]}", "nn.eta={per_row: [0.06, 0.03, 0.01]}"]
+                 "ct.K_P={per_row: [100, 150, [100, 120, 140]]}", "nn.eta={per_row: [0.06, 0.03, 0.01]}",
+                 "nn.K_P={per_row: [100, 150, [100, 120, 140]]}", "nn.K_D={per_row: [[15, 20, 25], 20, 22]}",
+                 "nn.input_scale={per_row: [1, [1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1], 0.5]}"]
     runs = _per_row_runs(overrides, 3, 400)
     _assert_same_run(runs["compiled"], runs["numpy"])
     q = runs["compiled"]["plant.q"][-1]

@@ -40,3 +40,120 @@ def test_per_row_gain_and_constant():
         u = np.array([[1.0, 2.0], [3.0, -4.0]])
         expect = [np.dot(np.atleast_2d(k), u[i]) if np.ndim(k) else k * u[i] for i, k in enumerate(K)]
         np.testing.assert_allclose(y, np.array(expect).reshape(2, -1), rtol=1e-15)
+
+
+LIBRARY = """
+T: 0.01
+blocks:
+  step: {type: Step, params: {time: 0.05, before: 0.0, after: [1.0, 2.0]}}
+  sine: {type: Sine, params: {amplitude: 2.0, frequency: 1.0, phase: 0.0, offset: 0.0}}
+  sat: {type: Saturation, params: {lower: -1.0, upper: 1.0}}
+  delay: {type: UnitDelay, params: {initial: 0.0}}
+  integ: {type: Integrator, params: {method: trapezoidal, initial: 0.0}}
+  diff: {type: Differencer, params: {initial: [0.0, 0.0]}}
+  lti: {type: LTISystem, params: {A: [[0, 1], [-4, -0.4]], B: [0, 1], C: [1, 0], method: tustin,
+                                  x0: [0.0, 0.0]}}
+wires:
+  - sine.y -> sat.u
+  - sat.y -> delay.u
+  - sat.y -> integ.u
+  - step.y -> diff.u
+  - sat.y -> lti.u
+"""
+
+LIBRARY_ROWS = {  # block.param: one value per row (the batch has 3 rows)
+    "step.time": [0.05, 0.02, 0.1], "step.before": [0.0, [1.0, -1.0], 0.5], "step.after": [[1, 2], 3.0, [0, 4]],
+    "sine.amplitude": [2.0, 0.5, 3.0], "sine.frequency": [1.0, 3.0, 2.0], "sine.phase": [0.0, 1.0, -0.5],
+    "sine.offset": [0.0, 0.3, -0.2], "sat.lower": [-1.0, -0.2, -2.0], "sat.upper": [1.0, 0.1, 0.5],
+    "delay.initial": [0.0, 4.0, -1.0], "integ.initial": [0.0, 2.5, -3.0],
+    "diff.initial": [[0.0, 0.0], [1.0, 2.0], 0.5], "lti.x0": [[0.0, 0.0], [1.0, -1.0], 0.5],
+}
+
+
+def test_per_row_library_parameters_equal_single_runs():
+    from blocks.io import diagram_from_text
+
+    per_row = [f"{k}={{per_row: {v}}}" for k, v in LIBRARY_ROWS.items()]
+    batch = Simulator(diagram_from_text(LIBRARY, per_row), batch=3).run(steps=30)
+    for i in range(3):
+        alone = Simulator(diagram_from_text(LIBRARY, [f"{k}={v[i]}" for k, v in LIBRARY_ROWS.items()])).run(steps=30)
+        for sig in batch.names:
+            np.testing.assert_allclose(batch[sig][:, i], alone[sig][:, 0], rtol=1e-13, atol=1e-13, err_msg=sig)
+    for sig in ("step.y", "sat.y", "delay.y", "integ.y", "diff.y", "lti.y"):  # the rows really differ
+        assert not np.allclose(batch[sig][:, 0], batch[sig][:, 1]), sig
+
+
+def test_per_row_values_of_the_wrong_length_name_block_parameter_and_line(tmp_path):
+    from blocks.core import DiagramError
+    import pytest
+
+    path = tmp_path / "lib.yaml"
+    path.write_text(LIBRARY.replace("time: 0.05", "time: {per_row: [0.05, 0.1]}") + "batch: 3\n")
+    with pytest.raises(DiagramError, match=r"lib.yaml:4:.*block 'step', parameter 'time': has 2 per-row "
+                                           r"values but the batch has 3 rows"):
+        Simulator(blocks.load_diagram(path))
+    with pytest.raises(DiagramError, match=r"--set sine.phase=.*'sine', parameter 'phase': has 2 per-row"):
+        Simulator(blocks.load_diagram(path, ["step.time=0.05", "sine.phase={per_row: [0, 1]}"]))
+    # LTISystem matrices are one for the whole batch: refused where they are written
+    bad = LIBRARY.replace("A: [[0, 1], [-4, -0.4]]", "A: {per_row: [[[0, 1], [-4, -0.4]], [[0, 1], [-1, 0]]]}")
+    path.write_text(bad)
+    with pytest.raises(DiagramError, match=r"lib.yaml:10:.*'lti', parameter 'A': takes one value for the "
+                                           r"whole batch"):
+        blocks.load_diagram(path)
+
+
+B = "diagrams/scheme_b.yaml"
+NN_ROWS = {"nn.K_P": [100.0, 80.0, [100, 120, 90]], "nn.K_D": [20.0, [15, 20, 25], 18.0],
+           "nn.input_scale": [1.0, 0.5, [1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1]]}
+
+
+def test_per_row_nn_gains_and_input_scale_equal_single_runs():
+    """NNPrefilter's K_P, K_D (the J of eq. 17 it assumes) and input scale per row: each row
+    equals its configuration alone (numpy engine; tests/codegen checks compiled against it)."""
+    per_row = [f"{k}={{per_row: {v}}}" for k, v in NN_ROWS.items()]
+    batch = Simulator(blocks.load_diagram(B, per_row), batch=3, seed=[0, 1, 2]).run(steps=120, progress=False)
+    for i in range(3):
+        alone = blocks.load_diagram(B, [f"{k}={v[i]}" for k, v in NN_ROWS.items()])
+        solo = Simulator(alone, seed=i).run(steps=120, progress=False)
+        for sig in ("nn.phi_p", "nn.phi_d", "plant.q"):
+            np.testing.assert_allclose(batch[sig][:, i], solo[sig][:, 0], rtol=1e-12, atol=1e-12)
+    assert not np.allclose(batch["nn.phi_p"][:, 0], batch["nn.phi_p"][:, 1])
+
+
+def test_sweep_over_the_nn_gains_batches_them_and_equals_single_runs():
+    """`blocks sweep --grid nn.K_P=... --grid nn.K_D=...`: the gains are per-row axes, so the
+    four configurations run as one batch of four rows, each equal to its lone run."""
+    from blocks.sweep import make_plan, run_plan
+    from blocks.sweep.axes import parse_grid_option
+
+    short = ["duration=0.3"]
+    plan = make_plan(B, grid=[parse_grid_option(g) for g in ("nn.K_P=80,100", "nn.K_D=15,20")],
+                     overrides=short, engine="compiled")
+    assert plan.per_row == {"nn.K_P": True, "nn.K_D": True} and [len(c.configs) for c in plan.chunks] == [4]
+    table = run_plan(plan, None, progress=False).table
+    assert sorted(zip(table["nn.K_P"], table["nn.K_D"])) == [(80, 15), (80, 20), (100, 15), (100, 20)]
+    for row in table:
+        solo = blocks.simulate(blocks.load_diagram(B, short + [f"nn.K_P={row['nn.K_P']}", f"nn.K_D={row['nn.K_D']}"]),
+                               engine="compiled", progress=False)
+        error = np.linalg.norm(solo["traj.q_d"][-1, 0] - solo["plant.q"][-1, 0])
+        np.testing.assert_allclose(row["final_error"], error, rtol=1e-12)
+    assert len(set(table["final_error"])) == 4  # the gains do change the run
+
+
+def test_per_row_plant_start_state_equals_single_runs():
+    from blocks.arm import PumaPlant
+    from blocks.core import build
+    from blocks.library import Constant
+
+    q0 = [[0.0, 0.5, -1.0], [0.2, 0.8, -3.0]]
+    qd0 = [[0.0, 0.0, 0.0], [0.5, -0.2, 0.1]]
+
+    def run(q0, qd0, batch):
+        d = build(0.005, {"tau": Constant(value=[5.0, 20.0, 2.0]), "plant": PumaPlant(q0=q0, qd0=qd0)},
+                  ["tau.y -> plant.tau"])
+        return Simulator(d, batch=batch).run(steps=20)["plant.q"]
+
+    batch = run({"per_row": q0}, {"per_row": qd0}, 2)
+    for i in range(2):
+        np.testing.assert_allclose(batch[:, i], run(q0[i], qd0[i], 1)[:, 0], rtol=1e-13, atol=1e-13)
+    np.testing.assert_array_equal(batch[0], q0)

@@ -5,6 +5,7 @@ import numpy as np
 
 from ..codegen.engine import plant_kernels, wants_compiled
 from ..core import Block, Param, register
+from ..core.params import row_array
 from ..robot import forward_dynamics
 from ..robot.puma560 import PUMA560_WRIST_OFFSET
 from ._model import arm_model
@@ -32,9 +33,9 @@ class PumaPlant(Block):
     viscous = Param(8.0, kind="array", ndim=(0, 1), unit="N·m·s/rad", per_row=True,
                     doc="viscous friction per joint")
     substeps = Param(5, kind="int", minimum=1, doc="RK4 steps per sample")
-    q0 = Param(None, kind="array", shape=(3,), optional=True, unit="rad",
+    q0 = Param(None, kind="array", shape=(3,), optional=True, unit="rad", per_row=True,
                doc="initial joint angles (unset: from input q_init)")
-    qd0 = Param(None, kind="array", shape=(3,), optional=True, unit="rad/s",
+    qd0 = Param(None, kind="array", shape=(3,), optional=True, unit="rad/s", per_row=True,
                 doc="initial joint velocities (unset: from input qd_init)")
 
     def setup(self):
@@ -45,6 +46,7 @@ class PumaPlant(Block):
         self.model = self.models[0][1] if len(self.models) == 1 else None
         if (self.q0 is None) != (self.qd0 is None):
             raise self.param_error("q0" if self.q0 is None else "qd0", "give both q0 and qd0, or neither")
+        self._q0, self._qd0 = row_array(self, "q0"), row_array(self, "qd0")  # (3,) or (batch, 3)
         self.add_input("tau", 3, unit="N·m", doc="joint torques, held over the sample")
         if self.q0 is None:
             self.add_input("q_init", 3, unit="rad", doc="q(0), read once at t = 0")
@@ -56,9 +58,9 @@ class PumaPlant(Block):
 
     def reset(self, ctx):
         ctx.x[...] = 0.0
-        if self.q0 is not None:
-            ctx.x[:, 0:3] = self.q0
-            ctx.x[:, 3:6] = self.qd0
+        if self._q0 is not None:
+            ctx.x[:, 0:3] = self._q0
+            ctx.x[:, 3:6] = self._qd0
 
     def initialize(self, ctx):
         if self.q0 is None:

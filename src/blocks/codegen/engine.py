@@ -74,7 +74,7 @@ class _Rows(ctypes.Structure):
     _fields_ = [("p", _p_double), ("step", _c_long)]
 
 
-_NN_ROWS = ("eta", "alpha")
+_NN_ROWS = ("kp", "kd", "eta", "alpha", "scale")  # one value for all rows, or one per row
 _NN_PORTS = ("q_d", "qd_d", "qdd_d", "eps", "eps_dot", "eps_ddot", "phi_p", "phi_d", "phi_a")
 _NN_STATES = ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "primed")
 _NN_SCRATCH = ("W1n", "W2n", "D1", "D2", "x", "h")
@@ -82,9 +82,7 @@ _NN_SCRATCH = ("W1n", "W2n", "D1", "D2", "x", "h")
 
 class _NNRows(ctypes.Structure):
     _fields_ = ([(name, _c_long) for name in ("rows", "n", "n_hidden", "n_out", "sigmoid", "literal")]
-                + [("kp", _p_double), ("kd", _p_double)]
-                + [(name, _Rows) for name in _NN_ROWS] + [("scale", _p_double)]
-                + [(name, _Rows) for name in _NN_PORTS + _NN_STATES + _NN_SCRATCH])
+                + [(name, _Rows) for name in _NN_ROWS + _NN_PORTS + _NN_STATES + _NN_SCRATCH])
 
 
 _notice_given = False
@@ -259,24 +257,26 @@ class NNJob:
 
 def nn_job(ctx, block) -> NNJob | None:
     """The compiled tick of :class:`blocks.nn.NNPrefilter` ``block`` for this run's context,
-    or None where the C does not cover it (full gain matrices, very large networks)."""
+    or None where the C does not cover it (very large networks).  Gains, learning rate,
+    momentum and input scale are one value for all rows or one per row (a row step of 0 or
+    the value's width)."""
     s = block.shape
-    kp, kd = (np.ascontiguousarray(g, dtype=float) for g in (block._kp, block._kd))
-    if kp.shape != (block.joints,) or s.n_in > _NN_MAX_INPUTS or s.n_hidden > _NN_MAX_HIDDEN:
+    if s.n_in > _NN_MAX_INPUTS or s.n_hidden > _NN_MAX_HIDDEN:
         return None
     lib = compiled_library()
     job = _NNRows(rows=ctx.batch, n=block.joints, n_hidden=s.n_hidden, n_out=s.n_out,
-                  sigmoid=int(s.activation == "sigmoid"), literal=int(block.gradient == "literal"),
-                  kp=kp.ctypes.data_as(_p_double), kd=kd.ctypes.data_as(_p_double))
-    keep = [kp, kd, ctx]
+                  sigmoid=int(s.activation == "sigmoid"), literal=int(block.gradient == "literal"))
+    keep = [ctx]
     for name in _NN_ROWS:
-        value = np.ascontiguousarray(np.atleast_1d(getattr(ctx, "_" + name)), dtype=float)
+        value = getattr(ctx, "_" + name)
+        if value is None:  # no input scale
+            continue
+        value = np.asarray(value, dtype=float)
+        if name in ("eta", "alpha"):  # a number, or (batch,) one per row
+            value = value.reshape(-1, 1)
+        value = np.ascontiguousarray(np.atleast_2d(value))  # (1, width) for all, or (batch, width)
         keep.append(value)
-        setattr(job, name, _Rows(value.ctypes.data_as(_p_double), 0 if value.size == 1 else 1))
-    if ctx._scale is not None:
-        scale = np.ascontiguousarray(ctx._scale, dtype=float)
-        keep.append(scale)
-        job.scale = scale.ctypes.data_as(_p_double)
+        setattr(job, name, _Rows(value.ctypes.data_as(_p_double), 0 if len(value) == 1 else value.shape[1]))
     for name in _NN_PORTS + _NN_STATES:
         view = getattr(ctx, name, None)
         if view is not None:

@@ -274,3 +274,22 @@ def positive_vector(block, param: str, n: int) -> np.ndarray:
             raise block.param_error(param, "must be positive")
         out.append(v)
     return np.stack(out) if isinstance(value, PerRow) else out[0]
+
+
+def row_array(block, param: str) -> np.ndarray | None:
+    """Parameter ``param`` of ``block`` (a number or vector) as a float array: (w,) for one
+    value, or (rows, w) stacked for per-row values, where per-row scalars broadcast to the
+    common width; None stays None.  Blocks broadcast it against their (batch, w) signals, so
+    row i of the batch computes with row i's value.  A DiagramError names block and parameter
+    when per-row widths differ or a per-row item is missing."""
+    value = getattr(block, param)
+    if not isinstance(value, PerRow):
+        return None if value is None else np.atleast_1d(np.asarray(value, dtype=float))
+    if any(v is None for v in value):
+        raise block.param_error(param, "per-row values must all be given")
+    items = [np.atleast_1d(np.asarray(v, dtype=float)) for v in value]
+    try:
+        return np.stack(np.broadcast_arrays(*items))
+    except ValueError:
+        raise block.param_error(param, "per-row values must all have one size (or be scalars), got "
+                                       f"sizes {sorted({v.size for v in items})}") from None

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
+from ..core.params import row_array
 from .math import copy_kernel
 
 
@@ -13,13 +14,13 @@ class UnitDelay(Block):
 
     replayable = True  # kernels read and write arena views and scratch only
     summary = "one-sample delay"
-    initial = Param(0.0, kind="array", ndim=(0, 1), doc="output at the first tick")
+    initial = Param(0.0, kind="array", ndim=(0, 1), per_row=True, doc="output at the first tick")
     width = Param(None, kind="int", optional=True, minimum=1, doc="width (default: from the driver)")
 
     def setup(self):
         self.add_input("u", self.width, doc="input")
         self.add_output("y", self.width, like="u", depends_on=(), doc="input one tick ago")
-        self.add_state("x", self.width, like="u", initial=self.initial, doc="stored input")
+        self.add_state("x", self.width, like="u", initial=row_array(self, "initial"), doc="stored input")
 
     def outputs(self, t, ctx):
         np.copyto(ctx.y, ctx.x)
@@ -39,7 +40,7 @@ class Differencer(Block):
     """
 
     summary = "backward difference divided by the sample time"
-    initial = Param(None, kind="array", ndim=(0, 1), optional=True,
+    initial = Param(None, kind="array", ndim=(0, 1), optional=True, per_row=True,
                     doc="u[-1]; unset: the first output is 0")
     width = Param(None, kind="int", optional=True, minimum=1, doc="width (default: from the driver)")
 
@@ -48,13 +49,14 @@ class Differencer(Block):
         self.add_output("y", self.width, like="u", doc="(u[k] - u[k-1]) / dt, units of u per s")
         self.add_state("previous", self.width, like="u", doc="u[k-1]")
         self.add_state("primed", 1, doc="1 once u[k-1] is known")
+        self._initial = row_array(self, "initial")  # None, (w,) or (batch, w)
 
     def reset(self, ctx):
-        if self.initial is None:
+        if self._initial is None:
             ctx.previous[...] = 0.0
             ctx.primed[...] = 0.0
         else:
-            ctx.previous[...] = self.initial
+            ctx.previous[...] = self._initial
             ctx.primed[...] = 1.0
 
     def init(self, ctx):
@@ -87,7 +89,7 @@ class Integrator(Block):
     summary = "discrete-time integrator"
     method = Param("forward", kind="choice", choices=("forward", "backward", "trapezoidal"),
                    doc="integration rule")
-    initial = Param(0.0, kind="array", ndim=(0, 1), doc="output at t = 0 (units of u·s)")
+    initial = Param(0.0, kind="array", ndim=(0, 1), per_row=True, doc="output at t = 0 (units of u·s)")
     width = Param(None, kind="int", optional=True, minimum=1, doc="width (default: from the driver)")
 
     def setup(self):
@@ -95,7 +97,8 @@ class Integrator(Block):
         deps = () if self.method == "forward" else ("u",)
         self.add_output("y", self.width, like="u", depends_on=deps, doc="integral")
         # forward: x = y[k]; backward: x = y[k−1]; trapezoidal: x = y[k−1] + dt/2·u[k−1]
-        self.add_state("x", self.width, like="u", initial=self.initial, doc="integral so far")
+        self.add_state("x", self.width, like="u", initial=row_array(self, "initial"),
+                       doc="integral so far")
         if self.method != "forward":
             self.add_state("primed", 1, doc="0 at t = 0 (y = initial), 1 from the next tick on")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
+from ..core.params import PerRow, row_array
 from .math import copy_kernel, matmul_into, matmul_kernel, ufunc_kernel
 
 C2D_METHODS = ("zoh", "foh", "tustin", "bilinear", "euler", "backward_diff", "impulse", "matched")
@@ -23,6 +24,9 @@ class LTISystem(Block):
     ``control.c2d`` at the block's sample time; discrete ones must have that sample time. The
     output reads u at the same tick (direct feedthrough) exactly when the *discretised* D is
     nonzero.
+
+    The matrices (and ``sys``, ``num``, ``den``) are the same for every batch row; ``x0`` may
+    be given per row.
 
     ``x0`` is the continuous system's state at t = 0 for every method: the discrete state
     starts at the method's image of it, so y[0] = C x0 + D u[0] and the free response matches
@@ -44,7 +48,7 @@ class LTISystem(Block):
     domain = Param("continuous", kind="choice", choices=("continuous", "discrete"),
                    doc="for A,B,C,D or num/den given in YAML: continuous (s) or discrete (z) at T")
     method = Param("zoh", kind="choice", choices=C2D_METHODS, doc="control.c2d method")
-    x0 = Param(0.0, kind="array", ndim=(0, 1),
+    x0 = Param(0.0, kind="array", ndim=(0, 1), per_row=True,
                doc="initial state of the system as given (continuous: mapped by the method)")
 
     def setup(self):
@@ -66,10 +70,11 @@ class LTISystem(Block):
             feedthrough = bool(np.any(self._sysd.D != 0))
         self._feedthrough = feedthrough
         self.add_output("y", n_out, depends_on=("u",) if feedthrough else (), doc="output")
-        x0 = np.asarray(self.x0, dtype=float)
-        if x0.ndim == 1 and x0.size != n_x:
-            raise self.param_error("x0", f"has {x0.size} values but the system has {n_x} states")
-        self._x0 = np.broadcast_to(x0, (n_x,)).copy()
+        for x0 in (self.x0 if isinstance(self.x0, PerRow) else [self.x0]):
+            if np.ndim(x0) == 1 and np.size(x0) != n_x:
+                raise self.param_error("x0", f"has {np.size(x0)} values but the system has {n_x} states")
+        x0 = row_array(self, "x0")
+        self._x0 = np.broadcast_to(x0, x0.shape[:-1] + (n_x,)).copy()  # (n_x,) or (batch, n_x)
         self._state_map = self._initial_state_map() if self._sysd is not None else None
         self.add_state("x", n_x, initial=0.0, doc="state of the discretised system")
 
@@ -186,7 +191,11 @@ class LTISystem(Block):
         ctx._du = np.empty_like(ctx.y)
 
     def reset(self, ctx):
-        ctx.x[...] = self._x0 if self._state_map is None else self._state_map[0] @ self._x0
+        if self._state_map is None:
+            ctx.x[...] = self._x0
+        else:  # row by row, so a per-row x0 maps exactly as it does alone
+            P = self._state_map[0]
+            ctx.x[...] = P @ self._x0 if self._x0.ndim == 1 else [P @ x0 for x0 in self._x0]
 
     def initialize(self, ctx):
         if self.initializes:

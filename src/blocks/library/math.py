@@ -6,7 +6,7 @@ from functools import partial
 import numpy as np
 
 from ..core import Block, Param, register
-from ..core.params import PerRow
+from ..core.params import PerRow, row_array
 
 
 def matmul_into(batch: int):
@@ -204,19 +204,25 @@ class Saturation(Block):
     """y = min(max(u, lower), upper), element-wise."""
 
     summary = "clip to bounds"
-    lower = Param(-1.0, kind="array", ndim=(0, 1), doc="lower bound")
-    upper = Param(1.0, kind="array", ndim=(0, 1), doc="upper bound")
+    lower = Param(-1.0, kind="array", ndim=(0, 1), per_row=True, doc="lower bound")
+    upper = Param(1.0, kind="array", ndim=(0, 1), per_row=True, doc="upper bound")
 
     def setup(self):
-        sizes = {np.size(self.lower), np.size(self.upper)} - {1}
+        lower, upper = row_array(self, "lower"), row_array(self, "upper")  # (w,) or (batch, w)
+        sizes = {lower.shape[-1], upper.shape[-1]} - {1}
         if len(sizes) > 1:
-            raise self.param_error("upper", f"has {np.size(self.upper)} elements but 'lower' has "
-                                   f"{np.size(self.lower)}")
-        if np.any(np.asarray(self.lower) > np.asarray(self.upper)):
+            raise self.param_error("upper", f"has {upper.shape[-1]} elements but 'lower' has "
+                                   f"{lower.shape[-1]}")
+        try:
+            self._lower, self._upper = np.broadcast_arrays(lower, upper)
+        except ValueError:
+            raise self.param_error("upper", f"has {len(upper)} per-row values but 'lower' has "
+                                   f"{len(lower)}") from None
+        if np.any(self._lower > self._upper):
             raise self.param_error("upper", "must be >= lower")
         # vector bounds fix the width, so a mismatch is found when the diagram is built
         self.add_input("u", sizes.pop() if sizes else None, doc="input")
         self.add_output("y", like="u", doc="clipped input")
 
     def outputs(self, t, ctx):
-        np.clip(ctx.u, self.lower, self.upper, out=ctx.y)
+        np.clip(ctx.u, self._lower, self._upper, out=ctx.y)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
-from ..core.params import PerRow
+from ..core.params import PerRow, row_array
 
 
 def _vector(value) -> np.ndarray:
@@ -20,11 +20,8 @@ class Constant(Block):
     value = Param(kind="array", ndim=(0, 1), per_row=True, doc="output value (scalar or vector)")
 
     def setup(self):
-        values = [_vector(v) for v in (self.value if isinstance(self.value, PerRow) else [self.value])]
-        if len({v.size for v in values}) > 1:
-            raise self.param_error("value", "per-row values must all have one size")
-        self._value = np.stack(values) if isinstance(self.value, PerRow) else values[0]
-        self.add_output("y", values[0].size, depends_on=(), doc="the constant")
+        self._value = row_array(self, "value")  # (w,), or (batch, w) per row
+        self.add_output("y", self._value.shape[-1], depends_on=(), doc="the constant")
 
     def reset(self, ctx):
         ctx.y[...] = self._value
@@ -56,20 +53,28 @@ class Step(Block):
     at or after ``time`` (with ``every: n``, the first multiple of n·T)."""
 
     summary = "step at a given time"
-    time = Param(0.0, unit="s", doc="step time")
-    before = Param(0.0, kind="array", ndim=(0, 1), doc="value before the step")
-    after = Param(1.0, kind="array", ndim=(0, 1), doc="value from the step on")
+    time = Param(0.0, unit="s", per_row=True, doc="step time")
+    before = Param(0.0, kind="array", ndim=(0, 1), per_row=True, doc="value before the step")
+    after = Param(1.0, kind="array", ndim=(0, 1), per_row=True, doc="value from the step on")
 
     def setup(self):
-        b, a = _vector(self.before), _vector(self.after)
-        if b.size != a.size and 1 not in (b.size, a.size):
-            raise self.param_error("after", f"has {a.size} elements but 'before' has {b.size}")
-        self._before, self._after = np.broadcast_arrays(b, a)
-        self.add_output("y", self._before.size, depends_on=(), doc="stepped value")
+        b, a = row_array(self, "before"), row_array(self, "after")  # (w,) or (batch, w)
+        if b.shape[-1] != a.shape[-1] and 1 not in (b.shape[-1], a.shape[-1]):
+            raise self.param_error("after", f"has {a.shape[-1]} elements but 'before' has {b.shape[-1]}")
+        try:
+            self._before, self._after = np.broadcast_arrays(b, a)
+        except ValueError:
+            raise self.param_error("after", f"has {len(a)} per-row values but 'before' has {len(b)}") from None
+        self._time = row_array(self, "time")[:, 0] if isinstance(self.time, PerRow) else None  # (batch,)
+        self.add_output("y", self._before.shape[-1], depends_on=(), doc="stepped value")
 
     def outputs(self, t, ctx):
         # the tiny tolerance absorbs round-off in k·T, so a step at time = k·T lands on tick k
-        ctx.y[...] = self._after if t >= self.time - 1e-9 * ctx.T else self._before
+        if self._time is None:
+            ctx.y[...] = self._after if t >= self.time - 1e-9 * ctx.T else self._before
+        else:
+            stepped = t >= self._time - 1e-9 * ctx.T
+            ctx.y[...] = np.where(stepped[:, None], self._after, self._before)
 
 
 @register
@@ -77,26 +82,31 @@ class Sine(Block):
     """y = offset + amplitude·sin(2π·frequency·t + phase), element-wise."""
 
     summary = "sine wave"
-    amplitude = Param(1.0, kind="array", ndim=(0, 1), doc="amplitude")
-    frequency = Param(1.0, kind="array", ndim=(0, 1), unit="Hz", doc="frequency")
-    phase = Param(0.0, kind="array", ndim=(0, 1), unit="rad", doc="phase at t = 0")
-    offset = Param(0.0, kind="array", ndim=(0, 1), doc="constant added")
+    amplitude = Param(1.0, kind="array", ndim=(0, 1), per_row=True, doc="amplitude")
+    frequency = Param(1.0, kind="array", ndim=(0, 1), unit="Hz", per_row=True, doc="frequency")
+    phase = Param(0.0, kind="array", ndim=(0, 1), unit="rad", per_row=True, doc="phase at t = 0")
+    offset = Param(0.0, kind="array", ndim=(0, 1), per_row=True, doc="constant added")
 
     def setup(self):
+        names = ("amplitude", "frequency", "phase", "offset")
         try:
-            parts = np.broadcast_arrays(*(_vector(v) for v in (self.amplitude, self.frequency,
-                                                                self.phase, self.offset)))
+            parts = np.broadcast_arrays(*(row_array(self, name) for name in names))
         except ValueError:
             raise self.param_error("amplitude", "amplitude, frequency, phase and offset must "
-                                   "have one length (or be scalars)") from None
+                                   "have one length (or be scalars), and as many per-row "
+                                   "values") from None
         self._amp, freq, self._phase, self._offset = (np.array(p) for p in parts)
         self._omega = 2 * np.pi * freq
-        self.add_output("y", self._amp.size, depends_on=(), doc="sine value")
+        # one value for all rows: compute row 0 and copy it; per row: compute every row
+        self._per_row = self._amp.ndim == 2
+        self.add_output("y", self._amp.shape[-1], depends_on=(), doc="sine value")
 
     def outputs(self, t, ctx):
-        np.multiply(self._omega, t, out=ctx.y[0])
-        ctx.y[0] += self._phase
-        np.sin(ctx.y[0], out=ctx.y[0])
-        ctx.y[0] *= self._amp
-        ctx.y[0] += self._offset
-        ctx.y[1:] = ctx.y[0]
+        y = ctx.y if self._per_row else ctx.y[0]
+        np.multiply(self._omega, t, out=y)
+        y += self._phase
+        np.sin(y, out=y)
+        y *= self._amp
+        y += self._offset
+        if not self._per_row:
+            ctx.y[1:] = y

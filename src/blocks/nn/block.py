@@ -5,6 +5,7 @@ import numpy as np
 
 from ..codegen.engine import nn_job, wants_compiled
 from ..core import Block, Param, positive_vector, register
+from ..core.params import PerRow, row_array
 from .gradients import FORMS, output_error
 from .network import ACTIVATIONS, NetShape, backward, forward, init_weights, momentum_step
 
@@ -39,12 +40,12 @@ class NNPrefilter(Block):
     alpha = Param(0.9, per_row=True, doc="momentum α (or one per batch row)")
     gradient = Param("residual", kind="choice", choices=FORMS,
                      doc="output error: literal Jᵀℰ (eq. 16 as printed) or residual Jℰ")
-    K_P = Param(100.0, kind="array", ndim=(0, 1), unit="1/s²",
+    K_P = Param(100.0, kind="array", ndim=(0, 1), unit="1/s²", per_row=True,
                 doc="position gain J assumes (eq. 17); keep it equal to the CT law's K_P")
-    K_D = Param(20.0, kind="array", ndim=(0, 1), unit="1/s",
+    K_D = Param(20.0, kind="array", ndim=(0, 1), unit="1/s", per_row=True,
                 doc="velocity gain J assumes (eq. 17); keep it equal to the CT law's K_D")
     joints = Param(3, kind="int", minimum=1, doc="number of joints n")
-    input_scale = Param(None, kind="array", ndim=(0, 1), optional=True,
+    input_scale = Param(None, kind="array", ndim=(0, 1), optional=True, per_row=True,
                         doc="multiplies the 3n inputs before the network (unset: unscaled)")
     train = Param(True, kind="bool", doc="update the weights on-line")
     freeze_after = Param(None, kind="float", optional=True, unit="s",
@@ -54,14 +55,16 @@ class NNPrefilter(Block):
         n = self.joints
         self._blocks = 3 if self.phi == "pda" else 2
         self.shape = NetShape(3 * n, self.hidden, self._blocks * n, self.activation)
-        self._kp = positive_vector(self, "K_P", n)
+        self._kp = positive_vector(self, "K_P", n)     # (n,), or (rows, n) per row
         self._kd = positive_vector(self, "K_D", n)
         if np.any(np.asarray(self.eta) < 0):
             raise self.param_error("eta", "a learning rate must be >= 0")
         if np.any(np.asarray(self.alpha) < 0) or np.any(np.asarray(self.alpha) >= 1):
             raise self.param_error("alpha", "momentum must be in [0, 1)")
-        if self.input_scale is not None and np.size(self.input_scale) not in (1, 3 * n):
-            raise self.param_error("input_scale", f"needs 1 or {3 * n} values")
+        for v in (self.input_scale if isinstance(self.input_scale, PerRow) else [self.input_scale]):
+            if v is not None and np.size(v) not in (1, 3 * n):
+                raise self.param_error("input_scale", f"needs 1 or {3 * n} values")
+        self._scale = row_array(self, "input_scale")  # None, (w,) or (rows, w)
         for name, unit in (("q_d", "rad"), ("qd_d", "rad/s"), ("qdd_d", "rad/s²")):
             self.add_input(name, n, unit=unit, doc="desired trajectory (network input)")
         errors = [("eps", "rad"), ("eps_dot", "rad/s"), ("eps_ddot", "rad/s²")][: self._blocks]
@@ -94,8 +97,14 @@ class NNPrefilter(Block):
         ctx._dW2 = ctx.dW2.reshape(b, *s.w2_shape)
         ctx._eta = self._per_row(ctx, "eta")
         ctx._alpha = self._per_row(ctx, "alpha")
-        ctx._scale = None if self.input_scale is None else np.broadcast_to(
-            np.asarray(self.input_scale, dtype=float), (s.n_in,)).copy()
+        # gains: one (n,) diagonal for all rows, or (batch, n) when either is given per row
+        ctx._rowwise_gains = self._kp.ndim == 2 or self._kd.ndim == 2
+        gain_shape = (b, self.joints) if ctx._rowwise_gains else (self.joints,)
+        ctx._kp = np.broadcast_to(self._kp, gain_shape).copy()
+        ctx._kd = np.broadcast_to(self._kd, gain_shape).copy()
+        # input scale: None, one (3n,) vector, or (batch, 3n) per row
+        ctx._scale = None if self._scale is None else np.broadcast_to(
+            self._scale, self._scale.shape[:-1] + (s.n_in,)).copy()
         # scratch: the weights and momentum this tick will leave behind
         ctx._W1n, ctx._W2n = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
         ctx._D1, ctx._D2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
@@ -139,8 +148,8 @@ class NNPrefilter(Block):
         np.copyto(ctx._W1n, ctx._W1)
         np.copyto(ctx._W2n, ctx._W2)
         if self._learning(t, ctx):
-            g = output_error(ctx.eps, ctx.eps_dot, ctx._eddot, self._kp, self._kd, self.gradient,
-                             self.shape.n_out, out=ctx._g)
+            g = output_error(ctx.eps, ctx.eps_dot, ctx._eddot, ctx._kp, ctx._kd, self.gradient,
+                             self.shape.n_out, out=ctx._g, per_row=ctx._rowwise_gains)
             backward(ctx._W2, ctx.x_prev, ctx.h_prev, g, self.activation, ctx._scale,
                      out=(ctx._g1, ctx._g2))
             momentum_step(ctx._W1n, ctx._dW1, ctx._g1, ctx._eta, ctx._alpha, out=ctx._D1)

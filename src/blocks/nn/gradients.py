@@ -24,7 +24,8 @@ With ℰ = [ε; ε̇; ε̈] (rad, rad/s, rad/s²) two output errors g = −∂E/
 For the paper's gains (K_P = 100, K_D = 20) J is far from symmetric, so the two forms differ.
 
 Gains: ``K_P`` (1/s²) and ``K_D`` (1/s) are diagonal gain vectors of shape (n,) — the fast
-path — or full (n, n) positive-definite matrices.
+path — or full (n, n) positive-definite matrices; :func:`output_error` also takes one diagonal
+per batch row, (batch, n), with ``per_row=True`` (a sweep over K_P, K_D).
 """
 from __future__ import annotations
 
@@ -35,11 +36,15 @@ __all__ = ["FORMS", "plant_jacobian", "output_error"]
 FORMS = ("literal", "residual")
 
 
-def _gains(K_P, K_D) -> tuple[np.ndarray, np.ndarray, int, bool]:
+def _gains(K_P, K_D, per_row: bool = False) -> tuple[np.ndarray, np.ndarray, int, bool]:
     K_P = np.asarray(K_P, dtype=float)
     K_D = np.asarray(K_D, dtype=float)
     if K_P.shape != K_D.shape:
         raise ValueError(f"K_P and K_D must have the same shape, got {K_P.shape} and {K_D.shape}")
+    if per_row:  # (batch, n) is ambiguous with (n, n) matrices, so the caller says which
+        if K_P.ndim != 2:
+            raise ValueError(f"per-row gains must be (batch, n) diagonals, got {K_P.shape}")
+        return K_P, K_D, K_P.shape[1], True
     if K_P.ndim == 1:
         return K_P, K_D, K_P.shape[0], True
     if K_P.ndim == 2 and K_P.shape[0] == K_P.shape[1]:
@@ -84,7 +89,8 @@ def plant_jacobian(K_P, K_D, n_outputs: int) -> np.ndarray:
     return np.block([row[:nb] for row in blocks[:nb]])
 
 
-def output_error(eps, eps_dot, eps_ddot, K_P, K_D, form: str, n_outputs: int, *, out=None) -> np.ndarray:
+def output_error(eps, eps_dot, eps_ddot, K_P, K_D, form: str, n_outputs: int, *, out=None,
+                 per_row: bool = False) -> np.ndarray:
     """Output error g = −∂E/∂y fed to :func:`blocks.nn.network.backward` (eq. 16-17).
 
     Parameters
@@ -98,6 +104,7 @@ def output_error(eps, eps_dot, eps_ddot, K_P, K_D, form: str, n_outputs: int, *,
     form : 'literal' (g = Jᵀℰ, eq. 16 as printed) or 'residual' (g = Jℰ); see module doc.
     n_outputs : 3n (outputs φ_p, φ_d, φ_a) or 2n (Scheme C: φ_p, φ_d).
     out : (batch, n_outputs), optional preallocated result.
+    per_row : K_P, K_D are (batch, n): row b's diagonal gains are K_P[b], K_D[b].
 
     Returns
     -------
@@ -113,7 +120,7 @@ def output_error(eps, eps_dot, eps_ddot, K_P, K_D, form: str, n_outputs: int, *,
     """
     if form not in FORMS:
         raise ValueError(f"form must be one of {FORMS}, got {form!r}")
-    K_P, K_D, n, diag = _gains(K_P, K_D)
+    K_P, K_D, n, diag = _gains(K_P, K_D, per_row)
     nb = _blocks_per_joint(n_outputs, n)
     eps = np.asarray(eps, dtype=float)
     eps_dot = np.asarray(eps_dot, dtype=float)
