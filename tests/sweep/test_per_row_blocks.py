@@ -157,3 +157,24 @@ def test_per_row_plant_start_state_equals_single_runs():
     for i in range(2):
         np.testing.assert_allclose(batch[:, i], run(q0[i], qd0[i], 1)[:, 0], rtol=1e-13, atol=1e-13)
     np.testing.assert_array_equal(batch[0], q0)
+
+
+def test_per_row_joint_trajectories_equal_single_runs():
+    from blocks.arm import JointQuinticTrajectory, JointSineTrajectory
+    from blocks.core import build
+
+    rows = {"sine": dict(amplitude=[0.2, [0.1, 0.3, 0.2]], frequency=[0.25, 1.0], phase=[0.0, 0.5]),
+            "quintic": dict(q1=[[0.5, 0.5, -2.5], [0.0, 1.0, -2.0]], duration=[0.05, 0.08])}
+
+    def run(pick, batch):
+        d = build(0.005, {"sine": JointSineTrajectory(**{k: pick(v) for k, v in rows["sine"].items()}),
+                          "quintic": JointQuinticTrajectory(**{k: pick(v) for k, v in rows["quintic"].items()})}, [])
+        return Simulator(d, batch=batch).run(steps=25)
+
+    batch = run(lambda v: {"per_row": v}, 2)
+    for i in range(2):
+        alone = run(lambda v: v[i], 1)
+        for sig in ("sine.q_d", "sine.qdd_d", "quintic.q_d", "quintic.x_d"):
+            np.testing.assert_array_equal(batch[sig][:, i], alone[sig][:, 0], err_msg=sig)
+    assert not np.allclose(batch["sine.q_d"][:, 0], batch["sine.q_d"][:, 1])
+    assert not np.allclose(batch["quintic.q_d"][:, 0], batch["quintic.q_d"][:, 1])

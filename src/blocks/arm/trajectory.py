@@ -140,13 +140,15 @@ class JointQuinticTrajectory(_TrajectorySource):
     """Rest-to-rest joint-space quintic from q0 to q1 over ``duration``, then held."""
 
     summary = "joint-space rest-to-rest quintic"
-    q0 = Param([0.0, math.pi / 4, -math.pi], kind="array", shape=(3,), unit="rad", doc="start")
-    q1 = Param(kind="array", shape=(3,), unit="rad", doc="end")
-    duration = Param(2.0, unit="s", minimum=1e-6, doc="move time")
+    per_row_names = ("q0", "q1", "duration")
+    q0 = Param([0.0, math.pi / 4, -math.pi], kind="array", shape=(3,), unit="rad", per_row=True,
+               doc="start")
+    q1 = Param(kind="array", shape=(3,), unit="rad", per_row=True, doc="end")
+    duration = Param(2.0, unit="s", minimum=1e-6, per_row=True, doc="move time")
     example_params = {"q1": [0.5, 0.5, -2.5]}
 
     def make(self, values):
-        return JointQuintic(self.q0, self.q1, self.duration)
+        return JointQuintic(values["q0"], values["q1"], values["duration"])
 
 
 @register
@@ -154,16 +156,18 @@ class JointSineTrajectory(_TrajectorySource):
     """q_d = offset + amplitude·sin(2π·frequency·t + phase), per joint."""
 
     summary = "joint-space sinusoids"
-    amplitude = Param(0.2, kind="array", ndim=(0, 1), unit="rad", doc="amplitude")
-    frequency = Param(0.25, kind="array", ndim=(0, 1), unit="Hz", doc="frequency")
-    offset = Param([0.0, math.pi / 4, -math.pi], kind="array", ndim=(0, 1), unit="rad", doc="offset")
-    phase = Param(0.0, kind="array", ndim=(0, 1), unit="rad", doc="phase")
+    per_row_names = ("amplitude", "frequency", "offset", "phase")
+    amplitude = Param(0.2, kind="array", ndim=(0, 1), unit="rad", per_row=True, doc="amplitude")
+    frequency = Param(0.25, kind="array", ndim=(0, 1), unit="Hz", per_row=True, doc="frequency")
+    offset = Param([0.0, math.pi / 4, -math.pi], kind="array", ndim=(0, 1), unit="rad", per_row=True,
+                   doc="offset")
+    phase = Param(0.0, kind="array", ndim=(0, 1), unit="rad", per_row=True, doc="phase")
 
     def make(self, values):
-        return JointSine(self.amplitude, self.frequency, self.offset, self.phase)
+        return JointSine(values["amplitude"], values["frequency"], values["offset"], values["phase"])
 
     def repeats_every(self, values):
-        f = np.atleast_1d(self.frequency)
+        f = np.atleast_1d(values["frequency"])
         return 1.0 / f[0] if np.all(f == f[0]) and f[0] > 0 else None
 
 
