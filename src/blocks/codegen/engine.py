@@ -77,7 +77,7 @@ class _Rows(ctypes.Structure):
 _NN_ROWS = ("kp", "kd", "eta", "alpha", "scale")  # one value for all rows, or one per row
 _NN_PORTS = ("q_d", "qd_d", "qdd_d", "eps", "eps_dot", "eps_ddot", "phi_p", "phi_d", "phi_a")
 _NN_STATES = ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "primed")
-_NN_SCRATCH = ("W1n", "W2n", "D1", "D2", "x", "h")
+_NN_SCRATCH = ("x", "h", "grad")
 
 
 class _NNRows(ctypes.Structure):
@@ -282,11 +282,11 @@ def nn_job(ctx, block) -> NNJob | None:
         if view is not None:
             ptr, step = _rows(view, view.shape[1], f"{ctx.name}.{name}")
             setattr(job, name, _Rows(ptr, step))
-    for name in _NN_SCRATCH:
-        buf = getattr(ctx, "_" + name)
-        view = buf.reshape(ctx.batch, -1)
-        if not view.flags.c_contiguous:
-            return None
-        ptr, step = _rows(view, view.shape[1], f"{ctx.name}._{name}")
+    for name, width in (("x", s.n_in), ("h", s.n_hidden)):  # the block's scratch: this pass
+        ptr, step = _rows(getattr(ctx, "_" + name), width, f"{ctx.name}._{name}")
         setattr(job, name, _Rows(ptr, step))
+    # the update's inputs, per row: whether the outputs learned, g (n_out), delta (n_hidden)
+    grad = np.zeros((ctx.batch, 1 + s.n_out + s.n_hidden))
+    keep.append(grad)
+    job.grad = _Rows(grad.ctypes.data_as(_p_double), grad.shape[1])
     return NNJob(lib, job, keep, block.train)

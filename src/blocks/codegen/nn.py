@@ -6,6 +6,14 @@ the previous forward pass, the momentum step, the forward pass), row by row, in 
 numpy sums, so the two agree to round-off.  The numpy code stays the reference; the engine
 tests check one against the other over whole runs.  Field order of ``NNRows`` must match
 :class:`blocks.codegen.engine._NNRows`.
+
+Where numpy's outputs write the stepped weights and momenta into scratch for the update to
+copy (four arrays of the weights' size, written and read back every tick), the C outputs
+form each stepped weight where the forward pass uses it and keep only the errors g and δ
+(15 numbers a row); the update recomputes the same step in place.  Measured on the paper's
+network at batch 250 (2-core shared machine, min of 7): a learning tick (outputs + update)
+0.78 -> 0.70 µs per row, a tick without learning 0.42 -> 0.26 µs per row; libm's tanh is
+about a quarter of what is left.
 """
 from __future__ import annotations
 
@@ -37,7 +45,9 @@ typedef struct {
     Rows scale;                     /* (3n) input scale; p NULL: unscaled */
     Rows q_d, qd_d, qdd_d, eps, eps_dot, eps_ddot, phi_p, phi_d, phi_a;
     Rows W1, W2, dW1, dW2, x_prev, h_prev, primed;   /* states */
-    Rows W1n, W2n, D1, D2, x, h;                      /* scratch: what the update commits */
+    Rows x, h;                      /* scratch: this tick's inputs and hidden activations */
+    Rows grad;                      /* scratch (1 + n_out + n_hidden): learned flag, output
+                                       error g, hidden error delta, for the update */
 } NNRows;
 
 PUMA_API void nn_outputs(const NNRows *job, long learning);
@@ -46,29 +56,40 @@ PUMA_API void nn_update(const NNRows *job);
 
 #define ROW(rows, r) ((rows).p + (r) * (rows).step)
 
+/* The step of eq. 18 for one weight: dW·α + grad·η (numpy's momentum_step, in its order).
+   The outputs use the weight it gives, W + step, for the forward pass; the update commits
+   the same numbers, recomputed, so nothing of the size of the weights is written twice. */
+#define NN_STEP(dw, grad, alpha, eta) ((dw) * (alpha) + (grad) * (eta))
+
+NN_INLINE void nn_scaled(double *xs, const double *x, const double *scale, long ni)
+{
+    long i;
+    for (i = 0; i < ni; ++i) xs[i] = scale ? x[i] * scale[i] : x[i];
+}
+
 NN_INLINE void nn_outputs_sized(const NNRows *job, long learning, const long n, const long nh,
                                 const long no)
 {
-    const long ni = 3 * n, w1 = nh * (ni + 1), w2 = no * (nh + 1);
-    const long sigmoid = job->sigmoid, literal = job->literal, scaled = job->scale.p != 0;
+    const long ni = 3 * n, sigmoid = job->sigmoid, literal = job->literal;
     long r, i, j, o;
     for (r = 0; r < job->rows; ++r) {
-        double *x = ROW(job->x, r), *h = ROW(job->h, r);
-        double *W1n = ROW(job->W1n, r), *W2n = ROW(job->W2n, r);
-        double *D1 = ROW(job->D1, r), *D2 = ROW(job->D2, r);
+        double *x = ROW(job->x, r), *h = ROW(job->h, r), *grad = ROW(job->grad, r);
+        double *g = grad + 1, *delta = grad + 1 + no;
         const double *W1 = ROW(job->W1, r), *W2 = ROW(job->W2, r);
         const double *dW1 = ROW(job->dW1, r), *dW2 = ROW(job->dW2, r);
-        const double *scale = scaled ? ROW(job->scale, r) : 0;
-        double y[64], g[64], xs[64], delta[256];
+        const double *scale = job->scale.p ? ROW(job->scale, r) : 0;
+        const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
+        const double *hp = ROW(job->h_prev, r);
+        double y[64], xs[64], xps[64];
         for (i = 0; i < n; ++i) {
             x[i] = ROW(job->q_d, r)[i];
             x[n + i] = ROW(job->qd_d, r)[i];
             x[2 * n + i] = ROW(job->qdd_d, r)[i];
         }
+        nn_scaled(xs, x, scale, ni);
+        grad[0] = learning ? 1.0 : 0.0;
         if (learning) {
-            const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
             const double *kp = ROW(job->kp, r), *kd = ROW(job->kd, r);
-            const double *xp = ROW(job->x_prev, r), *hp = ROW(job->h_prev, r);
             const double *e = ROW(job->eps, r), *ed = ROW(job->eps_dot, r);
             const double *edd = no == 3 * n ? ROW(job->eps_ddot, r) : 0;
             for (i = 0; i < n; ++i) {  /* output error g (gradients.output_error, diagonal) */
@@ -86,47 +107,38 @@ NN_INLINE void nn_outputs_sized(const NNRows *job, long learning, const long n, 
                 }
                 if (edd) g[2 * n + i] = m;
             }
-            for (i = 0; i < ni; ++i) xs[i] = scaled ? xp[i] * scale[i] : xp[i];
-            /* backward through the previous pass (pre-update W2), then the momentum step */
+            /* hidden error: back through the previous pass (its inputs, activations, and W2
+               before this step) */
+            nn_scaled(xps, ROW(job->x_prev, r), scale, ni);
             for (j = 0; j < nh; ++j) {
                 double s = 0.0;
                 for (o = 0; o < no; ++o) s += g[o] * W2[o * (nh + 1) + j];
                 delta[j] = s * (sigmoid ? hp[j] * (1.0 - hp[j]) : 1.0 - hp[j] * hp[j]);
             }
-            for (o = 0; o < no; ++o) {
-                const long k0 = o * (nh + 1);
-                for (j = 0; j < nh; ++j) {
-                    D2[k0 + j] = dW2[k0 + j] * alpha + g[o] * hp[j] * eta;
-                    W2n[k0 + j] = W2[k0 + j] + D2[k0 + j];
-                }
-                D2[k0 + nh] = dW2[k0 + nh] * alpha + g[o] * eta;
-                W2n[k0 + nh] = W2[k0 + nh] + D2[k0 + nh];
-            }
-            for (j = 0; j < nh; ++j) {
-                const long k0 = j * (ni + 1);
-                for (i = 0; i < ni; ++i) {
-                    D1[k0 + i] = dW1[k0 + i] * alpha + delta[j] * xs[i] * eta;
-                    W1n[k0 + i] = W1[k0 + i] + D1[k0 + i];
-                }
-                D1[k0 + ni] = dW1[k0 + ni] * alpha + delta[j] * eta;
-                W1n[k0 + ni] = W1[k0 + ni] + D1[k0 + ni];
-            }
-        } else {
-            for (i = 0; i < w1; ++i) { W1n[i] = W1[i]; D1[i] = dW1[i]; }
-            for (i = 0; i < w2; ++i) { W2n[i] = W2[i]; D2[i] = dW2[i]; }
         }
-        /* forward pass with the new weights */
-        for (i = 0; i < ni; ++i) xs[i] = scaled ? x[i] * scale[i] : x[i];
+        /* forward pass with the weights after this tick's step */
         for (j = 0; j < nh; ++j) {
+            const double *w = W1 + j * (ni + 1), *dw = dW1 + j * (ni + 1);
             double s = 0.0;
-            for (i = 0; i < ni; ++i) s += W1n[j * (ni + 1) + i] * xs[i];
-            s += W1n[j * (ni + 1) + ni];
+            if (learning) {
+                for (i = 0; i < ni; ++i) s += (w[i] + NN_STEP(dw[i], delta[j] * xps[i], alpha, eta)) * xs[i];
+                s += w[ni] + NN_STEP(dw[ni], delta[j], alpha, eta);
+            } else {
+                for (i = 0; i < ni; ++i) s += w[i] * xs[i];
+                s += w[ni];
+            }
             h[j] = sigmoid ? (tanh(s * 0.5) + 1.0) * 0.5 : tanh(s);
         }
         for (o = 0; o < no; ++o) {
+            const double *w = W2 + o * (nh + 1), *dw = dW2 + o * (nh + 1);
             double s = 0.0;
-            for (j = 0; j < nh; ++j) s += W2n[o * (nh + 1) + j] * h[j];
-            y[o] = s + W2n[o * (nh + 1) + nh];
+            if (learning) {
+                for (j = 0; j < nh; ++j) s += (w[j] + NN_STEP(dw[j], g[o] * hp[j], alpha, eta)) * h[j];
+                y[o] = s + (w[nh] + NN_STEP(dw[nh], g[o], alpha, eta));
+            } else {
+                for (j = 0; j < nh; ++j) s += w[j] * h[j];
+                y[o] = s + w[nh];
+            }
         }
         for (i = 0; i < n; ++i) {
             ROW(job->phi_p, r)[i] = y[i];
@@ -153,26 +165,53 @@ PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train)
     nn_outputs(job, train && job->rows > 0 && ROW(job->primed, 0)[0] == 1.0);
 }
 
-NN_INLINE void nn_update_sized(const NNRows *job, const long ni, const long w1, const long w2,
-                               const long nh)
+/* commit the step the last outputs call used (if it learned), then cache this pass */
+NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, const long no)
 {
-    long r, i;
+    const long ni = 3 * n;
+    long r, i, j, o;
     for (r = 0; r < job->rows; ++r) {
-        for (i = 0; i < w1; ++i) { ROW(job->W1, r)[i] = ROW(job->W1n, r)[i]; ROW(job->dW1, r)[i] = ROW(job->D1, r)[i]; }
-        for (i = 0; i < w2; ++i) { ROW(job->W2, r)[i] = ROW(job->W2n, r)[i]; ROW(job->dW2, r)[i] = ROW(job->D2, r)[i]; }
-        for (i = 0; i < ni; ++i) ROW(job->x_prev, r)[i] = ROW(job->x, r)[i];
-        for (i = 0; i < nh; ++i) ROW(job->h_prev, r)[i] = ROW(job->h, r)[i];
+        const double *grad = ROW(job->grad, r), *g = grad + 1, *delta = grad + 1 + no;
+        double *W1 = ROW(job->W1, r), *W2 = ROW(job->W2, r);
+        double *dW1 = ROW(job->dW1, r), *dW2 = ROW(job->dW2, r);
+        double *xp = ROW(job->x_prev, r), *hp = ROW(job->h_prev, r);
+        const double *x = ROW(job->x, r), *h = ROW(job->h, r);
+        if (grad[0] == 1.0) {
+            const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
+            double xps[64];
+            nn_scaled(xps, xp, job->scale.p ? ROW(job->scale, r) : 0, ni);
+            for (o = 0; o < no; ++o) {
+                double *w = W2 + o * (nh + 1), *dw = dW2 + o * (nh + 1);
+                for (j = 0; j < nh; ++j) {
+                    dw[j] = NN_STEP(dw[j], g[o] * hp[j], alpha, eta);
+                    w[j] = w[j] + dw[j];
+                }
+                dw[nh] = NN_STEP(dw[nh], g[o], alpha, eta);
+                w[nh] = w[nh] + dw[nh];
+            }
+            for (j = 0; j < nh; ++j) {
+                double *w = W1 + j * (ni + 1), *dw = dW1 + j * (ni + 1);
+                for (i = 0; i < ni; ++i) {
+                    dw[i] = NN_STEP(dw[i], delta[j] * xps[i], alpha, eta);
+                    w[i] = w[i] + dw[i];
+                }
+                dw[ni] = NN_STEP(dw[ni], delta[j], alpha, eta);
+                w[ni] = w[ni] + dw[ni];
+            }
+        }
+        for (i = 0; i < ni; ++i) xp[i] = x[i];
+        for (j = 0; j < nh; ++j) hp[j] = h[j];
         ROW(job->primed, r)[0] = 1.0;
     }
 }
 
 PUMA_API void nn_update(const NNRows *job)
 {
-    const long ni = 3 * job->n, nh = job->n_hidden;
-    const long w1 = nh * (ni + 1), w2 = job->n_out * (nh + 1);
-    if (ni == 9 && nh == 6 && job->n_out == 9)
-        nn_update_sized(job, 9, 60, 63, 6);
+    if (job->n == 3 && job->n_hidden == 6 && job->n_out == 9)
+        nn_update_sized(job, 3, 6, 9);
+    else if (job->n == 3 && job->n_hidden == 6 && job->n_out == 6)
+        nn_update_sized(job, 3, 6, 6);
     else
-        nn_update_sized(job, ni, w1, w2, nh);
+        nn_update_sized(job, job->n, job->n_hidden, job->n_out);
 }
 """
