@@ -11,9 +11,11 @@ Where numpy's outputs write the stepped weights and momenta into scratch for the
 copy (four arrays of the weights' size, written and read back every tick), the C outputs
 form each stepped weight where the forward pass uses it and keep only the errors g and δ
 (15 numbers a row); the update recomputes the same step in place.  Measured on the paper's
-network at batch 250 (2-core shared machine, min of 7): a learning tick (outputs + update)
-0.78 -> 0.70 µs per row, a tick without learning 0.42 -> 0.26 µs per row; libm's tanh is
-about a quarter of what is left.
+network at batch 250 in a C harness (2-core shared machine, min of 7): a learning tick
+(outputs + update) 0.78-0.80 -> 0.70-0.75 µs per row, a tick without learning 0.42 -> 0.27;
+libm's tanh (expm1-based) is about 30 % of what is left.  In the simulator's loop the NN's
+data comes from L3 each tick (the plant runs in between), which roughly doubles the outputs'
+cost, and there the change is within the machine's noise.
 """
 from __future__ import annotations
 
