@@ -6,6 +6,16 @@ the previous forward pass, the momentum step, the forward pass), row by row, in 
 numpy sums, so the two agree to round-off.  The numpy code stays the reference; the engine
 tests check one against the other over whole runs.  Field order of ``NNRows`` must match
 :class:`blocks.codegen.engine._NNRows`.
+
+Where numpy's outputs write the stepped weights and momenta into scratch for the update to
+copy (four arrays of the weights' size, written and read back every tick), the C outputs
+form each stepped weight where the forward pass uses it and keep only the errors g and δ
+(15 numbers a row); the update recomputes the same step in place.  Measured on the paper's
+network at batch 250 in a C harness (2-core shared machine, min of 7): a learning tick
+(outputs + update) 0.78-0.80 -> 0.70-0.75 µs per row, a tick without learning 0.42 -> 0.27;
+libm's tanh (expm1-based) is about 30 % of what is left.  In the simulator's loop the NN's
+data comes from L3 each tick (the plant runs in between), which roughly doubles the outputs'
+cost, and there the change is within the machine's noise.
 """
 from __future__ import annotations
 
@@ -18,17 +28,28 @@ NN_C = r"""/* nn_batch.c: the NN prefilter's tick for blocks' compiled engine (s
 #define PUMA_API
 #endif
 
-typedef struct { double *p; long step; } Rows;  /* row r starts at p + r * step */
+/* the row loops are written once and inlined with constant sizes for the paper's network
+   (3 joints, 6 hidden units), so the compiler unrolls them; other sizes take the same code
+   with run-time sizes */
+#if defined(__GNUC__) || defined(__clang__)
+#define NN_INLINE static inline __attribute__((always_inline))
+#else
+#define NN_INLINE static inline
+#endif
+
+typedef struct { double *p; long step; } Rows;  /* row r starts at p + r * step; step 0: one for all */
 
 typedef struct {
     long rows, n, n_hidden, n_out;  /* n joints; n_out = 2n or 3n */
     long sigmoid, literal;          /* activation (else tanh), gradient form (else residual) */
-    const double *kp, *kd;          /* (n) diagonal gains */
-    Rows eta, alpha;                /* step 0: one value for all rows */
-    const double *scale;            /* (3n) input scale, or NULL */
+    Rows kp, kd;                    /* (n) diagonal gains */
+    Rows eta, alpha;                /* (1) learning rate, momentum */
+    Rows scale;                     /* (3n) input scale; p NULL: unscaled */
     Rows q_d, qd_d, qdd_d, eps, eps_dot, eps_ddot, phi_p, phi_d, phi_a;
     Rows W1, W2, dW1, dW2, x_prev, h_prev, primed;   /* states */
-    Rows W1n, W2n, D1, D2, x, h;                      /* scratch: what the update commits */
+    Rows x, h;                      /* scratch: this tick's inputs and hidden activations */
+    Rows grad;                      /* scratch (1 + n_out + n_hidden): learned flag, output
+                                       error g, hidden error delta, for the update */
 } NNRows;
 
 PUMA_API void nn_outputs(const NNRows *job, long learning);
@@ -37,87 +58,89 @@ PUMA_API void nn_update(const NNRows *job);
 
 #define ROW(rows, r) ((rows).p + (r) * (rows).step)
 
-static void nn_activate(double *z, long n, long sigmoid)
+/* The step of eq. 18 for one weight: dW·α + grad·η (numpy's momentum_step, in its order).
+   The outputs use the weight it gives, W + step, for the forward pass; the update commits
+   the same numbers, recomputed, so nothing of the size of the weights is written twice. */
+#define NN_STEP(dw, grad, alpha, eta) ((dw) * (alpha) + (grad) * (eta))
+
+NN_INLINE void nn_scaled(double *xs, const double *x, const double *scale, long ni)
 {
-    long j;
-    for (j = 0; j < n; ++j)
-        z[j] = sigmoid ? (tanh(z[j] * 0.5) + 1.0) * 0.5 : tanh(z[j]);
+    long i;
+    for (i = 0; i < ni; ++i) xs[i] = scale ? x[i] * scale[i] : x[i];
 }
 
-PUMA_API void nn_outputs(const NNRows *job, long learning)
+NN_INLINE void nn_outputs_sized(const NNRows *job, long learning, const long n, const long nh,
+                                const long no)
 {
-    const long n = job->n, nh = job->n_hidden, no = job->n_out, ni = 3 * n;
-    const long w1 = nh * (ni + 1), w2 = no * (nh + 1);
+    const long ni = 3 * n, sigmoid = job->sigmoid, literal = job->literal;
     long r, i, j, o;
     for (r = 0; r < job->rows; ++r) {
-        double *x = ROW(job->x, r), *h = ROW(job->h, r);
-        double *W1n = ROW(job->W1n, r), *W2n = ROW(job->W2n, r);
-        double *D1 = ROW(job->D1, r), *D2 = ROW(job->D2, r);
+        double *x = ROW(job->x, r), *h = ROW(job->h, r), *grad = ROW(job->grad, r);
+        double *g = grad + 1, *delta = grad + 1 + no;
         const double *W1 = ROW(job->W1, r), *W2 = ROW(job->W2, r);
         const double *dW1 = ROW(job->dW1, r), *dW2 = ROW(job->dW2, r);
-        double y[64], g[64], xs[64], delta[256];
+        const double *scale = job->scale.p ? ROW(job->scale, r) : 0;
+        const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
+        const double *hp = ROW(job->h_prev, r);
+        double y[64], xs[64], xps[64];
         for (i = 0; i < n; ++i) {
             x[i] = ROW(job->q_d, r)[i];
             x[n + i] = ROW(job->qd_d, r)[i];
             x[2 * n + i] = ROW(job->qdd_d, r)[i];
         }
+        nn_scaled(xs, x, scale, ni);
+        grad[0] = learning ? 1.0 : 0.0;
         if (learning) {
-            const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
-            const double *xp = ROW(job->x_prev, r), *hp = ROW(job->h_prev, r);
+            const double *kp = ROW(job->kp, r), *kd = ROW(job->kd, r);
             const double *e = ROW(job->eps, r), *ed = ROW(job->eps_dot, r);
             const double *edd = no == 3 * n ? ROW(job->eps_ddot, r) : 0;
             for (i = 0; i < n; ++i) {  /* output error g (gradients.output_error, diagonal) */
                 double m;
-                if (job->literal) {
-                    m = e[i] / job->kp[i] + ed[i] / job->kd[i];
+                if (literal) {
+                    m = e[i] / kp[i] + ed[i] / kd[i];
                     if (edd) m += edd[i];
-                    g[i] = m * job->kp[i];
-                    g[n + i] = m * job->kd[i];
+                    g[i] = m * kp[i];
+                    g[n + i] = m * kd[i];
                 } else {
-                    m = e[i] * job->kp[i] + ed[i] * job->kd[i];
+                    m = e[i] * kp[i] + ed[i] * kd[i];
                     if (edd) m += edd[i];
-                    g[i] = m / job->kp[i];
-                    g[n + i] = m / job->kd[i];
+                    g[i] = m / kp[i];
+                    g[n + i] = m / kd[i];
                 }
                 if (edd) g[2 * n + i] = m;
             }
-            for (i = 0; i < ni; ++i) xs[i] = job->scale ? xp[i] * job->scale[i] : xp[i];
-            /* backward through the previous pass (pre-update W2), then the momentum step */
+            /* hidden error: back through the previous pass (its inputs, activations, and W2
+               before this step) */
+            nn_scaled(xps, ROW(job->x_prev, r), scale, ni);
             for (j = 0; j < nh; ++j) {
                 double s = 0.0;
                 for (o = 0; o < no; ++o) s += g[o] * W2[o * (nh + 1) + j];
-                delta[j] = s * (job->sigmoid ? hp[j] * (1.0 - hp[j]) : 1.0 - hp[j] * hp[j]);
+                delta[j] = s * (sigmoid ? hp[j] * (1.0 - hp[j]) : 1.0 - hp[j] * hp[j]);
             }
-            for (o = 0; o < no; ++o)
-                for (j = 0; j <= nh; ++j) {
-                    const long k = o * (nh + 1) + j;
-                    const double grad = j < nh ? g[o] * hp[j] : g[o];
-                    D2[k] = dW2[k] * alpha + grad * eta;
-                    W2n[k] = W2[k] + D2[k];
-                }
-            for (j = 0; j < nh; ++j)
-                for (i = 0; i <= ni; ++i) {
-                    const long k = j * (ni + 1) + i;
-                    const double grad = i < ni ? delta[j] * xs[i] : delta[j];
-                    D1[k] = dW1[k] * alpha + grad * eta;
-                    W1n[k] = W1[k] + D1[k];
-                }
-        } else {
-            for (i = 0; i < w1; ++i) { W1n[i] = W1[i]; D1[i] = dW1[i]; }
-            for (i = 0; i < w2; ++i) { W2n[i] = W2[i]; D2[i] = dW2[i]; }
         }
-        /* forward pass with the new weights */
-        for (i = 0; i < ni; ++i) xs[i] = job->scale ? x[i] * job->scale[i] : x[i];
+        /* forward pass with the weights after this tick's step */
         for (j = 0; j < nh; ++j) {
+            const double *w = W1 + j * (ni + 1), *dw = dW1 + j * (ni + 1);
             double s = 0.0;
-            for (i = 0; i < ni; ++i) s += W1n[j * (ni + 1) + i] * xs[i];
-            h[j] = s + W1n[j * (ni + 1) + ni];
+            if (learning) {
+                for (i = 0; i < ni; ++i) s += (w[i] + NN_STEP(dw[i], delta[j] * xps[i], alpha, eta)) * xs[i];
+                s += w[ni] + NN_STEP(dw[ni], delta[j], alpha, eta);
+            } else {
+                for (i = 0; i < ni; ++i) s += w[i] * xs[i];
+                s += w[ni];
+            }
+            h[j] = sigmoid ? (tanh(s * 0.5) + 1.0) * 0.5 : tanh(s);
         }
-        nn_activate(h, nh, job->sigmoid);
         for (o = 0; o < no; ++o) {
+            const double *w = W2 + o * (nh + 1), *dw = dW2 + o * (nh + 1);
             double s = 0.0;
-            for (j = 0; j < nh; ++j) s += W2n[o * (nh + 1) + j] * h[j];
-            y[o] = s + W2n[o * (nh + 1) + nh];
+            if (learning) {
+                for (j = 0; j < nh; ++j) s += (w[j] + NN_STEP(dw[j], g[o] * hp[j], alpha, eta)) * h[j];
+                y[o] = s + (w[nh] + NN_STEP(dw[nh], g[o], alpha, eta));
+            } else {
+                for (j = 0; j < nh; ++j) s += w[j] * h[j];
+                y[o] = s + w[nh];
+            }
         }
         for (i = 0; i < n; ++i) {
             ROW(job->phi_p, r)[i] = y[i];
@@ -127,6 +150,16 @@ PUMA_API void nn_outputs(const NNRows *job, long learning)
     }
 }
 
+PUMA_API void nn_outputs(const NNRows *job, long learning)
+{
+    if (job->n == 3 && job->n_hidden == 6 && job->n_out == 9)        /* Schemes A, B */
+        nn_outputs_sized(job, learning, 3, 6, 9);
+    else if (job->n == 3 && job->n_hidden == 6 && job->n_out == 6)   /* Scheme C */
+        nn_outputs_sized(job, learning, 3, 6, 6);
+    else
+        nn_outputs_sized(job, learning, job->n, job->n_hidden, job->n_out);
+}
+
 /* the learning switch of a network without freeze_after: train, and a forward pass exists to
    train (row 0's primed flag, as NNPrefilter._learning reads it) */
 PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train)
@@ -134,17 +167,53 @@ PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train)
     nn_outputs(job, train && job->rows > 0 && ROW(job->primed, 0)[0] == 1.0);
 }
 
-PUMA_API void nn_update(const NNRows *job)
+/* commit the step the last outputs call used (if it learned), then cache this pass */
+NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, const long no)
 {
-    const long ni = 3 * job->n, nh = job->n_hidden;
-    const long w1 = nh * (ni + 1), w2 = job->n_out * (nh + 1);
-    long r, i;
+    const long ni = 3 * n;
+    long r, i, j, o;
     for (r = 0; r < job->rows; ++r) {
-        for (i = 0; i < w1; ++i) { ROW(job->W1, r)[i] = ROW(job->W1n, r)[i]; ROW(job->dW1, r)[i] = ROW(job->D1, r)[i]; }
-        for (i = 0; i < w2; ++i) { ROW(job->W2, r)[i] = ROW(job->W2n, r)[i]; ROW(job->dW2, r)[i] = ROW(job->D2, r)[i]; }
-        for (i = 0; i < ni; ++i) ROW(job->x_prev, r)[i] = ROW(job->x, r)[i];
-        for (i = 0; i < nh; ++i) ROW(job->h_prev, r)[i] = ROW(job->h, r)[i];
+        const double *grad = ROW(job->grad, r), *g = grad + 1, *delta = grad + 1 + no;
+        double *W1 = ROW(job->W1, r), *W2 = ROW(job->W2, r);
+        double *dW1 = ROW(job->dW1, r), *dW2 = ROW(job->dW2, r);
+        double *xp = ROW(job->x_prev, r), *hp = ROW(job->h_prev, r);
+        const double *x = ROW(job->x, r), *h = ROW(job->h, r);
+        if (grad[0] == 1.0) {
+            const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
+            double xps[64];
+            nn_scaled(xps, xp, job->scale.p ? ROW(job->scale, r) : 0, ni);
+            for (o = 0; o < no; ++o) {
+                double *w = W2 + o * (nh + 1), *dw = dW2 + o * (nh + 1);
+                for (j = 0; j < nh; ++j) {
+                    dw[j] = NN_STEP(dw[j], g[o] * hp[j], alpha, eta);
+                    w[j] = w[j] + dw[j];
+                }
+                dw[nh] = NN_STEP(dw[nh], g[o], alpha, eta);
+                w[nh] = w[nh] + dw[nh];
+            }
+            for (j = 0; j < nh; ++j) {
+                double *w = W1 + j * (ni + 1), *dw = dW1 + j * (ni + 1);
+                for (i = 0; i < ni; ++i) {
+                    dw[i] = NN_STEP(dw[i], delta[j] * xps[i], alpha, eta);
+                    w[i] = w[i] + dw[i];
+                }
+                dw[ni] = NN_STEP(dw[ni], delta[j], alpha, eta);
+                w[ni] = w[ni] + dw[ni];
+            }
+        }
+        for (i = 0; i < ni; ++i) xp[i] = x[i];
+        for (j = 0; j < nh; ++j) hp[j] = h[j];
         ROW(job->primed, r)[0] = 1.0;
     }
+}
+
+PUMA_API void nn_update(const NNRows *job)
+{
+    if (job->n == 3 && job->n_hidden == 6 && job->n_out == 9)
+        nn_update_sized(job, 3, 6, 9);
+    else if (job->n == 3 && job->n_hidden == 6 && job->n_out == 6)
+        nn_update_sized(job, 3, 6, 6);
+    else
+        nn_update_sized(job, job->n, job->n_hidden, job->n_out);
 }
 """
