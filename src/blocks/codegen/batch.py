@@ -14,12 +14,13 @@ one foreign call with one argument.  Field order must match :mod:`blocks.codegen
 from __future__ import annotations
 
 from .nn import NN_C
-from .puma import puma_sources
+from .puma import lane_sources, puma_sources
 
 __all__ = ["engine_sources", "ENGINE_FILES"]
 
 _BATCH_C = r"""/* puma_batch.c: batched entry points of blocks' compiled engine (see blocks.codegen.batch) */
 #include <math.h>
+#include <stddef.h>
 #include "puma_dynamics.h"
 
 typedef struct {
@@ -59,17 +60,59 @@ PUMA_API void puma_wrist_rows(const PumaWristRows *job);
 PUMA_API void puma_plant_outputs(const PumaPlantRows *job);
 PUMA_API void puma_torque_rows(const PumaTorqueRows *job);
 
+/* the lockstep evaluation (blocks.codegen.puma.lane_sources) follows here */
+@LANES@
+
+static const PumaModel *plant_model(const PumaPlantRows *job, long r)
+{
+    return job->model + (job->model_of_row ? job->model_of_row[r] : 0);
+}
+
+/* lane l of the lockstep tables holds model m (merged again only when it changes, so one
+   model for all rows is merged once per call) */
+static void load_lane_model(const PumaModel *m, const PumaModel *lane_model[PUMA_LANES],
+                            double *K, double fr[6][PUMA_LANES], int l)
+{
+    int i;
+    if (lane_model[l] == m) return;
+    puma_merge_lane(m->coef, K, l);
+    for (i = 0; i < 3; ++i) { fr[i][l] = m->coulomb[i]; fr[3 + i][l] = m->viscous[i]; }
+    lane_model[l] = m;
+}
+
 /* x[k] -> x[k+1] for every row; a row whose step fails is set to NaN, as the numpy plant's
-   state would be non-finite, so the simulator stops (or freezes the row) at the same tick */
+   state would be non-finite, so the simulator stops (or freezes the row) at the same tick.
+   Rows go PUMA_LANES at a time through puma_step_lanes (the same arithmetic as
+   puma_plant_step, so the same bits), the remainder through puma_plant_step. */
 PUMA_API void puma_plant_rows(const PumaPlantRows *job)
 {
-    long r;
-    int i;
-    for (r = 0; r < job->rows; ++r) {
-        double *x = job->x + r * job->x_step;
-        if (puma_plant_step(job->model + (job->model_of_row ? job->model_of_row[r] : 0), x, job->tau + r * job->tau_step,
-                            job->dt, (int)job->substeps) != job->substeps)
-            for (i = 0; i < 9; ++i) x[i] = NAN;
+    double K[PUMA_LANE_NK * PUMA_LANES], fr[6][PUMA_LANES], x[9][PUMA_LANES], tau[3][PUMA_LANES];
+    const PumaModel *lane_model[PUMA_LANES];
+    const int substeps = (int)job->substeps;
+    long full = job->rows - job->rows % PUMA_LANES, r;
+    int ok[PUMA_LANES], i, l;
+    if (!isfinite(job->dt) || job->dt <= 0.0 || substeps < 1 || substeps != job->substeps)
+        full = 0;  /* then puma_plant_step refuses every row */
+    for (l = 0; l < PUMA_LANES; ++l) lane_model[l] = NULL;
+    for (r = 0; r < full; r += PUMA_LANES) {
+        for (l = 0; l < PUMA_LANES; ++l) {
+            const double *xr = job->x + (r + l) * job->x_step;
+            const double *tr = job->tau + (r + l) * job->tau_step;
+            load_lane_model(plant_model(job, r + l), lane_model, K, fr, l);
+            for (i = 0; i < 9; ++i) x[i][l] = xr[i];
+            for (i = 0; i < 3; ++i) tau[i][l] = tr[i];
+        }
+        puma_step_lanes(K, fr, x, tau, job->dt, substeps, ok);
+        for (l = 0; l < PUMA_LANES; ++l) {
+            double *xr = job->x + (r + l) * job->x_step;
+            for (i = 0; i < 9; ++i) xr[i] = ok[l] ? x[i][l] : NAN;
+        }
+    }
+    for (; r < job->rows; ++r) {
+        double *xr = job->x + r * job->x_step;
+        if (puma_plant_step(plant_model(job, r), xr, job->tau + r * job->tau_step, job->dt,
+                            substeps) != job->substeps)
+            for (i = 0; i < 9; ++i) xr[i] = NAN;
     }
 }
 
@@ -103,31 +146,66 @@ PUMA_API void puma_wrist_rows(const PumaWristRows *job)
 }
 
 /* tau = D u + C qd + G + F(qd), u = qdd_r + K_D (qd_r - qd) + K_P (q_r - q), in the order
-   blocks.arm.ComputedTorque.outputs sums it */
+   blocks.arm.ComputedTorque.outputs sums it, for row r with its D, h, g */
+static void torque_row(const PumaTorqueRows *job, long r, const double D[9], const double h[3],
+                       const double g[3])
+{
+    const PumaModel *m = job->model + (job->model_of_row ? job->model_of_row[r] : 0);
+    const double *kp = job->kp + r * job->gain_step, *kd = job->kd + r * job->gain_step;
+    const double *q_r = job->q_r + r * job->q_r_step, *qd_r = job->qd_r + r * job->qd_r_step;
+    const double *qdd_r = job->qdd_r + r * job->qdd_r_step;
+    const double *q = job->q + r * job->q_step, *qd = job->qd + r * job->qd_step;
+    double *tau = job->tau + r * job->tau_step;
+    double u[3];
+    int i;
+    for (i = 0; i < 3; ++i) u[i] = qdd_r[i] + kd[i] * (qd_r[i] - qd[i]) + kp[i] * (q_r[i] - q[i]);
+    for (i = 0; i < 3; ++i) {
+        const double sgn = (qd[i] > 0.0) - (qd[i] < 0.0);
+        double t = D[3 * i] * u[0] + D[3 * i + 1] * u[1] + D[3 * i + 2] * u[2];
+        t += h[i];
+        t += g[i];
+        tau[i] = t + (m->coulomb[i] * sgn + m->viscous[i] * qd[i]);
+    }
+}
+
+/* D, h, g PUMA_LANES rows at a time (the same bits as puma_dynamics_terms), the remainder
+   one by one */
 PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
 {
+    double K[PUMA_LANE_NK * PUMA_LANES], fr[6][PUMA_LANES], q[3][PUMA_LANES], qd[3][PUMA_LANES];
+    double D[9][PUMA_LANES], h[3][PUMA_LANES], g[3][PUMA_LANES], Dr[9], hr[3], gr[3];
+    const PumaModel *lane_model[PUMA_LANES];
+    const long full = job->rows - job->rows % PUMA_LANES;
     long r;
-    int i;
-    for (r = 0; r < job->rows; ++r) {
-        const PumaModel *m = job->model + (job->model_of_row ? job->model_of_row[r] : 0);
-        const double *kp = job->kp + r * job->gain_step, *kd = job->kd + r * job->gain_step;
-        const double *q_r = job->q_r + r * job->q_r_step, *qd_r = job->qd_r + r * job->qd_r_step;
-        const double *qdd_r = job->qdd_r + r * job->qdd_r_step;
-        const double *q = job->q + r * job->q_step, *qd = job->qd + r * job->qd_step;
-        double *tau = job->tau + r * job->tau_step;
-        double u[3], D[9], h[3], g[3];
-        for (i = 0; i < 3; ++i) u[i] = qdd_r[i] + kd[i] * (qd_r[i] - qd[i]) + kp[i] * (q_r[i] - q[i]);
-        puma_dynamics_terms(m, q, qd, D, h, g);
-        for (i = 0; i < 3; ++i) {
-            const double sgn = (qd[i] > 0.0) - (qd[i] < 0.0);
-            double t = D[3 * i] * u[0] + D[3 * i + 1] * u[1] + D[3 * i + 2] * u[2];
-            t += h[i];
-            t += g[i];
-            tau[i] = t + (m->coulomb[i] * sgn + m->viscous[i] * qd[i]);
+    int i, l;
+    for (l = 0; l < PUMA_LANES; ++l) lane_model[l] = NULL;
+    for (r = 0; r < full; r += PUMA_LANES) {
+        for (l = 0; l < PUMA_LANES; ++l) {
+            const long row = r + l;
+            const double *qr = job->q + row * job->q_step, *qdr = job->qd + row * job->qd_step;
+            load_lane_model(job->model + (job->model_of_row ? job->model_of_row[row] : 0),
+                            lane_model, K, fr, l);
+            for (i = 0; i < 3; ++i) { q[i][l] = qr[i]; qd[i][l] = qdr[i]; }
         }
+        puma_terms_lanes(K, q, qd, D, h, g);
+        for (l = 0; l < PUMA_LANES; ++l) {
+            for (i = 0; i < 9; ++i) Dr[i] = D[i][l];
+            for (i = 0; i < 3; ++i) { hr[i] = h[i][l]; gr[i] = g[i][l]; }
+            torque_row(job, r + l, Dr, hr, gr);
+        }
+    }
+    for (; r < job->rows; ++r) {
+        puma_dynamics_terms(job->model + (job->model_of_row ? job->model_of_row[r] : 0),
+                            job->q + r * job->q_step, job->qd + r * job->qd_step, Dr, hr, gr);
+        torque_row(job, r, Dr, hr, gr);
     }
 }
 """
+
+#: rows evaluated in lockstep: four, as two SSE2 vectors of two (measured on a 2 GHz Xeon with
+#: Scheme B's plant, batch 250: one 2.75, two 1.97, four 1.83-1.94, eight 1.85-1.95 µs per
+#: row and sample; four keeps the remainder rows, which go one by one, few)
+LANES = 4
 
 #: the files compiled into the engine's library
 ENGINE_FILES = ["puma_dynamics.c", "puma_batch.c", "nn_batch.c"]
@@ -136,4 +214,5 @@ ENGINE_FILES = ["puma_dynamics.c", "puma_batch.c", "nn_batch.c"]
 def engine_sources() -> dict[str, str]:
     """All C of the compiled engine: the contract files, ``puma_batch.c`` and the NN
     prefilter's ``nn_batch.c``."""
-    return {**puma_sources(), "puma_batch.c": _BATCH_C, "nn_batch.c": NN_C}
+    return {**puma_sources(), "puma_batch.c": _BATCH_C.replace("@LANES@", lane_sources(LANES)),
+            "nn_batch.c": NN_C}

@@ -56,7 +56,7 @@ import numpy as np
 
 from ..robot import dynamics, puma560_nominal
 
-__all__ = ["puma_sources", "payload_basis", "coefficient_pattern", "duplicate_columns", "NCOLS",
+__all__ = ["puma_sources", "lane_sources", "payload_basis", "coefficient_pattern", "duplicate_columns", "NCOLS",
            "NPAIRS"]
 
 NPAIRS = 64  # products f_a f_b of the eight trigonometric features
@@ -160,39 +160,123 @@ PUMA_API int puma_plant_step(const PumaModel *m, double x[9], const double tau[3
 """
 
 
-def _coriolis_body(pattern: np.ndarray) -> str:
-    """C statements h[k] = sum of out[9 + 9k + m] qq[m] over the non-zero Christoffel symbols."""
-    lines = []
-    for k in range(3):
-        terms = [f"out[{9 + 9 * k + m}] * qq[{m}]" for m in range(9) if pattern[:, 9 + 9 * k + m].any()]
-        lines.append(f"    h[{k}] = {' + '.join(terms) if terms else '0.0'};")
-    return "\n".join(lines)
+# C names of the features f[1..7] (joints numbered from 1, as in blocks.robot.dynamics)
+_FEATURE = {1: "c2", 2: "c3", 3: "c23", 5: "s2", 6: "s3", 7: "s23"}
 
 
-def _terms_body(pattern: np.ndarray, duplicates: dict[int, int]) -> str:
-    """C statements computing out[0..38] from the model's coef and the feature products."""
-    pattern = pattern.copy()
-    pattern[:, list(duplicates)] = False
-    used_pairs = sorted({int(p) for p in np.nonzero(pattern.any(axis=1))[0]})
-    lines = []
-    for p in used_pairs:
-        a, b = divmod(p, 8)
-        if a == 0 and b == 0:
-            continue
-        lines.append(f"    const double f{a}{b} = " + ("f[%d]" % b if a == 0 else
-                     "f[%d]" % a if b == 0 else f"f[{a}] * f[{b}]") + ";")
+@functools.lru_cache(maxsize=1)
+def merged_layout() -> tuple[list, dict]:
+    """(merged, columns) of the evaluation: f_a f_b = f_b f_a, so the coefficients of the two
+    products enter as one sum.  ``merged[k]`` lists the indices into ``coef`` whose sum is
+    merged coefficient k; ``columns[j]`` lists ``(k, (a, b))`` over the products a <= b that
+    enter column j, for every column that can be non-zero and is not a duplicate."""
+    pattern = coefficient_pattern().copy()
+    pattern[:, list(duplicate_columns())] = False
+    merged, columns = [], {}
     for j in range(NCOLS):
-        if j in duplicates:
-            continue
-        terms = []
-        for p in np.nonzero(pattern[:, j])[0]:
-            a, b = divmod(int(p), 8)
-            coef = f"c[{int(p) * NCOLS + j}]"
-            terms.append(coef if (a, b) == (0, 0) else f"f{a}{b} * {coef}")
-        lines.append(f"    out[{j}] = {' + '.join(terms) if terms else '0.0'};")
-    lines += [f"    out[{j}] = out[{i}];" for j, i in sorted(duplicates.items())]
+        entries = []
+        for a in range(8):
+            for b in range(a, 8):
+                sources = sorted({8 * a + b, 8 * b + a})
+                used = [p * NCOLS + j for p in sources if pattern[p, j]]
+                if used:
+                    entries.append((len(merged), (a, b)))
+                    merged.append(used)
+        if entries:
+            columns[j] = entries
+    return merged, columns
+
+
+def _merge_body(target: str = "K[{}]") -> str:
+    """C statements target(k) = the sum of the model's coefficients c merged into k."""
+    merged, _ = merged_layout()
+    return "\n".join(f"    {target.format(k)} = {' + '.join(f'c[{i}]' for i in sources)};"
+                     for k, sources in enumerate(merged))
+
+
+def _product(a: int, b: int) -> str:
+    return "" if a == b == 0 else _FEATURE[b] if a == 0 else f"{_FEATURE[a]}_{_FEATURE[b]}"
+
+
+def _used_features() -> list[int]:
+    _, columns = merged_layout()
+    return sorted({i for entries in columns.values() for _, ab in entries for i in ab if i})
+
+
+def _features(angle: str = "q[{}]", target: str = "const double {}") -> str:
+    """C statements target(name) = cos or sin of the angle, for the features the evaluation
+    uses (gcc and clang turn the cos and sin of one angle into one sincos call)."""
+    used = _used_features()
+    lines = [f"    const double q23 = {angle.format(1)} + {angle.format(2)};"] if set(used) & {3, 7} else []
+    where = {1: angle.format(1), 2: angle.format(2), 3: "q23"}
+    lines += [f"    {target.format(_FEATURE[i])} = {'cos' if i < 4 else 'sin'}({where[i % 4]});"
+              for i in used]
     return "\n".join(lines)
 
+
+def _eval_body(coef: str = "K[{}]", rate: str = "qd[{}]", out: str = "{}[{}]") -> str:
+    """C statements computing D (9, row-major), h and g (out(name, index)) from the merged
+    coefficients (coef(k)), the features c2, s2, c23, s23 and the joint rates (rate(i))."""
+    _, columns = merged_layout()
+    duplicates = duplicate_columns()
+    lines = []
+    products = sorted({ab for entries in columns.values() for _, ab in entries if ab[0] != 0})
+    for a, b in products:
+        lines.append(f"    const double {_product(a, b)} = {_FEATURE[a]} * {_FEATURE[b]};")
+    name = {}
+    for j, entries in columns.items():
+        name[j] = f"t{j}"
+        terms = [coef.format(k) if ab == (0, 0) else f"{_product(*ab)} * {coef.format(k)}"
+                 for k, ab in entries]
+        lines.append(f"    const double t{j} = {' + '.join(terms)};")
+    for j, i in duplicates.items():
+        if i in name:
+            name[j] = name[i]
+
+    def value(j):
+        return name.get(j, "0.0")
+
+    lines += [f"    {out.format('D', i)} = {value(i)};" for i in range(9)]
+    rates = sorted({(min(i, j), max(i, j)) for i in range(3) for j in range(3)})
+    lines += [f"    const double w{i}{j} = {rate.format(i)} * {rate.format(j)};" for i, j in rates]
+    for k in range(3):
+        weight: dict[str, dict[tuple, int]] = {}
+        for m in range(9):
+            j, i = divmod(m, 3)  # Gamma[k, j, i] multiplies qd_j qd_i
+            col = 9 + 9 * k + m
+            if col in name:
+                pair = (min(i, j), max(i, j))
+                slot = weight.setdefault(name[col], {})
+                slot[pair] = slot.get(pair, 0) + 1
+        terms = []
+        for var, pairs in weight.items():
+            factor = " + ".join(f"w{i}{j}" if n == 1 else f"{n}.0 * w{i}{j}"
+                                for (i, j), n in sorted(pairs.items()))
+            terms.append(f"{var} * {factor}" if " " not in factor else f"{var} * ({factor})")
+        lines.append(f"    {out.format('h', k)} = {' + '.join(terms) if terms else '0.0'};")
+    lines += [f"    {out.format('g', k)} = {value(36 + k)};" for k in range(3)]
+    return "\n".join(lines)
+
+
+_SOLVE3 = """\
+/* x = A^-1 b for a symmetric positive definite 3x3 row-major A (the inertia matrix, whose
+   diagonal holds the motor inertias) by A = L diag(d) L^T */
+static void puma_solve3(const double A[9], const double b[3], double x[3])
+{
+    /* three divisions, one per pivot: a division costs several multiplications */
+    const double r0 = 1.0 / A[0];
+    const double l10 = A[3] * r0, l20 = A[6] * r0;
+    const double d1 = A[4] - l10 * A[3];
+    const double r1 = 1.0 / d1;
+    const double l21 = (A[7] - l20 * A[3]) * r1;
+    const double d2 = A[8] - l20 * A[6] - l21 * l21 * d1;
+    const double y0 = b[0], y1 = b[1] - l10 * y0, y2 = b[2] - l20 * y0 - l21 * y1;
+    x[2] = y2 / d2;
+    x[1] = y1 * r1 - l21 * x[2];
+    x[0] = y0 * r0 - l10 * x[1] - l20 * x[2];
+}
+
+"""
 
 _SOURCE = """\
 /* puma_dynamics.c: generated by blocks.codegen from blocks.robot.dynamics (do not edit).
@@ -244,63 +328,50 @@ PUMA_API int puma_model_init(PumaModel *m, double payload_mass, const double pay
     return 0;
 }}
 
-/* out = (f f^T) . coef over the structurally non-zero products, f the trig features */
-static void puma_raw_terms(const double *c, const double q[3], double out[39])
+/* K: the model's coefficients merged over f_a f_b = f_b f_a, the only numbers an evaluation
+   reads ({nk} of them, against the {nnz} of coef it would otherwise gather every time) */
+#define PUMA_NK {nk}
+static void puma_merge(const double *c, double K[PUMA_NK])
 {{
-    const double q23 = q[1] + q[2];
-    double f[8];
-    f[0] = 1.0; f[1] = cos(q[1]); f[2] = cos(q[2]); f[3] = cos(q23);
-    f[4] = 0.0; f[5] = sin(q[1]); f[6] = sin(q[2]); f[7] = sin(q23);
-{terms}
+{merge}
 }}
 
-static void puma_split_terms(const double out[39], const double qd[3], double D[9], double h[3],
-                             double g[3])
+/* D (row-major), h = C(q, qd) qd and g = G(q) from the merged coefficients K */
+static void puma_terms_merged(const double *K, const double q[3], const double qd[3],
+                              double D[9], double h[3], double g[3])
 {{
-    double qq[9];
-    int i, j, k;
-    for (i = 0; i < 9; ++i) D[i] = out[i];
-    for (j = 0; j < 3; ++j)
-        for (i = 0; i < 3; ++i) qq[3 * j + i] = qd[j] * qd[i];
-    /* h_k = sum_ji Gamma[k, j, i] qd_j qd_i over the symbols that can be non-zero */
-{coriolis}
-    for (k = 0; k < 3; ++k) g[k] = out[36 + k];
+{features}
+{terms}
 }}
 
 PUMA_API void puma_dynamics_terms(const PumaModel *m, const double q[3], const double qd[3],
                                   double D[9], double h[3], double g[3])
 {{
-    double out[39];
-    puma_raw_terms(m->coef, q, out);
-    puma_split_terms(out, qd, D, h, g);
+    double K[PUMA_NK];
+    puma_merge(m->coef, K);
+    puma_terms_merged(K, q, qd, D, h, g);
 }}
 
-/* x = A^-1 b for a symmetric positive definite 3x3 row-major A (the inertia matrix, whose
-   diagonal holds the motor inertias) by A = L diag(d) L^T */
-static void puma_solve3(const double A[9], const double b[3], double x[3])
-{{
-    const double d0 = A[0];
-    const double l10 = A[3] / d0, l20 = A[6] / d0;
-    const double d1 = A[4] - l10 * A[3];
-    const double l21 = (A[7] - l20 * A[3]) / d1;
-    const double d2 = A[8] - l20 * A[6] - l21 * l21 * d1;
-    const double y0 = b[0], y1 = b[1] - l10 * y0, y2 = b[2] - l20 * y0 - l21 * y1;
-    x[2] = y2 / d2;
-    x[1] = y1 / d1 - l21 * x[2];
-    x[0] = y0 / d0 - l10 * x[1] - l20 * x[2];
-}}
-
-PUMA_API void puma_forward_dynamics(const PumaModel *m, const double q[3], const double qd[3],
-                                    const double tau[3], double qdd[3])
+{solve3}/* qdd from the merged coefficients K and the friction of m */
+static void puma_forward_merged(const double *K, const PumaModel *m, const double q[3],
+                                const double qd[3], const double tau[3], double qdd[3])
 {{
     double D[9], h[3], g[3], rhs[3];
     int i;
-    puma_dynamics_terms(m, q, qd, D, h, g);
+    puma_terms_merged(K, q, qd, D, h, g);
     for (i = 0; i < 3; ++i) {{
         const double sgn = (qd[i] > 0.0) - (qd[i] < 0.0);
         rhs[i] = tau[i] - h[i] - g[i] - (m->coulomb[i] * sgn + m->viscous[i] * qd[i]);
     }}
     puma_solve3(D, rhs, qdd);
+}}
+
+PUMA_API void puma_forward_dynamics(const PumaModel *m, const double q[3], const double qd[3],
+                                    const double tau[3], double qdd[3])
+{{
+    double K[PUMA_NK];
+    puma_merge(m->coef, K);
+    puma_forward_merged(K, m, q, qd, tau, qdd);
 }}
 
 static int puma_all_finite(const double *v, int n)
@@ -316,27 +387,28 @@ PUMA_API int puma_plant_step(const PumaModel *m, double x[9], const double tau[3
     /* a substep is good when its end state and the acceleration there are finite; that
        acceleration is the next substep's first RK4 stage, so nothing is evaluated twice */
     double q[3], qd[3], a1[3], a2[3], a3[3], a4[3], v2[3], v3[3], v4[3], p[3];
-    double qn[3], qdn[3], an[3];
+    double qn[3], qdn[3], an[3], K[PUMA_NK];
     double h;
     int s, i;
     if (!isfinite(dt) || dt <= 0.0 || substeps < 1) return -1;
     h = dt / substeps;
+    puma_merge(m->coef, K);
     for (i = 0; i < 3; ++i) {{ q[i] = x[i]; qd[i] = x[3 + i]; }}
-    puma_forward_dynamics(m, q, qd, tau, a1);
+    puma_forward_merged(K, m, q, qd, tau, a1);
     if (!puma_all_finite(a1, 3)) return 0;
     for (i = 0; i < 3; ++i) x[6 + i] = a1[i];
     for (s = 0; s < substeps; ++s) {{
         for (i = 0; i < 3; ++i) {{ v2[i] = qd[i] + 0.5 * h * a1[i]; p[i] = q[i] + 0.5 * h * qd[i]; }}
-        puma_forward_dynamics(m, p, v2, tau, a2);
+        puma_forward_merged(K, m, p, v2, tau, a2);
         for (i = 0; i < 3; ++i) {{ v3[i] = qd[i] + 0.5 * h * a2[i]; p[i] = q[i] + 0.5 * h * v2[i]; }}
-        puma_forward_dynamics(m, p, v3, tau, a3);
+        puma_forward_merged(K, m, p, v3, tau, a3);
         for (i = 0; i < 3; ++i) {{ v4[i] = qd[i] + h * a3[i]; p[i] = q[i] + h * v3[i]; }}
-        puma_forward_dynamics(m, p, v4, tau, a4);
+        puma_forward_merged(K, m, p, v4, tau, a4);
         for (i = 0; i < 3; ++i) {{
             qn[i] = q[i] + (h / 6.0) * (qd[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
             qdn[i] = qd[i] + (h / 6.0) * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
         }}
-        puma_forward_dynamics(m, qn, qdn, tau, an);
+        puma_forward_merged(K, m, qn, qdn, tau, an);
         if (!puma_all_finite(qn, 3) || !puma_all_finite(qdn, 3) || !puma_all_finite(an, 3))
             return s;
         for (i = 0; i < 3; ++i) {{
@@ -347,6 +419,139 @@ PUMA_API int puma_plant_step(const PumaModel *m, double x[9], const double tau[3
     return substeps;
 }}
 """
+
+
+_LANES = """\
+/* Generated by blocks.codegen.puma.lane_sources (do not edit): the dynamics of
+   puma_dynamics.c for PUMA_LANES rows in lockstep, for the compiled engine's batched loops.
+   Every quantity is an array [..][PUMA_LANES], so that the compiler evaluates the lanes
+   with vector instructions (SSE2 holds two doubles: the loops over l below are what gcc -O2
+   vectorizes); the arithmetic of each lane is that of puma_dynamics.c, operation for
+   operation, so a lane gives the same bits as puma_plant_step. */
+#define PUMA_LANES {lanes}
+#define PUMA_LANE_NK {nk}
+
+{solve3}
+/* column l of the merged coefficients K[PUMA_LANE_NK][PUMA_LANES] from a model's coef */
+static void puma_merge_lane(const double *c, double *K, int l)
+{{
+{merge}
+}}
+
+/* D (row-major), h = C(q, qd) qd and g = G(q) of every lane */
+static void puma_terms_lanes(const double *restrict K, const double q[restrict 3][PUMA_LANES],
+                             const double qd[restrict 3][PUMA_LANES],
+                             double D[restrict 9][PUMA_LANES], double h[restrict 3][PUMA_LANES],
+                             double g[restrict 3][PUMA_LANES])
+{{
+    {feature_arrays};
+    int l;
+    for (l = 0; l < PUMA_LANES; ++l) {{  /* library calls: not vectorized */
+    {features}
+    }}
+    for (l = 0; l < PUMA_LANES; ++l) {{
+{feature_values}
+{terms}
+    }}
+}}
+
+/* qdd of every lane; fr[i] the Coulomb, fr[3 + i] the viscous friction of joint i */
+static void puma_forward_lanes(const double *restrict K, const double fr[restrict 6][PUMA_LANES],
+                               const double q[restrict 3][PUMA_LANES],
+                               const double qd[restrict 3][PUMA_LANES],
+                               const double tau[restrict 3][PUMA_LANES],
+                               double qdd[restrict 3][PUMA_LANES])
+{{
+    double D[9][PUMA_LANES], h[3][PUMA_LANES], g[3][PUMA_LANES], friction[3][PUMA_LANES];
+    int i, l;
+    puma_terms_lanes(K, q, qd, D, h, g);
+    /* apart, because SSE2 cannot vectorize sgn's integer-to-double conversion */
+    for (i = 0; i < 3; ++i)
+        for (l = 0; l < PUMA_LANES; ++l) {{
+            const double sgn = (qd[i][l] > 0.0) - (qd[i][l] < 0.0);
+            friction[i][l] = fr[i][l] * sgn + fr[3 + i][l] * qd[i][l];
+        }}
+    for (l = 0; l < PUMA_LANES; ++l) {{  /* no inner loops, which gcc -O2 would not vectorize */
+        const double A[9] = {{D[0][l], D[1][l], D[2][l], D[3][l], D[4][l], D[5][l], D[6][l],
+                             D[7][l], D[8][l]}};
+        const double rhs[3] = {{tau[0][l] - h[0][l] - g[0][l] - friction[0][l],
+                               tau[1][l] - h[1][l] - g[1][l] - friction[1][l],
+                               tau[2][l] - h[2][l] - g[2][l] - friction[2][l]}};
+        double x[3];
+        puma_solve3(A, rhs, x);
+        qdd[0][l] = x[0]; qdd[1][l] = x[1]; qdd[2][l] = x[2];
+    }}
+}}
+
+/* one sample of every lane, as puma_plant_step: x = (q, qd, qdd) [9][PUMA_LANES], RK4 with
+   substeps steps of dt / substeps (dt > 0, substeps >= 1, checked by the caller), tau held.
+   ok[l] becomes 0 when a substep of lane l ended in a non-finite state or acceleration
+   (puma_plant_step would return less than substeps); such a lane's x is then meaningless. */
+static void puma_step_lanes(const double *restrict K, const double fr[restrict 6][PUMA_LANES],
+                            double x[restrict 9][PUMA_LANES], const double tau[restrict 3][PUMA_LANES],
+                            double dt, int substeps, int ok[restrict PUMA_LANES])
+{{
+    double q[3][PUMA_LANES], qd[3][PUMA_LANES], a1[3][PUMA_LANES], a2[3][PUMA_LANES];
+    double a3[3][PUMA_LANES], a4[3][PUMA_LANES], v2[3][PUMA_LANES], v3[3][PUMA_LANES];
+    double v4[3][PUMA_LANES], p[3][PUMA_LANES];
+    const double h = dt / substeps;
+    int s, i, l;
+    for (i = 0; i < 3; ++i)
+        for (l = 0; l < PUMA_LANES; ++l) {{ q[i][l] = x[i][l]; qd[i][l] = x[3 + i][l]; }}
+    puma_forward_lanes(K, fr, q, qd, tau, a1);
+    for (l = 0; l < PUMA_LANES; ++l)
+        ok[l] = isfinite(a1[0][l]) && isfinite(a1[1][l]) && isfinite(a1[2][l]);
+    for (s = 0; s < substeps; ++s) {{
+        for (i = 0; i < 3; ++i)
+            for (l = 0; l < PUMA_LANES; ++l) {{
+                v2[i][l] = qd[i][l] + 0.5 * h * a1[i][l];
+                p[i][l] = q[i][l] + 0.5 * h * qd[i][l];
+            }}
+        puma_forward_lanes(K, fr, p, v2, tau, a2);
+        for (i = 0; i < 3; ++i)
+            for (l = 0; l < PUMA_LANES; ++l) {{
+                v3[i][l] = qd[i][l] + 0.5 * h * a2[i][l];
+                p[i][l] = q[i][l] + 0.5 * h * v2[i][l];
+            }}
+        puma_forward_lanes(K, fr, p, v3, tau, a3);
+        for (i = 0; i < 3; ++i)
+            for (l = 0; l < PUMA_LANES; ++l) {{
+                v4[i][l] = qd[i][l] + h * a3[i][l];
+                p[i][l] = q[i][l] + h * v3[i][l];
+            }}
+        puma_forward_lanes(K, fr, p, v4, tau, a4);
+        for (i = 0; i < 3; ++i)
+            for (l = 0; l < PUMA_LANES; ++l) {{
+                q[i][l] = q[i][l] + (h / 6.0) * (qd[i][l] + 2.0 * v2[i][l] + 2.0 * v3[i][l] + v4[i][l]);
+                qd[i][l] = qd[i][l] + (h / 6.0) * (a1[i][l] + 2.0 * a2[i][l] + 2.0 * a3[i][l] + a4[i][l]);
+            }}
+        puma_forward_lanes(K, fr, q, qd, tau, a1);
+        for (l = 0; l < PUMA_LANES; ++l)
+            for (i = 0; i < 3; ++i)
+                ok[l] &= isfinite(q[i][l]) && isfinite(qd[i][l]) && isfinite(a1[i][l]);
+    }}
+    for (i = 0; i < 3; ++i)
+        for (l = 0; l < PUMA_LANES; ++l) {{
+            x[i][l] = q[i][l]; x[3 + i][l] = qd[i][l]; x[6 + i][l] = a1[i][l];
+        }}
+}}
+"""
+
+
+def lane_sources(lanes: int = 4) -> str:
+    """C text (static functions, to follow ``#include "puma_dynamics.h"``) evaluating the
+    dynamics of ``lanes`` batch rows at once with the arithmetic of ``puma_dynamics.c``:
+    ``puma_merge_lane``, ``puma_terms_lanes``, ``puma_forward_lanes`` and
+    ``puma_step_lanes`` (see their comments).  Used by :mod:`blocks.codegen.batch`."""
+    names = [_FEATURE[i] for i in _used_features()]
+    return _LANES.format(
+        lanes=int(lanes), nk=len(merged_layout()[0]), solve3=_SOLVE3,
+        merge=_merge_body("K[{} * PUMA_LANES + l]"),
+        feature_arrays="double " + ", ".join(f"f_{n}[PUMA_LANES]" for n in names),
+        features=_features("q[{}][l]", "f_{}[l]").replace("\n", "\n    "),
+        feature_values="\n".join(f"        const double {n} = f_{n}[l];" for n in names),
+        terms="\n".join("    " + line for line in
+                        _eval_body("K[{} * PUMA_LANES + l]", "qd[{}][l]", "{}[{}][l]").splitlines()))
 
 
 @functools.lru_cache(maxsize=1)
@@ -363,7 +568,7 @@ def puma_sources() -> dict[str, str]:
     index = ",\n    ".join(", ".join(str(int(i)) for i in where[k:k + 12])
                            for k in range(0, where.size, 12))
     body = dict(index=index, arm=_c_array(arm.ravel()[where]), basis=tables, monomials=monomials,
-                terms=_terms_body(pattern, duplicate_columns()),
-                coriolis=_coriolis_body(pattern), nnz=int(where.size))
+                merge=_merge_body(), features=_features(), terms=_eval_body(),
+                nk=len(merged_layout()[0]), nnz=int(where.size), solve3=_SOLVE3)
     digest = hashlib.sha256(repr(sorted(body.items())).encode()).hexdigest()[:16]
     return {"puma_dynamics.h": _HEADER, "puma_dynamics.c": _SOURCE.format(digest=digest, **body)}

@@ -19,6 +19,10 @@ static int model_start(ModelState *s, double f[], const int n[], char *why, size
     int rc = puma_model_init(&s->arm, f[SLOT_payload_mass], &f[SLOT_payload_point],
                              &f[SLOT_coulomb], &f[SLOT_viscous]);
     (void)n;
+    /* the FMU only steps the plant: these contract functions are compiled in but not called,
+       and a static function never referred to is a warning (an error under -Werror) */
+    (void)puma_dynamics_terms;
+    (void)puma_forward_dynamics;
     if (rc != 0) {
         snprintf(why, len, "%s", rc >= 1 && rc <= 4 ? INIT_FAILURES[rc] : "the arm could not be built");
         return 1;
