@@ -272,3 +272,67 @@ def test_a_diverging_row_is_frozen_alike():
     assert [d["row"] for d in a.meta["diverged_rows"]] == [d["row"] for d in b.meta["diverged_rows"]] == [1]
     assert a.meta["diverged_rows"][0]["tick"] == b.meta["diverged_rows"][0]["tick"]
     _assert_same_run(a, b)
+
+
+def test_rows_in_lockstep_equal_numpy():
+    """Seven rows: four go through the lockstep C (engine.LANES) with a different model per
+    lane, the other three one by one; per-row payload, friction and gains, and a diverging
+    row among the lanes."""
+    from blocks.codegen.batch import LANES
+    assert LANES == 4
+    overrides = ["plant.payload_mass={per_row: [0, 10, 25, 5, 0, 2, 20]}",
+                 "plant.coulomb={per_row: [5.0, [5, 5, 0], 0.0, 1.0, 5.0, 2.0, 0.0]}",
+                 "ct.K_P={per_row: [100, 150, [100, 120, 140], 100, 130, 100, 110]}",
+                 "nn.eta={per_row: [0.06, 0.03, 50.0, 0.01, 0.06, 0.02, 0.04]}"]
+    runs = _per_row_runs(overrides, 7, 300)
+    a, b = runs["compiled"], runs["numpy"]
+    assert [d["row"] for d in a.meta["diverged_rows"]] == [d["row"] for d in b.meta["diverged_rows"]] == [2]
+    assert a.meta["diverged_rows"][0]["tick"] == b.meta["diverged_rows"][0]["tick"]
+    _assert_same_run(a, b)
+
+
+def test_a_row_gives_the_same_bits_in_lockstep_and_alone():
+    """The lockstep plant and CT do each row's arithmetic exactly as the one-row C does, so a
+    row's numbers do not depend on its place in the batch: nine rows (two lockstep groups and
+    one left over) from random states, some at large angles, one beyond the range of the own
+    sine and cosine (1e5 rad, libm's there) and one that overflows, each equal bit for bit to
+    the same row run alone (which goes through the one-row C)."""
+    from blocks.arm import ComputedTorque, PumaPlant
+    rng = np.random.default_rng(11)
+    x = np.zeros((9, 9))
+    x[:, 0:3] = rng.uniform(-4.0, 4.0, (9, 3))
+    x[:, 3:6] = rng.normal(0.0, 2.0, (9, 3))
+    x[2, 0:3] = [1e3, -3e4, 2.5e4]
+    x[5, 1] = 2e5
+    x[6, 3:6] = 1e100  # the Coriolis terms overflow within the first substep
+    q_r = rng.uniform(-2.0, 2.0, (9, 3))
+    q_r[[2, 5]] = x[[2, 5], 0:3] + 0.1  # so that CT's torque stays moderate there
+
+    def run(rows):
+        b = DiagramBuilder(0.005)
+        b.add("q_r", Constant(value=[0.0, 0.0, 0.0]))
+        b.add("zero", Constant(value=[0.0, 0.0, 0.0]))
+        b.add("ct", ComputedTorque(K_P=[100.0, 100.0, 100.0], K_D=[20.0, 20.0, 20.0]))
+        b.add("plant", PumaPlant(payload_mass=3.0, coulomb=[2.0, 1.0, 0.5], q0=[0.0] * 3,
+                                 qd0=[0.0] * 3))
+        for src, dst in (("q_r.y", "ct.q_r"), ("zero.y", "ct.qd_r"), ("zero.y", "ct.qdd_r"),
+                         ("plant.q", "ct.q"), ("plant.qd", "ct.qd"), ("ct.tau", "plant.tau")):
+            b.connect(src, dst)
+        sim = Simulator(b.build(), batch=len(rows), engine="compiled")
+        assert hasattr(sim.contexts["plant"], "_compiled_job")
+        sim.view("plant.x")[...] = x[rows]
+        sim.view("q_r.y")[...] = q_r[rows]
+        sim.step()
+        return sim.signal("plant.x").copy(), sim.signal("ct.tau").copy()
+
+    together = run(list(range(9)))
+    for i in range(9):
+        if i == 6:  # alone, the overflowing row stops the run; in the batch it is frozen
+            with pytest.raises(DivergenceError):
+                run([i])
+            continue
+        alone = run([i])
+        for got, one in zip(together, alone):
+            np.testing.assert_array_equal(got[i], one[0], err_msg=f"row {i}")
+    assert not np.isfinite(together[0][6]).all()
+    assert np.isfinite(together[0][[0, 1, 2, 3, 4, 5, 7, 8]]).all()

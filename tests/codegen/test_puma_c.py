@@ -164,3 +164,19 @@ def test_plant_step_keeps_the_last_good_substep(lib):
     y = _vec(x0[:6].tolist() + [1.0, 2.0, 3.0])
     assert lib.puma_plant_step(ctypes.byref(m), y, _vec([np.nan, 0.0, 0.0]), 0.005, 5) == 0
     assert np.array(y).tolist() == x0[:6].tolist() + [1.0, 2.0, 3.0]
+
+
+def test_terms_equal_python_at_large_angles(lib):
+    """The C's own sine and cosine (|angle| <= 1e5 rad; libm's beyond) hold at large angles:
+    D, h, g against numpy for angles up to 1e4 rad and beyond 1e5 rad."""
+    rng = np.random.default_rng(3)
+    model = puma560_true(10.0, [0.0, 0.05, 0.4], [1.0] * 3, [2.0] * 3)
+    m = _c_model(lib, 10.0, [0.0, 0.05, 0.4], [1.0] * 3, [2.0] * 3)
+    for scale in (10.0, 1e3, 1e4, 3e5, 1e9):
+        for _ in range(20):
+            q, qd = rng.uniform(-scale, scale, 3), rng.normal(0.0, 2.0, 3)
+            D, h, g = _out(9), _out(3), _out(3)
+            lib.puma_dynamics_terms(ctypes.byref(m), _vec(q), _vec(qd), D, h, g)
+            D_py, h_py, g_py = dynamics_terms(model, q, qd)
+            for c_value, py in ((D, D_py.ravel()), (h, h_py), (g, g_py)):
+                np.testing.assert_allclose(np.array(c_value), py, rtol=TOL, atol=TOL * np.abs(py).max())

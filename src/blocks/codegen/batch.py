@@ -3,13 +3,15 @@
 The plant and the computed-torque law, and the wrist-centre forward kinematics (a second
 implementation of ``blocks.robot.kinematics.wrist_position``, checked against it).
 
-They add no dynamics of their own: each row calls the contract functions of
-``puma_dynamics.c`` (:mod:`blocks.codegen.puma`).  Every array argument is a pointer to row 0
-and a row step in doubles, so the engine hands the simulator's (batch, width) arena views to
-C without copying.  Models come as a table of the distinct ones and an index per row (NULL:
-one model for all rows), gains with a row step (0: one for all rows), so payload, friction
-and gains may differ per row.  A job struct holds all of it, so a tick costs
-one foreign call with one argument.  Field order must match :mod:`blocks.codegen.engine`.
+They add no dynamics of their own: the plant and CT run rows four at a time through
+:func:`blocks.codegen.puma.lane_sources` (the arithmetic of ``puma_dynamics.c`` for rows in
+lockstep, which the compiler vectorizes; the same bits as one row alone), and the remaining
+rows through the contract functions of ``puma_dynamics.c``.  Every array argument is a
+pointer to row 0 and a row step in doubles, so the engine hands the simulator's (batch,
+width) arena views to C without copying.  Models come as a table of the distinct ones and an
+index per row (NULL: one model for all rows), gains with a row step (0: one for all rows), so
+payload, friction and gains may differ per row.  A job struct holds all of it, so a tick
+costs one foreign call with one argument.  Field order must match :mod:`blocks.codegen.engine`.
 """
 from __future__ import annotations
 
@@ -202,9 +204,9 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
 }
 """
 
-#: rows evaluated in lockstep: four, as two SSE2 vectors of two (measured on a 2 GHz Xeon with
-#: Scheme B's plant, batch 250: one 2.75, two 1.97, four 1.83-1.94, eight 1.85-1.95 µs per
-#: row and sample; four keeps the remainder rows, which go one by one, few)
+#: rows evaluated in lockstep: four, as two SSE2 vectors of two (measured in a standalone C
+#: harness on this 2 GHz Xeon, 250 rows, libm's sincos still: one 2.75, two 1.97, four
+#: 1.83-1.94, eight 1.85-1.95 µs per row and sample; four leaves few rows to go one by one)
 LANES = 4
 
 #: the files compiled into the engine's library

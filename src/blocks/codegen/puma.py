@@ -39,6 +39,18 @@ good substep and x[6:9] the acceleration there under τ (a substep only counts a
 that acceleration is finite too; when the very first evaluation fails, x is unchanged).
 dt must be finite and > 0 and substeps >= 1; otherwise it returns -1 and leaves x unchanged.
 
+How an evaluation is kept cheap (the plant makes 21 per sample)
+---------------------------------------------------------------
+Each function first merges the model's coefficients over f_a f_b = f_b f_a into the 84
+numbers the evaluation reads (``puma_plant_step`` once per call, not per evaluation), then
+evaluates D's upper triangle, the distinct Christoffel symbols and G as straight-line sums;
+h_k is assembled from the symbols with the products q̇_i q̇_j.  Cosine and sine are the C's
+own (``_TRIG``: a Cody-Waite reduction and Taylor polynomials, within 2 ulp of exact, libm
+beyond 1e5 rad), because libm's sincos was 40 % of the plant's time and cannot be
+vectorized.  :func:`lane_sources` gives the same arithmetic for several rows in lockstep, so
+that the compiler evaluates two rows per SSE2 instruction; it gives the same bits as the
+one-row functions.
+
 How the payload becomes a run-time value
 ----------------------------------------
 A point payload enters the Lagrangian as m·(a polynomial of degree 2 in its position p), and
@@ -56,8 +68,8 @@ import numpy as np
 
 from ..robot import dynamics, puma560_nominal
 
-__all__ = ["puma_sources", "lane_sources", "payload_basis", "coefficient_pattern", "duplicate_columns", "NCOLS",
-           "NPAIRS"]
+__all__ = ["puma_sources", "lane_sources", "payload_basis", "coefficient_pattern",
+           "duplicate_columns", "NCOLS", "NPAIRS"]
 
 NPAIRS = 64  # products f_a f_b of the eight trigonometric features
 NCOLS = 39  # 9 (D) + 27 (Christoffel symbols) + 3 (G)
@@ -203,14 +215,50 @@ def _used_features() -> list[int]:
     return sorted({i for entries in columns.values() for _, ab in entries for i in ab if i})
 
 
-def _features(angle: str = "q[{}]", target: str = "const double {}") -> str:
-    """C statements target(name) = cos or sin of the angle, for the features the evaluation
-    uses (gcc and clang turn the cos and sin of one angle into one sincos call)."""
+def _angles() -> dict[int, str]:
+    """{angle index: C expression} of the angles whose cos or sin the evaluation uses: 1 is
+    q[1] (q2), 2 is q[2] (q3) and 3 is q[1] + q[2] (q2 + q3); ``q`` is formatted in."""
+    return {a: {1: "{q1}", 2: "{q2}", 3: "{q1} + {q2}"}[a]
+            for a in sorted({i % 4 for i in _used_features()})}
+
+
+def _features(joint: str = "q[{}]", lane: str = "") -> str:
+    """C statements giving the features the evaluation uses, as ``const double c2`` etc.
+    (``lane`` empty), or into arrays ``cos_of[n][l]``, ``sin_of[n][l]`` over the angles n of
+    :func:`_angles`, computed in two loops over the lanes:
+    the branch-free puma_sincos_reduced (vectorized), then libm for the rare angles outside
+    its range (``lane`` = "[l]")."""
+    angles = {a: expr.format(q1=joint.format(1), q2=joint.format(2))
+              for a, expr in _angles().items()}
+    if not lane:
+        lines = []
+        for a, expr in angles.items():
+            c, s = _FEATURE[a], _FEATURE[a + 4]
+            lines += [f"    double {c}, {s};", f"    puma_sincos({expr}, &{c}, &{s});"]
+        return "\n".join(lines)
+    # one call site, so that gcc inlines puma_sincos_reduced and vectorizes the loop over l
+    lines = [f"    double angle[{len(angles)}][PUMA_LANES], cos_of[{len(angles)}][PUMA_LANES], "
+             f"sin_of[{len(angles)}][PUMA_LANES];", "    int l, n;",
+             "    for (l = 0; l < PUMA_LANES; ++l) {"]
+    lines += [f"        angle[{n}][l] = {expr};" for n, expr in enumerate(angles.values())]
+    lines += ["    }", f"    for (n = 0; n < {len(angles)}; ++n)",
+              "        for (l = 0; l < PUMA_LANES; ++l)",
+              "            puma_sincos_reduced(angle[n][l], &cos_of[n][l], &sin_of[n][l]);",
+              f"    for (n = 0; n < {len(angles)}; ++n)",
+              "        for (l = 0; l < PUMA_LANES; ++l)",
+              "            if (!(fabs(angle[n][l]) <= PUMA_TRIG_MAX)) {",
+              "                cos_of[n][l] = cos(angle[n][l]);",
+              "                sin_of[n][l] = sin(angle[n][l]);",
+              "            }"]
+    return "\n".join(lines)
+
+
+def _feature_values() -> str:
+    """C declarations taking lane l's features out of the arrays of :func:`_features`."""
     used = _used_features()
-    lines = [f"    const double q23 = {angle.format(1)} + {angle.format(2)};"] if set(used) & {3, 7} else []
-    where = {1: angle.format(1), 2: angle.format(2), 3: "q23"}
-    lines += [f"    {target.format(_FEATURE[i])} = {'cos' if i < 4 else 'sin'}({where[i % 4]});"
-              for i in used]
+    lines = [f"        const double {_FEATURE[a + k]} = {table}[{n}][l];"
+             for n, a in enumerate(_angles()) for k, table in ((0, "cos_of"), (4, "sin_of"))
+             if a + k in used]
     return "\n".join(lines)
 
 
@@ -257,6 +305,54 @@ def _eval_body(coef: str = "K[{}]", rate: str = "qd[{}]", out: str = "{}[{}]") -
     lines += [f"    {out.format('g', k)} = {value(36 + k)};" for k in range(3)]
     return "\n".join(lines)
 
+
+_TRIG = """\
+/* cos and sin of x for |x| <= PUMA_TRIG_MAX (rad), within 2 ulp of the exact values (1 ulp
+   for |x| < 1000): x is reduced by n pi/2 (Cody-Waite: pi/2 split into 33 + 33 + 53 bits,
+   so n times the first two parts is exact for |n| < 2^20), then Taylor polynomials of
+   degrees 17 and 18 on [-pi/4, pi/4] (remainders below 1e-19); the quadrant is applied by
+   exact multiplications with 0 and +-1 instead of branches.  Beyond PUMA_TRIG_MAX (and for
+   inf and NaN) the callers take libm's cos and sin.  Own code rather than libm's sincos,
+   because that call was 40 % of the plant's time and a loop over rows calling it cannot be
+   vectorized; this one can. */
+#define PUMA_TRIG_MAX 1e5
+static void puma_sincos_reduced(double x, double *c, double *s)
+{
+    const double shift = 6755399441055744.0; /* 1.5 * 2^52: (v + shift) - shift rounds v */
+    const double n = (x * 0.63661977236758138 + shift) - shift;
+    const double r = ((x - n * 1.5707963267341256) - n * 6.077100506303966e-11)
+                     - n * 2.0222662487959506e-21;
+    const double z = r * r;
+    const double sr = r + r * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0
+        + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0 + z * (1.0 / 6227020800.0
+        + z * (-1.0 / 1307674368000.0 + z * (1.0 / 355687428096000.0))))))));
+    const double cr = 1.0 - 0.5 * z + z * z * (1.0 / 24.0 + z * (-1.0 / 720.0
+        + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0
+        + z * (-1.0 / 87178291200.0 + z * (1.0 / 20922789888000.0
+        + z * (-1.0 / 6402373705728000.0))))))));
+    const double quadrant = n - 4.0 * ((n * 0.25 - 0.375 + shift) - shift); /* n mod 4 */
+    const double odd = quadrant - 2.0 * ((quadrant * 0.5 - 0.25 + shift) - shift);
+    const double upper = 0.5 * (quadrant - odd); /* 1 for quadrants 2 and 3 */
+    const double sin_sign = 1.0 - 2.0 * upper;
+    const double cos_sign = 1.0 - 2.0 * (upper + odd - 2.0 * upper * odd);
+    *s = sin_sign * (odd * cr + (1.0 - odd) * sr);
+    *c = cos_sign * (odd * sr + (1.0 - odd) * cr);
+}
+
+"""
+
+_TRIG_SCALAR = """\
+static void puma_sincos(double x, double *c, double *s)
+{
+    if (fabs(x) <= PUMA_TRIG_MAX) {
+        puma_sincos_reduced(x, c, s);
+    } else {
+        *c = cos(x);
+        *s = sin(x);
+    }
+}
+
+"""
 
 _SOLVE3 = """\
 /* x = A^-1 b for a symmetric positive definite 3x3 row-major A (the inertia matrix, whose
@@ -336,7 +432,7 @@ static void puma_merge(const double *c, double K[PUMA_NK])
 {merge}
 }}
 
-/* D (row-major), h = C(q, qd) qd and g = G(q) from the merged coefficients K */
+{trig}/* D (row-major), h = C(q, qd) qd and g = G(q) from the merged coefficients K */
 static void puma_terms_merged(const double *K, const double q[3], const double qd[3],
                               double D[9], double h[3], double g[3])
 {{
@@ -431,7 +527,7 @@ _LANES = """\
 #define PUMA_LANES {lanes}
 #define PUMA_LANE_NK {nk}
 
-{solve3}
+{trig}{solve3}
 /* column l of the merged coefficients K[PUMA_LANE_NK][PUMA_LANES] from a model's coef */
 static void puma_merge_lane(const double *c, double *K, int l)
 {{
@@ -444,11 +540,7 @@ static void puma_terms_lanes(const double *restrict K, const double q[restrict 3
                              double D[restrict 9][PUMA_LANES], double h[restrict 3][PUMA_LANES],
                              double g[restrict 3][PUMA_LANES])
 {{
-    {feature_arrays};
-    int l;
-    for (l = 0; l < PUMA_LANES; ++l) {{  /* library calls: not vectorized */
-    {features}
-    }}
+{features}
     for (l = 0; l < PUMA_LANES; ++l) {{
 {feature_values}
 {terms}
@@ -543,13 +635,10 @@ def lane_sources(lanes: int = 4) -> str:
     dynamics of ``lanes`` batch rows at once with the arithmetic of ``puma_dynamics.c``:
     ``puma_merge_lane``, ``puma_terms_lanes``, ``puma_forward_lanes`` and
     ``puma_step_lanes`` (see their comments).  Used by :mod:`blocks.codegen.batch`."""
-    names = [_FEATURE[i] for i in _used_features()]
     return _LANES.format(
-        lanes=int(lanes), nk=len(merged_layout()[0]), solve3=_SOLVE3,
+        lanes=int(lanes), nk=len(merged_layout()[0]), solve3=_SOLVE3, trig=_TRIG,
         merge=_merge_body("K[{} * PUMA_LANES + l]"),
-        feature_arrays="double " + ", ".join(f"f_{n}[PUMA_LANES]" for n in names),
-        features=_features("q[{}][l]", "f_{}[l]").replace("\n", "\n    "),
-        feature_values="\n".join(f"        const double {n} = f_{n}[l];" for n in names),
+        features=_features("q[{}][l]", "[l]"), feature_values=_feature_values(),
         terms="\n".join("    " + line for line in
                         _eval_body("K[{} * PUMA_LANES + l]", "qd[{}][l]", "{}[{}][l]").splitlines()))
 
@@ -568,7 +657,7 @@ def puma_sources() -> dict[str, str]:
     index = ",\n    ".join(", ".join(str(int(i)) for i in where[k:k + 12])
                            for k in range(0, where.size, 12))
     body = dict(index=index, arm=_c_array(arm.ravel()[where]), basis=tables, monomials=monomials,
-                merge=_merge_body(), features=_features(), terms=_eval_body(),
+                merge=_merge_body(), features=_features(), terms=_eval_body(), trig=_TRIG + _TRIG_SCALAR,
                 nk=len(merged_layout()[0]), nnz=int(where.size), solve3=_SOLVE3)
     digest = hashlib.sha256(repr(sorted(body.items())).encode()).hexdigest()[:16]
     return {"puma_dynamics.h": _HEADER, "puma_dynamics.c": _SOURCE.format(digest=digest, **body)}
