@@ -222,41 +222,37 @@ def _angles() -> dict[int, str]:
             for a in sorted({i % 4 for i in _used_features()})}
 
 
-def _features(joint: str = "q[{}]", lane: str = "") -> str:
-    """C statements giving the features the evaluation uses, as ``const double c2`` etc.
-    (``lane`` empty), or into arrays ``cos_of[n][l]``, ``sin_of[n][l]`` over the angles n of
-    :func:`_angles`, computed in two loops over the lanes:
-    the branch-free puma_sincos_reduced (vectorized), then libm for the rare angles outside
-    its range (``lane`` = "[l]")."""
-    angles = {a: expr.format(q1=joint.format(1), q2=joint.format(2))
-              for a, expr in _angles().items()}
-    if not lane:
-        lines = []
-        for a, expr in angles.items():
-            c, s = _FEATURE[a], _FEATURE[a + 4]
-            lines += [f"    double {c}, {s};", f"    puma_sincos({expr}, &{c}, &{s});"]
-        return "\n".join(lines)
-    # one call site, so that gcc inlines puma_sincos_reduced and vectorizes the loop over l
-    lines = [f"    double angle[{len(angles)}][PUMA_LANES], cos_of[{len(angles)}][PUMA_LANES], "
-             f"sin_of[{len(angles)}][PUMA_LANES];", "    int l, n;",
-             "    for (l = 0; l < PUMA_LANES; ++l) {"]
-    lines += [f"        angle[{n}][l] = {expr};" for n, expr in enumerate(angles.values())]
-    lines += ["    }", f"    for (n = 0; n < {len(angles)}; ++n)",
-              "        for (l = 0; l < PUMA_LANES; ++l)",
-              "            puma_sincos_reduced(angle[n][l], &cos_of[n][l], &sin_of[n][l]);",
-              f"    for (n = 0; n < {len(angles)}; ++n)",
-              "        for (l = 0; l < PUMA_LANES; ++l)",
-              "            if (!(fabs(angle[n][l]) <= PUMA_TRIG_MAX)) {",
-              "                cos_of[n][l] = cos(angle[n][l]);",
-              "                sin_of[n][l] = sin(angle[n][l]);",
-              "            }"]
+def _features(lanes: bool = False) -> str:
+    """C statements computing cos_of[n] and sin_of[n] (lanes: cos_of[n][l], ...) of the angles
+    n of :func:`_angles`: the branch-free puma_sincos_reduced in a loop over angles (and lanes)
+    with one call site, so that gcc inlines it and vectorizes the loop (the two angles of one
+    row make one SSE2 vector), then libm's cos and sin for the rare angles beyond its range."""
+    n_angles = len(_angles())
+    lane, dim = ("[l]", "[PUMA_LANES]") if lanes else ("", "")
+    q = "q[{}][l]" if lanes else "q[{}]"
+    exprs = [e.format(q1=q.format(1), q2=q.format(2)) for e in _angles().values()]
+    lines = [f"    double angle[{n_angles}]{dim}, cos_of[{n_angles}]{dim}, sin_of[{n_angles}]{dim};",
+             "    int l, n;" if lanes else "    int n;"]
+    if lanes:
+        lines += ["    for (l = 0; l < PUMA_LANES; ++l) {"]
+        lines += [f"        angle[{n}][l] = {e};" for n, e in enumerate(exprs)] + ["    }"]
+        loop = [f"    for (n = 0; n < {n_angles}; ++n)", "        for (l = 0; l < PUMA_LANES; ++l)"]
+    else:
+        lines += [f"    angle[{n}] = {e};" for n, e in enumerate(exprs)]
+        loop = [f"    for (n = 0; n < {n_angles}; ++n)"]
+    pad = "    " * (len(loop) + 1)
+    lines += loop + [f"{pad}puma_sincos_reduced(angle[n]{lane}, &cos_of[n]{lane}, &sin_of[n]{lane});"]
+    lines += loop + [f"{pad}if (!(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX)) {{",
+                     f"{pad}    cos_of[n]{lane} = cos(angle[n]{lane});",
+                     f"{pad}    sin_of[n]{lane} = sin(angle[n]{lane});", f"{pad}}}"]
     return "\n".join(lines)
 
 
-def _feature_values() -> str:
-    """C declarations taking lane l's features out of the arrays of :func:`_features`."""
+def _feature_values(lanes: bool = False) -> str:
+    """C declarations taking the features (c2, s2, ...) out of the arrays of :func:`_features`."""
     used = _used_features()
-    lines = [f"        const double {_FEATURE[a + k]} = {table}[{n}][l];"
+    lane, indent = ("[l]", "        ") if lanes else ("", "    ")
+    lines = [f"{indent}const double {_FEATURE[a + k]} = {table}[{n}]{lane};"
              for n, a in enumerate(_angles()) for k, table in ((0, "cos_of"), (4, "sin_of"))
              if a + k in used]
     return "\n".join(lines)
@@ -337,19 +333,6 @@ static void puma_sincos_reduced(double x, double *c, double *s)
     const double cos_sign = 1.0 - 2.0 * (upper + odd - 2.0 * upper * odd);
     *s = sin_sign * (odd * cr + (1.0 - odd) * sr);
     *c = cos_sign * (odd * sr + (1.0 - odd) * cr);
-}
-
-"""
-
-_TRIG_SCALAR = """\
-static void puma_sincos(double x, double *c, double *s)
-{
-    if (fabs(x) <= PUMA_TRIG_MAX) {
-        puma_sincos_reduced(x, c, s);
-    } else {
-        *c = cos(x);
-        *s = sin(x);
-    }
 }
 
 """
@@ -638,7 +621,7 @@ def lane_sources(lanes: int = 4) -> str:
     return _LANES.format(
         lanes=int(lanes), nk=len(merged_layout()[0]), solve3=_SOLVE3, trig=_TRIG,
         merge=_merge_body("K[{} * PUMA_LANES + l]"),
-        features=_features("q[{}][l]", "[l]"), feature_values=_feature_values(),
+        features=_features(lanes=True), feature_values=_feature_values(lanes=True),
         terms="\n".join("    " + line for line in
                         _eval_body("K[{} * PUMA_LANES + l]", "qd[{}][l]", "{}[{}][l]").splitlines()))
 
@@ -657,7 +640,8 @@ def puma_sources() -> dict[str, str]:
     index = ",\n    ".join(", ".join(str(int(i)) for i in where[k:k + 12])
                            for k in range(0, where.size, 12))
     body = dict(index=index, arm=_c_array(arm.ravel()[where]), basis=tables, monomials=monomials,
-                merge=_merge_body(), features=_features(), terms=_eval_body(), trig=_TRIG + _TRIG_SCALAR,
+                merge=_merge_body(), features=_features() + "\n" + _feature_values(),
+                terms=_eval_body(), trig=_TRIG,
                 nk=len(merged_layout()[0]), nnz=int(where.size), solve3=_SOLVE3)
     digest = hashlib.sha256(repr(sorted(body.items())).encode()).hexdigest()[:16]
     return {"puma_dynamics.h": _HEADER, "puma_dynamics.c": _SOURCE.format(digest=digest, **body)}
