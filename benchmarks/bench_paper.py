@@ -31,6 +31,7 @@ def timed_engine(engine: str, repeat: int, steps: int = STEPS):
     sim = Simulator(load_diagram(DIAGRAM), engine=engine)
     if engine == "compiled" and "_compiled_job" not in vars(sim.contexts["plant"]):
         raise SystemExit("bench_paper: the compiled engine is not available here (see the notice)")
+    sim.run(steps=min(steps, 10), progress=False)  # untimed: first-call costs (package versions)
     best, best_cpu, results = float("inf"), float("inf"), None
     for _ in range(repeat):
         sim.reset()

@@ -2,7 +2,7 @@
 
 Plant: three double integrators (6 states), c2d (ZOH) at T = 5 ms; state feedback u = K(r - x)
 with K from control.dlqr; constant reference; 3200 steps; both record the plant output and the
-control. Usage: python benchmarks/bench_scheduler.py [--json PATH] [--repeat N]
+control. Usage: python benchmarks/bench_scheduler.py [--json PATH] [--repeat N] [--no-peers]
 
 blocks and the numpy loop run alternately (one of each per repeat), so a change in the load of a
 shared machine hits both; the figures are the best of N and the spread is printed. Peers, when
@@ -138,6 +138,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=7, help="best of N runs (default 7)")
     ap.add_argument("--peer-repeat", type=int, default=3,
                     help="best of N runs of each peer (default 3; each takes seconds)")
+    ap.add_argument("--no-peers", action="store_true", help="time blocks and the numpy loop only")
     args = ap.parse_args(argv)
 
     sysd, K = plant_and_gain()
@@ -169,7 +170,7 @@ def main(argv=None):
     print(f"ratio:            {out['ratio']:7.2f}  best/best (goal <= 1.25); median/median "
           f"{statistics.median(blocks_t) / statistics.median(numpy_t):.2f}; CPU time best/best "
           f"{out['cpu_ratio']:.2f}")
-    peers = {"bdsim": bdsim_loop, "python-control": control_loop}
+    peers = {} if args.no_peers else {"bdsim": bdsim_loop, "python-control": control_loop}
     for name, make in peers.items():
         try:
             run = make(sysd, K, r)

@@ -46,7 +46,7 @@ def test_bench_sweep_writes_the_issue_keys(tmp_path):
 
 
 def test_bench_scheduler_keeps_its_keys(tmp_path):
-    out = run_bench("bench_scheduler", tmp_path, "--repeat", "1", "--peer-repeat", "1")
+    out = run_bench("bench_scheduler", tmp_path, "--repeat", "1", "--no-peers")
     assert positive(out["blocks_us_per_step"], out["numpy_us_per_step"], out["ratio"])
     assert out["ratio"] == pytest.approx(out["blocks_us_per_step"] / out["numpy_us_per_step"], rel=0.01)
     assert out["goal_ratio"] == 1.25

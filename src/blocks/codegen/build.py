@@ -22,8 +22,11 @@ from pathlib import Path
 
 __all__ = ["BuildError", "cache_dir", "compiler", "build_library", "load_library", "library_suffix", "CFLAGS"]
 
-#: the flags the FMU is built with too: warnings are errors, so generated C stays clean
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
+#: the flags the FMU is built with too: warnings are errors, so generated C stays clean; no
+#: contraction of a*b + c into one fused multiply-add (clang's default where the CPU has FMA),
+#: because the C must round each operation as numpy does: the runner's kernels are bit-identical
+#: to numpy's, lockstep rows to lone rows, and the own sine and cosine's reduction is exact
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
 
 
 class BuildError(RuntimeError):
@@ -85,7 +88,8 @@ def _build(name: str, sources: dict[str, str], compile_files: list[str], flags: 
             raise BuildError(f"cannot run the C compiler '{cc[0]}' (set CC to one): {exc}") from None
         if proc.returncode != 0 or not out.exists():
             message = (proc.stderr or proc.stdout).strip().splitlines()
-            first = next((line for line in message if "error" in line), message[0] if message else "")
+            first = next((line for line in message if "error" in line),
+                         message[0] if message else f"exit status {proc.returncode}, no message")
             raise BuildError(f"compiling {name} with '{cc[0]}' failed: {first}")
         os.replace(out, target)  # atomic: another process sees no file or the whole one
     return target

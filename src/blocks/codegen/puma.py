@@ -45,7 +45,7 @@ Each function first merges the model's coefficients over f_a f_b = f_b f_a into 
 numbers the evaluation reads (``puma_plant_step`` once per call, not per evaluation), then
 evaluates D's upper triangle, the distinct Christoffel symbols and G as straight-line sums;
 h_k is assembled from the symbols with the products q̇_i q̇_j.  Cosine and sine are the C's
-own (``_TRIG``: a Cody-Waite reduction and Taylor polynomials, within 2 ulp of exact, libm
+own (``_TRIG``: a Cody-Waite reduction and Taylor polynomials, within 2.1 ulp of exact, libm
 beyond 1e5 rad), because libm's sincos was 40 % of the plant's time and cannot be
 vectorized.  :func:`lane_sources` gives the same arithmetic for several rows in lockstep, so
 that the compiler evaluates two rows per SSE2 instruction; it gives the same bits as the
@@ -303,8 +303,8 @@ def _eval_body(coef: str = "K[{}]", rate: str = "qd[{}]", out: str = "{}[{}]") -
 
 
 _TRIG = """\
-/* cos and sin of x for |x| <= PUMA_TRIG_MAX (rad), within 2 ulp of the exact values (1 ulp
-   for |x| < 1000): x is reduced by n pi/2 (Cody-Waite: pi/2 split into 33 + 33 + 53 bits,
+/* cos and sin of x for |x| <= PUMA_TRIG_MAX (rad), within 2.1 ulp of the exact values (1.6 ulp
+   for |x| < 1000; measured against mpmath, tests/codegen/test_trig_c.py): x is reduced by n pi/2 (Cody-Waite: pi/2 split into 33 + 33 + 53 bits,
    so n times the first two parts is exact for |n| < 2^20), then Taylor polynomials of
    degrees 17 and 18 on [-pi/4, pi/4] (remainders below 1e-19); the quadrant is applied by
    exact multiplications with 0 and +-1 instead of branches.  Beyond PUMA_TRIG_MAX (and for

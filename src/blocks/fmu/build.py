@@ -1,4 +1,5 @@
-"""Compile an FMU's C sources into its shared library with gcc (the only compiler step)."""
+"""Compile an FMU's C sources into its shared library with ``$CC`` (default gcc; the only
+compiler step)."""
 from __future__ import annotations
 
 import platform
@@ -42,18 +43,20 @@ def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
     Raises FMUBuildError in one line: the compiler missing, or the first error it reported.
     """
     cc = compiler()
-    gcc = cc[0] if cc else "gcc"
-    if not shutil.which(gcc):
-        raise FMUBuildError(f"cannot build the FMU: the C compiler {gcc!r} was not found on PATH "
+    name = cc[0] if cc else "gcc"
+    path = shutil.which(name)
+    if not path:
+        raise FMUBuildError(f"cannot build the FMU: the C compiler {name!r} was not found on PATH "
                             "(install gcc, or set CC to a C99 compiler)")
     output.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [shutil.which(gcc), *cc[1:], *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
+    cmd = [path, *cc[1:], *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
            "-o", str(output), str(source_dir / main_source), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     except (OSError, subprocess.TimeoutExpired) as exc:
-        raise FMUBuildError(f"cannot build the FMU: running {gcc} failed: {exc}") from None
+        raise FMUBuildError(f"cannot build the FMU: running {name} failed: {exc}") from None
     if proc.returncode != 0:
         lines = [ln.strip() for ln in proc.stderr.splitlines() if ln.strip()]
-        first = next((ln for ln in lines if "error" in ln), lines[0] if lines else "no message")
-        raise FMUBuildError(f"cannot build the FMU: gcc failed on {main_source}: {first}")
+        first = next((ln for ln in lines if "error" in ln),
+                     lines[0] if lines else f"exit status {proc.returncode}, no message")
+        raise FMUBuildError(f"cannot build the FMU: {name} failed on {main_source}: {first}")

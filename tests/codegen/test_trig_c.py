@@ -1,0 +1,72 @@
+"""The generated C's own sine and cosine (``blocks.codegen.puma._TRIG``) against mpmath at 40
+digits: the error bounds its comment states (1.6 ulp below 1000 rad, 2.1 ulp up to 1e5 rad), at
+random angles and at the points a reduction by n·π/2 gets wrong first (near multiples of π/2)."""
+from __future__ import annotations
+
+import ctypes
+
+import mpmath
+import numpy as np
+import pytest
+
+from blocks.codegen.build import build_library, load_library
+from blocks.codegen.puma import _TRIG
+
+WRAPPER = _TRIG + """
+void trig_many(const double *x, double *c, double *s, long n)
+{
+    long i;
+    for (i = 0; i < n; ++i) puma_sincos_reduced(x[i], &c[i], &s[i]);
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def trig(tmp_path_factory, monkeypatch_module):
+    monkeypatch_module.setenv("BLOCKS_CACHE", str(tmp_path_factory.mktemp("trig-cache")))
+    lib = load_library(build_library("trig_test", {"trig.c": WRAPPER}, ["trig.c"]))
+    fn = lib.trig_many
+    p = ctypes.POINTER(ctypes.c_double)
+    fn.argtypes, fn.restype = [p, p, p, ctypes.c_long], None
+
+    def evaluate(x):
+        x = np.ascontiguousarray(x, dtype=float)
+        c, s = np.empty_like(x), np.empty_like(x)
+        fn(x.ctypes.data_as(p), c.ctypes.data_as(p), s.ctypes.data_as(p), len(x))
+        return c, s
+
+    return evaluate
+
+
+@pytest.fixture(scope="module")
+def monkeypatch_module():
+    with pytest.MonkeyPatch.context() as mp:
+        yield mp
+
+
+def ulp_errors(x, got, exact_fn) -> np.ndarray:
+    """|got − exact| in units in the last place of the exact value (mpmath, 40 digits)."""
+    mpmath.mp.dps = 40
+    errors = []
+    for xi, gi in zip(x.tolist(), got.tolist()):
+        exact = exact_fn(mpmath.mpf(xi))
+        ulp = np.spacing(abs(float(exact))) if float(exact) != 0.0 else np.spacing(0.0)
+        errors.append(float(abs(mpmath.mpf(gi) - exact)) / ulp)
+    return np.array(errors)
+
+
+def test_sine_and_cosine_within_their_stated_ulp(trig):
+    rng = np.random.default_rng(11)
+    half_pi = np.pi / 2
+    near_quadrants = np.array([k * half_pi + d for k in range(-8, 9) for d in (0.0, 1e-9, -1e-9, 1e-4)])
+    far = np.array([63661 * half_pi, 63661 * half_pi + 1e-6, 45877.197849984484])  # the last: 2.05 ulp
+    for bound, limit, extra in ((1000.0, 1.6, near_quadrants), (1e5, 2.1, far)):
+        x = np.concatenate([rng.uniform(-bound, bound, 600), rng.uniform(-4, 4, 200), extra])
+        c, s = trig(x)
+        # near a zero of sin or cos the reduction's absolute error (~1e-17) is many ulp of the
+        # tiny value, as in any reduction by a rounded π/2: those points are held to 1e-15 below
+        big_c, big_s = np.abs(np.cos(x)) > 1e-3, np.abs(np.sin(x)) > 1e-3
+        assert ulp_errors(x[big_c], c[big_c], mpmath.cos).max() <= limit
+        assert ulp_errors(x[big_s], s[big_s], mpmath.sin).max() <= limit
+        np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=1e-15)
