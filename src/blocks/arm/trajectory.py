@@ -75,7 +75,7 @@ class _TrajectorySource(Block):
         # aperiodic paths (sampled chunk by chunk) keep the method
         if any(path.cycle is None for path in ctx._paths):
             return None, None
-        from ..codegen.runner import table_kernel
+        from ..codegen.native_kernels import table_kernel
         outputs = [ctx.q_d, ctx.qd_d, ctx.qdd_d, ctx.x_d]
         return [table_kernel(path.periodic_table(ctx.dt), self.every, outputs, path.rows)
                 for path in ctx._paths], None

@@ -16,14 +16,15 @@ gives the same values), which finds, records and freezes the diverged rows or ra
 it does without the runner, and the runner goes on from the next tick with the new frozen rows.
 The check after the last tick's update stays where it is, in ``Simulator._advance``. Results are
 bit-identical to the Python loop's: the same C functions run in the same order on the same
-arena, and the runner's own kernels (Sum, the trajectory table, UnitDelay, Differencer) do the
-same IEEE operations in the same order as numpy.
+arena, and the library blocks' kernels (:mod:`blocks.codegen.native_kernels`) do the same IEEE
+operations in the same order as numpy.
 
 A native kernel comes from one of two places: a ``functools.partial`` of a ctypes function
 with a ``ctypes.byref(job)`` first argument (how :mod:`blocks.codegen.engine` binds the robot
 and NN kernels) is turned into one here; other blocks give them from
 :meth:`Block.native_kernels <blocks.core.block.Block.native_kernels>`, built with the
-functions below. A plan with any other callable keeps the Python loop.
+functions of :mod:`blocks.codegen.native_kernels`. A plan with any other callable keeps the
+Python loop.
 """
 from __future__ import annotations
 
@@ -31,15 +32,14 @@ import ctypes
 import functools
 import os
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..core.block import Block
 from .build import BuildError, build_library, load_library
 
-__all__ = ["NativeKernel", "runner_library", "tick_runner", "TickRunner", "sum_kernel",
-           "copy_kernel", "table_kernel", "difference_kernels", "square_sum_kernel"]
+__all__ = ["NativeKernel", "UnfitView", "runner_library", "tick_runner", "TickRunner"]
 
 #: ticks per C call at most, so that Ctrl-C is seen within a few milliseconds even without a
 #: progress bar (a Python call per chunk costs nothing next to a chunk)
@@ -133,124 +133,18 @@ long runner_ticks(Runner *job, long k0, long k1, double *record)
     }
     return k1;
 }
-
-/* ---- kernels of library blocks; every view is a pointer to row 0 and a row step in doubles */
-
-typedef struct { const double *p; long step; } View;
-
-/* y = s0 u0 + s1 u1 + ..., summed left to right as blocks.library.Sum (signs +1 / -1) */
-typedef struct {
-    long rows, width, n;
-    View y; const View *u; const long *signs;
-} SumJob;
-
-void runner_sum(const SumJob *job)
-{
-    long r, c, i;
-    for (r = 0; r < job->rows; ++r) {
-        double *y = (double *)job->y.p + r * job->y.step;
-        const double *u0 = job->u[0].p + r * job->u[0].step;
-        if (job->n == 2) {
-            const double *u1 = job->u[1].p + r * job->u[1].step;
-            if (job->signs[1] > 0) for (c = 0; c < job->width; ++c) y[c] = u0[c] + u1[c];
-            else for (c = 0; c < job->width; ++c) y[c] = u0[c] - u1[c];
-            if (job->signs[0] > 0) continue;
-        }
-        for (c = 0; c < job->width; ++c) y[c] = job->signs[0] > 0 ? u0[c] : -u0[c];
-        for (i = 1; i < job->n; ++i) {
-            const double *u = job->u[i].p + r * job->u[i].step;
-            if (job->signs[i] > 0) for (c = 0; c < job->width; ++c) y[c] = y[c] + u[c];
-            else for (c = 0; c < job->width; ++c) y[c] = y[c] - u[c];
-        }
-    }
-}
-
-/* dst = src */
-typedef struct { long rows, width; View dst, src; } CopyJob;
-
-void runner_copy(const CopyJob *job)
-{
-    long r;
-    for (r = 0; r < job->rows; ++r)
-        memcpy((double *)job->dst.p + r * job->dst.step, job->src.p + r * job->src.step,
-               (size_t)job->width * sizeof(double));
-}
-
-/* row (tick / every) % cycle of a (cycle, sum of widths) table, split into the outputs, for
-   the listed rows (NULL: rows 0 ... rows - 1) */
-typedef struct {
-    const double *table; long cycle, columns, every;
-    long rows; const long *row_index;
-    long n_out; const View *out; const long *widths;
-} TableJob;
-
-void runner_table(const TableJob *job, long tick)
-{
-    const double *row = job->table + ((tick / job->every) % job->cycle) * job->columns;
-    long i, j, o;
-    for (i = 0; i < job->rows; ++i) {
-        const long r = job->row_index ? job->row_index[i] : i;
-        const double *src = row;
-        for (o = 0; o < job->n_out; ++o) {
-            double *dst = (double *)job->out[o].p + r * job->out[o].step;
-            for (j = 0; j < job->widths[o]; ++j) dst[j] = src[j];
-            src += job->widths[o];
-        }
-    }
-}
-
-/* y = ((u - previous) * inv_dt) * primed, as blocks.library.Differencer.outputs; the update
-   copies u into previous and sets primed */
-typedef struct { long rows, width; double inv_dt; View y, u, previous, primed; } DifferenceJob;
-
-void runner_difference(const DifferenceJob *job)
-{
-    long r, c;
-    for (r = 0; r < job->rows; ++r) {
-        double *y = (double *)job->y.p + r * job->y.step;
-        const double *u = job->u.p + r * job->u.step, *p = job->previous.p + r * job->previous.step;
-        const double primed = job->primed.p[r * job->primed.step];
-        for (c = 0; c < job->width; ++c) y[c] = ((u[c] - p[c]) * job->inv_dt) * primed;
-    }
-}
-
-/* last = sum of u_i * u_i, left to right; total += last for ticks k with t = k T in the
-   window [start, stop) (less half a sample: a tick belongs to it by its index), as
-   blocks.sweep.metrics.WindowedSquareSum.update */
-typedef struct {
-    long rows, width; double T, half, start, stop; long has_stop; View u, total, last;
-} SquareSumJob;
-
-void runner_square_sum(const SquareSumJob *job, long tick)
-{
-    const double t = (double)tick * job->T;
-    const int inside = t >= job->start - job->half && (!job->has_stop || t < job->stop - job->half);
-    long r, c;
-    for (r = 0; r < job->rows; ++r) {
-        const double *u = job->u.p + r * job->u.step;
-        double s = job->width ? u[0] * u[0] : 0.0;
-        for (c = 1; c < job->width; ++c) s = s + u[c] * u[c];
-        ((double *)job->last.p)[r * job->last.step] = s;
-        if (inside) ((double *)job->total.p)[r * job->total.step] += s;
-    }
-}
-
-void runner_difference_update(const DifferenceJob *job)
-{
-    long r;
-    for (r = 0; r < job->rows; ++r) {
-        memcpy((double *)job->previous.p + r * job->previous.step, job->u.p + r * job->u.step,
-               (size_t)job->width * sizeof(double));
-        ((double *)job->primed.p)[r * job->primed.step] = 1.0;
-    }
-}
 """
 
-_c_long, _c_double, _c_void_p = ctypes.c_long, ctypes.c_double, ctypes.c_void_p
+_c_long, _c_void_p = ctypes.c_long, ctypes.c_void_p
 _LONG = np.int64 if ctypes.sizeof(_c_long) == 8 else np.int32
 
 #: kinds of native kernel: f(job), f(job, extra), f(job, tick)
 JOB, JOB_LONG, JOB_TICK = 0, 1, 2
+
+
+class UnfitView(ValueError):
+    """An arena view the runner's C cannot take (not a float64 row view): the run keeps the
+    Python loop."""
 
 
 class _Kernel(ctypes.Structure):
@@ -263,36 +157,6 @@ class _Runner(ctypes.Structure):
                 ("n_limits", _c_long), ("limit_cols", _c_void_p), ("limit_bounds", _c_void_p),
                 ("n_parked", _c_long), ("parked", _c_void_p), ("donor", _c_long),
                 ("done", _c_long)]
-
-
-class _View(ctypes.Structure):
-    _fields_ = [("p", _c_void_p), ("step", _c_long)]
-
-
-class _SumJob(ctypes.Structure):
-    _fields_ = [("rows", _c_long), ("width", _c_long), ("n", _c_long), ("y", _View),
-                ("u", _c_void_p), ("signs", _c_void_p)]
-
-
-class _CopyJob(ctypes.Structure):
-    _fields_ = [("rows", _c_long), ("width", _c_long), ("dst", _View), ("src", _View)]
-
-
-class _TableJob(ctypes.Structure):
-    _fields_ = [("table", _c_void_p), ("cycle", _c_long), ("columns", _c_long), ("every", _c_long),
-                ("rows", _c_long), ("row_index", _c_void_p), ("n_out", _c_long), ("out", _c_void_p),
-                ("widths", _c_void_p)]
-
-
-class _DifferenceJob(ctypes.Structure):
-    _fields_ = [("rows", _c_long), ("width", _c_long), ("inv_dt", _c_double), ("y", _View),
-                ("u", _View), ("previous", _View), ("primed", _View)]
-
-
-class _SquareSumJob(ctypes.Structure):
-    _fields_ = [("rows", _c_long), ("width", _c_long), ("T", _c_double), ("half", _c_double),
-                ("start", _c_double), ("stop", _c_double), ("has_stop", _c_long), ("u", _View),
-                ("total", _View), ("last", _View)]
 
 
 @dataclass(eq=False)
@@ -329,83 +193,6 @@ def runner_library() -> ctypes.CDLL:
     return found
 
 
-def _address(lib, name: str) -> int:
-    return ctypes.cast(getattr(lib, name), _c_void_p).value
-
-
-def _view(a: np.ndarray, width: int) -> _View:
-    """A (batch, width) float64 view with unit column step as (pointer to row 0, row step)."""
-    if a.dtype != np.float64 or a.ndim != 2 or a.shape[1] != width or (
-            width > 1 and a.strides[1] != 8) or a.strides[0] % 8:
-        raise ValueError(f"expected a (batch, {width}) float64 row view, got {a.shape} {a.dtype} "
-                         f"strides {a.strides}")
-    return _View(a.ctypes.data, a.strides[0] // 8)
-
-
-def _kernel(name: str, job, kind: int = JOB, keep=()) -> NativeKernel:
-    return NativeKernel(_address(runner_library(), name), ctypes.addressof(job), kind,
-                        keep=(job, keep))
-
-
-def sum_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], signs: str) -> NativeKernel:
-    """y = ±u1 ± u2 ± …, left to right, for (batch, width) arena views; ``signs`` as
-    :class:`blocks.library.Sum`'s ('+-': u1 − u2)."""
-    rows, width = y.shape
-    views = (_View * len(inputs))(*(_view(u, width) for u in inputs))
-    sign_values = np.array([1 if s == "+" else -1 for s in signs], dtype=_LONG)
-    job = _SumJob(rows=rows, width=width, n=len(inputs), y=_view(y, width),
-                  u=ctypes.addressof(views), signs=sign_values.ctypes.data)
-    return _kernel("runner_sum", job, keep=(views, sign_values, y, inputs))
-
-
-def copy_kernel(dst: np.ndarray, src: np.ndarray) -> NativeKernel:
-    """dst = src for (batch, width) arena views."""
-    rows, width = dst.shape
-    job = _CopyJob(rows=rows, width=width, dst=_view(dst, width), src=_view(src, width))
-    return _kernel("runner_copy", job, keep=(dst, src))
-
-
-def table_kernel(table: np.ndarray, every: int, outputs: Sequence[np.ndarray],
-                 rows: np.ndarray | None) -> NativeKernel:
-    """A tick-reading kernel copying row (k // every) % len(table) of ``table`` (its columns
-    the outputs' side by side) into ``outputs`` ((batch, width) views) at ``rows`` (an index
-    array, or None: every row), as a periodic trajectory source looks its samples up."""
-    table = np.ascontiguousarray(table, dtype=np.float64)
-    widths = np.array([o.shape[1] for o in outputs], dtype=_LONG)
-    if table.ndim != 2 or table.shape[1] != widths.sum():
-        raise ValueError(f"the table has shape {table.shape}, the outputs {widths.sum()} columns")
-    views = (_View * len(outputs))(*(_view(o, int(w)) for o, w in zip(outputs, widths)))
-    index = None if rows is None else np.ascontiguousarray(rows, dtype=_LONG)
-    job = _TableJob(table=table.ctypes.data, cycle=len(table), columns=table.shape[1],
-                    every=every, rows=outputs[0].shape[0] if index is None else len(index),
-                    row_index=None if index is None else index.ctypes.data,
-                    n_out=len(outputs), out=ctypes.addressof(views), widths=widths.ctypes.data)
-    return _kernel("runner_table", job, JOB_TICK, keep=(table, widths, views, index, outputs))
-
-
-def difference_kernels(y, u, previous, primed, dt: float) -> tuple[NativeKernel, NativeKernel]:
-    """(outputs, update) of :class:`blocks.library.Differencer`: y = (u − previous)/dt·primed,
-    then previous = u, primed = 1 (``dt`` in s)."""
-    rows, width = y.shape
-    job = _DifferenceJob(rows=rows, width=width, inv_dt=1.0 / dt, y=_view(y, width),
-                         u=_view(u, width), previous=_view(previous, width), primed=_view(primed, 1))
-    keep = (y, u, previous, primed)
-    return _kernel("runner_difference", job, keep=keep), _kernel("runner_difference_update", job,
-                                                                 keep=keep)
-
-
-def square_sum_kernel(u, total, last, T: float, dt: float, start: float,
-                      stop: float | None) -> NativeKernel:
-    """A tick-reading kernel: last = Σ u_i² (left to right) per row, added to total at the ticks
-    k with start ≤ k·T < stop (s, each less dt/2: a tick belongs to the window by its index);
-    ``T`` the diagram's sample time, ``dt`` the block's, s."""
-    rows, width = u.shape
-    job = _SquareSumJob(rows=rows, width=width, T=T, half=0.5 * dt, start=start,
-                        stop=0.0 if stop is None else stop, has_stop=stop is not None,
-                        u=_view(u, width), total=_view(total, 1), last=_view(last, 1))
-    return _kernel("runner_square_sum", job, JOB_TICK, keep=(u, total, last))
-
-
 def _from_partial(f) -> NativeKernel | None:
     """The native form of ``functools.partial(cfunc, ctypes.byref(job)[, n])`` with cfunc a
     ctypes function of a job pointer (and a C long), as the compiled engine binds its kernels;
@@ -433,7 +220,7 @@ class TickRunner:
         self._lib = runner_library()
         arena = sim.arena
         if not arena.flags.c_contiguous or arena.dtype != np.float64:
-            raise ValueError("the arena must be a C-contiguous float64 array")
+            raise UnfitView("the arena must be a C-contiguous float64 array")
         kernels, bounds = [], []
         for outs, upds in phases:
             bounds += [len(kernels), len(kernels) + len(outs), len(kernels) + len(outs) + len(upds)]

@@ -32,8 +32,8 @@ class UnitDelay(Block):
         return [copy_kernel(ctx.y, ctx.x)], [copy_kernel(ctx.x, ctx.u)]
 
     def native_kernels(self, ctx):
-        from ..codegen import runner  # the compiled engine's tick runner
-        return [runner.copy_kernel(ctx.y, ctx.x)], [runner.copy_kernel(ctx.x, ctx.u)]
+        from ..codegen.native_kernels import row_copy_kernel  # the compiled engine's tick runner
+        return [row_copy_kernel(ctx.y, ctx.x)], [row_copy_kernel(ctx.x, ctx.u)]
 
 
 @register
@@ -76,7 +76,7 @@ class Differencer(Block):
         ctx.primed[...] = 1.0
 
     def native_kernels(self, ctx):
-        from ..codegen.runner import difference_kernels  # the compiled engine's tick runner
+        from ..codegen.native_kernels import difference_kernels  # the compiled engine's tick runner
         outputs, update = difference_kernels(ctx.y, ctx.u, ctx.previous, ctx.primed, ctx.dt)
         return [outputs], [update]
 

@@ -152,7 +152,7 @@ class Sum(Block):
 
     def native_kernels(self, ctx):
         # the compiled engine's tick runner: the same adds, left to right, in C
-        from ..codegen.runner import sum_kernel
+        from ..codegen.native_kernels import sum_kernel
         return [sum_kernel(ctx.y, ctx._ins, self.signs)], None
 
 

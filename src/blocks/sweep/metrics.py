@@ -62,8 +62,9 @@ class WindowedSquareSum(Block):
             ctx.total += sq
 
     def native_kernels(self, ctx):
-        from ..codegen import runner  # the compiled engine's tick runner
-        return [runner.copy_kernel(ctx.y, ctx.total)], [runner.square_sum_kernel(
+        # the compiled engine's tick runner
+        from ..codegen.native_kernels import row_copy_kernel, square_sum_kernel
+        return [row_copy_kernel(ctx.y, ctx.total)], [square_sum_kernel(
             ctx.u, ctx.total, ctx.last, ctx.T, ctx.dt, self.start, self.stop)]
 
 
