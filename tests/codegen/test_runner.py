@@ -153,14 +153,15 @@ def test_ctrl_c_leaves_clock_and_record_in_step():
 def test_runner_build_failure_falls_back_with_one_line(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
     monkeypatch.setattr(runner, "_RUNNER_C", "int broken(void) { return }\n")
-    monkeypatch.setattr(engine, "_notice_given", False)
+    monkeypatch.setattr(runner, "_notice_given", False)
     runner._load.cache_clear()
     try:
         diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
         sim = Simulator(diagram, engine="compiled")
         assert sim._runner is None and hasattr(sim.contexts["plant"], "_compiled_job")
         err = capsys.readouterr().err
-        assert err.count("\n") == 1 and "compiled engine unavailable" in err and "blocks_runner" in err
+        assert err.count("\n") == 1 and "blocks_runner" in err
+        assert "compiled tick runner unavailable, running the compiled kernels" in err
         fallback = sim.run(steps=50, progress=False)
     finally:
         runner._load.cache_clear()
@@ -170,6 +171,15 @@ def test_runner_build_failure_falls_back_with_one_line(monkeypatch, tmp_path, ca
     reference = native.run(steps=50, progress=False)
     for name in reference.names:
         np.testing.assert_array_equal(fallback[name], reference[name])
+
+
+def test_a_native_kernel_bug_is_not_swallowed(monkeypatch):
+    def broken(self, ctx):
+        raise ValueError("a bug in a native kernel")
+
+    monkeypatch.setattr(Sum, "native_kernels", broken)
+    with pytest.raises(ValueError, match="a bug in a native kernel"):
+        Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"), engine="compiled")
 
 
 def test_without_a_compiler_the_runner_is_not_used(monkeypatch, tmp_path, capsys):

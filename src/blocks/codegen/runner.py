@@ -31,6 +31,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -320,16 +321,28 @@ def _natives_of(sim) -> list[tuple[list, list]] | None:
     return phases
 
 
+_notice_given = False
+
+
+def _notice(reason: str) -> None:
+    """One line on stderr, once per process: the runner's C could not be built."""
+    global _notice_given
+    if not _notice_given:
+        _notice_given = True
+        print("blocks: compiled tick runner unavailable, running the compiled kernels from the "
+              f"Python loop ({reason})", file=sys.stderr)
+
+
 def tick_runner(sim) -> TickRunner | None:
     """The native runner for a Simulator on the compiled engine, or None when a callable of
-    its plan has no native form (the run keeps the Python loop) or the runner's C cannot be
-    built (then with the compiled engine's one-line notice)."""
-    from .engine import _notice
+    its plan has no native form or gives a view the C cannot take (:class:`UnfitView`; the run
+    keeps the Python loop), or the runner's C cannot be built (then with a one-line notice).
+    Any other error of a block's native kernels is a bug and propagates."""
     try:
         phases = _natives_of(sim)
         return None if phases is None else TickRunner(sim, phases)
     except BuildError as exc:
         _notice(str(exc))
-    except ValueError:  # a view the C cannot take (not a row view): the Python loop can
+    except UnfitView:
         pass
     return None
