@@ -73,11 +73,11 @@ def test_the_paper_case_diverges_at_its_limit_alike():
     assert len(res) == k == 1016
 
 
-def test_library_kernels_per_row_paths_and_reset():
-    """Sum with general signs, UnitDelay, Differencer and one circle per distinct radius, at
-    three rates (six phases)."""
+def _library_diagram(radii, limits=()):
+    """Sum with general signs, UnitDelay, Differencer and one circle per distinct radius (m),
+    at three rates (six phases); ``limits``: (signal, bound) pairs."""
     b = DiagramBuilder(0.01)
-    b.add("traj", CircleTrajectory(radius=PerRow([0.15, 0.1, 0.15]), period=0.5, every=2))
+    b.add("traj", CircleTrajectory(radius=PerRow(radii), period=0.5, every=2))
     b.add("s", Sum(signs="-+-"))
     b.add("delay", UnitDelay(every=3))
     b.add("diff", Differencer())
@@ -85,7 +85,13 @@ def test_library_kernels_per_row_paths_and_reset():
                      ("s.y", "delay.u"), ("delay.y", "diff.u")):
         b.connect(src, dst)
     b.record("traj.x_d", "s.y", "delay.y", "diff.y")
-    diagram = b.build()
+    for signal_name, bound in limits:
+        b.limit(signal_name, bound)
+    return b.build()
+
+
+def test_library_kernels_per_row_paths_and_reset():
+    diagram = _library_diagram([0.15, 0.1, 0.15])
     native, python = _both(diagram, 120, batch=3)
     _assert_identical(native, python)
     y = native[0]["diff.y"]
@@ -98,6 +104,15 @@ def test_library_kernels_per_row_paths_and_reset():
     again = sim.results()
     for name in again.names:
         np.testing.assert_array_equal(again[name], native[0][name])
+
+
+def test_a_call_is_a_few_thousand_row_ticks():
+    """At batch 40 a C call runs 204 ticks: 500 ticks take three calls, the last partial."""
+    diagram = _library_diagram([0.15, 0.1] * 20)
+    native, python = _both(diagram, 500, batch=40)
+    assert native[0] is not None and python[0] is not None
+    assert Simulator(diagram, engine="compiled", batch=40)._runner.chunk == 204
+    _assert_identical(native, python)
 
 
 def test_a_sweep_chunk_with_its_metric_blocks_runs_native():

@@ -42,8 +42,11 @@ from .build import BuildError, build_library, load_library
 
 __all__ = ["NativeKernel", "UnfitView", "runner_library", "tick_runner", "TickRunner"]
 
-#: ticks per C call at most, so that Ctrl-C is seen within a few milliseconds even without a
-#: progress bar (a Python call per chunk costs nothing next to a chunk)
+#: row-ticks per C call at most (a chunk is at most 1024 ticks): Python sees Ctrl-C only
+#: between calls, and a row-tick of the compiled robot costs some 5 µs, so a call stays at
+#: tens of ms at any batch (scheme_b: 11 ms at batch 1, 40 ms at batch 250, where a fixed 1024
+#: ticks took 1.7 s); a Python call per chunk costs nothing next to it
+_CHUNK_ROW_TICKS = 8192
 _MAX_CHUNK = 1024
 
 _RUNNER_C = r"""/* blocks_runner.c: the compiled engine's tick runner (see blocks.codegen.runner) */
@@ -240,6 +243,7 @@ class TickRunner:
                             limit_cols=self._limit_cols.ctypes.data,
                             limit_bounds=self._limit_bounds.ctypes.data)
         self._ref = ctypes.byref(self._job)
+        self.chunk = max(1, min(_MAX_CHUNK, _CHUNK_ROW_TICKS // arena.shape[0]))
         self._parked_for = None
         self._parked_rows = None
 
@@ -264,7 +268,7 @@ class TickRunner:
         k = k0
         while k < k1:
             self._sync_parked()
-            m = min(k1 - k, _MAX_CHUNK)
+            m = min(k1 - k, self.chunk)
             self._job.done = 0
             try:
                 self._lib.runner_ticks(self._ref, k, k + m, rec.buffer.ctypes.data + rec.n * row_bytes)
