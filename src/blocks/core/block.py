@@ -277,7 +277,12 @@ class Block:
         native list replaces that call (a kernel reading the time gets the tick k). A run
         whose every callable has a native form runs chunks of ticks in one C call; kernels
         that are already ``functools.partial(ctypes_function, ctypes.byref(job))`` need none.
-        Called once per compiled run, after :meth:`kernels`.
+
+        Native output kernels must be pure with respect to the arena and the states: they
+        write their outputs only, from inputs, states and the tick, because the runner runs a
+        tick whose outputs trip the finiteness or limit check once more in Python. Called at
+        most once per Simulator, after :meth:`kernels`, and only while every callable planned
+        before this block's has had a native form.
         """
         return None, None
 
