@@ -341,7 +341,14 @@ def tick_runner(sim) -> TickRunner | None:
     """The native runner for a Simulator on the compiled engine, or None when a callable of
     its plan has no native form or gives a view the C cannot take (:class:`UnfitView`; the run
     keeps the Python loop), or the runner's C cannot be built (then with a one-line notice).
-    Any other error of a block's native kernels is a bug and propagates."""
+    Any other error of a block's native kernels is a bug and propagates. Without the compiled
+    engine's own library the run is on numpy, and only the engine's notice is printed."""
+    from . import engine
+    try:
+        engine.compiled_library()
+    except BuildError as exc:
+        engine._notice(str(exc))
+        return None
     try:
         phases = _natives_of(sim)
         return None if phases is None else TickRunner(sim, phases)
