@@ -68,9 +68,11 @@ def test_runner_equals_the_python_loop(name, steps, overrides, batch):
 
 
 def test_the_paper_case_diverges_at_its_limit_alike():
-    (res, error, k, _), _ = _both(load_diagram(DIAGRAMS / "scheme_c.yaml"), 1100)
+    # the tick is that of a chaotic run: the Python loop's, not a number written here
+    (res, error, k, _), (_, python_error, python_k, _) = _both(
+        load_diagram(DIAGRAMS / "scheme_c.yaml"), 1100)
     assert error is not None and "e_p.y" in error and "exceeds its limit 2" in error
-    assert len(res) == k == 1016
+    assert (error, k) == (python_error, python_k) and len(res) == k < 1100
 
 
 def _library_diagram(radii, limits=()):
@@ -104,6 +106,33 @@ def test_library_kernels_per_row_paths_and_reset():
     again = sim.results()
     for name in again.names:
         np.testing.assert_array_equal(again[name], native[0][name])
+
+
+@pytest.mark.parametrize("pattern", [[200], [7, 1, 13, 179], [50, "reset", 3, 200]])
+def test_rows_frozen_at_different_ticks_by_two_limits(pattern):
+    """Two limits freeze row 1 at tick 0 (s.y), row 2 at tick 3 (diff.y) and row 0 at tick 10
+    (s.y), so the row copied over the frozen ones changes from 0 to 3 inside a C call; the
+    step patterns cut the calls anywhere and reset in between."""
+    diagram = _library_diagram([0.1, 0.15, 0.103, 0.05], [("diff.y", 2700.0), ("s.y", 28.0)])
+
+    def run(native):
+        sim = Simulator(diagram, engine="compiled", batch=4)
+        if not native:
+            sim._runner = None
+        assert (sim._runner is not None) == native
+        for steps in pattern:
+            if steps == "reset":
+                sim.reset()
+            else:
+                sim.step(steps)
+        return sim
+
+    native, python = run(True), run(False)
+    frozen = [(d["row"], d["tick"], d["signal"]) for d in native.results().meta["diverged_rows"]]
+    assert frozen == [(1, 0, "s.y"), (2, 3, "diff.y"), (0, 10, "s.y")]
+    assert native._parked[1] == 3
+    _assert_identical((native.results(), None, native.k, native.arena.copy()),
+                      (python.results(), None, python.k, python.arena.copy()))
 
 
 def test_a_call_is_a_few_thousand_row_ticks():
@@ -201,7 +230,14 @@ def test_without_a_compiler_the_runner_is_not_used(monkeypatch, tmp_path, capsys
     monkeypatch.setenv("CC", "false")
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
     monkeypatch.setattr(engine, "_notice_given", False)
-    sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), engine="compiled")
+    monkeypatch.setattr(runner, "_notice_given", False)
+    diagram = load_diagram(DIAGRAMS / "scheme_b.yaml")
+    sim = Simulator(diagram, engine="compiled")
     assert sim._runner is None and not hasattr(sim.contexts["plant"], "_compiled_job")
-    assert "compiled engine unavailable, using numpy" in capsys.readouterr().err
-    assert len(sim.run(steps=20, progress=False)) == 20
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err
+    fallback = sim.run(steps=20, progress=False)
+    reference = Simulator(diagram, engine="numpy").run(steps=20, progress=False)
+    assert len(fallback) == 20
+    for name in reference.names:
+        np.testing.assert_array_equal(fallback[name], reference[name], err_msg=name)
