@@ -65,10 +65,8 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job);
 /* the lockstep evaluation (blocks.codegen.puma.lane_sources) follows here */
 @LANES@
 
-static const PumaModel *plant_model(const PumaPlantRows *job, long r)
-{
-    return job->model + (job->model_of_row ? job->model_of_row[r] : 0);
-}
+/* row r's model, for either job (both hold the same model, model_of_row pair) */
+#define ROW_MODEL(job, r) ((job)->model + ((job)->model_of_row ? (job)->model_of_row[r] : 0))
 
 /* lane l of the lockstep tables holds model m (merged again only when it changes, so one
    model for all rows is merged once per call) */
@@ -100,7 +98,7 @@ PUMA_API void puma_plant_rows(const PumaPlantRows *job)
         for (l = 0; l < PUMA_LANES; ++l) {
             const double *xr = job->x + (r + l) * job->x_step;
             const double *tr = job->tau + (r + l) * job->tau_step;
-            load_lane_model(plant_model(job, r + l), lane_model, K, fr, l);
+            load_lane_model(ROW_MODEL(job, r + l), lane_model, K, fr, l);
             for (i = 0; i < 9; ++i) x[i][l] = xr[i];
             for (i = 0; i < 3; ++i) tau[i][l] = tr[i];
         }
@@ -112,7 +110,7 @@ PUMA_API void puma_plant_rows(const PumaPlantRows *job)
     }
     for (; r < job->rows; ++r) {
         double *xr = job->x + r * job->x_step;
-        if (puma_plant_step(plant_model(job, r), xr, job->tau + r * job->tau_step, job->dt,
+        if (puma_plant_step(ROW_MODEL(job, r), xr, job->tau + r * job->tau_step, job->dt,
                             substeps) != job->substeps)
             for (i = 0; i < 9; ++i) xr[i] = NAN;
     }
@@ -152,7 +150,7 @@ PUMA_API void puma_wrist_rows(const PumaWristRows *job)
 static void torque_row(const PumaTorqueRows *job, long r, const double D[9], const double h[3],
                        const double g[3])
 {
-    const PumaModel *m = job->model + (job->model_of_row ? job->model_of_row[r] : 0);
+    const PumaModel *m = ROW_MODEL(job, r);
     const double *kp = job->kp + r * job->gain_step, *kd = job->kd + r * job->gain_step;
     const double *q_r = job->q_r + r * job->q_r_step, *qd_r = job->qd_r + r * job->qd_r_step;
     const double *qdd_r = job->qdd_r + r * job->qdd_r_step;
@@ -185,8 +183,7 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
         for (l = 0; l < PUMA_LANES; ++l) {
             const long row = r + l;
             const double *qr = job->q + row * job->q_step, *qdr = job->qd + row * job->qd_step;
-            load_lane_model(job->model + (job->model_of_row ? job->model_of_row[row] : 0),
-                            lane_model, K, fr, l);
+            load_lane_model(ROW_MODEL(job, row), lane_model, K, fr, l);
             for (i = 0; i < 3; ++i) { q[i][l] = qr[i]; qd[i][l] = qdr[i]; }
         }
         puma_terms_lanes(K, q, qd, D, h, g);
@@ -197,7 +194,7 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
         }
     }
     for (; r < job->rows; ++r) {
-        puma_dynamics_terms(job->model + (job->model_of_row ? job->model_of_row[r] : 0),
+        puma_dynamics_terms(ROW_MODEL(job, r),
                             job->q + r * job->q_step, job->qd + r * job->qd_step, Dr, hr, gr);
         torque_row(job, r, Dr, hr, gr);
     }
