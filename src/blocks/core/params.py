@@ -70,6 +70,11 @@ class PerRow(tuple):
 PER_ROW_KEY = "per_row"
 
 
+def row_items(value) -> list:
+    """The values a parameter holds: the items of a :class:`PerRow`, else ``[value]``."""
+    return list(value) if isinstance(value, PerRow) else [value]
+
+
 def row_values(value, batch: int) -> list:
     """``value`` for each of ``batch`` rows: the items of a :class:`PerRow`, else ``value``
     repeated (ValueError if a PerRow has another length)."""
@@ -265,7 +270,7 @@ def positive_vector(block, param: str, n: int) -> np.ndarray:
     naming block and parameter."""
     value = getattr(block, param)
     out = []
-    for item in (value if isinstance(value, PerRow) else [value]):
+    for item in row_items(value):
         v = np.asarray(item, dtype=float)
         v = np.full(n, float(v)) if v.ndim == 0 else v
         if v.shape != (n,):

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
-from ..core.params import PerRow, row_array
+from ..core.params import row_array, row_items
 from .math import copy_kernel, matmul_into, matmul_kernel, ufunc_kernel
 
 C2D_METHODS = ("zoh", "foh", "tustin", "bilinear", "euler", "backward_diff", "impulse", "matched")
@@ -70,7 +70,7 @@ class LTISystem(Block):
             feedthrough = bool(np.any(self._sysd.D != 0))
         self._feedthrough = feedthrough
         self.add_output("y", n_out, depends_on=("u",) if feedthrough else (), doc="output")
-        for x0 in (self.x0 if isinstance(self.x0, PerRow) else [self.x0]):
+        for x0 in row_items(self.x0):
             if np.ndim(x0) == 1 and np.size(x0) != n_x:
                 raise self.param_error("x0", f"has {np.size(x0)} values but the system has {n_x} states")
         x0 = row_array(self, "x0")

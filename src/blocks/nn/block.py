@@ -5,7 +5,7 @@ import numpy as np
 
 from ..codegen.engine import nn_job, wants_compiled
 from ..core import Block, Param, positive_vector, register
-from ..core.params import PerRow, row_array
+from ..core.params import row_array, row_items
 from .gradients import FORMS, output_error
 from .network import ACTIVATIONS, NetShape, backward, forward, init_weights, momentum_step
 
@@ -61,7 +61,7 @@ class NNPrefilter(Block):
             raise self.param_error("eta", "a learning rate must be >= 0")
         if np.any(np.asarray(self.alpha) < 0) or np.any(np.asarray(self.alpha) >= 1):
             raise self.param_error("alpha", "momentum must be in [0, 1)")
-        for v in (self.input_scale if isinstance(self.input_scale, PerRow) else [self.input_scale]):
+        for v in row_items(self.input_scale):
             if v is not None and np.size(v) not in (1, 3 * n):
                 raise self.param_error("input_scale", f"needs 1 or {3 * n} values")
         self._scale = row_array(self, "input_scale")  # None, (w,) or (rows, w)
