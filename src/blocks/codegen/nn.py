@@ -167,11 +167,27 @@ PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train)
     nn_outputs(job, train && job->rows > 0 && ROW(job->primed, 0)[0] == 1.0);
 }
 
+/* one layer's momentum step, output o's weights (bias last) by error err[o] and input in */
+NN_INLINE void nn_commit_layer(double *W, double *dW, const long n_out, const long n_in,
+                               const double *err, const double *in, double alpha, double eta)
+{
+    long o, i;
+    for (o = 0; o < n_out; ++o) {
+        double *w = W + o * (n_in + 1), *dw = dW + o * (n_in + 1);
+        for (i = 0; i < n_in; ++i) {
+            dw[i] = NN_STEP(dw[i], err[o] * in[i], alpha, eta);
+            w[i] = w[i] + dw[i];
+        }
+        dw[n_in] = NN_STEP(dw[n_in], err[o], alpha, eta);
+        w[n_in] = w[n_in] + dw[n_in];
+    }
+}
+
 /* commit the step the last outputs call used (if it learned), then cache this pass */
 NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, const long no)
 {
     const long ni = 3 * n;
-    long r, i, j, o;
+    long r, i, j;
     for (r = 0; r < job->rows; ++r) {
         const double *grad = ROW(job->grad, r), *g = grad + 1, *delta = grad + 1 + no;
         double *W1 = ROW(job->W1, r), *W2 = ROW(job->W2, r);
@@ -182,24 +198,8 @@ NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, c
             const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
             double xps[64];
             nn_scaled(xps, xp, job->scale.p ? ROW(job->scale, r) : 0, ni);
-            for (o = 0; o < no; ++o) {
-                double *w = W2 + o * (nh + 1), *dw = dW2 + o * (nh + 1);
-                for (j = 0; j < nh; ++j) {
-                    dw[j] = NN_STEP(dw[j], g[o] * hp[j], alpha, eta);
-                    w[j] = w[j] + dw[j];
-                }
-                dw[nh] = NN_STEP(dw[nh], g[o], alpha, eta);
-                w[nh] = w[nh] + dw[nh];
-            }
-            for (j = 0; j < nh; ++j) {
-                double *w = W1 + j * (ni + 1), *dw = dW1 + j * (ni + 1);
-                for (i = 0; i < ni; ++i) {
-                    dw[i] = NN_STEP(dw[i], delta[j] * xps[i], alpha, eta);
-                    w[i] = w[i] + dw[i];
-                }
-                dw[ni] = NN_STEP(dw[ni], delta[j], alpha, eta);
-                w[ni] = w[ni] + dw[ni];
-            }
+            nn_commit_layer(W2, dW2, no, nh, g, hp, alpha, eta);
+            nn_commit_layer(W1, dW1, nh, ni, delta, xps, alpha, eta);
         }
         for (i = 0; i < ni; ++i) xp[i] = x[i];
         for (j = 0; j < nh; ++j) hp[j] = h[j];
