@@ -283,3 +283,18 @@ def test_prefilter_rejects_meaningless_learning_settings(param, value, fragment)
     with pytest.raises(DiagramError) as info:
         DiagramBuilder(0.005).add("nn", NNPrefilter(**{param: value}))
     assert info.value.param == param and fragment in str(info.value)
+
+
+@pytest.mark.parametrize("engine, numpy_scratch", [("numpy", True), ("compiled", False)])
+def test_the_numpy_scratch_only_on_the_numpy_path(engine, numpy_scratch):
+    """The compiled tick keeps its own scratch: the numpy one's weight-sized arrays are not
+    allocated beside it."""
+    ports = IN_NAMES + ERR_NAMES
+    blocks = {p: Inport(width=3) for p in ports}
+    blocks["nn"] = NNPrefilter()
+    sim = Simulator(build(T, blocks, [f"{p}.y -> nn.{p}" for p in ports]), engine=engine)
+    ctx = sim.contexts["nn"]
+    assert (getattr(ctx, "_compiled", None) is None) == numpy_scratch
+    for name in ("_W1n", "_W2n", "_D1", "_D2", "_g1", "_g2", "_y", "_g"):
+        assert hasattr(ctx, name) == numpy_scratch, name
+    sim.step(3)

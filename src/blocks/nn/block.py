@@ -105,17 +105,10 @@ class NNPrefilter(Block):
         # input scale: None, one (3n,) vector, or (batch, 3n) per row
         ctx._scale = None if self._scale is None else np.broadcast_to(
             self._scale, self._scale.shape[:-1] + (s.n_in,)).copy()
-        # scratch: the weights and momentum this tick will leave behind
-        ctx._W1n, ctx._W2n = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
-        ctx._D1, ctx._D2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
-        ctx._g1, ctx._g2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
-        ctx._x, ctx._h = np.empty((b, s.n_in)), np.empty((b, s.n_hidden))
-        ctx._y, ctx._g = np.empty((b, s.n_out)), np.empty((b, s.n_out))
+        ctx._x, ctx._h = np.empty((b, s.n_in)), np.empty((b, s.n_hidden))  # this pass (both engines)
         n = self.joints
         ctx._x_parts = [(ctx._x[:, i * n:(i + 1) * n], getattr(ctx, name))
                         for i, name in enumerate(("q_d", "qd_d", "qdd_d"))]
-        ctx._y_parts = [(getattr(ctx, name), ctx._y[:, i * n:(i + 1) * n])
-                        for i, name in enumerate(("phi_p", "phi_d", "phi_a")[: self._blocks])]
         ctx._eddot = ctx.eps_ddot if self._blocks == 3 else None
 
     def kernels(self, ctx):
@@ -123,9 +116,22 @@ class NNPrefilter(Block):
         # switch depends on t, so outputs() stays a method that hands it to the C
         ctx._compiled = nn_job(ctx, self) if wants_compiled(ctx) else None
         if ctx._compiled is None:
+            self._numpy_scratch(ctx)
             return None, None
         outputs = [ctx._compiled.unfrozen] if self.freeze_after is None else None
         return outputs, [ctx._compiled.update]
+
+    def _numpy_scratch(self, ctx):
+        """The numpy tick's scratch (the C keeps its own): the weights and momentum this tick
+        will leave behind, the gradients, the outputs and their error."""
+        b, s = ctx.batch, self.shape
+        ctx._W1n, ctx._W2n = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
+        ctx._D1, ctx._D2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
+        ctx._g1, ctx._g2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
+        ctx._y, ctx._g = np.empty((b, s.n_out)), np.empty((b, s.n_out))
+        n = self.joints
+        ctx._y_parts = [(getattr(ctx, name), ctx._y[:, i * n:(i + 1) * n])
+                        for i, name in enumerate(("phi_p", "phi_d", "phi_a")[: self._blocks])]
 
     def reset(self, ctx):
         for name in ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "primed"):
