@@ -102,6 +102,30 @@ def test_per_row_values_of_the_wrong_length_name_block_parameter_and_line(tmp_pa
         blocks.load_diagram(path)
 
 
+def test_per_row_values_that_give_rows_different_widths_are_refused(tmp_path):
+    """A per-row item's size sets the port width: a scalar beside a vector would give its row
+    a width that row's values alone do not have. Where the width is fixed (the plant's three
+    joints) a scalar still broadcasts, as the README's friction example writes it."""
+    from blocks.core import DiagramError
+    from blocks.io import diagram_from_text
+    import pytest
+
+    path = tmp_path / "lib.yaml"
+    path.write_text("T: 0.01\nbatch: 2\nblocks:\n"
+                    "  c: {type: Constant, params: {value: {per_row: [[1, 2], 3]}}}\n")
+    with pytest.raises(DiagramError, match=r"lib.yaml:4:.*block 'c', parameter 'value': per-row "
+                                           r"values set the output width.*widths \[2, 1\]"):
+        Simulator(blocks.load_diagram(path))
+    with pytest.raises(DiagramError, match=r"'step', parameter 'before': per-row values set the "
+                                           r"output width"):
+        Simulator(diagram_from_text("T: 0.01\nbatch: 2\nblocks:\n"
+                                    "  step: {type: Step, params: {before: {per_row: [0, [1, 2]]}}}\n"))
+    d = blocks.load_diagram(CT, ["plant.coulomb={per_row: [5.0, [5, 5, 0], 0.0]}", "batch=3"])
+    coulomb = sorted(tuple(m.coulomb) for _, m in d.blocks["plant"].models)
+    assert coulomb == [(0, 0, 0), (5, 5, 0), (5, 5, 5)]
+    assert len(Simulator(d).run(steps=5)) == 5
+
+
 B = "diagrams/scheme_b.yaml"
 NN_ROWS = {"nn.K_P": [100.0, 80.0, [100, 120, 90]], "nn.K_D": [20.0, [15, 20, 25], 18.0],
            "nn.input_scale": [1.0, 0.5, [1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1]]}

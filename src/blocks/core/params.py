@@ -281,10 +281,31 @@ def positive_vector(block, param: str, n: int) -> np.ndarray:
     return np.stack(out) if isinstance(value, PerRow) else out[0]
 
 
+def check_row_widths(block, params: Sequence[str]) -> None:
+    """Parameters of ``block`` whose sizes together set a port width (a scalar broadcasting
+    to the others' size, as Constant's value or Sine's amplitude, frequency, phase, offset):
+    every batch row's own values must give one width, so that a row computes what its
+    configuration alone does (a per-row ``[[1, 2], 3]`` would give row 1 the width 2, which
+    ``3`` alone does not have). Otherwise a DiagramError naming block and parameter."""
+    values = {p: getattr(block, p) for p in params}
+    per_row = [p for p, v in values.items() if isinstance(v, PerRow)]
+    if not per_row or len({len(values[p]) for p in per_row}) > 1:
+        return  # one value for all rows, or counts that differ (reported elsewhere)
+    rows = len(values[per_row[0]])
+    widths = []
+    for r in range(rows):
+        sizes = {np.size(values[p][r] if p in per_row else values[p]) for p in params} - {1}
+        widths.append(max(sizes, default=1))
+    if len(set(widths)) > 1:
+        culprit = next(p for p in per_row if len({np.size(v) for v in values[p]}) > 1)
+        raise block.param_error(culprit, "per-row values set the output width, so every row's "
+                                f"values must give one width, got widths {widths} by row")
+
+
 def row_array(block, param: str) -> np.ndarray | None:
     """Parameter ``param`` of ``block`` (a number or vector) as a float array: (w,) for one
     value, or (rows, w) stacked for per-row values, where per-row scalars broadcast to the
-    common width; None stays None.  Blocks broadcast it against their (batch, w) signals, so
+    common width (where the width is a port's, :func:`check_row_widths` first); None stays None.  Blocks broadcast it against their (batch, w) signals, so
     row i of the batch computes with row i's value.  A DiagramError names block and parameter
     when per-row widths differ or a per-row item is missing."""
     value = getattr(block, param)

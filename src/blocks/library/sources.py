@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import Block, Param, register
-from ..core.params import PerRow, row_array
+from ..core.params import PerRow, check_row_widths, row_array
 
 
 def _vector(value) -> np.ndarray:
@@ -20,6 +20,7 @@ class Constant(Block):
     value = Param(kind="array", ndim=(0, 1), per_row=True, doc="output value (scalar or vector)")
 
     def setup(self):
+        check_row_widths(self, ("value",))
         self._value = row_array(self, "value")  # (w,), or (batch, w) per row
         self.add_output("y", self._value.shape[-1], depends_on=(), doc="the constant")
 
@@ -58,6 +59,7 @@ class Step(Block):
     after = Param(1.0, kind="array", ndim=(0, 1), per_row=True, doc="value from the step on")
 
     def setup(self):
+        check_row_widths(self, ("before", "after"))
         b, a = row_array(self, "before"), row_array(self, "after")  # (w,) or (batch, w)
         if b.shape[-1] != a.shape[-1] and 1 not in (b.shape[-1], a.shape[-1]):
             raise self.param_error("after", f"has {a.shape[-1]} elements but 'before' has {b.shape[-1]}")
@@ -89,6 +91,7 @@ class Sine(Block):
 
     def setup(self):
         names = ("amplitude", "frequency", "phase", "offset")
+        check_row_widths(self, names)
         try:
             parts = np.broadcast_arrays(*(row_array(self, name) for name in names))
         except ValueError:
