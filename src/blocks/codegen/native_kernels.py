@@ -10,19 +10,16 @@ a row step in doubles; a view the C cannot take raises :class:`~blocks.codegen.r
 from __future__ import annotations
 
 import ctypes
-import functools
-import os
 from typing import Sequence
 
 import numpy as np
 
-from .build import BuildError, build_library, load_library
-from .runner import JOB, JOB_TICK, NativeKernel, UnfitView
+from .runner import JOB, JOB_TICK, NativeKernel, UnfitView, c_library
 
 __all__ = ["kernel_library", "sum_kernel", "row_copy_kernel", "table_kernel",
            "difference_kernels", "square_sum_kernel"]
 
-_KERNELS_C = r"""/* blocks_native_kernels.c: library blocks' kernels (see blocks.codegen.native_kernels) */
+_KERNELS_C = r"""/* blocks_native_kernels.c: see blocks.codegen.native_kernels */
 #include <string.h>
 
 typedef struct { const double *p; long step; } View;
@@ -169,22 +166,10 @@ class _SquareSumJob(ctypes.Structure):
                 ("total", _View), ("last", _View)]
 
 
-@functools.lru_cache(maxsize=None)
-def _load(cc_key: tuple):
-    try:
-        return load_library(build_library("blocks_native_kernels",
-                                          {"blocks_native_kernels.c": _KERNELS_C},
-                                          ["blocks_native_kernels.c"]))
-    except BuildError as exc:
-        return exc
-
-
 def kernel_library() -> ctypes.CDLL:
-    """The kernels' compiled library; raises :class:`BuildError` when it cannot be had."""
-    found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
-    if isinstance(found, BuildError):
-        raise found
-    return found
+    """The kernels' compiled library; raises :class:`~blocks.codegen.build.BuildError` when
+    it cannot be had."""
+    return c_library("blocks_native_kernels", _KERNELS_C)
 
 
 def _address(lib, name: str) -> int:

@@ -40,7 +40,7 @@ import numpy as np
 from ..core.block import Block
 from .build import BuildError, build_library, load_library
 
-__all__ = ["NativeKernel", "UnfitView", "runner_library", "tick_runner", "TickRunner"]
+__all__ = ["NativeKernel", "UnfitView", "c_library", "runner_library", "tick_runner", "TickRunner"]
 
 #: row-ticks per C call at most (a chunk is at most 1024 ticks): Python sees Ctrl-C only
 #: between calls, and a row-tick of the compiled robot costs some 5 µs, so a call stays at
@@ -178,23 +178,29 @@ class NativeKernel:
 
 
 @functools.lru_cache(maxsize=None)
-def _load(cc_key: tuple):
+def _load(name: str, source: str, cc_key: tuple):
     try:
-        lib = load_library(build_library("blocks_runner", {"blocks_runner.c": _RUNNER_C},
-                                         ["blocks_runner.c"]))
+        return load_library(build_library(name, {f"{name}.c": source}, [f"{name}.c"]))
     except BuildError as exc:
         return exc
-    lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
-    lib.runner_ticks.restype = _c_long
-    return lib
+
+
+def c_library(name: str, source: str) -> ctypes.CDLL:
+    """The library compiled from one C file ``name``.c (cache-keyed by its source, as
+    :func:`blocks.codegen.build.build_library` keys it); raises :class:`BuildError` when it
+    cannot be had."""
+    found = _load(name, source, (os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
+    if isinstance(found, BuildError):
+        raise found
+    return found
 
 
 def runner_library() -> ctypes.CDLL:
     """The runner's compiled library; raises :class:`BuildError` when it cannot be had."""
-    found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
-    if isinstance(found, BuildError):
-        raise found
-    return found
+    lib = c_library("blocks_runner", _RUNNER_C)
+    lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
+    lib.runner_ticks.restype = _c_long
+    return lib
 
 
 def _from_partial(f) -> NativeKernel | None:
