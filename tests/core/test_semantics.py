@@ -684,3 +684,22 @@ def test_divergence_in_the_last_update_is_not_reported_complete():
     assert len(info.value.results) == 5
     # one tick earlier everything is finite and the run completes
     assert Simulator(d).run(steps=4).status == "complete"
+
+
+def test_row_generators_are_made_on_first_use_and_restore_undoes_draws():
+    """ctx.rngs draws what np.random.default_rng([row seed, key]) draws; restore() undoes
+    draws of generators made before the snapshot and drops those made after it."""
+    from blocks.core.block import RowGenerators
+    rngs = RowGenerators([3, 4, 5], key=99)
+    assert len(rngs) == 3 and rngs.snapshot() == {}
+    expected = [np.random.default_rng([s, 99]).standard_normal(4) for s in (3, 4, 5)]
+    first = rngs[0].standard_normal(2)
+    snapshot = rngs.snapshot()
+    assert list(snapshot) == [0]
+    rngs[0].standard_normal(5)
+    rngs[-1].standard_normal(3)  # made after the snapshot
+    rngs.restore(snapshot)
+    np.testing.assert_array_equal(np.concatenate([first, rngs[0].standard_normal(2)]), expected[0])
+    np.testing.assert_array_equal([r.standard_normal(4) for r in rngs[1:]], expected[1:])
+    with pytest.raises(IndexError):
+        rngs[3]

@@ -15,7 +15,7 @@ Every signal is a float64 array of shape (batch, width).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar, Iterable
+from typing import Any, Callable, ClassVar, Iterable, Sequence
 
 import numpy as np
 
@@ -56,13 +56,52 @@ class StateSpec:
     doc: str = ""
 
 
+class RowGenerators(Sequence):
+    """A block's random generators, one ``numpy.random.Generator`` per batch row, seeded by
+    (the row's seed, the block's key) and made at first use: most blocks draw nothing, and
+    seeding a generator costs about 20 µs, which for every block and row of a large batch
+    is more than a short run costs."""
+
+    __slots__ = ("_seeds", "_key", "_made")
+
+    def __init__(self, seeds: Sequence[int], key: int):
+        self._seeds, self._key = tuple(seeds), key
+        self._made: dict[int, np.random.Generator] = {}
+
+    def __len__(self) -> int:
+        return len(self._seeds)
+
+    def __getitem__(self, row):
+        if isinstance(row, slice):
+            return [self[i] for i in range(*row.indices(len(self)))]
+        row = range(len(self._seeds))[row]  # negative rows, IndexError past the end
+        rng = self._made.get(row)
+        if rng is None:
+            rng = self._made[row] = np.random.default_rng([self._seeds[row], self._key])
+        return rng
+
+    def snapshot(self) -> dict:
+        """The state of every generator made so far (for :meth:`restore`)."""
+        return {row: rng.bit_generator.state for row, rng in self._made.items()}
+
+    def restore(self, snapshot: dict) -> None:
+        """Undo every draw since ``snapshot``: generators made since are dropped, so they are
+        made fresh again at their next use."""
+        for row in list(self._made):
+            if row in snapshot:
+                self._made[row].bit_generator.state = snapshot[row]
+            else:
+                del self._made[row]
+
+
 class Context:
     """Per-run, per-block namespace of array views.
 
     Attributes: one per input, output and state (arrays (batch, width)), plus ``name``,
     ``batch``, ``dt`` (this block's sample time, s), ``T`` (the diagram's base sample time, s),
     ``engine`` (the run's choice of implementation, see ``simulator.ENGINES``) and ``rngs``
-    (one ``numpy.random.Generator`` per batch row, fresh at every reset).
+    (:class:`RowGenerators`: one ``numpy.random.Generator`` per batch row, fresh at every
+    reset).
     Blocks may store scratch arrays on it in :meth:`Block.init`.
     """
 

@@ -29,7 +29,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .block import Block, Context
+from .block import Block, Context, RowGenerators
 from .diagram import Diagram
 from .errors import DiagramError, DivergenceError, SimulationError
 from .progress import Progress
@@ -306,7 +306,7 @@ class Simulator:
         for bname, blk in self.diagram.blocks.items():
             ctx = self.contexts[bname]
             key = zlib.crc32(bname.encode())
-            ctx.rngs = [np.random.default_rng([s, key]) for s in self.seeds]
+            ctx.rngs = RowGenerators(self.seeds, key)
             try:
                 blk.reset(ctx)
             except DiagramError:
@@ -318,11 +318,11 @@ class Simulator:
         for bname, upstream in self._init_plan:
             # upstream outputs are computed for their values only: undo their random draws
             owners = {self._owner[id(f)] for f in upstream}
-            saved = [(r, r.bit_generator.state) for b in owners for r in self.contexts[b].rngs]
+            saved = [(self.contexts[b].rngs, self.contexts[b].rngs.snapshot()) for b in owners]
             for f in upstream:
                 self._preparing(self._owner[id(f)], "compute the outputs at t = 0 of", f)
-            for rng, state in saved:
-                rng.bit_generator.state = state
+            for rngs, snapshot in saved:
+                rngs.restore(snapshot)
             self._preparing(bname, "set the initial state of", self.diagram.blocks[bname].initialize,
                             self.contexts[bname])
 
