@@ -697,9 +697,33 @@ def test_row_generators_are_made_on_first_use_and_restore_undoes_draws():
     snapshot = rngs.snapshot()
     assert list(snapshot) == [0]
     rngs[0].standard_normal(5)
-    rngs[-1].standard_normal(3)  # made after the snapshot
+    kept = rngs[-1]  # made after the snapshot, and kept by its block
+    kept.standard_normal(3)
     rngs.restore(snapshot)
     np.testing.assert_array_equal(np.concatenate([first, rngs[0].standard_normal(2)]), expected[0])
-    np.testing.assert_array_equal([r.standard_normal(4) for r in rngs[1:]], expected[1:])
+    np.testing.assert_array_equal(kept.standard_normal(4), expected[2])  # fresh again, in place
+    assert rngs[2] is kept
+    np.testing.assert_array_equal(rngs[1].standard_normal(4), expected[1])
     with pytest.raises(IndexError):
         rngs[3]
+
+
+class KeptNoise(Noise):
+    """Noise from generators the block keeps after its first call (a block may)."""
+
+    def reset(self, ctx):
+        ctx._kept = None
+
+    def outputs(self, t, ctx):
+        if ctx._kept is None:
+            ctx._kept = list(ctx.rngs)
+        for row, rng in enumerate(ctx._kept):
+            ctx.y[row] = rng.standard_normal(self.width)
+
+
+def test_initialisation_draws_nothing_from_generators_a_block_keeps():
+    alone = Simulator(build(T, {"n": KeptNoise(width=2)}, []), batch=2, seed=[1, 2]).run(steps=4)["n.y"]
+    d = build(T, {"n": KeptNoise(width=2), "p": FromIC()}, ["n.y -> p.x0"])
+    res = Simulator(d, batch=2, seed=[1, 2]).run(steps=4)
+    np.testing.assert_array_equal(res["n.y"], alone)
+    np.testing.assert_array_equal(res["p.y"][0], alone[0])

@@ -85,13 +85,11 @@ class RowGenerators(Sequence):
         return {row: rng.bit_generator.state for row, rng in self._made.items()}
 
     def restore(self, snapshot: dict) -> None:
-        """Undo every draw since ``snapshot``: generators made since are dropped, so they are
-        made fresh again at their next use."""
-        for row in list(self._made):
-            if row in snapshot:
-                self._made[row].bit_generator.state = snapshot[row]
-            else:
-                del self._made[row]
+        """Undo every draw since ``snapshot``; a generator made since is set back to its fresh
+        state in place, since a block may keep a reference to it."""
+        for row, rng in self._made.items():
+            rng.bit_generator.state = snapshot[row] if row in snapshot else np.random.default_rng(
+                [self._seeds[row], self._key]).bit_generator.state
 
 
 class Context:
