@@ -236,6 +236,7 @@ def test_without_a_compiler_the_runner_is_not_used(monkeypatch, tmp_path, capsys
     assert sim._runner is None and not hasattr(sim.contexts["plant"], "_compiled_job")
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err
+    assert "with 'false' failed: exit status 1, no message" in err  # the compiler said nothing
     fallback = sim.run(steps=20, progress=False)
     reference = Simulator(diagram, engine="numpy").run(steps=20, progress=False)
     assert len(fallback) == 20

@@ -63,10 +63,7 @@ def test_sine_and_cosine_within_their_stated_ulp(trig):
     for bound, limit, extra in ((1000.0, 1.6, near_quadrants), (1e5, 2.1, far)):
         x = np.concatenate([rng.uniform(-bound, bound, 600), rng.uniform(-4, 4, 200), extra])
         c, s = trig(x)
-        # near a zero of sin or cos the reduction's absolute error (~1e-17) is many ulp of the
-        # tiny value, as in any reduction by a rounded π/2: those points are held to 1e-15 below
-        big_c, big_s = np.abs(np.cos(x)) > 1e-3, np.abs(np.sin(x)) > 1e-3
-        assert ulp_errors(x[big_c], c[big_c], mpmath.cos).max() <= limit
-        assert ulp_errors(x[big_s], s[big_s], mpmath.sin).max() <= limit
+        assert ulp_errors(x, c, mpmath.cos).max() <= limit
+        assert ulp_errors(x, s, mpmath.sin).max() <= limit
         np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=1e-15)
         np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=1e-15)
