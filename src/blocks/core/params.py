@@ -305,8 +305,9 @@ def check_row_widths(block, params: Sequence[str]) -> None:
 def row_array(block, param: str) -> np.ndarray | None:
     """Parameter ``param`` of ``block`` (a number or vector) as a float array: (w,) for one
     value, or (rows, w) stacked for per-row values, where per-row scalars broadcast to the
-    common width (where the width is a port's, :func:`check_row_widths` first); None stays None.  Blocks broadcast it against their (batch, w) signals, so
-    row i of the batch computes with row i's value.  A DiagramError names block and parameter
+    common width (where the width is a port's, :func:`check_row_widths` first); None stays
+    None. Blocks broadcast it against their (batch, w) signals, so row i of the batch computes
+    with row i's value.  A DiagramError names block and parameter
     when per-row widths differ or a per-row item is missing."""
     value = getattr(block, param)
     if not isinstance(value, PerRow):
