@@ -16,6 +16,13 @@ network at batch 250 in a C harness (2-core shared machine, min of 7): a learnin
 libm's tanh (expm1-based) is about 30 % of what is left.  In the simulator's loop the NN's
 data comes from L3 each tick (the plant runs in between), which roughly doubles the outputs'
 cost, and there the change is within the machine's noise.
+
+The hidden layer's tanh is the C's own (``nn_tanh_many``, within 2 ulp; libm's for the rare
+tiny, huge and non-finite arguments), evaluated for all hidden units of a row at once without
+branches, so that the compiler does two per SSE2 instruction: libm's expm1-based tanh cannot be
+vectorized and was about a third of ``nn_outputs``.  perf of three 400-tick Scheme B runs at
+batch 250 (samples relative to the unchanged ``puma_terms_lanes``): ``nn_outputs`` with libm's
+tanh 0.43-0.45, with this one 0.35-0.36.
 """
 from __future__ import annotations
 
@@ -23,6 +30,8 @@ __all__ = ["NN_C"]
 
 NN_C = r"""/* nn_batch.c: the NN prefilter's tick for blocks' compiled engine (see blocks.codegen.nn) */
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
 #ifndef PUMA_API
 #define PUMA_API
@@ -58,6 +67,76 @@ PUMA_API void nn_update(const NNRows *job);
 
 #define ROW(rows, r) ((rows).p + (r) * (rows).step)
 
+/* tanh of the C's own (the hidden layer's activation; libm's is an expm1 call inside a tanh
+   call): within 2 ulp of the exact value (1.5 ulp measured), checked against mpmath in
+   tests/codegen/test_tanh_c.py.  |x| < 2^-27: x.  |x| < 0.55: x + x^3 P(x^2), P the
+   Chebyshev fit of degree 11 (mpmath.chebyfit) to (tanh(s) - s) / s^3 over s^2 in
+   [0, 0.3025], relative error of tanh below 1e-19.  0.55 <= |x| < 22: 1 - 2 / (e^(2|x|) + 1),
+   which is at least 1/2, so the subtraction loses nothing; e^y = 2^k e^r, r = y - k ln 2
+   (Cody-Waite: ln2_hi has 20 trailing zero bits, so k ln2_hi is exact), e^r the Chebyshev fit
+   of degree 12 on |r| <= 0.3466 (error below 5e-20).  |x| >= 22 (tanh rounds to +-1), inf
+   and NaN: libm's tanh. */
+NN_INLINE void nn_tanh_many(double *restrict t, const double *restrict x, const long n)
+{
+    long j;
+    for (j = 0; j < n; ++j) {
+        /* both branches for every element and a select by bit masks: no branch and no
+           floating-point comparison (which may trap, so the compiler keeps it a branch), so
+           two elements go through each SSE2 instruction */
+        const double xj = x[j], ax = fabs(xj), z = xj * xj, y = 2.0 * ax;
+        const double kd = y * 0x1.71547652b82fep+0 + 0x1.8p52;  /* k = round(y / ln 2) in the
+                                                                   low bits of kd */
+        const double k = kd - 0x1.8p52;
+        const double r = (y - k * 0x1.62e42fef00000p-1) - k * 0x1.473de6af278edp-34;
+        uint64_t bits, abs_bits, small_bits, big_bits, is_small;
+        double scale, big, small;
+        double p = 0x1.08378067f032ap-17;
+        p = p * z - 0x1.1adede7706052p-15;
+        p = p * z + 0x1.8c93b7d5aba25p-14;
+        p = p * z - 0x1.f41d11ba745a0p-13;
+        p = p * z + 0x1.3547bfaa42508p-11;
+        p = p * z - 0x1.7da25da5066b5p-10;
+        p = p * z + 0x1.d6d3c60009e9cp-9;
+        p = p * z - 0x1.226e3539b9272p-7;
+        p = p * z + 0x1.664f48822e9a5p-6;
+        p = p * z - 0x1.ba1ba1ba1a732p-5;
+        p = p * z + 0x1.1111111111109p-3;
+        p = p * z - 0x1.5555555555555p-2;
+        double e = 0x1.1f8b4a1b3366dp-29;
+        e = e * r + 0x1.af78680b74e6ap-26;
+        e = e * r + 0x1.27e4cc14949bfp-22;
+        e = e * r + 0x1.71dde764392d5p-19;
+        e = e * r + 0x1.a01a01adc417ap-16;
+        e = e * r + 0x1.a01a01b804f3bp-13;
+        e = e * r + 0x1.6c16c16c14d72p-10;
+        e = e * r + 0x1.111111110db6dp-7;
+        e = e * r + 0x1.5555555555559p-5;
+        e = e * r + 0x1.5555555555562p-3;
+        e = e * r + 0x1.0000000000000p-1;
+        e = e * r + 0x1.0000000000000p+0;
+        e = e * r + 0x1.0000000000000p+0;
+        memcpy(&bits, &kd, sizeof bits);
+        bits = (bits + 1023) << 52;  /* 2^k: k + 1023 in the exponent field */
+        memcpy(&scale, &bits, sizeof scale);
+        big = copysign(1.0 - 2.0 / (e * scale + 1.0), xj);
+        small = xj + xj * (z * p);
+        memcpy(&abs_bits, &ax, sizeof abs_bits);
+        memcpy(&small_bits, &small, sizeof small_bits);
+        memcpy(&big_bits, &big, sizeof big_bits);
+        /* all ones where |x| < 0.55 (the bits of 0.55; both are below 2^63 as integers, so
+           the sign of their difference is their order) */
+        is_small = 0 - ((abs_bits - 0x3FE199999999999AULL) >> 63);
+        bits = (small_bits & is_small) | (big_bits & ~is_small);
+        memcpy(&t[j], &bits, sizeof bits);
+    }
+    for (j = 0; j < n; ++j) {  /* rare: tiny (tanh rounds to x, and keeps the sign of zero),
+                                  huge (rounds to +-1), inf and NaN */
+        const double ax = fabs(x[j]);
+        if (ax < 0x1p-27) t[j] = x[j];
+        else if (!(ax < 22.0)) t[j] = tanh(x[j]);
+    }
+}
+
 /* The step of eq. 18 for one weight: dW·α + grad·η (numpy's momentum_step, in its order).
    The outputs use the weight it gives, W + step, for the forward pass; the update commits
    the same numbers, recomputed, so nothing of the size of the weights is written twice. */
@@ -82,7 +161,7 @@ NN_INLINE void nn_outputs_sized(const NNRows *job, long learning, const long n, 
         const double *scale = job->scale.p ? ROW(job->scale, r) : 0;
         const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
         const double *hp = ROW(job->h_prev, r);
-        double y[64], xs[64], xps[64];
+        double y[64], xs[64], xps[64], pre[64];
         for (i = 0; i < n; ++i) {
             x[i] = ROW(job->q_d, r)[i];
             x[n + i] = ROW(job->qd_d, r)[i];
@@ -129,8 +208,11 @@ NN_INLINE void nn_outputs_sized(const NNRows *job, long learning, const long n, 
                 for (i = 0; i < ni; ++i) s += w[i] * xs[i];
                 s += w[ni];
             }
-            h[j] = sigmoid ? (tanh(s * 0.5) + 1.0) * 0.5 : tanh(s);
+            pre[j] = sigmoid ? s * 0.5 : s;
         }
+        nn_tanh_many(h, pre, nh);
+        if (sigmoid)
+            for (j = 0; j < nh; ++j) h[j] = (h[j] + 1.0) * 0.5;
         for (o = 0; o < no; ++o) {
             const double *w = W2 + o * (nh + 1), *dw = dW2 + o * (nh + 1);
             double s = 0.0;
