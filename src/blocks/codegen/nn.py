@@ -249,19 +249,22 @@ PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train)
     nn_outputs(job, train && job->rows > 0 && ROW(job->primed, 0)[0] == 1.0);
 }
 
-/* one layer's momentum step, output o's weights (bias last) by error err[o] and input in */
-NN_INLINE void nn_commit_layer(double *W, double *dW, const long n_out, const long n_in,
-                               const double *err, const double *in, double alpha, double eta)
+/* one layer's momentum step, output o's weights (bias last) by error err[o] and input in
+   (n_in + 1 values, the last 1.0 for the bias: err[o] * 1.0 is err[o], and one loop of even
+   length over a row of W vectorizes); W and dW are distinct states */
+NN_INLINE void nn_commit_layer(double *restrict W, double *restrict dW, const long n_out,
+                               const long n_in, const double *restrict err,
+                               const double *restrict in, double alpha, double eta)
 {
     long o, i;
     for (o = 0; o < n_out; ++o) {
-        double *w = W + o * (n_in + 1), *dw = dW + o * (n_in + 1);
-        for (i = 0; i < n_in; ++i) {
-            dw[i] = NN_STEP(dw[i], err[o] * in[i], alpha, eta);
-            w[i] = w[i] + dw[i];
+        double *restrict w = W + o * (n_in + 1), *restrict dw = dW + o * (n_in + 1);
+        const double e = err[o];
+        for (i = 0; i <= n_in; ++i) {
+            const double step = NN_STEP(dw[i], e * in[i], alpha, eta);
+            dw[i] = step;
+            w[i] = w[i] + step;
         }
-        dw[n_in] = NN_STEP(dw[n_in], err[o], alpha, eta);
-        w[n_in] = w[n_in] + dw[n_in];
     }
 }
 
@@ -278,9 +281,12 @@ NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, c
         const double *x = ROW(job->x, r), *h = ROW(job->h, r);
         if (grad[0] == 1.0) {
             const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
-            double xps[64];
+            double xps[65], hps[65];
             nn_scaled(xps, xp, job->scale.p ? ROW(job->scale, r) : 0, ni);
-            nn_commit_layer(W2, dW2, no, nh, g, hp, alpha, eta);
+            xps[ni] = 1.0;
+            for (j = 0; j < nh; ++j) hps[j] = hp[j];
+            hps[nh] = 1.0;
+            nn_commit_layer(W2, dW2, no, nh, g, hps, alpha, eta);
             nn_commit_layer(W1, dW1, nh, ni, delta, xps, alpha, eta);
         }
         for (i = 0; i < ni; ++i) xp[i] = x[i];
