@@ -1,4 +1,4 @@
-"""The NN C's own tanh (``nn_tanh`` in ``blocks.codegen.nn.NN_C``) against mpmath at 40 digits:
+"""The NN C's own tanh (``nn_tanh_many`` in ``blocks.codegen.nn.NN_C``) against mpmath at 40 digits:
 within 2 ulp at random arguments over every branch, at tiny, subnormal and zero arguments,
 around the branch points 0.55 and 22, and libm's answers for ±inf and NaN."""
 from __future__ import annotations
@@ -17,6 +17,12 @@ void tanh_many(const double *x, double *y, long n)
 {
     nn_tanh_many(y, x, n);
 }
+
+void tanh_six(const double *x, double *y)  /* the paper's hidden layer: a constant length, which
+                                              the compiler vectorizes */
+{
+    nn_tanh_many(y, x, 6);
+}
 """
 
 
@@ -28,11 +34,17 @@ def nn_tanh(tmp_path_factory):
     fn = lib.tanh_many
     p = ctypes.POINTER(ctypes.c_double)
     fn.argtypes, fn.restype = [p, p, ctypes.c_long], None
+    six = lib.tanh_six
+    six.argtypes, six.restype = [p, p], None
 
-    def evaluate(x):
+    def evaluate(x, by_six=False):
         x = np.ascontiguousarray(x, dtype=float)
         y = np.empty_like(x)
-        fn(x.ctypes.data_as(p), y.ctypes.data_as(p), len(x))
+        if by_six:
+            for start in range(0, len(x), 6):
+                six(x[start:].ctypes.data_as(p), y[start:].ctypes.data_as(p))
+        else:
+            fn(x.ctypes.data_as(p), y.ctypes.data_as(p), len(x))
         return y
 
     return evaluate
@@ -63,6 +75,9 @@ def test_tanh_within_two_ulp_over_every_branch(nn_tanh):
     assert errors.max() <= 2.0, (x[errors.argmax()], errors.max())
     # the answer is odd to the bit, as the simulator's rows must not depend on a sign convention
     assert np.array_equal(nn_tanh(-x), -nn_tanh(x))
+    # the vectorized six-unit layer gives the bits of the run-time-length loop
+    whole = x[: len(x) // 6 * 6]
+    assert np.array_equal(nn_tanh(whole, by_six=True), nn_tanh(whole))
 
 
 def test_tanh_special_values(nn_tanh):

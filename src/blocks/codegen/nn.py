@@ -22,7 +22,11 @@ tiny, huge and non-finite arguments), evaluated for all hidden units of a row at
 branches, so that the compiler does two per SSE2 instruction: libm's expm1-based tanh cannot be
 vectorized and was about a third of ``nn_outputs``.  perf of three 400-tick Scheme B runs at
 batch 250 (samples relative to the unchanged ``puma_terms_lanes``): ``nn_outputs`` with libm's
-tanh 0.43-0.45, with this one 0.35-0.36.
+tanh 0.43-0.45, with this one 0.35-0.36.  The update's commit of a weight row is one loop of
+even length (the bias as an input 1.0) over distinct (restrict) W and dW, so W1's vectorizes.
+A learning tick alone (outputs + update, 1,000 calls on a Scheme B job after a run, batch 250,
+min of 7, load 0.8): 0.82 µs per row before both, 0.68 with the tanh, 0.61-0.62 with both.
+Computing a layer's sums side by side (loops interchanged) measured no better and was left out.
 """
 from __future__ import annotations
 
