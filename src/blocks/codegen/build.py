@@ -20,7 +20,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["BuildError", "cache_dir", "compiler", "build_library", "load_library", "library_suffix", "CFLAGS"]
+__all__ = ["BuildError", "cache_dir", "compiler", "compiler_message", "build_library", "load_library",
+           "library_suffix", "CFLAGS"]
 
 #: the flags the FMU is built with too: warnings are errors, so generated C stays clean; no
 #: contraction of a*b + c into one fused multiply-add (clang's default where the CPU has FMA),
@@ -87,12 +88,17 @@ def _build(name: str, sources: dict[str, str], compile_files: list[str], flags: 
         except (OSError, subprocess.SubprocessError) as exc:
             raise BuildError(f"cannot run the C compiler '{cc[0]}' (set CC to one): {exc}") from None
         if proc.returncode != 0 or not out.exists():
-            message = (proc.stderr or proc.stdout).strip().splitlines()
-            first = next((line for line in message if "error" in line),
-                         message[0] if message else f"exit status {proc.returncode}, no message")
-            raise BuildError(f"compiling {name} with '{cc[0]}' failed: {first}")
+            raise BuildError(f"compiling {name} with '{cc[0]}' failed: {compiler_message(proc)}")
         os.replace(out, target)  # atomic: another process sees no file or the whole one
     return target
+
+
+def compiler_message(proc: subprocess.CompletedProcess) -> str:
+    """The line of a failed compiler run worth showing: its first error, else its first line,
+    else its exit status (a compiler that printed nothing)."""
+    lines = [line.strip() for line in (proc.stderr or proc.stdout or "").splitlines() if line.strip()]
+    return next((line for line in lines if "error" in line),
+                lines[0] if lines else f"exit status {proc.returncode}, no message")
 
 
 def load_library(path: Path) -> ctypes.CDLL:

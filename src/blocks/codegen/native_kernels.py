@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .runner import JOB, JOB_TICK, NativeKernel, UnfitView, c_library
+from .runner import _LONG, JOB, JOB_TICK, NativeKernel, UnfitView, c_library
 
 __all__ = ["kernel_library", "sum_kernel", "row_copy_kernel", "table_kernel",
            "difference_kernels", "square_sum_kernel"]
@@ -133,7 +133,6 @@ void native_difference_update(const DifferenceJob *job)
 """
 
 _c_long, _c_double, _c_void_p = ctypes.c_long, ctypes.c_double, ctypes.c_void_p
-_LONG = np.int64 if ctypes.sizeof(_c_long) == 8 else np.int32
 
 
 class _View(ctypes.Structure):

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..codegen.build import CFLAGS, compiler, library_suffix
+from ..codegen.build import CFLAGS, compiler, compiler_message, library_suffix
 from ..core.errors import BlocksError
 
 
@@ -56,7 +56,5 @@ def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
     except (OSError, subprocess.TimeoutExpired) as exc:
         raise FMUBuildError(f"cannot build the FMU: running {name} failed: {exc}") from None
     if proc.returncode != 0:
-        lines = [ln.strip() for ln in proc.stderr.splitlines() if ln.strip()]
-        first = next((ln for ln in lines if "error" in ln),
-                     lines[0] if lines else f"exit status {proc.returncode}, no message")
-        raise FMUBuildError(f"cannot build the FMU: {name} failed on {main_source}: {first}")
+        raise FMUBuildError(f"cannot build the FMU: {name} failed on {main_source}: "
+                            f"{compiler_message(proc)}")

@@ -6,7 +6,7 @@ from functools import partial
 import numpy as np
 
 from ..core import Block, Param, register
-from ..core.params import PerRow, row_array
+from ..core.params import PerRow, row_array, row_items
 
 
 def matmul_into(batch: int):
@@ -55,7 +55,7 @@ class Gain(Block):
                   doc="input width for a scalar K (default: taken from the driver)")
 
     def setup(self):
-        gains = list(self.K) if isinstance(self.K, PerRow) else [self.K]
+        gains = row_items(self.K)
         shapes = {np.shape(k) for k in gains}
         if len(shapes) > 1:
             raise self.param_error("K", f"per-row gains must all have one shape, got {sorted(shapes)}")
