@@ -2,6 +2,7 @@
 Python loop does with the same kernels, and falls back to it cleanly."""
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import threading
@@ -15,7 +16,8 @@ from blocks.codegen import engine, runner
 from blocks.core import DiagramBuilder, DivergenceError, Simulator
 from blocks.core.params import PerRow
 from blocks.io import load_diagram
-from blocks.library import Differencer, Sum, UnitDelay
+from blocks.library import (Demux, Differencer, Gain, Integrator, Mux, Saturation, Sum,
+                            UnitDelay)
 
 DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 
@@ -135,13 +137,110 @@ def test_rows_frozen_at_different_ticks_by_two_limits(pattern):
                       (python.results(), None, python.k, python.arena.copy()))
 
 
-def test_a_call_is_a_few_thousand_row_ticks():
-    """At batch 40 a C call runs 204 ticks: 500 ticks take three calls, the last partial."""
-    diagram = _library_diagram([0.15, 0.1] * 20)
-    native, python = _both(diagram, 500, batch=40)
-    assert native[0] is not None and python[0] is not None
-    assert Simulator(diagram, engine="compiled", batch=40)._runner.chunk == 204
+class _CountedCalls:
+    """The runner's library with its runner_ticks calls counted: (k0, k1) of each."""
+
+    def __init__(self, lib):
+        self._lib, self.calls = lib, []
+
+    def runner_ticks(self, job, k0, k1, record):
+        self.calls.append((k0, k1))
+        return self._lib.runner_ticks(job, k0, k1, record)
+
+
+@pytest.mark.parametrize("batch", [1, 40])
+def test_a_call_is_a_few_thousand_row_ticks(batch):
+    """A C call runs at most 1024 ticks and 8192 row-ticks, and not much fewer: 5000 ticks
+    at batch 1 take five calls, at batch 40 a few dozen of one length (the last shorter)."""
+    diagram = _library_diagram([0.15, 0.1] * (batch // 2) or [0.15])
+    sim = Simulator(diagram, engine="compiled", batch=batch)
+    sim._runner._lib = counted = _CountedCalls(sim._runner._lib)
+    sim.run(steps=5000, progress=False)
+    calls = counted.calls
+    assert [k0 for k0, _ in calls] == [0] + [k1 for _, k1 in calls[:-1]] and calls[-1][1] == 5000
+    ticks = [k1 - k0 for k0, k1 in calls]
+    assert len(set(ticks[:-1])) == 1 and 0 < ticks[-1] <= ticks[0]
+    assert ticks[0] <= 1024 and ticks[0] * batch <= 8192
+    assert ticks[0] == 1024 or ticks[0] * batch > 8192 - batch  # as long as those allow
+    python = Simulator(diagram, engine="compiled", batch=batch)
+    python._runner = None
+    _assert_identical((sim.results(), None, sim.k, sim.arena.copy()),
+                      _outcome(python, 5000))
+
+
+def _more_library_diagram(batch, limit=None):
+    """Mux, scalar Gains (one per row and one for all), Saturation with per-row bounds, Demux
+    and an Integrator of each method (per-row initial values), on three circles; the bounds
+    clip both ways, and ``limit`` (rad·s) on the forward integral can freeze rows."""
+    radii = [0.15, 0.1, 0.05, 0.12][:batch]
+    b = DiagramBuilder(0.01)
+    b.add("traj", CircleTrajectory(radius=PerRow(radii), period=0.5))
+    b.add("mux", Mux(widths=[3, 3]))
+    b.add("k", Gain(K=PerRow([2.0, -3.0, 0.5, 7.0][:batch])))
+    b.add("sat", Saturation(lower=PerRow([[-1.5, -2, -0.5, -3, -1, -1], -1.0, -4.0, -2.5][:batch]),
+                            upper=PerRow([1.0, [2, 0.5, 3, 1, 2, 1], 4.0, 2.5][:batch])))
+    b.add("demux", Demux(widths=[2, 4]))
+    b.add("fwd", Integrator(initial=PerRow([[1.0, -1.0], 0.5, 0.25, -2.0][:batch])))
+    b.add("bwd", Integrator(method="backward", initial=3.0))
+    b.add("trap", Integrator(method="trapezoidal", every=2,
+                             initial=PerRow([[1, 2, 3, 4], 0.0, -1.0, 5.0][:batch])))
+    b.add("g", Gain(K=-2.5))
+    for src, dst in (("traj.q_d", "mux.u1"), ("traj.qd_d", "mux.u2"), ("mux.y", "k.u"),
+                     ("k.y", "sat.u"), ("sat.y", "demux.u"), ("demux.y1", "fwd.u"),
+                     ("demux.y2", "bwd.u"), ("demux.y2", "trap.u"), ("trap.y", "g.u")):
+        b.connect(src, dst)
+    b.record("k.y", "sat.y", "demux.y1", "fwd.y", "bwd.y", "trap.y", "g.y")
+    if limit is not None:
+        b.limit("fwd.y", limit)
+    return b.build()
+
+
+@pytest.mark.parametrize("batch, limit", [(1, None), (3, None), (4, 2.2)])
+def test_mux_gain_saturation_demux_integrators_run_native_alike(batch, limit):
+    diagram = _more_library_diagram(batch, limit)
+    native, python = _both(diagram, 300, batch=batch)
     _assert_identical(native, python)
+    res = native[0]
+    k, sat = res["k.y"], res["sat.y"]
+    assert np.any(sat < k) and np.any(sat > k) and np.any(sat == k)  # clipped both ways
+    if batch > 1:  # each row with its own gain and bounds
+        assert not np.array_equal(sat[:, 0], sat[:, 1])
+    if limit is not None:  # rows frozen by the limit on the way, the others ran on
+        assert 0 < len(res.meta["diverged_rows"]) < batch and native[1] is None
+
+
+def test_a_zero_bound_or_a_matrix_gain_keeps_the_python_loop():
+    """np.clip's zero of either sign (see Saturation.native_kernels) and a matrix product's
+    summation order are numpy's own: those diagrams stay on the Python loop."""
+    def runner_of(block):
+        b = DiagramBuilder(0.01)
+        b.add("traj", CircleTrajectory(radius=0.1, period=0.5))
+        b.add("x", block)
+        b.connect("traj.q_d", "x.u")
+        return Simulator(b.build(), engine="compiled")._runner
+
+    assert runner_of(Saturation(lower=-1.0, upper=1.0)) is not None
+    assert runner_of(Saturation(lower=0.0, upper=1.0)) is None
+    assert runner_of(Saturation(lower=[-1, -1, -1], upper=[1, -0.0, 1])) is None
+    assert runner_of(Gain(K=2.0)) is not None
+    assert runner_of(Gain(K=np.eye(3))) is None
+
+
+def test_saturation_kernel_matches_np_clip_on_special_values():
+    """NaN, ±inf and ±0 inputs with nonzero bounds, scalar and per-row, on arena views."""
+    from blocks.codegen.native_kernels import saturation_kernel
+
+    rng = np.random.default_rng(3)
+    special = [np.nan, np.inf, -np.inf, 0.0, -0.0, 1.0, -1.0, 2.0, -2.0, 0.5]
+    for lower, upper in ((-1.0, 1.0), (np.array([[-2.0], [-1.0]]), np.array([[1.0], [2.0]])),
+                         (np.array([-1.0, -0.5, -2.0]), np.array([1.0, 2.0, 0.5]))):
+        arena = np.zeros((2, 8))
+        u, y, expected = arena[:, 1:4], arena[:, 4:7], np.empty((2, 3))
+        u[...] = rng.choice(special, size=u.shape)
+        np.clip(u, *np.broadcast_arrays(lower, upper), out=expected)
+        kernel = saturation_kernel(y, u, *np.broadcast_arrays(lower, upper))
+        ctypes.CFUNCTYPE(None, ctypes.c_void_p)(kernel.address)(kernel.job)
+        assert y.tobytes() == np.ascontiguousarray(expected).tobytes()
 
 
 def test_a_sweep_chunk_with_its_metric_blocks_runs_native():

@@ -1,7 +1,7 @@
 """The C kernels of library blocks for the compiled engine's tick runner.
 
-Sum, UnitDelay, Differencer, the periodic trajectory table and the sweep's windowed square
-sum give these from :meth:`Block.native_kernels <blocks.core.block.Block.native_kernels>`;
+Sum, UnitDelay, Differencer, Mux, Demux, Saturation, Integrator, a scalar Gain, the periodic
+trajectory table and the sweep's windowed square sum give these from :meth:`Block.native_kernels <blocks.core.block.Block.native_kernels>`;
 each does the same IEEE operations in the same order as the block's numpy kernel, so the
 runner's results are bit-identical to the Python loop's. Every view is a pointer to row 0 and
 a row step in doubles; a view the C cannot take raises :class:`~blocks.codegen.runner.UnfitView`
@@ -14,10 +14,11 @@ from typing import Sequence
 
 import numpy as np
 
-from .runner import _LONG, JOB, JOB_TICK, NativeKernel, UnfitView, c_library
+from .runner import _LONG, JOB, JOB_LONG, JOB_TICK, NativeKernel, UnfitView, c_library
 
 __all__ = ["kernel_library", "sum_kernel", "row_copy_kernel", "table_kernel",
-           "difference_kernels", "square_sum_kernel"]
+           "difference_kernels", "square_sum_kernel", "saturation_kernel", "scale_kernel",
+           "integrator_kernels"]
 
 _KERNELS_C = r"""/* blocks_native_kernels.c: see blocks.codegen.native_kernels */
 #include <string.h>
@@ -121,6 +122,80 @@ void native_square_sum(const SquareSumJob *job, long tick)
     }
 }
 
+/* y = u clipped to [lower, upper] as blocks.library.Saturation: lower if u < lower, upper if
+   u > upper, else u (NaN stays). numpy's clip gives a zero of either sign where u and a
+   bound are zeros of opposite signs, by memory layout, so saturation_kernel takes no zero
+   bound; for any other bounds every clip gives these bits. Bounds are (rows, width). */
+typedef struct { long rows, width; View y, u; const double *lower, *upper; } ClipJob;
+
+void native_clip(const ClipJob *job)
+{
+    long r, c;
+    for (r = 0; r < job->rows; ++r) {
+        double *y = (double *)job->y.p + r * job->y.step;
+        const double *u = job->u.p + r * job->u.step;
+        const double *lo = job->lower + r * job->width, *hi = job->upper + r * job->width;
+        for (c = 0; c < job->width; ++c)
+            y[c] = u[c] < lo[c] ? lo[c] : (u[c] > hi[c] ? hi[c] : u[c]);
+    }
+}
+
+/* y = u * k, k one number per row (k_step 1) or for all rows (k_step 0), as np.multiply */
+typedef struct { long rows, width; View y, u; const double *k; long k_step; } ScaleJob;
+
+void native_scale(const ScaleJob *job)
+{
+    long r, c;
+    for (r = 0; r < job->rows; ++r) {
+        double *y = (double *)job->y.p + r * job->y.step;
+        const double *u = job->u.p + r * job->u.step;
+        const double k = job->k[r * job->k_step];
+        for (c = 0; c < job->width; ++c) y[c] = u[c] * k;
+    }
+}
+
+/* blocks.library.Integrator, numpy's operations one by one (no fused multiply-add: built
+   with -ffp-contract=off): gain = dt/2 (trapezoidal) or dt (backward); primed is (rows, 1) */
+typedef struct { long rows, width; double dt, gain; View y, u, x, primed; } IntegratorJob;
+
+/* forward update: x += dt * u */
+void native_integrate_forward(const IntegratorJob *job)
+{
+    long r, c;
+    for (r = 0; r < job->rows; ++r) {
+        double *x = (double *)job->x.p + r * job->x.step;
+        const double *u = job->u.p + r * job->u.step;
+        for (c = 0; c < job->width; ++c) x[c] = x[c] + job->dt * u[c];
+    }
+}
+
+/* backward and trapezoidal outputs: y = u * (gain * primed); y += x */
+void native_integrate_outputs(const IntegratorJob *job)
+{
+    long r, c;
+    for (r = 0; r < job->rows; ++r) {
+        double *y = (double *)job->y.p + r * job->y.step;
+        const double *u = job->u.p + r * job->u.step, *x = job->x.p + r * job->x.step;
+        const double g = job->gain * job->primed.p[r * job->primed.step];
+        for (c = 0; c < job->width; ++c) y[c] = u[c] * g;
+        for (c = 0; c < job->width; ++c) y[c] = y[c] + x[c];
+    }
+}
+
+/* backward update: x = y; trapezoidal: x = y, x += gain * u; then primed = 1 */
+void native_integrate_update(const IntegratorJob *job, long trapezoidal)
+{
+    long r, c;
+    for (r = 0; r < job->rows; ++r) {
+        double *x = (double *)job->x.p + r * job->x.step;
+        const double *y = job->y.p + r * job->y.step, *u = job->u.p + r * job->u.step;
+        memcpy(x, y, (size_t)job->width * sizeof(double));
+        if (trapezoidal)
+            for (c = 0; c < job->width; ++c) x[c] = x[c] + job->gain * u[c];
+        ((double *)job->primed.p)[r * job->primed.step] = 1.0;
+    }
+}
+
 void native_difference_update(const DifferenceJob *job)
 {
     long r;
@@ -165,6 +240,21 @@ class _SquareSumJob(ctypes.Structure):
                 ("total", _View), ("last", _View)]
 
 
+class _ClipJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("y", _View), ("u", _View),
+                ("lower", _c_void_p), ("upper", _c_void_p)]
+
+
+class _ScaleJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("y", _View), ("u", _View),
+                ("k", _c_void_p), ("k_step", _c_long)]
+
+
+class _IntegratorJob(ctypes.Structure):
+    _fields_ = [("rows", _c_long), ("width", _c_long), ("dt", _c_double), ("gain", _c_double),
+                ("y", _View), ("u", _View), ("x", _View), ("primed", _View)]
+
+
 def kernel_library() -> ctypes.CDLL:
     """The kernels' compiled library; raises :class:`~blocks.codegen.build.BuildError` when
     it cannot be had."""
@@ -184,8 +274,8 @@ def _view(a: np.ndarray, width: int) -> _View:
     return _View(a.ctypes.data, a.strides[0] // 8)
 
 
-def _kernel(name: str, job, kind: int = JOB, keep=()) -> NativeKernel:
-    return NativeKernel(_address(kernel_library(), name), ctypes.addressof(job), kind,
+def _kernel(name: str, job, kind: int = JOB, keep=(), extra: int = 0) -> NativeKernel:
+    return NativeKernel(_address(kernel_library(), name), ctypes.addressof(job), kind, extra,
                         keep=(job, keep))
 
 
@@ -246,3 +336,46 @@ def square_sum_kernel(u, total, last, T: float, dt: float, start: float,
                         stop=0.0 if stop is None else stop, has_stop=stop is not None,
                         u=_view(u, width), total=_view(total, 1), last=_view(last, 1))
     return _kernel("native_square_sum", job, JOB_TICK, keep=(u, total, last))
+
+
+def saturation_kernel(y: np.ndarray, u: np.ndarray, lower, upper) -> NativeKernel:
+    """y = u clipped to [lower, upper] for (batch, width) views, the bounds (units of u) any
+    shape that broadcasts to them, as :class:`blocks.library.Saturation`'s np.clip. No bound may
+    be zero (ValueError): where u and a bound are zeros of opposite signs numpy's clip returns
+    either zero by the arrays' layout, so only nonzero bounds fix every bit."""
+    rows, width = y.shape
+    lo, hi = (np.ascontiguousarray(np.broadcast_to(b, (rows, width)), dtype=np.float64)
+              for b in (lower, upper))
+    if np.any(lo == 0.0) or np.any(hi == 0.0):
+        raise ValueError("a zero bound: numpy's clip gives a zero result either sign")
+    job = _ClipJob(rows=rows, width=width, y=_view(y, width), u=_view(u, width),
+                   lower=lo.ctypes.data, upper=hi.ctypes.data)
+    return _kernel("native_clip", job, keep=(lo, hi, y, u))
+
+
+def scale_kernel(y: np.ndarray, u: np.ndarray, k) -> NativeKernel:
+    """y = u·k for (batch, width) views, k one number or one per row ((batch, 1)), as
+    np.multiply(u, k, out=y)."""
+    rows, width = y.shape
+    k = np.ascontiguousarray(np.asarray(k, dtype=np.float64).reshape(-1))
+    if k.size not in (1, rows):
+        raise ValueError(f"expected one gain or {rows}, got {k.size}")
+    job = _ScaleJob(rows=rows, width=width, y=_view(y, width), u=_view(u, width),
+                    k=k.ctypes.data, k_step=0 if k.size == 1 else 1)
+    return _kernel("native_scale", job, keep=(k, y, u))
+
+
+def integrator_kernels(method: str, y, u, x, primed, dt: float,
+                       gain: float) -> tuple[list[NativeKernel], list[NativeKernel]]:
+    """(outputs, update) of :class:`blocks.library.Integrator` with rule ``method``: ``dt`` its
+    sample time (s), ``gain`` the weight of u in y (s: dt backward, dt/2 trapezoidal), ``primed``
+    its (batch, 1) state (None for forward)."""
+    rows, width = y.shape
+    job = _IntegratorJob(rows=rows, width=width, dt=dt, gain=gain, y=_view(y, width),
+                         u=_view(u, width), x=_view(x, width),
+                         primed=_View(0, 0) if primed is None else _view(primed, 1))
+    keep = (y, u, x, primed)
+    if method == "forward":
+        return [row_copy_kernel(y, x)], [_kernel("native_integrate_forward", job, keep=keep)]
+    return ([_kernel("native_integrate_outputs", job, keep=keep)],
+            [_kernel("native_integrate_update", job, JOB_LONG, keep, int(method == "trapezoidal"))])

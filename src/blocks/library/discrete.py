@@ -129,3 +129,8 @@ class Integrator(Block):
         if self.method == "trapezoidal":
             ctx.x += ctx._gain * ctx.u
         ctx.primed[...] = 1.0
+
+    def native_kernels(self, ctx):
+        from ..codegen.native_kernels import integrator_kernels  # the compiled engine's tick runner
+        return integrator_kernels(self.method, ctx.y, ctx.u, ctx.x, getattr(ctx, "primed", None),
+                                  ctx.dt, ctx._gain)

@@ -92,6 +92,15 @@ class Gain(Block):
             return [matmul_kernel(ctx.u, ctx._KT, ctx.y, ctx.batch)], None
         return [partial(ctx._mul, ctx.u, ctx._KT, ctx.y)], None
 
+    def native_kernels(self, ctx):
+        # the compiled engine's tick runner: a scalar gain (one or per row) is one product per
+        # element, as np.multiply; a matrix gain stays numpy's (BLAS or numpy's own loops sum
+        # in an order that is theirs, so no C here could promise its bits)
+        if ctx._mul is not np.multiply:
+            return None, None
+        from ..codegen.native_kernels import scale_kernel
+        return [scale_kernel(ctx.y, ctx.u, ctx._KT)], None
+
 
 def _rowwise_matmul(u, KT, out):
     """out[b] = u[b] @ KT[b]: each batch row with its own gain."""
@@ -179,6 +188,9 @@ class Mux(Block):
         for dst, src in ctx._pairs:
             np.copyto(dst, src)
 
+    def native_kernels(self, ctx):
+        return _copies(ctx._pairs), None
+
 
 @register
 class Demux(Block):
@@ -202,6 +214,16 @@ class Demux(Block):
     def outputs(self, t, ctx):
         for dst, src in ctx._pairs:
             np.copyto(dst, src)
+
+    def native_kernels(self, ctx):
+        return _copies(ctx._pairs), None
+
+
+def _copies(pairs) -> list:
+    """Mux's and Demux's copies, dst = src per (dst, src) pair of column views, in C for the
+    compiled engine's tick runner."""
+    from ..codegen.native_kernels import row_copy_kernel
+    return [row_copy_kernel(dst, src) for dst, src in pairs]
 
 
 @register
@@ -231,3 +253,13 @@ class Saturation(Block):
 
     def outputs(self, t, ctx):
         np.clip(ctx.u, self._lower, self._upper, out=ctx.y)
+
+    def native_kernels(self, ctx):
+        # the compiled engine's tick runner, for nonzero bounds only: with a zero bound, an
+        # input zero of the other sign comes out of np.clip as either zero by the arrays'
+        # layout (numpy 2.4: -0.0 clipped below 0.0 stays -0.0 with scalar bounds and becomes
+        # 0.0 with vector ones), which no one C loop matches
+        if np.any(self._lower == 0.0) or np.any(self._upper == 0.0):
+            return None, None
+        from ..codegen.native_kernels import saturation_kernel
+        return [saturation_kernel(ctx.y, ctx.u, self._lower, self._upper)], None
