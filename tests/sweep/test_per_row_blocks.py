@@ -126,6 +126,41 @@ def test_per_row_values_that_give_rows_different_widths_are_refused(tmp_path):
     assert len(Simulator(d).run(steps=5)) == 5
 
 
+
+def test_a_wrong_count_of_width_setting_values_is_a_count_error(tmp_path):
+    """Three per-row values for a batch of two are a count error, wherever they are written
+    (YAML, --set, Python), even where those three would also give rows different widths or
+    another parameter gives another count: the rows that should not be there say nothing."""
+    from blocks.core import DiagramBuilder, DiagramError
+    from blocks.core.params import PerRow
+    from blocks.library import Constant, Saturation, Sine, Step
+    import pytest
+
+    count = r"has 3 per-row values but the batch has 2 rows"
+    path = tmp_path / "lib.yaml"
+    path.write_text("T: 0.01\nbatch: 2\nblocks:\n"
+                    "  c: {type: Constant, params: {value: 1.0}}\n"
+                    "  sine: {type: Sine}\n"
+                    "  step:\n    type: Step\n    params:\n      before: {per_row: [0, 1]}\n"
+                    "      after: {per_row: [[1, 2], [1, 2], 3]}\n")
+    with pytest.raises(DiagramError, match=rf"lib.yaml:10:.*block 'step', parameter 'after': {count}"):
+        blocks.load_diagram(path)
+    with pytest.raises(DiagramError, match=rf"--set c.value=.*block 'c', parameter 'value': {count}"):
+        blocks.load_diagram(path, ["step.after=1.0", "c.value={per_row: [[1, 2], [1, 2], 3]}"])
+    with pytest.raises(DiagramError, match=rf"--set sine.amplitude=.*'amplitude': {count}"):
+        blocks.load_diagram(path, ["step.after=1.0", "sine.amplitude={per_row: [1, 2, 3]}",
+                                   "sine.frequency={per_row: [1, 2]}"])
+    for block, param in ((Constant(value=PerRow([[1, 2], [3, 4], 5])), "value"),
+                         (Sine(amplitude=PerRow([1, 2, 3]), phase=PerRow([0, 1])), "amplitude"),
+                         (Step(after=PerRow([[1, 2], 3, 4])), "after"),
+                         (Saturation(lower=PerRow([-1, -2, -3]), upper=PerRow([1, 2])), "lower")):
+        with pytest.raises(DiagramError, match=count) as found:
+            DiagramBuilder(0.01, batch=2).add("x", block)
+        assert (found.value.block, found.value.param) == ("x", param)
+    # the right count with rows of different widths is still the width error
+    with pytest.raises(DiagramError, match=r"'value': per-row values set the output width"):
+        DiagramBuilder(0.01, batch=3).add("x", Constant(value=PerRow([[1, 2], [3, 4], 5])))
+
 B = "diagrams/scheme_b.yaml"
 NN_ROWS = {"nn.K_P": [100.0, 80.0, [100, 120, 90]], "nn.K_D": [20.0, [15, 20, 25], 18.0],
            "nn.input_scale": [1.0, 0.5, [1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1]]}

@@ -20,7 +20,7 @@ from typing import Any, Callable, ClassVar, Iterable, Sequence
 import numpy as np
 
 from .errors import DiagramError
-from .params import REQUIRED, Param, ParamError, PerRow, row_values
+from .params import REQUIRED, Param, ParamError, PerRow, count_message, row_values
 
 ALL_INPUTS = "*"
 RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every", "engine"})
@@ -142,6 +142,7 @@ class Block:
         self.output_ports: dict[str, OutputPort] = {}
         self.states: dict[str, StateSpec] = {}
         self._given_params = dict(params)
+        self.diagram_batch: int | None = None  # the diagram's batch (see _configure)
 
     # ------------------------------------------------------------------ declaration
     @classmethod
@@ -155,12 +156,16 @@ class Block:
         return specs
 
     def _configure(self, name: str, location=None, param_locations: dict | None = None, *,
-                   sample_time: float | None = None) -> None:
+                   sample_time: float | None = None, batch: int | None = None) -> None:
         """Check the parameters and declare the ports. Raises DiagramError naming this block.
 
         ``sample_time`` is the diagram's base sample time T (s); :meth:`setup` sees this
-        block's own sample time, T·every, as ``self.sample_time`` (None outside a diagram)."""
+        block's own sample time, T·every, as ``self.sample_time`` (None outside a diagram).
+        ``batch`` is the diagram's batch, as ``self.diagram_batch``: a run may take another,
+        so :meth:`setup` uses it only to say which of two errors comes first (a per-row count
+        before the widths its rows give, :func:`~blocks.core.params.check_row_widths`)."""
         self.name = name
+        self.diagram_batch = batch
         self.location = location
         self.param_locations = dict(param_locations or {})
         specs = self.param_specs()
@@ -207,8 +212,7 @@ class Block:
         """DiagramError naming the parameter if a per-row value count differs from ``batch``."""
         for name, values in self.per_row_params().items():
             if len(values) != batch:
-                raise self.param_error(name, f"has {len(values)} per-row values but the batch has "
-                                             f"{batch} row{'s' if batch != 1 else ''}")
+                raise self.param_error(name, count_message(len(values), batch))
 
     def row_groups(self, names: Iterable[str]) -> list[tuple[np.ndarray | None, dict[str, Any]]]:
         """Batch rows grouped by equal values of the parameters ``names``:

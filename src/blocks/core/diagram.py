@@ -110,7 +110,8 @@ class DiagramBuilder:
             raise DiagramError(f"this {block.type_label()} instance already belongs to "
                                f"{owner} as '{block.name}'; a block belongs to one diagram, so "
                                f"make a new one", block=name, location=location)
-        block._configure(name, location, param_locations, sample_time=self.T)
+        block._configure(name, location, param_locations, sample_time=self.T,
+                         batch=self.batch)
         block._owner = f"diagram '{self.name}'"
         self.blocks[name] = block
         return block

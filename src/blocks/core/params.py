@@ -281,22 +281,53 @@ def positive_vector(block, param: str, n: int) -> np.ndarray:
     return np.stack(out) if isinstance(value, PerRow) else out[0]
 
 
+def count_message(count: int, batch: int) -> str:
+    """What a parameter with ``count`` per-row values is told when the batch has ``batch`` rows."""
+    return f"has {count} per-row values but the batch has {batch} row{'s' if batch != 1 else ''}"
+
+
+def check_row_counts(block, params: Sequence[str]) -> None:
+    """Parameters of ``block`` read together row by row (Step's levels, Saturation's bounds)
+    must give their per-row values in one count. Where they do not, a DiagramError names the
+    first whose count is not the diagram's batch (``block.diagram_batch``, the run's batch
+    where set in YAML or with --set), else the two that disagree."""
+    counts = {p: len(v) for p in params if isinstance(v := getattr(block, p), PerRow)}
+    if len(set(counts.values())) > 1:
+        _count_error(block, counts)
+        first, other = list(counts)[:2]
+        raise block.param_error(other, f"has {counts[other]} per-row values but '{first}' has "
+                                       f"{counts[first]}")
+
+
+def _count_error(block, counts: dict[str, int]) -> None:
+    """Raise the count error of the first parameter whose per-row count is not the diagram's
+    batch, if the batch is known and one is not."""
+    batch = getattr(block, "diagram_batch", None)
+    wrong = [p for p, n in counts.items() if batch is not None and n != batch]
+    if wrong:
+        raise block.param_error(wrong[0], count_message(counts[wrong[0]], batch))
+
+
 def check_row_widths(block, params: Sequence[str]) -> None:
     """Parameters of ``block`` whose sizes together set a port width (a scalar broadcasting
     to the others' size, as Constant's value or Sine's amplitude, frequency, phase, offset):
     every batch row's own values must give one width, so that a row computes what its
     configuration alone does (a per-row ``[[1, 2], 3]`` would give row 1 the width 2, which
-    ``3`` alone does not have). Otherwise a DiagramError naming block and parameter."""
+    ``3`` alone does not have). Otherwise a DiagramError naming block and parameter; where a
+    per-row count is not the diagram's batch, that count is the error (the widths of rows that
+    should not be there say nothing)."""
+    check_row_counts(block, params)
     values = {p: getattr(block, p) for p in params}
     per_row = [p for p, v in values.items() if isinstance(v, PerRow)]
-    if not per_row or len({len(values[p]) for p in per_row}) > 1:
-        return  # one value for all rows, or counts that differ (reported elsewhere)
+    if not per_row:
+        return
     rows = len(values[per_row[0]])
     widths = []
     for r in range(rows):
         sizes = {np.size(values[p][r] if p in per_row else values[p]) for p in params} - {1}
         widths.append(max(sizes, default=1))
     if len(set(widths)) > 1:
+        _count_error(block, {p: rows for p in per_row})
         culprit = next(p for p in per_row if len({np.size(v) for v in values[p]}) > 1)
         raise block.param_error(culprit, "per-row values set the output width, so every row's "
                                 f"values must give one width, got widths {widths} by row")

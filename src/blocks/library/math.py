@@ -6,7 +6,7 @@ from functools import partial
 import numpy as np
 
 from ..core import Block, Param, register
-from ..core.params import PerRow, row_array, row_items
+from ..core.params import PerRow, check_row_counts, row_array, row_items
 
 
 def matmul_into(batch: int):
@@ -235,6 +235,7 @@ class Saturation(Block):
     upper = Param(1.0, kind="array", ndim=(0, 1), per_row=True, doc="upper bound")
 
     def setup(self):
+        check_row_counts(self, ("lower", "upper"))
         lower, upper = row_array(self, "lower"), row_array(self, "upper")  # (w,) or (batch, w)
         sizes = {lower.shape[-1], upper.shape[-1]} - {1}
         if len(sizes) > 1:
