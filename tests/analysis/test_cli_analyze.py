@@ -1,4 +1,5 @@
 """`blocks analyze`: files, keys, and one-line errors with exit code 2 for bad input."""
+import io
 import json
 import subprocess
 import sys
@@ -8,8 +9,9 @@ import numpy as np
 import pytest
 
 import blocks
-from blocks.analysis.analyze import analyze
+from blocks.analysis.analyze import analyze, analyze_rows, numbers_only
 from blocks.cli import main
+from blocks.core import DiagramError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -67,3 +69,45 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, name):
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in out.stderr
+
+
+def _without_row(result: dict) -> dict:
+    return {k: v for k, v in numbers_only(result).items() if k not in ("row", "per_row")}
+
+
+def test_per_row_nn_and_ct_gains_give_each_row_its_own_analysis():
+    """K_P of the NN and K_D of computed torque per batch row: one analysis per row, each
+    that of the row's configuration alone (its values and its seed)."""
+    rows = {"nn.K_P": ["100.0", "80.0"], "ct.K_D": ["20.0", "[15, 20, 25]"]}
+    overrides = [f"{k}={{per_row: [{', '.join(v)}]}}" for k, v in rows.items()] + ["seed=[0, 3]"]
+    d = blocks.load_diagram(ROOT / "diagrams/scheme_b.yaml", overrides)
+    with pytest.raises(DiagramError, match=r"--set nn.K_P=.*'nn', parameter 'K_P': is given per "
+                                           r"batch row.*analyze_rows"):
+        analyze(d, measure=False)
+    results = analyze_rows(d, measure=False, log=io.StringIO())
+    assert [r["row"] for r in results] == [0, 1]
+    assert results[1]["per_row"] == {"nn.K_P": 80.0, "ct.K_D": [15.0, 20.0, 25.0]}
+    for i, result in enumerate(results):
+        alone = blocks.load_diagram(ROOT / "diagrams/scheme_b.yaml",
+                                    [f"{k}={v[i]}" for k, v in rows.items()] + [f"seed={[0, 3][i]}"])
+        assert _without_row(result) == numbers_only(analyze(alone, measure=False))
+    # the rows' gains reach their sections: another K_D for joint 1, another K_P in the NN's J
+    assert [r["error_dynamics"]["joints"][0]["K_D"] for r in results] == [20.0, 15.0]
+    assert [r["eta_limit"]["K_P"][0] for r in results] == [100.0, 80.0]
+
+
+def test_blocks_analyze_writes_one_folder_per_row(tmp_path, capsys):
+    path = str(ROOT / "diagrams/ct_only.yaml")
+    assert main(["analyze", path, "--set", "ct.K_P={per_row: [100, 64]}", "--set",
+                 "ct.K_D={per_row: [20, 16]}", "--set", "batch=2", "--out", str(tmp_path)]) == 0
+    found = [json.loads((tmp_path / f"row{i}" / "analysis.json").read_text())["error_dynamics"]
+             for i in range(2)]
+    assert [(e["wn"], e["zeta"]) for e in found] == [(pytest.approx(10.0), pytest.approx(1.0)),
+                                                     (pytest.approx(8.0), pytest.approx(1.0))]
+    assert "Batch row 1 of the diagram" in (tmp_path / "row1" / "report.md").read_text()
+    out = capsys.readouterr().out
+    assert "row 0 (ct.K_P = 100.0, ct.K_D = 20.0, seed 0):" in out and "ct.K_P = 64.0" in out
+    # as many per-row values as the diagram's batch, or the count is the error
+    assert main(["analyze", path, "--set", "ct.K_P={per_row: [100, 64]}", "--out",
+                 str(tmp_path / "bad")]) == 2
+    assert "'K_P': has 2 per-row values but the batch has 1 row" in capsys.readouterr().err

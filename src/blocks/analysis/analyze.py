@@ -3,7 +3,9 @@
 :func:`analyze` returns a dict with the sections of issue 6 — ``linearised`` (any diagram),
 ``error_dynamics``, ``sampled_loop``, ``arm_loop``/``payload`` (diagrams with a computed-torque
 loop), ``eta_limit`` (diagrams with an NNPrefilter) — plus the arrays the figures need under
-``_plot`` (left out of analysis.json).
+``_plot`` (left out of analysis.json). A diagram with per-row parameters (say the CT gains
+K_P, K_D, one per batch row) is a batch of configurations: :func:`analyze_rows` gives one
+analysis per row, as python-control gives a list for a list of systems.
 """
 from __future__ import annotations
 
@@ -14,9 +16,10 @@ import numpy as np
 
 from ..core.diagram import Diagram
 from ..core.params import positive_vector
+from ..core.settings import seeds_per_row
 from . import arm_loop, error_dynamics, eta_search, learning
 from .error_dynamics import complex_pairs
-from .export import OneStepMap, is_flag
+from .export import OneStepMap, block_params, is_flag, rebuilt
 from .linearize import central_jacobian, linearize, operating_point, spectrum
 
 PAYLOAD_MASSES = np.linspace(0.0, 40.0, 9)   # kg
@@ -130,9 +133,53 @@ def section_eta_limit(diagram: Diagram, seed: int, measure: bool, log) -> dict |
     return out
 
 
+def per_row_parameters(diagram: Diagram) -> list[tuple[str, str]]:
+    """(block, parameter) of every parameter given one value per batch row."""
+    return [(b, p) for b, blk in diagram.blocks.items() for p in blk.per_row_params()]
+
+
+def row_diagrams(diagram: Diagram) -> list[tuple[Diagram, int]]:
+    """Each batch row's configuration alone, with its seed: the diagram at batch 1 with every
+    per-row parameter at that row's value. A per-row count that is not the diagram's batch is
+    a DiagramError naming block and parameter."""
+    for blk in diagram.blocks.values():
+        blk.check_batch(diagram.batch)
+    seeds = seeds_per_row(diagram.seed, diagram.batch)
+    rows = []
+    for i, seed in enumerate(seeds):
+        replace = {b: type(blk)(**block_params(blk, **{p: v[i] for p, v in per_row.items()}))
+                   for b, blk in diagram.blocks.items() if (per_row := blk.per_row_params())}
+        rows.append((rebuilt(diagram, replace, batch=1, seed=seed), seed))
+    return rows
+
+
+def analyze_rows(diagram: Diagram, *, at: float = 0.0, measure: bool = True,
+                 log=sys.stderr) -> list[dict]:
+    """:func:`analyze` of every batch row's configuration alone (:func:`row_diagrams`), each
+    with its row's seed; each result also has ``row`` (its index) and ``per_row`` ('block.param'
+    -> that row's value)."""
+    values = {f"{b}.{p}": diagram.blocks[b].per_row_params()[p] for b, p in per_row_parameters(diagram)}
+    results = []
+    for i, (row, seed) in enumerate(row_diagrams(diagram)):
+        print(f"row {i} of {diagram.batch}", file=log, flush=True)
+        result = analyze(row, at=at, seed=seed, measure=measure, log=log)
+        result["row"] = i
+        result["per_row"] = {k: np.asarray(v[i]).tolist() for k, v in values.items()}
+        results.append(result)
+    return results
+
+
 def analyze(diagram: Diagram, *, at: float = 0.0, seed: int | None = None, measure: bool = True,
             log=sys.stderr) -> dict:
-    """All sections that apply to ``diagram``, about time ``at`` (s) of its run."""
+    """All sections that apply to ``diagram``, about time ``at`` (s) of its run. A diagram
+    with per-row parameters is a DiagramError naming the first: :func:`analyze_rows` analyses
+    it row by row."""
+    found = per_row_parameters(diagram)
+    if found:
+        b, p = found[0]
+        raise diagram.blocks[b].param_error(
+            p, "is given per batch row, and analyze() takes one configuration; analyze_rows() "
+               "analyses each row's (as blocks analyze does)")
     seed = diagram_seed(diagram) if seed is None else seed
     result: dict = {"diagram": diagram.name, "T": diagram.T, "seed": seed, "at": float(at)}
     result["linearised"] = section_linearised(diagram, at, seed)
@@ -162,4 +209,5 @@ def numbers_only(result: dict) -> dict:
     return result
 
 
-__all__ = ["analyze", "numbers_only", "PAYLOAD_MASSES", "PATH_POINTS"]
+__all__ = ["analyze", "analyze_rows", "row_diagrams", "per_row_parameters", "numbers_only",
+           "PAYLOAD_MASSES", "PATH_POINTS"]

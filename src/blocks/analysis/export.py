@@ -254,12 +254,16 @@ def _exact_ss(diagram: Diagram, seed: int):
                       name=diagram.name)
 
 
-def rebuilt(diagram: Diagram, replace: dict | None = None, *, limits: bool = True) -> Diagram:
-    """A copy of the diagram with some blocks replaced (name -> Block with the same ports);
-    the original diagram and its blocks are untouched."""
+def rebuilt(diagram: Diagram, replace: dict | None = None, *, limits: bool = True,
+            batch: int | None = None, seed=None) -> Diagram:
+    """A copy of the diagram with some blocks replaced (name -> Block with the same ports),
+    and with another ``batch`` and ``seed`` where given; the original diagram and its blocks
+    are untouched."""
     replace = replace or {}
     builder = DiagramBuilder(diagram.T, name=diagram.name, source=diagram.source,
-                             duration=diagram.duration, seed=diagram.seed, batch=diagram.batch,
+                             duration=diagram.duration,
+                             seed=diagram.seed if seed is None else seed,
+                             batch=diagram.batch if batch is None else batch,
                              texts=diagram.texts, overrides=diagram.overrides, spec=diagram.spec)
     for b, blk in diagram.blocks.items():
         new = replace.get(b) or type(blk)(**block_params(blk))  # a block belongs to one diagram

@@ -52,19 +52,22 @@ def markdown(result: dict) -> str:
     out = [f"# Linear analysis of `{result['diagram']}`", "",
            f"T = {result['T']:g} s, seed {result['seed']}. Every pole, ζ, ω_n, step measure and "
            "margin below comes from python-control (`damp`, `step_info`, `stability_margins`, "
-           "`c2d`, `linearize`, `poles`).", "",
-           "## 1. The linearised one-step map", "",
-           f"Operating point: the scheduler's state at t = {lin['t']:g} s ({lin['n_states']} states). "
-           f"`control.linearize` of `blocks.to_control(diagram)` there has spectral radius "
-           f"**{lin['spectral_radius']:.6g}**: the linearisation is **{lin['verdict']}** "
-           "(|λ| within 1e-6 of 1 counts as marginal: python-control differences with a step of 1e-6). "
-           f"Against central differences of the scheduler's one-step map it differs by at most "
-           f"{lin['central_difference_mismatch']:.3g} (relative)"
-           + ("." if lin["differentiable"] else
-              f": **the map is not differentiable here** (worst column {lin['least_smooth_state']}; "
-              "e.g. friction's sgn(q̇) with a joint at rest, or a 0/1 flag), so these eigenvalues "
-              "describe a jump, not a linearisation; choose another time with `--at`.")
-           + " Flags (`primed` states) are left out of that comparison. Figure: `eigenvalues.png`.", ""]
+           "`c2d`, `linearize`, `poles`).", ""]
+    if "row" in result:  # one row of a diagram with per-row parameters (analyze_rows)
+        given = ", ".join(f"`{k}` = {v}" for k, v in result["per_row"].items())
+        out += [f"Batch row {result['row']} of the diagram, its configuration alone: {given}.", ""]
+    out += ["## 1. The linearised one-step map", "",
+            f"Operating point: the scheduler's state at t = {lin['t']:g} s ({lin['n_states']} states). "
+            f"`control.linearize` of `blocks.to_control(diagram)` there has spectral radius "
+            f"**{lin['spectral_radius']:.6g}**: the linearisation is **{lin['verdict']}** "
+            "(|λ| within 1e-6 of 1 counts as marginal: python-control differences with a step of 1e-6). "
+            f"Against central differences of the scheduler's one-step map it differs by at most "
+            f"{lin['central_difference_mismatch']:.3g} (relative)"
+            + ("." if lin["differentiable"] else
+               f": **the map is not differentiable here** (worst column {lin['least_smooth_state']}; "
+               "e.g. friction's sgn(q̇) with a joint at rest, or a 0/1 flag), so these eigenvalues "
+               "describe a jump, not a linearisation; choose another time with `--at`.")
+            + " Flags (`primed` states) are left out of that comparison. Figure: `eigenvalues.png`.", ""]
     if "error_dynamics" in result:
         e = result["error_dynamics"]
         s = e["sampled_loop"]
