@@ -158,7 +158,7 @@ def analyze_rows(diagram: Diagram, *, at: float = 0.0, measure: bool = True,
     """:func:`analyze` of every batch row's configuration alone (:func:`row_diagrams`), each
     with its row's seed; each result also has ``row`` (its index) and ``per_row`` ('block.param'
     -> that row's value)."""
-    values = {f"{b}.{p}": diagram.blocks[b].per_row_params()[p] for b, p in per_row_parameters(diagram)}
+    values = {f"{b}.{p}": getattr(diagram.blocks[b], p) for b, p in per_row_parameters(diagram)}
     results = []
     for i, (row, seed) in enumerate(row_diagrams(diagram)):
         print(f"row {i} of {diagram.batch}", file=log, flush=True)
