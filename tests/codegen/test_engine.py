@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blocks.codegen import engine
+from blocks.codegen import build, engine
 from blocks.codegen.build import build_library, cache_dir
 from blocks.core import DiagramBuilder, DiagramError, DivergenceError, Simulator
 from blocks.io import load_diagram
@@ -97,9 +97,12 @@ def test_compiled_nn_per_row_learning_rates():
 
 
 def test_wrist_kernel_equals_forward_kinematics():
+    """Rows in passes of 32 and a part pass, with the own cosine and sine, and libm's beyond
+    its range (1e5 rad: a joint, or only the sum q2 + q3)."""
     from blocks.arm import WristPosition
     from blocks.robot import wrist_position
     q = np.random.default_rng(5).uniform(-4, 4, (200, 3))
+    q[[3, 40, 77]] = [[3e5, 0.5, -1.0], [0.2, -1e7, 2e12], [-0.3, 9e4, 9e4]]
     b = DiagramBuilder(0.01)
     b.add("q", Constant(value=[0.0, 0.0, 0.0]))
     b.add("wrist", WristPosition())
@@ -176,7 +179,7 @@ def test_unknown_engine_is_a_diagram_error():
 def test_missing_compiler_falls_back_to_numpy_with_one_line(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "cache"))  # nothing built there yet
-    monkeypatch.setattr(engine, "_notice_given", False)
+    monkeypatch.setattr(build, "_noticed", set())
     for _ in range(2):  # the notice is given once per process
         sim, fallback = _run("ct_only", "compiled", steps=50)
         assert not hasattr(sim.contexts["plant"], "_compiled_job")
@@ -279,16 +282,19 @@ def test_a_diverging_row_is_frozen_alike():
 
 
 def test_rows_in_lockstep_equal_numpy():
-    """Seven rows: four go through the lockstep C (engine.LANES) with a different model per
-    lane, the other three one by one; per-row payload, friction and gains, and a diverging
-    row among the lanes."""
+    """LANES + 3 rows: LANES go through the lockstep C (batch.LANES) with a different model
+    per lane, the other three one by one; per-row payload, friction and gains, and a
+    diverging row among the lanes."""
     from blocks.codegen.batch import LANES
-    assert LANES == 4
-    overrides = ["plant.payload_mass={per_row: [0, 10, 25, 5, 0, 2, 20]}",
-                 "plant.coulomb={per_row: [5.0, [5, 5, 0], 0.0, 1.0, 5.0, 2.0, 0.0]}",
-                 "ct.K_P={per_row: [100, 150, [100, 120, 140], 100, 130, 100, 110]}",
-                 "nn.eta={per_row: [0.06, 0.03, 50.0, 0.01, 0.06, 0.02, 0.04]}"]
-    runs = _per_row_runs(overrides, 7, 300)
+    n = LANES + 3
+    payload = [0, 10, 25, 5, 0, 2, 20, 15, 7, 3, 12][:n] + [1] * max(0, n - 11)
+    coulomb = ["5.0", "[5, 5, 0]", "0.0", "1.0"] * n
+    kp = ["100", "150", "[100, 120, 140]", "130"] * n
+    eta = [0.06, 0.03, 50.0] + [0.01 * (1 + i % 6) for i in range(n - 3)]
+    overrides = [f"plant.payload_mass={{per_row: {payload}}}",
+                 f"plant.coulomb={{per_row: [{', '.join(coulomb[:n])}]}}",
+                 f"ct.K_P={{per_row: [{', '.join(kp[:n])}]}}", f"nn.eta={{per_row: {eta}}}"]
+    runs = _per_row_runs(overrides, n, 300)
     a, b = runs["compiled"], runs["numpy"]
     assert [d["row"] for d in a.meta["diverged_rows"]] == [d["row"] for d in b.meta["diverged_rows"]] == [2]
     assert a.meta["diverged_rows"][0]["tick"] == b.meta["diverged_rows"][0]["tick"]
@@ -297,19 +303,21 @@ def test_rows_in_lockstep_equal_numpy():
 
 def test_a_row_gives_the_same_bits_in_lockstep_and_alone():
     """The lockstep plant and CT do each row's arithmetic exactly as the one-row C does, so a
-    row's numbers do not depend on its place in the batch: nine rows (two lockstep groups and
-    one left over) from random states, some at large angles, one beyond the range of the own
-    sine and cosine (1e5 rad, libm's there) and one that overflows, each equal bit for bit to
-    the same row run alone (which goes through the one-row C)."""
+    row's numbers do not depend on its place in the batch: 2 LANES + 1 rows (two lockstep
+    groups and one left over) from random states, some at large angles, one beyond the range
+    of the own sine and cosine (1e5 rad, libm's there) and one that overflows, each equal bit
+    for bit to the same row run alone (which goes through the one-row C)."""
     from blocks.arm import ComputedTorque, PumaPlant
+    from blocks.codegen.batch import LANES
+    n = 2 * LANES + 1
     rng = np.random.default_rng(11)
-    x = np.zeros((9, 9))
-    x[:, 0:3] = rng.uniform(-4.0, 4.0, (9, 3))
-    x[:, 3:6] = rng.normal(0.0, 2.0, (9, 3))
+    x = np.zeros((n, 9))
+    x[:, 0:3] = rng.uniform(-4.0, 4.0, (n, 3))
+    x[:, 3:6] = rng.normal(0.0, 2.0, (n, 3))
     x[2, 0:3] = [1e3, -3e4, 2.5e4]
     x[5, 1] = 2e5
     x[6, 3:6] = 1e100  # the Coriolis terms overflow within the first substep
-    q_r = rng.uniform(-2.0, 2.0, (9, 3))
+    q_r = rng.uniform(-2.0, 2.0, (n, 3))
     q_r[[2, 5]] = x[[2, 5], 0:3] + 0.1  # so that CT's torque stays moderate there
 
     def run(rows):
@@ -329,8 +337,8 @@ def test_a_row_gives_the_same_bits_in_lockstep_and_alone():
         sim.step()
         return sim.signal("plant.x").copy(), sim.signal("ct.tau").copy()
 
-    together = run(list(range(9)))
-    for i in range(9):
+    together = run(list(range(n)))
+    for i in range(n):
         if i == 6:  # alone, the overflowing row stops the run; in the batch it is frozen
             with pytest.raises(DivergenceError):
                 run([i])
@@ -339,4 +347,4 @@ def test_a_row_gives_the_same_bits_in_lockstep_and_alone():
         for got, one in zip(together, alone):
             np.testing.assert_array_equal(got[i], one[0], err_msg=f"row {i}")
     assert not np.isfinite(together[0][6]).all()
-    assert np.isfinite(together[0][[0, 1, 2, 3, 4, 5, 7, 8]]).all()
+    assert np.isfinite(np.delete(together[0], 6, axis=0)).all()

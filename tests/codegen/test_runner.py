@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from blocks.arm import CircleTrajectory
-from blocks.codegen import engine, runner
+from blocks.codegen import build, runner
 from blocks.core import DiagramBuilder, DivergenceError, Simulator
 from blocks.core.params import PerRow
 from blocks.io import load_diagram
@@ -197,8 +197,7 @@ def test_ctrl_c_leaves_clock_and_record_in_step():
 def test_runner_build_failure_falls_back_with_one_line(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
     monkeypatch.setattr(runner, "_RUNNER_C", "int broken(void) { return }\n")
-    monkeypatch.setattr(runner, "_notice_given", False)
-    runner._load.cache_clear()
+    monkeypatch.setattr(build, "_noticed", set())
     try:
         diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
         sim = Simulator(diagram, engine="compiled")
@@ -207,9 +206,10 @@ def test_runner_build_failure_falls_back_with_one_line(monkeypatch, tmp_path, ca
         assert err.count("\n") == 1 and "blocks_runner" in err
         assert "compiled tick runner unavailable, running the compiled kernels" in err
         fallback = sim.run(steps=50, progress=False)
+        sim._runner = runner.tick_runner(sim)  # asked again: no second notice
+        assert sim._runner is None and capsys.readouterr().err == ""
     finally:
-        runner._load.cache_clear()
-    monkeypatch.undo()
+        monkeypatch.undo()
     native = Simulator(diagram, engine="compiled")
     assert native._runner is not None
     reference = native.run(steps=50, progress=False)
@@ -229,8 +229,7 @@ def test_a_native_kernel_bug_is_not_swallowed(monkeypatch):
 def test_without_a_compiler_the_runner_is_not_used(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("CC", "false")
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
-    monkeypatch.setattr(engine, "_notice_given", False)
-    monkeypatch.setattr(runner, "_notice_given", False)
+    monkeypatch.setattr(build, "_noticed", set())
     diagram = load_diagram(DIAGRAMS / "scheme_b.yaml")
     sim = Simulator(diagram, engine="compiled")
     assert sim._runner is None and not hasattr(sim.contexts["plant"], "_compiled_job")

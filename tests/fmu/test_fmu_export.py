@@ -214,6 +214,29 @@ def test_a_failing_compile_is_one_line_with_the_compiler_message(tmp_path):
     assert not (tmp_path / "x.fmu").exists()
 
 
+def test_the_fmu_is_built_portably(tmp_path, monkeypatch):
+    """An FMU is shipped to other machines: its binary gets the portable flags only, never the
+    compiled engine's -march=native (even where the compiler would take it)."""
+    from blocks.codegen.build import CFLAGS
+    from blocks.fmu import build as fmu_build
+
+    commands = []
+    real_run = subprocess.run
+
+    def recording_run(cmd, *args, **kwargs):
+        commands.append(cmd)
+        return real_run(cmd, *args, **kwargs)
+
+    monkeypatch.setattr(fmu_build.subprocess, "run", recording_run)
+    monkeypatch.delenv("CC", raising=False)  # gcc, with no flags of the caller's
+    (tmp_path / "model.c").write_text("double twice(double v) { return 2.0 * v; }\n")
+    fmu_build.compile_library(tmp_path, "model.c", tmp_path / "out" / "model.so")
+    (cmd,) = commands
+    assert (tmp_path / "out" / "model.so").exists()
+    assert all(f in cmd for f in CFLAGS)
+    assert not [w for w in cmd if w.startswith(("-march", "-mtune", "-mcpu"))]
+
+
 def test_missing_gcc_is_one_line(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-gcc"))
     with pytest.raises(FMUBuildError, match="no-such-gcc.* was not found on PATH"):

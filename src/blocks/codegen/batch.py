@@ -3,7 +3,7 @@
 The plant and the computed-torque law, and the wrist-centre forward kinematics (a second
 implementation of ``blocks.robot.kinematics.wrist_position``, checked against it).
 
-They add no dynamics of their own: the plant and CT run rows four at a time through
+They add no dynamics of their own: the plant and CT run rows ``LANES`` at a time through
 :func:`blocks.codegen.puma.lane_sources` (the arithmetic of ``puma_dynamics.c`` for rows in
 lockstep, which the compiler vectorizes; the same bits as one row alone), and the remaining
 rows through the contract functions of ``puma_dynamics.c``.  Every array argument is a
@@ -15,8 +15,10 @@ costs one foreign call with one argument.  Field order must match :mod:`blocks.c
 """
 from __future__ import annotations
 
+import functools
+
 from .nn import NN_C
-from .puma import lane_sources, puma_sources
+from .puma import lane_sources, puma_sources, trig_source
 
 __all__ = ["engine_sources", "ENGINE_FILES"]
 
@@ -25,9 +27,18 @@ _BATCH_C = r"""/* puma_batch.c: batched entry points of blocks' compiled engine 
 #include <stddef.h>
 #include "puma_dynamics.h"
 
+/* the lockstep evaluation (blocks.codegen.puma.lane_sources) follows here */
+@LANES@
+
+/* what the lockstep loops read of PUMA_LANES rows' models: the merged coefficients and the
+   Coulomb and viscous friction, lane by lane */
+typedef struct { double K[PUMA_LANE_NK * PUMA_LANES]; double fr[6][PUMA_LANES]; } PumaLaneModels;
+
 typedef struct {
     const PumaModel *model; const long *model_of_row;  /* row r: model[model_of_row[r]], or
                                                           model[0] for every row if NULL */
+    const PumaLaneModels *lanes;              /* rows g PUMA_LANES ...: lanes[g], or lanes[0]
+                                                 for every group if model_of_row is NULL */
     long rows;
     double *x; long x_step;                   /* q, qd, qdd (9) */
     const double *tau; long tau_step;         /* N m (3) */
@@ -39,7 +50,7 @@ typedef struct {
 } PumaPlantRows;
 
 typedef struct {
-    const PumaModel *model; const long *model_of_row;
+    const PumaModel *model; const long *model_of_row; const PumaLaneModels *lanes;
     const double *kp; const double *kd; long gain_step;  /* diagonal gains, 3 per row */
     long rows;
     const double *q_r; long q_r_step;
@@ -50,34 +61,36 @@ typedef struct {
     double *tau; long tau_step;
 } PumaTorqueRows;
 
-typedef struct {
-    double a1, a2, a3, d1, z_offset, d4;      /* geometry, m (blocks.robot.kinematics) */
-    long rows;
-    const double *q; long q_step;             /* rad (3) */
-    double *x; long x_step;                   /* wrist centre, base frame, m (3) */
-} PumaWristRows;
-
+PUMA_API long puma_lane_models(const PumaModel *model, const long *model_of_row, long rows,
+                               PumaLaneModels *out);
 PUMA_API void puma_plant_rows(const PumaPlantRows *job);
-PUMA_API void puma_wrist_rows(const PumaWristRows *job);
 PUMA_API void puma_plant_outputs(const PumaPlantRows *job);
 PUMA_API void puma_torque_rows(const PumaTorqueRows *job);
 
-/* the lockstep evaluation (blocks.codegen.puma.lane_sources) follows here */
-@LANES@
-
 /* row r's model, for either job (both hold the same model, model_of_row pair) */
 #define ROW_MODEL(job, r) ((job)->model + ((job)->model_of_row ? (job)->model_of_row[r] : 0))
+/* the lockstep tables of rows r ... r + PUMA_LANES - 1, for either job */
+#define LANE_MODELS(job, r) ((job)->lanes + ((job)->model_of_row ? (r) / PUMA_LANES : 0))
 
-/* lane l of the lockstep tables holds model m (merged again only when it changes, so one
-   model for all rows is merged once per call) */
-static void load_lane_model(const PumaModel *m, const PumaModel *lane_model[PUMA_LANES],
-                            double *K, double fr[6][PUMA_LANES], int l)
+/* out[g]: the lockstep tables of rows g PUMA_LANES ..., for the rows / PUMA_LANES groups of
+   full lanes (one when model_of_row is NULL: one model for every row); returns how many.
+   Merged once, when the engine sets a job up, rather than at every call for every row whose
+   model differs from its lane's last (in a sweep each row has its own payload model). */
+PUMA_API long puma_lane_models(const PumaModel *model, const long *model_of_row, long rows,
+                               PumaLaneModels *out)
 {
-    int i;
-    if (lane_model[l] == m) return;
-    puma_merge_lane(m->coef, K, l);
-    for (i = 0; i < 3; ++i) { fr[i][l] = m->coulomb[i]; fr[3 + i][l] = m->viscous[i]; }
-    lane_model[l] = m;
+    const long groups = model_of_row ? rows / PUMA_LANES : 1;
+    double K[PUMA_LANE_NK];
+    long g;
+    int l, k;
+    for (g = 0; g < groups; ++g)
+        for (l = 0; l < PUMA_LANES; ++l) {
+            const PumaModel *m = model + (model_of_row ? model_of_row[g * PUMA_LANES + l] : 0);
+            puma_merge_row(m->coef, K);
+            for (k = 0; k < PUMA_LANE_NK; ++k) out[g].K[k * PUMA_LANES + l] = K[k];
+            for (k = 0; k < 3; ++k) { out[g].fr[k][l] = m->coulomb[k]; out[g].fr[3 + k][l] = m->viscous[k]; }
+        }
+    return groups;
 }
 
 /* x[k] -> x[k+1] for every row; a row whose step fails is set to NaN, as the numpy plant's
@@ -86,23 +99,21 @@ static void load_lane_model(const PumaModel *m, const PumaModel *lane_model[PUMA
    puma_plant_step, so the same bits), the remainder through puma_plant_step. */
 PUMA_API void puma_plant_rows(const PumaPlantRows *job)
 {
-    double K[PUMA_LANE_NK * PUMA_LANES], fr[6][PUMA_LANES], x[9][PUMA_LANES], tau[3][PUMA_LANES];
-    const PumaModel *lane_model[PUMA_LANES];
+    double x[9][PUMA_LANES], tau[3][PUMA_LANES];
     const int substeps = (int)job->substeps;
     long full = job->rows - job->rows % PUMA_LANES, r;
     int ok[PUMA_LANES], i, l;
     if (!isfinite(job->dt) || job->dt <= 0.0 || substeps < 1 || substeps != job->substeps)
         full = 0;  /* then puma_plant_step refuses every row */
-    for (l = 0; l < PUMA_LANES; ++l) lane_model[l] = NULL;
     for (r = 0; r < full; r += PUMA_LANES) {
+        const PumaLaneModels *m = LANE_MODELS(job, r);
         for (l = 0; l < PUMA_LANES; ++l) {
             const double *xr = job->x + (r + l) * job->x_step;
             const double *tr = job->tau + (r + l) * job->tau_step;
-            load_lane_model(ROW_MODEL(job, r + l), lane_model, K, fr, l);
             for (i = 0; i < 9; ++i) x[i][l] = xr[i];
             for (i = 0; i < 3; ++i) tau[i][l] = tr[i];
         }
-        puma_step_lanes(K, fr, x, tau, job->dt, substeps, ok);
+        puma_step_lanes(m->K, m->fr, x, tau, job->dt, substeps, ok);
         for (l = 0; l < PUMA_LANES; ++l) {
             double *xr = job->x + (r + l) * job->x_step;
             for (i = 0; i < 9; ++i) xr[i] = ok[l] ? x[i][l] : NAN;
@@ -125,23 +136,6 @@ PUMA_API void puma_plant_outputs(const PumaPlantRows *job)
         double *q = job->q + r * job->q_step, *qd = job->qd + r * job->qd_step;
         double *qdd = job->qdd + r * job->qdd_step;
         for (i = 0; i < 3; ++i) { q[i] = x[i]; qd[i] = x[3 + i]; qdd[i] = x[6 + i]; }
-    }
-}
-
-/* forward kinematics of the wrist centre, summed as blocks.robot.kinematics.wrist_position */
-PUMA_API void puma_wrist_rows(const PumaWristRows *job)
-{
-    long r;
-    for (r = 0; r < job->rows; ++r) {
-        const double *q = job->q + r * job->q_step;
-        double *x = job->x + r * job->x_step;
-        const double c1 = cos(q[0]), s1 = sin(q[0]), c2 = cos(q[1]), s2 = sin(q[1]);
-        const double c23 = cos(q[1] + q[2]), s23 = sin(q[1] + q[2]);
-        const double u = job->a3 * c23 - job->d4 * s23, v = job->a3 * s23 + job->d4 * c23;
-        const double X = job->a1 + job->a2 * c2 + u, Y = job->a2 * s2 + v;
-        x[0] = c1 * X + s1 * job->z_offset;
-        x[1] = s1 * X - c1 * job->z_offset;
-        x[2] = job->d1 + Y;
     }
 }
 
@@ -172,21 +166,18 @@ static void torque_row(const PumaTorqueRows *job, long r, const double D[9], con
    one by one */
 PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
 {
-    double K[PUMA_LANE_NK * PUMA_LANES], fr[6][PUMA_LANES], q[3][PUMA_LANES], qd[3][PUMA_LANES];
+    double q[3][PUMA_LANES], qd[3][PUMA_LANES];
     double D[9][PUMA_LANES], h[3][PUMA_LANES], g[3][PUMA_LANES], Dr[9], hr[3], gr[3];
-    const PumaModel *lane_model[PUMA_LANES];
     const long full = job->rows - job->rows % PUMA_LANES;
     long r;
     int i, l;
-    for (l = 0; l < PUMA_LANES; ++l) lane_model[l] = NULL;
     for (r = 0; r < full; r += PUMA_LANES) {
         for (l = 0; l < PUMA_LANES; ++l) {
             const long row = r + l;
             const double *qr = job->q + row * job->q_step, *qdr = job->qd + row * job->qd_step;
-            load_lane_model(ROW_MODEL(job, row), lane_model, K, fr, l);
             for (i = 0; i < 3; ++i) { q[i][l] = qr[i]; qd[i][l] = qdr[i]; }
         }
-        puma_terms_lanes(K, q, qd, D, h, g);
+        puma_terms_lanes(LANE_MODELS(job, r)->K, q, qd, D, h, g);
         for (l = 0; l < PUMA_LANES; ++l) {
             for (i = 0; i < 9; ++i) Dr[i] = D[i][l];
             for (i = 0; i < 3; ++i) { hr[i] = h[i][l]; gr[i] = g[i][l]; }
@@ -201,17 +192,80 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
 }
 """
 
-#: rows evaluated in lockstep: four, as two SSE2 vectors of two (measured in a standalone C
-#: harness on this 2 GHz Xeon, 250 rows, libm's sincos still: one 2.75, two 1.97, four
-#: 1.83-1.94, eight 1.85-1.95 µs per row and sample; four leaves few rows to go one by one)
-LANES = 4
+_WRIST_C = r"""/* puma_wrist.c: the wrist centre of blocks' compiled engine (see blocks.codegen.batch) */
+#include <math.h>
+#include "puma_dynamics.h"
+
+typedef struct {
+    double a1, a2, a3, d1, z_offset, d4;      /* geometry, m (blocks.robot.kinematics) */
+    long rows;
+    const double *q; long q_step;             /* rad (3) */
+    double *x; long x_step;                   /* wrist centre, base frame, m (3) */
+} PumaWristRows;
+
+PUMA_API void puma_wrist_rows(const PumaWristRows *job);
+
+/* cos and sin are the plant's own (libm's sincos was 1.8 % of a sweep chunk), libm's beyond
+   PUMA_TRIG_MAX and for inf and NaN, as in the plant.  A file of its own, because gcc inlines
+   puma_sincos_reduced (and so vectorizes the lockstep loops around it) only at a lone call
+   site in a file: a second one in puma_batch.c made the chunk 35 % slower. */
+@TRIG@
+/* rows per pass of the wrist: their angles go through one loop of a fixed length, which
+   gcc -O2 vectorizes (it does not vectorize a loop of a run-time length) */
+#define WRIST_BLOCK 32
+
+/* forward kinematics of the wrist centre, summed as blocks.robot.kinematics.wrist_position */
+PUMA_API void puma_wrist_rows(const PumaWristRows *job)
+{
+    double angle[3 * WRIST_BLOCK], c[3 * WRIST_BLOCK], s[3 * WRIST_BLOCK];
+    long r0, r, rows;
+    for (r0 = 0; r0 < job->rows; r0 += WRIST_BLOCK) {
+        rows = job->rows - r0 < WRIST_BLOCK ? job->rows - r0 : WRIST_BLOCK;
+        for (r = 0; r < WRIST_BLOCK; ++r) {  /* angle[n WRIST_BLOCK + r]: q1, q2, q2 + q3 */
+            if (r < rows) {
+                const double *q = job->q + (r0 + r) * job->q_step;
+                angle[r] = q[0]; angle[WRIST_BLOCK + r] = q[1]; angle[2 * WRIST_BLOCK + r] = q[1] + q[2];
+            } else {  /* the empty rows of a last block */
+                angle[r] = angle[WRIST_BLOCK + r] = angle[2 * WRIST_BLOCK + r] = 0.0;
+            }
+        }
+        for (r = 0; r < 3 * WRIST_BLOCK; ++r) puma_sincos_reduced(angle[r], &c[r], &s[r]);
+        for (r = 0; r < 3 * WRIST_BLOCK; ++r)
+            if (!(fabs(angle[r]) <= PUMA_TRIG_MAX)) { c[r] = cos(angle[r]); s[r] = sin(angle[r]); }
+        for (r = 0; r < rows; ++r) {
+            double *x = job->x + (r0 + r) * job->x_step;
+            const double c1 = c[r], s1 = s[r], c2 = c[WRIST_BLOCK + r], s2 = s[WRIST_BLOCK + r];
+            const double c23 = c[2 * WRIST_BLOCK + r], s23 = s[2 * WRIST_BLOCK + r];
+            const double u = job->a3 * c23 - job->d4 * s23, v = job->a3 * s23 + job->d4 * c23;
+            const double X = job->a1 + job->a2 * c2 + u, Y = job->a2 * s2 + v;
+            x[0] = c1 * X + s1 * job->z_offset;
+            x[1] = s1 * X - c1 * job->z_offset;
+            x[2] = job->d1 + Y;
+        }
+    }
+}
+"""
+
+#: rows evaluated in lockstep: eight, two AVX2 vectors of four where the library is built for
+#: such a CPU (-march=native).  Measured on this 2-core AMD EPYC (Zen 3), 250-row Scheme B
+#: chunks, CPU s for three, A/B alternating in ten pairs: four lanes 1.52-1.77, eight
+#: 1.41-1.50, sixteen 1.48-1.54.  Built portably (SSE2) eight and four were alike (a
+#: standalone C harness, 250 rows: four 1.83-1.94, eight 1.85-1.95 µs per row and sample).
+#: Batches below eight rows go one by one (the one-row C, the same bits).
+LANES = 8
 
 #: the files compiled into the engine's library
-ENGINE_FILES = ["puma_dynamics.c", "puma_batch.c", "nn_batch.c"]
+ENGINE_FILES = ["puma_dynamics.c", "puma_batch.c", "puma_wrist.c", "nn_batch.c"]
 
 
 def engine_sources() -> dict[str, str]:
-    """All C of the compiled engine: the contract files, ``puma_batch.c`` and the NN
-    prefilter's ``nn_batch.c``."""
-    return {**puma_sources(), "puma_batch.c": _BATCH_C.replace("@LANES@", lane_sources(LANES)),
-            "nn_batch.c": NN_C}
+    """All C of the compiled engine: the contract files, ``puma_batch.c``, ``puma_wrist.c``
+    and the NN prefilter's ``nn_batch.c``."""
+    return dict(_engine_sources(LANES))
+
+
+@functools.lru_cache(maxsize=None)
+def _engine_sources(lanes: int) -> dict[str, str]:
+    # generated once: the engine asks for them at every kernel it binds
+    return {**puma_sources(), "puma_batch.c": _BATCH_C.replace("@LANES@", lane_sources(lanes)),
+            "puma_wrist.c": _WRIST_C.replace("@TRIG@", trig_source()), "nn_batch.c": NN_C}

@@ -23,15 +23,13 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import os
-import sys
 
 import numpy as np
 
 from ..robot.dynamics import _coefficients
-from .batch import ENGINE_FILES, engine_sources
-from .build import BuildError, build_library, load_library
-from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns
+from . import batch
+from .build import BuildError, fallback_notice, host_library
+from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns, merged_layout
 
 __all__ = ["compiled_library", "wants_compiled", "PumaModel",
            "model_table", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
@@ -51,14 +49,15 @@ _p_long = ctypes.POINTER(_c_long)
 
 
 class _PlantRows(ctypes.Structure):
-    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long), ("rows", _c_long),
-                ("x", _p_double), ("x_step", _c_long), ("tau", _p_double), ("tau_step", _c_long),
-                ("q", _p_double), ("q_step", _c_long), ("qd", _p_double), ("qd_step", _c_long),
-                ("qdd", _p_double), ("qdd_step", _c_long), ("dt", _c_double), ("substeps", _c_long)]
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long), ("lanes", _p_double),
+                ("rows", _c_long), ("x", _p_double), ("x_step", _c_long), ("tau", _p_double),
+                ("tau_step", _c_long), ("q", _p_double), ("q_step", _c_long), ("qd", _p_double),
+                ("qd_step", _c_long), ("qdd", _p_double), ("qdd_step", _c_long), ("dt", _c_double),
+                ("substeps", _c_long)]
 
 
 class _TorqueRows(ctypes.Structure):
-    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long),
+    _fields_ = [("model", ctypes.POINTER(PumaModel)), ("model_of_row", _p_long), ("lanes", _p_double),
                 ("kp", _p_double), ("kd", _p_double), ("gain_step", _c_long), ("rows", _c_long)]
     _fields_ += [(name, _p_double if i % 2 == 0 else _c_long)
                  for name in ("q_r", "qd_r", "qdd_r", "q", "qd", "tau")
@@ -85,23 +84,9 @@ class _NNRows(ctypes.Structure):
                 + [(name, _Rows) for name in _NN_ROWS + _NN_PORTS + _NN_STATES + _NN_SCRATCH])
 
 
-_notice_given = False
-
-
-def _notice(reason: str) -> None:
-    global _notice_given
-    if not _notice_given:
-        _notice_given = True
-        print(f"blocks: compiled engine unavailable, using numpy ({reason})", file=sys.stderr)
-
-
 @functools.lru_cache(maxsize=None)
-def _load(cc_key: tuple):
-    """The engine's library for a compiler setting, or the BuildError that stopped it."""
-    try:
-        lib = load_library(build_library("blocks_engine", engine_sources(), ENGINE_FILES))
-    except BuildError as exc:
-        return exc
+def _declared(lib: ctypes.CDLL) -> ctypes.CDLL:
+    """``lib`` with its entry points' argument types set (once per loaded library)."""
     for name, job in (("puma_plant_rows", _PlantRows), ("puma_plant_outputs", _PlantRows),
                       ("puma_torque_rows", _TorqueRows), ("nn_update", _NNRows),
                       ("puma_wrist_rows", _WristRows)):
@@ -110,15 +95,19 @@ def _load(cc_key: tuple):
     for name in ("nn_outputs", "nn_outputs_unfrozen"):
         fn = getattr(lib, name)
         fn.argtypes, fn.restype = [ctypes.POINTER(_NNRows), _c_long], None
+    lib.puma_lane_models.argtypes = [ctypes.POINTER(PumaModel), _p_long, _c_long, _p_double]
+    lib.puma_lane_models.restype = _c_long
     return lib
 
 
 def compiled_library():
     """The loaded engine library; raises :class:`BuildError` when it cannot be had."""
-    found = _load((os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
-    if isinstance(found, BuildError):
-        raise found
-    return found
+    return _declared(host_library("blocks_engine", batch.engine_sources(), batch.ENGINE_FILES))
+
+
+def notice(exc: BuildError) -> None:
+    """The engine's one-line fallback notice (once per process)."""
+    fallback_notice("compiled engine", "using numpy", exc)
 
 
 def wants_compiled(ctx) -> bool:
@@ -129,7 +118,7 @@ def wants_compiled(ctx) -> bool:
     try:
         compiled_library()
     except BuildError as exc:
-        _notice(str(exc))
+        notice(exc)
         return False
     return True
 
@@ -166,13 +155,21 @@ def model_table(models, batch: int) -> tuple:
     return table, index
 
 
-def _model_fields(job, models, batch: int) -> list:
-    """Set the job's model table and row index; returns what must stay alive with it."""
-    table, index = model_table(models, batch)
+def _model_fields(lib, job, models, rows: int) -> list:
+    """Set the job's model table, row index and lockstep tables (the models' coefficients
+    merged lane by lane, once here rather than by the C at every call); returns what must
+    stay alive with them."""
+    table, index = model_table(models, rows)
     job.model = table
     if index is not None:
         job.model_of_row = index.ctypes.data_as(_p_long)
-    return [table, index]
+    lanes = batch.LANES  # as the library was built with (its sources are keyed by it)
+    groups = 1 if index is None else rows // lanes
+    tables = np.empty((max(groups, 1), (len(merged_layout()[0]) + 6) * lanes))  # K, friction
+    done = lib.puma_lane_models(table, job.model_of_row, rows, tables.ctypes.data_as(_p_double))
+    assert done == groups, (done, groups)
+    job.lanes = tables.ctypes.data_as(_p_double)
+    return [table, index, tables]
 
 
 def _rows(view: np.ndarray, width: int, name: str):
@@ -197,7 +194,7 @@ def plant_kernels(ctx, models, substeps: int) -> tuple[list, list]:
     ``models`` as for :func:`model_table`."""
     lib = compiled_library()
     job = _PlantRows(rows=ctx.batch, dt=ctx.dt, substeps=substeps)
-    keep = _model_fields(job, models, ctx.batch)
+    keep = _model_fields(lib, job, models, ctx.batch)
     _bind_views(job, ctx, ("x",), 9)
     _bind_views(job, ctx, ("tau", "q", "qd", "qdd"), 3)
     job._keep = (keep, ctx)  # the views and the models must outlive the job
@@ -217,7 +214,7 @@ def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
         raise ValueError(f"gains must have shape (3,) or ({ctx.batch}, 3), got {kp.shape}, {kd.shape}")
     job = _TorqueRows(rows=ctx.batch, kp=kp.ctypes.data_as(_p_double),
                       kd=kd.ctypes.data_as(_p_double), gain_step=0 if kp.ndim == 1 else 3)
-    keep = _model_fields(job, models, ctx.batch)
+    keep = _model_fields(lib, job, models, ctx.batch)
     _bind_views(job, ctx, ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"), 3)
     job._keep = (keep, kp, kd, ctx)
     ctx._compiled_job = job

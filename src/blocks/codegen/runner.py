@@ -30,17 +30,15 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import os
-import sys
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..core.block import Block
-from .build import BuildError, build_library, load_library
+from .build import BuildError, fallback_notice, host_library
 
-__all__ = ["NativeKernel", "UnfitView", "c_library", "runner_library", "tick_runner", "TickRunner"]
+__all__ = ["NativeKernel", "UnfitView", "runner_library", "tick_runner", "TickRunner"]
 
 #: row-ticks per C call at most (a chunk is at most 1024 ticks): Python sees Ctrl-C only
 #: between calls, and a row-tick of the compiled robot costs some 5 µs, so a call stays at
@@ -177,27 +175,9 @@ class NativeKernel:
     keep: Any = field(default=None, repr=False)
 
 
-@functools.lru_cache(maxsize=None)
-def _load(name: str, source: str, cc_key: tuple):
-    try:
-        return load_library(build_library(name, {f"{name}.c": source}, [f"{name}.c"]))
-    except BuildError as exc:
-        return exc
-
-
-def c_library(name: str, source: str) -> ctypes.CDLL:
-    """The library compiled from one C file ``name``.c (cache-keyed by its source, as
-    :func:`blocks.codegen.build.build_library` keys it); raises :class:`BuildError` when it
-    cannot be had."""
-    found = _load(name, source, (os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
-    if isinstance(found, BuildError):
-        raise found
-    return found
-
-
 def runner_library() -> ctypes.CDLL:
     """The runner's compiled library; raises :class:`BuildError` when it cannot be had."""
-    lib = c_library("blocks_runner", _RUNNER_C)
+    lib = host_library("blocks_runner", {"blocks_runner.c": _RUNNER_C}, ["blocks_runner.c"])
     lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
     lib.runner_ticks.restype = _c_long
     return lib
@@ -331,18 +311,6 @@ def _natives_of(sim) -> list[tuple[list, list]] | None:
     return phases
 
 
-_notice_given = False
-
-
-def _notice(reason: str) -> None:
-    """One line on stderr, once per process: the runner's C could not be built."""
-    global _notice_given
-    if not _notice_given:
-        _notice_given = True
-        print("blocks: compiled tick runner unavailable, running the compiled kernels from the "
-              f"Python loop ({reason})", file=sys.stderr)
-
-
 def tick_runner(sim) -> TickRunner | None:
     """The native runner for a Simulator on the compiled engine, or None when a callable of
     its plan has no native form or gives a view the C cannot take (:class:`UnfitView`; the run
@@ -353,13 +321,14 @@ def tick_runner(sim) -> TickRunner | None:
     try:
         engine.compiled_library()
     except BuildError as exc:
-        engine._notice(str(exc))
+        engine.notice(exc)
         return None
     try:
         phases = _natives_of(sim)
         return None if phases is None else TickRunner(sim, phases)
     except BuildError as exc:
-        _notice(str(exc))
+        fallback_notice("compiled tick runner", "running the compiled kernels from the Python loop",
+                        exc)
     except UnfitView:
         pass
     return None
