@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from blocks.codegen import build, engine
+from blocks.codegen.batch import LANES
 from blocks.codegen.build import build_library, cache_dir
 from blocks.core import DiagramBuilder, DiagramError, DivergenceError, Simulator
 from blocks.io import load_diagram
@@ -281,12 +282,12 @@ def test_a_diverging_row_is_frozen_alike():
     _assert_same_run(a, b)
 
 
-def test_rows_in_lockstep_equal_numpy():
-    """LANES + 3 rows: LANES go through the lockstep C (batch.LANES) with a different model
-    per lane, the other three one by one; per-row payload, friction and gains, and a
-    diverging row among the lanes."""
-    from blocks.codegen.batch import LANES
-    n = LANES + 3
+@pytest.mark.parametrize("rest", [3, LANES - 1])
+def test_rows_in_lockstep_equal_numpy(rest):
+    """LANES + rest rows: LANES go through the lockstep C (batch.LANES) with a different model
+    per lane, the rest one by one (3) or in a part full group (LANES - 1); per-row payload,
+    friction and gains, and a diverging row among the lanes."""
+    n = LANES + rest
     payload = [0, 10, 25, 5, 0, 2, 20, 15, 7, 3, 12][:n] + [1] * max(0, n - 11)
     coulomb = ["5.0", "[5, 5, 0]", "0.0", "1.0"] * n
     kp = ["100", "150", "[100, 120, 140]", "130"] * n
@@ -303,13 +304,13 @@ def test_rows_in_lockstep_equal_numpy():
 
 def test_a_row_gives_the_same_bits_in_lockstep_and_alone():
     """The lockstep plant and CT do each row's arithmetic exactly as the one-row C does, so a
-    row's numbers do not depend on its place in the batch: 2 LANES + 1 rows (two lockstep
-    groups and one left over) from random states, some at large angles, one beyond the range
-    of the own sine and cosine (1e5 rad, libm's there) and one that overflows, each equal bit
-    for bit to the same row run alone (which goes through the one-row C)."""
+    row's numbers do not depend on its place in the batch: 2.5 LANES + 1 rows (two lockstep
+    groups and one part full, its empty lanes repeating the last row) from random states,
+    some at large angles, one beyond the range of the own sine and cosine (1e5 rad, libm's
+    there) and one that overflows, each equal bit for bit to the same row run alone (which
+    goes through the one-row C)."""
     from blocks.arm import ComputedTorque, PumaPlant
-    from blocks.codegen.batch import LANES
-    n = 2 * LANES + 1
+    n = 2 * LANES + LANES // 2 + 1
     rng = np.random.default_rng(11)
     x = np.zeros((n, 9))
     x[:, 0:3] = rng.uniform(-4.0, 4.0, (n, 3))

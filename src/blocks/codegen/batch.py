@@ -72,20 +72,35 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job);
 /* the lockstep tables of rows r ... r + PUMA_LANES - 1, for either job */
 #define LANE_MODELS(job, r) ((job)->lanes + ((job)->model_of_row ? (r) / PUMA_LANES : 0))
 
-/* out[g]: the lockstep tables of rows g PUMA_LANES ..., for the rows / PUMA_LANES groups of
-   full lanes (one when model_of_row is NULL: one model for every row); returns how many.
-   Merged once, when the engine sets a job up, rather than at every call for every row whose
-   model differs from its lane's last (in a sweep each row has its own payload model). */
+/* the rows that go through the lockstep loops: every group of PUMA_LANES rows, and the last
+   rows too when they fill at least half a group (the empty lanes then repeat the last row,
+   and their results are dropped): with eight lanes, eight rows in lockstep cost about as
+   much as four one by one */
+static long lockstep_rows(long rows)
+{
+    const long rest = rows % PUMA_LANES;
+    return rest >= PUMA_LANES / 2 ? rows : rows - rest;
+}
+
+/* lane l of the group at row r: row r + l, or the last row for an empty lane */
+#define LANE_ROW(job, r, l) ((r) + (l) < (job)->rows ? (r) + (l) : (job)->rows - 1)
+
+/* out[g]: the lockstep tables of rows g PUMA_LANES ..., for every group of lanes, the last
+   one perhaps part full (ceil(rows / PUMA_LANES) of them), or one when model_of_row is NULL
+   (one model for every row); returns how many.  Merged once, when the engine sets a job up,
+   rather than at every call for every row whose model differs from its lane's last (in a
+   sweep each row has its own payload model). */
 PUMA_API long puma_lane_models(const PumaModel *model, const long *model_of_row, long rows,
                                PumaLaneModels *out)
 {
-    const long groups = model_of_row ? rows / PUMA_LANES : 1;
+    const long groups = model_of_row ? (rows + PUMA_LANES - 1) / PUMA_LANES : 1;
     double K[PUMA_LANE_NK];
-    long g;
+    long g, row;
     int l, k;
     for (g = 0; g < groups; ++g)
         for (l = 0; l < PUMA_LANES; ++l) {
-            const PumaModel *m = model + (model_of_row ? model_of_row[g * PUMA_LANES + l] : 0);
+            row = g * PUMA_LANES + l < rows ? g * PUMA_LANES + l : rows - 1;
+            const PumaModel *m = model + (model_of_row ? model_of_row[row] : 0);
             puma_merge_row(m->coef, K);
             for (k = 0; k < PUMA_LANE_NK; ++k) out[g].K[k * PUMA_LANES + l] = K[k];
             for (k = 0; k < 3; ++k) { out[g].fr[k][l] = m->coulomb[k]; out[g].fr[3 + k][l] = m->viscous[k]; }
@@ -96,25 +111,25 @@ PUMA_API long puma_lane_models(const PumaModel *model, const long *model_of_row,
 /* x[k] -> x[k+1] for every row; a row whose step fails is set to NaN, as the numpy plant's
    state would be non-finite, so the simulator stops (or freezes the row) at the same tick.
    Rows go PUMA_LANES at a time through puma_step_lanes (the same arithmetic as
-   puma_plant_step, so the same bits), the remainder through puma_plant_step. */
+   puma_plant_step, so the same bits; see lockstep_rows), the others through puma_plant_step. */
 PUMA_API void puma_plant_rows(const PumaPlantRows *job)
 {
     double x[9][PUMA_LANES], tau[3][PUMA_LANES];
     const int substeps = (int)job->substeps;
-    long full = job->rows - job->rows % PUMA_LANES, r;
+    long lockstep = lockstep_rows(job->rows), r;
     int ok[PUMA_LANES], i, l;
     if (!isfinite(job->dt) || job->dt <= 0.0 || substeps < 1 || substeps != job->substeps)
-        full = 0;  /* then puma_plant_step refuses every row */
-    for (r = 0; r < full; r += PUMA_LANES) {
+        lockstep = 0;  /* then puma_plant_step refuses every row */
+    for (r = 0; r < lockstep; r += PUMA_LANES) {
         const PumaLaneModels *m = LANE_MODELS(job, r);
         for (l = 0; l < PUMA_LANES; ++l) {
-            const double *xr = job->x + (r + l) * job->x_step;
-            const double *tr = job->tau + (r + l) * job->tau_step;
+            const long row = LANE_ROW(job, r, l);
+            const double *xr = job->x + row * job->x_step, *tr = job->tau + row * job->tau_step;
             for (i = 0; i < 9; ++i) x[i][l] = xr[i];
             for (i = 0; i < 3; ++i) tau[i][l] = tr[i];
         }
         puma_step_lanes(m->K, m->fr, x, tau, job->dt, substeps, ok);
-        for (l = 0; l < PUMA_LANES; ++l) {
+        for (l = 0; l < PUMA_LANES && r + l < job->rows; ++l) {
             double *xr = job->x + (r + l) * job->x_step;
             for (i = 0; i < 9; ++i) xr[i] = ok[l] ? x[i][l] : NAN;
         }
@@ -162,23 +177,23 @@ static void torque_row(const PumaTorqueRows *job, long r, const double D[9], con
     }
 }
 
-/* D, h, g PUMA_LANES rows at a time (the same bits as puma_dynamics_terms), the remainder
-   one by one */
+/* D, h, g PUMA_LANES rows at a time (the same bits as puma_dynamics_terms; see
+   lockstep_rows), the others one by one */
 PUMA_API void puma_torque_rows(const PumaTorqueRows *job)
 {
     double q[3][PUMA_LANES], qd[3][PUMA_LANES];
     double D[9][PUMA_LANES], h[3][PUMA_LANES], g[3][PUMA_LANES], Dr[9], hr[3], gr[3];
-    const long full = job->rows - job->rows % PUMA_LANES;
+    const long lockstep = lockstep_rows(job->rows);
     long r;
     int i, l;
-    for (r = 0; r < full; r += PUMA_LANES) {
+    for (r = 0; r < lockstep; r += PUMA_LANES) {
         for (l = 0; l < PUMA_LANES; ++l) {
-            const long row = r + l;
+            const long row = LANE_ROW(job, r, l);
             const double *qr = job->q + row * job->q_step, *qdr = job->qd + row * job->qd_step;
             for (i = 0; i < 3; ++i) { q[i][l] = qr[i]; qd[i][l] = qdr[i]; }
         }
         puma_terms_lanes(LANE_MODELS(job, r)->K, q, qd, D, h, g);
-        for (l = 0; l < PUMA_LANES; ++l) {
+        for (l = 0; l < PUMA_LANES && r + l < job->rows; ++l) {
             for (i = 0; i < 9; ++i) Dr[i] = D[i][l];
             for (i = 0; i < 3; ++i) { hr[i] = h[i][l]; gr[i] = g[i][l]; }
             torque_row(job, r + l, Dr, hr, gr);
@@ -251,7 +266,8 @@ PUMA_API void puma_wrist_rows(const PumaWristRows *job)
 #: chunks, CPU s for three, A/B alternating in ten pairs: four lanes 1.52-1.77, eight
 #: 1.41-1.50, sixteen 1.48-1.54.  Built portably (SSE2) eight and four were alike (a
 #: standalone C harness, 250 rows: four 1.83-1.94, eight 1.85-1.95 µs per row and sample).
-#: Batches below eight rows go one by one (the one-row C, the same bits).
+#: The last rows of a batch fill a group with repeats of the last row when they are at
+#: least four (lockstep_rows), else go one by one (the one-row C; the same bits either way).
 LANES = 8
 
 #: the files compiled into the engine's library

@@ -164,7 +164,7 @@ def _model_fields(lib, job, models, rows: int) -> list:
     if index is not None:
         job.model_of_row = index.ctypes.data_as(_p_long)
     lanes = batch.LANES  # as the library was built with (its sources are keyed by it)
-    groups = 1 if index is None else rows // lanes
+    groups = 1 if index is None else -(-rows // lanes)  # the last group perhaps part full
     tables = np.empty((max(groups, 1), (len(merged_layout()[0]) + 6) * lanes))  # K, friction
     done = lib.puma_lane_models(table, job.model_of_row, rows, tables.ctypes.data_as(_p_double))
     assert done == groups, (done, groups)
