@@ -94,7 +94,7 @@ def main(argv=None):
     one_by_one = float(np.mean(one_s)) * configs
 
     out = {"configs": configs, "samples": samples, "chunk": args.chunk, "engine": engine,
-           "batched_s": round(batched_s, 2), "one_by_one_s_estimated": round(one_by_one, 1),
+           "batched_s": round(batched_s, 3), "one_by_one_s_estimated": round(one_by_one, 1),
            "one_by_one_sampled": len(picks), "speedup": round(one_by_one / batched_s, 2),
            "us_per_config_sample": round(batched_s / (configs * samples) * 1e6, 3),
            "numpy_us_per_config_sample": round(numpy_s / (configs * samples) * 1e6, 3),
