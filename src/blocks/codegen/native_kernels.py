@@ -14,8 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .build import host_library
-from .runner import _LONG, JOB, JOB_TICK, NativeKernel, UnfitView
+from .runner import _LONG, JOB, JOB_TICK, NativeKernel, UnfitView, c_library
 
 __all__ = ["kernel_library", "sum_kernel", "row_copy_kernel", "table_kernel",
            "difference_kernels", "square_sum_kernel"]
@@ -169,8 +168,7 @@ class _SquareSumJob(ctypes.Structure):
 def kernel_library() -> ctypes.CDLL:
     """The kernels' compiled library; raises :class:`~blocks.codegen.build.BuildError` when
     it cannot be had."""
-    return host_library("blocks_native_kernels", {"blocks_native_kernels.c": _KERNELS_C},
-                        ["blocks_native_kernels.c"])
+    return c_library("blocks_native_kernels", _KERNELS_C)
 
 
 def _address(lib, name: str) -> int:

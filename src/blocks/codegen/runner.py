@@ -38,7 +38,7 @@ import numpy as np
 from ..core.block import Block
 from .build import BuildError, fallback_notice, host_library
 
-__all__ = ["NativeKernel", "UnfitView", "runner_library", "tick_runner", "TickRunner"]
+__all__ = ["NativeKernel", "UnfitView", "c_library", "runner_library", "tick_runner", "TickRunner"]
 
 #: row-ticks per C call at most (a chunk is at most 1024 ticks): Python sees Ctrl-C only
 #: between calls, and a row-tick of the compiled robot costs some 5 µs, so a call stays at
@@ -175,9 +175,16 @@ class NativeKernel:
     keep: Any = field(default=None, repr=False)
 
 
+def c_library(name: str, source: str) -> ctypes.CDLL:
+    """The library compiled from one C file ``name``.c, through the one loader
+    (:func:`blocks.codegen.build.host_library`); raises :class:`BuildError` when it cannot
+    be had."""
+    return host_library(name, {f"{name}.c": source}, [f"{name}.c"])
+
+
 def runner_library() -> ctypes.CDLL:
     """The runner's compiled library; raises :class:`BuildError` when it cannot be had."""
-    lib = host_library("blocks_runner", {"blocks_runner.c": _RUNNER_C}, ["blocks_runner.c"])
+    lib = c_library("blocks_runner", _RUNNER_C)
     lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
     lib.runner_ticks.restype = _c_long
     return lib
