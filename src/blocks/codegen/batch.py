@@ -74,8 +74,8 @@ PUMA_API void puma_torque_rows(const PumaTorqueRows *job);
 
 /* the rows that go through the lockstep loops: every group of PUMA_LANES rows, and the last
    rows too when they fill at least half a group (the empty lanes then repeat the last row,
-   and their results are dropped): with eight lanes, eight rows in lockstep cost about as
-   much as four one by one */
+   and their results are dropped; measured: batches of 5 and 7 rows then take as long with
+   eight lanes as with four, where one by one they took a quarter longer) */
 static long lockstep_rows(long rows)
 {
     const long rest = rows % PUMA_LANES;
@@ -103,7 +103,10 @@ PUMA_API long puma_lane_models(const PumaModel *model, const long *model_of_row,
             const PumaModel *m = model + (model_of_row ? model_of_row[row] : 0);
             puma_merge_row(m->coef, K);
             for (k = 0; k < PUMA_LANE_NK; ++k) out[g].K[k * PUMA_LANES + l] = K[k];
-            for (k = 0; k < 3; ++k) { out[g].fr[k][l] = m->coulomb[k]; out[g].fr[3 + k][l] = m->viscous[k]; }
+            for (k = 0; k < 3; ++k) {
+                out[g].fr[k][l] = m->coulomb[k];
+                out[g].fr[3 + k][l] = m->viscous[k];
+            }
         }
     return groups;
 }
@@ -223,7 +226,7 @@ PUMA_API void puma_wrist_rows(const PumaWristRows *job);
 /* cos and sin are the plant's own (libm's sincos was 1.8 % of a sweep chunk), libm's beyond
    PUMA_TRIG_MAX and for inf and NaN, as in the plant.  A file of its own, because gcc inlines
    puma_sincos_reduced (and so vectorizes the lockstep loops around it) only at a lone call
-   site in a file: a second one in puma_batch.c made the chunk 35 % slower. */
+   site in a file: a second one in puma_batch.c made a sweep chunk a third slower. */
 @TRIG@
 /* rows per pass of the wrist: their angles go through one loop of a fixed length, which
    gcc -O2 vectorizes (it does not vectorize a loop of a run-time length) */
@@ -262,10 +265,11 @@ PUMA_API void puma_wrist_rows(const PumaWristRows *job)
 """
 
 #: rows evaluated in lockstep: eight, two AVX2 vectors of four where the library is built for
-#: such a CPU (-march=native).  Measured on this 2-core AMD EPYC (Zen 3), 250-row Scheme B
-#: chunks, CPU s for three, A/B alternating in ten pairs: four lanes 1.52-1.77, eight
-#: 1.41-1.50, sixteen 1.48-1.54.  Built portably (SSE2) eight and four were alike (a
-#: standalone C harness, 250 rows: four 1.83-1.94, eight 1.85-1.95 µs per row and sample).
+#: such a CPU (-march=native).  Measured on this shared 2-core AMD EPYC (Zen 3), CPU seconds
+#: for three 250-row Scheme B chunks, four and eight lanes alternating in 18 pairs: eight took
+#: less in 17, median 1.47 against 1.64 s (sixteen lanes: 1.48-1.54 s).  Built portably
+#: (SSE2) eight and four were alike (a standalone C harness, 250 rows: four 1.83-1.94, eight
+#: 1.85-1.95 µs per row and sample).
 #: The last rows of a batch fill a group with repeats of the last row when they are at
 #: least four (lockstep_rows), else go one by one (the one-row C; the same bits either way).
 LANES = 8

@@ -505,14 +505,14 @@ _LANES = """\
    puma_dynamics.c for PUMA_LANES rows in lockstep, for the compiled engine's batched loops.
    Every quantity is an array [..][PUMA_LANES], so that the compiler evaluates the lanes
    with vector instructions (SSE2 holds two doubles, AVX2 four: the loops over l below are
-   what gcc -O2 vectorizes); the arithmetic of each lane is that of puma_dynamics.c, operation for
-   operation, so a lane gives the same bits as puma_plant_step. */
+   what gcc -O2 vectorizes); the arithmetic of each lane is that of puma_dynamics.c,
+   operation for operation, so a lane gives the same bits as puma_plant_step. */
 #define PUMA_LANES {lanes}
 #define PUMA_LANE_NK {nk}
 
 {trig}{solve3}
-/* a model's coef merged into K[PUMA_LANE_NK] as puma_dynamics.c merges it (the caller keeps
-   one K per model and copies it into the lanes) */
+/* a model's coef merged into K[PUMA_LANE_NK] as puma_dynamics.c merges it (the caller
+   spreads it over the lanes of K[PUMA_LANE_NK][PUMA_LANES], once per job) */
 static void puma_merge_row(const double *c, double *K)
 {{
 {merge}
