@@ -30,15 +30,13 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import os
-import sys
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..core.block import Block
-from .build import BuildError, build_library, load_library
+from .build import BuildError, fallback_notice, host_library
 
 __all__ = ["NativeKernel", "UnfitView", "c_library", "runner_library", "tick_runner", "TickRunner"]
 
@@ -177,22 +175,11 @@ class NativeKernel:
     keep: Any = field(default=None, repr=False)
 
 
-@functools.lru_cache(maxsize=None)
-def _load(name: str, source: str, cc_key: tuple):
-    try:
-        return load_library(build_library(name, {f"{name}.c": source}, [f"{name}.c"]))
-    except BuildError as exc:
-        return exc
-
-
 def c_library(name: str, source: str) -> ctypes.CDLL:
-    """The library compiled from one C file ``name``.c (cache-keyed by its source, as
-    :func:`blocks.codegen.build.build_library` keys it); raises :class:`BuildError` when it
-    cannot be had."""
-    found = _load(name, source, (os.environ.get("CC"), os.environ.get("BLOCKS_CACHE")))
-    if isinstance(found, BuildError):
-        raise found
-    return found
+    """The library compiled from one C file ``name``.c, through the one loader
+    (:func:`blocks.codegen.build.host_library`); raises :class:`BuildError` when it cannot
+    be had."""
+    return host_library(name, {f"{name}.c": source}, [f"{name}.c"])
 
 
 def runner_library() -> ctypes.CDLL:
@@ -331,18 +318,6 @@ def _natives_of(sim) -> list[tuple[list, list]] | None:
     return phases
 
 
-_notice_given = False
-
-
-def _notice(reason: str) -> None:
-    """One line on stderr, once per process: the runner's C could not be built."""
-    global _notice_given
-    if not _notice_given:
-        _notice_given = True
-        print("blocks: compiled tick runner unavailable, running the compiled kernels from the "
-              f"Python loop ({reason})", file=sys.stderr)
-
-
 def tick_runner(sim) -> TickRunner | None:
     """The native runner for a Simulator on the compiled engine, or None when a callable of
     its plan has no native form or gives a view the C cannot take (:class:`UnfitView`; the run
@@ -353,13 +328,14 @@ def tick_runner(sim) -> TickRunner | None:
     try:
         engine.compiled_library()
     except BuildError as exc:
-        engine._notice(str(exc))
+        engine.notice(exc)
         return None
     try:
         phases = _natives_of(sim)
         return None if phases is None else TickRunner(sim, phases)
     except BuildError as exc:
-        _notice(str(exc))
+        fallback_notice("compiled tick runner", "running the compiled kernels from the Python loop",
+                        exc)
     except UnfitView:
         pass
     return None
