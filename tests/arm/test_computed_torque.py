@@ -180,7 +180,13 @@ def test_matched_coulomb_compensation_with_sampled_sign():
     not vanish with T, but is still far below the uncompensated one."""
     matched = ["ct.payload_mass=10", "ct.coulomb=5", "ct.viscous=8"]
     e_matched = max_eps(run_ct(matched))
-    # the README's "about 6e-3 rad" (measured 6.67e-3); 15 % is the slack of "about"
-    assert e_matched == pytest.approx(6e-3, rel=0.15)
+    # the README's 6.7e-3 to 8.6e-3 rad: how long a joint sticks depends on which sample its
+    # reversal falls in, so 1e-11 m of radius (or another CPU's last bits of sin) picks one of a
+    # few values; over nine radii 1e-11 m apart both ends appear (on any machine, since which
+    # radius gives which is what changes with the last bits)
+    nudged = [max_eps(run_ct(matched + [f"traj.radius={0.15 + k * 1e-11!r}"]))
+              for k in range(-4, 5)]
+    assert all(6.7e-3 * 0.97 < e < 8.6e-3 * 1.03 for e in (e_matched, *nudged))
+    assert min(nudged) < 7e-3 and max(nudged) > 8e-3
     assert e_matched < 0.1 * max_eps(run_ct([]))
     assert e_matched > 10 * max_eps(run_ct(MATCHED_NO_COULOMB))
