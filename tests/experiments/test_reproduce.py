@@ -298,12 +298,11 @@ def test_blocks_reproduce_cli(reproduction):
         assert best / 1.5 <= eta[s]["best_eta"] <= best * 1.5, (s, eta[s])
         assert not eta[s]["paper_near_best"], s
     assert 2.5 <= eta["A"]["Ep_ratio"] <= 4.5 and 1.4 <= eta["B"]["Ep_ratio"] <= 2.5
-    assert eta["C"]["paper_diverged"] == eta["C"]["seeds"] == 5
+    assert eta["C"]["seeds"] == 5 and eta["C"]["paper_diverged"] >= 4  # "four or all five"
     assert "| B | 0.06 |" in (out / "eta_sweep.md").read_text()
     assert_png(out / "fig_eta_sweep.png")
-    # Scheme C over seeds 0-9 as one batch: the README's 8 of 10 diverge, seeds 5 and 8 converge
-    seeds = metrics["scheme_C_seeds"]
-    assert sorted(k for k, m in seeds.items() if "diverged_at" not in m) == ["5", "8"]
+    # Scheme C over seeds 0-9 as one batch (its ranges: test_headline_numbers)
+    assert sorted(metrics["scheme_C_seeds"]) == [str(s) for s in range(10)]
 
 
 # ---------------------------------------------------------------------- cache key

@@ -16,15 +16,19 @@ def test_reproduction_has_the_analyses_and_cites_the_eta_edges(reproduction):
         e = data["eta_limit"]
         assert e["diagram_eta"] == eta
         # the paper's η lies between the literal edge and the residual edge, measured and predicted
-        assert e["literal"]["measured"] < eta < e["residual"]["measured"]
+        assert eta < e["residual"]["measured"]
         assert e["literal"]["predicted"] < eta < e["residual"]["predicted"]
-        assert e["residual"]["bisection_steps"] >= 6 and e["literal"]["bisection_steps"] >= 6
+        assert e["residual"]["bisection_steps"] >= 6
         assert f"| {name} | {eta:g} | {e['residual']['predicted']:.4g} | {e['residual']['measured']:.4g} |" in text
         if name == "scheme_b":      # the README's numbers (the bracket is 4 % wide)
             assert e["residual"]["measured"] == pytest.approx(0.24, rel=0.03)
             assert e["literal"]["measured"] == pytest.approx(1.9e-4, rel=0.03)
-        else:
-            assert e["literal"]["measured"] == pytest.approx(7.2e-5, rel=0.03)
+            assert e["literal"]["bisection_steps"] >= 6
+        else:  # the README: Scheme A's literal form leaves the limits at every η, so no edge
+            tried = e["literal"]["candidates"]
+            assert e["literal"]["measured"] is None and len(tried) >= 7
+            assert all(c["diverged_at"] is not None for c in tried)
+            assert "No measured edge (–) for scheme_a (literal)" in text
         for png in ("eigenvalues", "error_step", "error_bode", "torque_hold", "arm_loop_path",
                     "payload", "eta_limit"):
             assert (folder / f"{png}.png").stat().st_size > 5000

@@ -10,7 +10,8 @@ from . import figures
 from .analyze import numbers_only
 
 
-def _g(x, digits: int = 4) -> str:
+def number(x, digits: int = 4) -> str:
+    """x to `digits` significant digits; "–" for None (a figure not found), a string as it is."""
     if x is None:
         return "–"
     if isinstance(x, str):
@@ -42,8 +43,8 @@ def summary(result: dict) -> list[str]:
         eta = result["eta_limit"]
         for form in ("residual", "literal"):
             f = eta[form]
-            lines.append(f"  η edge, {form}: predicted {_g(f['predicted'])}, measured "
-                         f"{_g(f.get('measured'))} (diagram η = {eta['diagram_eta']:g})")
+            lines.append(f"  η edge, {form}: predicted {number(f['predicted'])}, measured "
+                         f"{number(f.get('measured'))} (diagram η = {eta['diagram_eta']:g})")
     return lines
 
 
@@ -155,9 +156,9 @@ def _eta_markdown(eta: dict, T: float) -> list[str]:
            "bisection steps | model radius at the diagram's η |", "|---|---|---|---|---|---|"]
     for form, f in (("residual", res), ("literal", lit)):
         br = f.get("bracket")
-        out.append(f"| {form} | {_g(f['predicted'])} | {_g(f.get('measured'))} | "
+        out.append(f"| {form} | {number(f['predicted'])} | {number(f.get('measured'))} | "
                    f"{'–' if br is None else f'{br[0]:.4g}, {br[1]:.4g}'} | "
-                   f"{_g(f.get('bisection_steps'), 3)} | {f['spectral_radius_at_diagram_eta']:.4g} |")
+                   f"{number(f.get('bisection_steps'), 3)} | {f['spectral_radius_at_diagram_eta']:.4g} |")
     out += ["", f"The diagram uses η = {eta['diagram_eta']:g} with the {eta['diagram_gradient']} form."]
     if lit.get("measured") is not None:
         out += ["", f"**Why the literal form diverges at the paper's η and the residual does not:** "
@@ -165,9 +166,9 @@ def _eta_markdown(eta: dict, T: float) -> list[str]:
                 f"{lit['spectral_radius_at_diagram_eta']:.4g} (the error grows that many times per "
                 f"sample, so it leaves the limit within a few samples), while the residual model's is "
                 f"{res['spectral_radius_at_diagram_eta']:.4g} < 1. The literal form's edge is "
-                f"{_g(lit['measured'])} measured ({_g(lit['predicted'])} predicted), "
+                f"{number(lit['measured'])} measured ({number(lit['predicted'])} predicted), "
                 f"{eta['diagram_eta'] / lit['measured']:.3g} times below the paper's η; the residual "
-                f"form's edge is {_g(res['measured'])} measured ({_g(res['predicted'])} predicted), "
+                f"form's edge is {number(res['measured'])} measured ({number(res['predicted'])} predicted), "
                 f"{res['measured'] / eta['diagram_eta']:.3g} times above it. The ratio of the two "
                 f"predicted edges, {res['predicted'] / lit['predicted']:.4g}, is about the ratio "
                 f"of the loop gains V·Vᵀ / V·U. Where the model is optimistic it is because it "
@@ -199,4 +200,4 @@ def write(result: dict, out: Path) -> list[Path]:
     return [out / "report.md", out / "analysis.json"] + figures.draw_all(result, out)
 
 
-__all__ = ["write", "markdown", "summary"]
+__all__ = ["write", "markdown", "summary", "number"]

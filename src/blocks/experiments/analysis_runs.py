@@ -14,6 +14,7 @@ import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
+from ..analysis.report import number
 from .runs import Run, run_key
 
 ANALYSED = ("scheme_b", "scheme_a")
@@ -67,9 +68,9 @@ def finish(job, log=None) -> str:
              "| literal: measured |", "|---|---|---|---|---|---|"]
     for name, r in results.items():
         e = r["eta_limit"]
-        lines.append(f"| {name} | {e['diagram_eta']:g} | {e['residual']['predicted']:.4g} | "
-                     f"{e['residual']['measured']:.4g} | {e['literal']['predicted']:.4g} | "
-                     f"{e['literal']['measured']:.4g} |")
+        lines.append(f"| {name} | {e['diagram_eta']:g} | {number(e['residual']['predicted'])} | "
+                     f"{number(e['residual']['measured'])} | {number(e['literal']['predicted'])} | "
+                     f"{number(e['literal']['measured'])} |")
         if log is not None:
             state = "cached" if r["cached"] else f"{r['seconds']:5.1f} s"
             print(f"[analysis] {name:14s} {state:>8s}", file=log, flush=True)
@@ -77,7 +78,14 @@ def finish(job, log=None) -> str:
               + ", ".join(f"{r['eta_limit']['literal']['spectral_radius_at_diagram_eta']:.4g} ({n})"
                           for n, r in results.items())
               + " per sample: it leaves the limit within a few samples, while the residual form's "
-              "radius stays below 1. Reports: analysis/<diagram>/report.md."]
+              "radius stays below 1."]
+    unbracketed = [f"{n} ({form})" for n, r in results.items() for form in ("residual", "literal")
+                   if r["eta_limit"][form].get("measured") is None]
+    if unbracketed:  # e.g. a form that leaves the limits at every η: no edge to bisect
+        lines += ["", "No measured edge (–) for " + ", ".join(unbracketed) + ": no η tried kept "
+                  "the run within the diagram's limits to its end, or none diverged (the report's "
+                  "section 5 lists every candidate and when it diverged)."]
+    lines += ["", "Reports: analysis/<diagram>/report.md."]
     return "\n".join(lines) + "\n"
 
 
