@@ -68,6 +68,7 @@ def test_batched_rows_equal_numpy():
     ["nn.gradient=literal"],
     ["nn.input_scale=[1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1]", "nn.freeze_after=0.5"],
     ["nn.train=false", "nn.hidden=3"],
+    ["nn.hidden=100", "nn.eta=0.0005"],  # more hidden units than the C's buffers once held (64)
 ])
 def test_compiled_nn_variants_equal_numpy(overrides):
     runs, diverged = {}, {}

@@ -1,0 +1,67 @@
+"""The NN C's lockstep rows (``nn_outputs_lanes`` in :mod:`blocks.codegen.nn`, four rows at a
+time, the remainder through the one-row code) do each row's arithmetic exactly as the one-row
+code does: a row gives the same bits wherever it sits in the batch."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blocks.core import DivergenceError, Simulator
+from blocks.io import load_diagram
+
+DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
+
+# ten rows: two lockstep groups of four and two rows alone; per-row learning rate, momentum,
+# the NN's gains and seed all differ, and row 3's learning rate makes it diverge
+ETA = [0.06, 0.03, 0.01, 50.0, 0.08, 0.02, 0.05, 0.04, 0.07, 0.015]
+ALPHA = [0.9, 0.5, 0.0, 0.9, 0.8, 0.95, 0.7, 0.6, 0.85, 0.3]
+K_P = [100, 150, [100, 120, 140], 100, 90, 110, [80, 100, 130], 100, 120, 100]
+K_D = [20, [15, 20, 25], 22, 20, 18, 20, 21, [20, 19, 18], 20, 24]
+SCALE = [1, [1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1], 0.5, 1, 0.2, 1, 0.8, 1, 0.3, 1]
+SEEDS = [3, 1, 4, 1, 5, 9, 2, 6, 5, 3]
+
+
+def _per_row(name, values, order):
+    return f"{name}={{per_row: {[values[i] for i in order]}}}"
+
+
+def _run(diagram, overrides, order, steps):
+    rows = ([_per_row("nn.eta", ETA, order), _per_row("nn.alpha", ALPHA, order),
+             _per_row("nn.K_P", K_P, order), _per_row("nn.K_D", K_D, order)])
+    if "scaled" in overrides:
+        rows.append(_per_row("nn.input_scale", SCALE, order))
+    sim = Simulator(load_diagram(DIAGRAMS / f"{diagram}.yaml",
+                                 [o for o in overrides if o != "scaled"] + rows),
+                    batch=len(order), seed=[SEEDS[i] for i in order], engine="compiled")
+    assert sim.contexts["nn"]._compiled is not None  # the C did run
+    try:
+        return sim, sim.run(steps=steps, progress=False)
+    except DivergenceError as exc:  # every row diverged: what ran up to then
+        return sim, exc.results
+
+
+@pytest.mark.parametrize("diagram, overrides, steps", [
+    ("scheme_b", [], 300),
+    ("scheme_b", ["nn.activation=sigmoid", "scaled"], 300),
+    ("scheme_b", ["nn.gradient=literal"], 40),  # every row diverges within 0.1 s
+    ("scheme_b", ["nn.freeze_after=0.5"], 200),  # then the forward pass only
+    ("scheme_c", [], 200),                      # two output blocks (n_out 6)
+])
+def test_a_row_gives_the_same_bits_wherever_it_sits(diagram, overrides, steps):
+    forward = list(range(10))
+    reverse = forward[::-1]  # rows 0, 1, 8, 9 move between a lane and the one-row code
+    sim, a = _run(diagram, overrides, forward, steps)
+    _, b = _run(diagram, overrides, reverse, steps)
+    alone = {i: _run(diagram, overrides, [i], steps)[1] for i in (0, 5, 9)}
+    assert len(a) == len(b) and len(a) >= 4
+    for name in a.names:
+        got = a[name]
+        np.testing.assert_array_equal(got, b[name][:, ::-1], err_msg=name)
+        for i, one in alone.items():  # alone, a diverging row ends its run
+            np.testing.assert_array_equal(got[:len(one), i], one[name][:, 0], err_msg=f"{name}, row {i}")
+    if "nn.gradient=literal" not in overrides:
+        assert [d["row"] for d in sim.divergences] == [3]
+    phi = a["nn.phi_p"]
+    assert np.nanmax(np.abs(phi[:, 0] - phi[:, 1])) > 1e-9  # the rows learned differently
