@@ -1,8 +1,10 @@
 """The NN C's lockstep rows (``nn_outputs_lanes`` in :mod:`blocks.codegen.nn`, four rows at a
 time, the remainder through the one-row code) do each row's arithmetic exactly as the one-row
-code does: a row gives the same bits wherever it sits in the batch."""
+code does: a row gives the same bits wherever it sits in the batch.  The lanes are compiled in
+where the compiler targets AVX; the tests also build them in by ``-DNN_LANES_ON=1``."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -23,19 +25,27 @@ SCALE = [1, [1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1], 0.5, 1, 0.2, 1, 0.8, 1, 0.3
 SEEDS = [3, 1, 4, 1, 5, 9, 2, 6, 5, 3]
 
 
+@pytest.fixture(params=["as built", "lanes on"])
+def lanes(request, monkeypatch):
+    """The engine as $CC builds it, and with the lanes forced in (its own cached library)."""
+    if request.param == "lanes on":
+        monkeypatch.setenv("CC", (os.environ.get("CC") or "gcc") + " -DNN_LANES_ON=1")
+    return request.param
+
+
 def _per_row(name, values, order):
     return f"{name}={{per_row: {[values[i] for i in order]}}}"
 
 
-def _run(diagram, overrides, order, steps):
+def _run(diagram, overrides, order, steps, engine="compiled"):
     rows = ([_per_row("nn.eta", ETA, order), _per_row("nn.alpha", ALPHA, order),
              _per_row("nn.K_P", K_P, order), _per_row("nn.K_D", K_D, order)])
     if "scaled" in overrides:
         rows.append(_per_row("nn.input_scale", SCALE, order))
     sim = Simulator(load_diagram(DIAGRAMS / f"{diagram}.yaml",
                                  [o for o in overrides if o != "scaled"] + rows),
-                    batch=len(order), seed=[SEEDS[i] for i in order], engine="compiled")
-    assert sim.contexts["nn"]._compiled is not None  # the C did run
+                    batch=len(order), seed=[SEEDS[i] for i in order], engine=engine)
+    assert (getattr(sim.contexts["nn"], "_compiled", None) is not None) == (engine == "compiled")
     try:
         return sim, sim.run(steps=steps, progress=False)
     except DivergenceError as exc:  # every row diverged: what ran up to then
@@ -49,7 +59,7 @@ def _run(diagram, overrides, order, steps):
     ("scheme_b", ["nn.freeze_after=0.5"], 200),  # then the forward pass only
     ("scheme_c", [], 200),                      # two output blocks (n_out 6)
 ])
-def test_a_row_gives_the_same_bits_wherever_it_sits(diagram, overrides, steps):
+def test_a_row_gives_the_same_bits_wherever_it_sits(lanes, diagram, overrides, steps):
     forward = list(range(10))
     reverse = forward[::-1]  # rows 0, 1, 8, 9 move between a lane and the one-row code
     sim, a = _run(diagram, overrides, forward, steps)
@@ -65,3 +75,15 @@ def test_a_row_gives_the_same_bits_wherever_it_sits(diagram, overrides, steps):
         assert [d["row"] for d in sim.divergences] == [3]
     phi = a["nn.phi_p"]
     assert np.nanmax(np.abs(phi[:, 0] - phi[:, 1])) > 1e-9  # the rows learned differently
+
+
+def test_lanes_equal_numpy(lanes):
+    """The ten rows with the lanes against the numpy engine, to round-off (the engine tests'
+    1e-12 of each signal's scale)."""
+    _, a = _run("scheme_b", ["scaled"], list(range(10)), 300)
+    _, b = _run("scheme_b", ["scaled"], list(range(10)), 300, engine="numpy")
+    assert a.names == b.names and len(a) == len(b) == 300
+    for name in a.names:
+        finite = b[name][np.isfinite(b[name])]  # the frozen row holds its non-finite values
+        scale = max(1.0, float(np.abs(finite).max(initial=0.0)))
+        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12 * scale, err_msg=name)

@@ -28,19 +28,20 @@ A learning tick alone (outputs + update, 1,000 calls on a Scheme B job after a r
 min of 7, load 0.8): 0.82 µs per row before both, 0.68 with the tanh, 0.61-0.62 with both.
 Computing a layer's sums side by side (loops interchanged) measured no better and was left out.
 
-The outputs of the paper's networks go four rows at a time (``nn_outputs_lanes``, the plant's
-lockstep layout: arrays [..][NN_LANES], the lane loop outermost around unrolled constant-size
-loops, each lane's weights read straight from its row), the remainder one by one; each lane does
-``nn_outputs_row``'s operations in its order, so a row's bits do not depend on where it sits
-(tests/codegen/test_nn_lanes.py).  It pays only with wider vectors: the lanes' weights come from
-four rows, two scalar loads per SSE2 vector, which eat what the halved arithmetic saves.  C
-harness, batch 248, arena-like rows, min of 15 x 400 calls on the shared machine (load ~2.5),
-µs per row: outputs at -O2 (SSE2) 0.229-0.233 one by one, 0.242-0.248 in lanes; at
--march=native (AVX2) 0.207-0.216 and 0.170-0.174; the update, still row by row, 0.11-0.12
-either way.  perf of 250-row Scheme B chunks (nn_outputs' samples over puma_terms_lanes'): -O2
-0.35-0.36 before, 0.36-0.38 after; -march=native 0.52-0.55 before, 0.44-0.46 after.  Other
-sizes keep the row code: with run-time sizes the lanes' inner loops stay loops, which gcc
-does not vectorize.
+Built for AVX (``-march=native`` here), the outputs of the paper's networks go four rows at a
+time (``nn_outputs_lanes``, the plant's lockstep layout: arrays [..][NN_LANES], the lane loop
+outermost around unrolled constant-size loops, each lane's weights read straight from its row),
+the remainder one by one; each lane does ``nn_outputs_row``'s operations in its order, so a
+row's bits do not depend on where it sits, nor on the build (tests/codegen/test_nn_lanes.py).
+With SSE2 alone they stay row by row: the lanes' weights come from four rows, two scalar loads
+per two-double vector, which eat what the halved arithmetic saves.  Measured on the shared
+2-core machine, old and new alternating in one run, µs per row and tick (min of 9), on a
+Scheme B job at batch 250 after 200 ticks: outputs at -O2 0.249 one by one, 0.250 in lanes;
+at -march=native 0.216 and 0.175 (the tick with the update, which stays row by row, 0.328 and
+0.288).  perf of 250-row Scheme B chunks, nn_outputs' samples over puma_terms_lanes' (4 runs
+each): -O2 0.35-0.36 one by one, 0.36-0.38 in lanes; -march=native 0.52-0.55 and 0.44-0.46.
+Other sizes keep the row code: with run-time sizes the lanes' inner loops stay loops, which
+gcc does not vectorize.
 """
 from __future__ import annotations
 
@@ -407,11 +408,22 @@ NN_INLINE void nn_outputs_lanes(const NNRows *job, const long r0, const long lea
 #undef LANE
 }
 
-/* the paper's networks: rows NN_LANES at a time, the remainder one by one */
+/* Lockstep rows pay where a vector holds four doubles (AVX): with SSE2's two, loading each
+   lane's weights from its own row costs what the halved arithmetic saves (blocks.codegen.nn
+   has the figures).  The bits are the same either way; -DNN_LANES_ON=0 or 1 decides. */
+#ifndef NN_LANES_ON
+#if defined(__AVX__)
+#define NN_LANES_ON 1
+#else
+#define NN_LANES_ON 0
+#endif
+#endif
+
+/* the paper's networks: rows NN_LANES at a time (NN_LANES_ON), the remainder one by one */
 NN_INLINE void nn_outputs_sized(const NNRows *job, const long learning, const long n,
                                 const long nh, const long no)
 {
-    const long full = job->rows - job->rows % NN_LANES;
+    const long full = NN_LANES_ON ? job->rows - job->rows % NN_LANES : 0;
     long r;
     for (r = 0; r < full; r += NN_LANES) nn_outputs_lanes(job, r, learning, n, nh, no);
     for (; r < job->rows; ++r) nn_outputs_row(job, r, learning, n, nh, no);
