@@ -258,7 +258,7 @@ NN_INLINE void nn_outputs_row(const NNRows *job, const long r, const long learni
 /* Rows in lockstep: NN_LANES rows at a time, every quantity an array [..][NN_LANES] and the
    lane loop outermost, with the loops inside it unrolled (the sizes are constants where this
    is used) so that its body has no loop and no branch: the compiler then does the lanes side
-   by side in vector registers, two per SSE2 instruction (a row's sums are dependent chains,
+   by side in vector registers, four per AVX instruction (a row's sums are dependent chains,
    which one row cannot spread over a vector), and reads each lane's weights straight from
    its row.  Each lane does exactly nn_outputs_row's operations in its order, so a row gives
    the same bits in a lane as alone. */
