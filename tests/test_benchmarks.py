@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from blocks.sweep.execute import available_cpus
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -37,12 +39,18 @@ def test_bench_paper_writes_both_engines_and_their_ratio(tmp_path):
 def test_bench_sweep_writes_the_issue_keys(tmp_path):
     out = run_bench("bench_sweep", tmp_path, "--duration", "0.05", "--sample", "2", "--chunk", "500")
     for key in ("configs", "batched_s", "one_by_one_s_estimated", "speedup", "us_per_config_sample",
-                "numpy_us_per_config_sample", "peak_mb"):
+                "numpy_us_per_config_sample", "peak_mb", "batched_cpu_s", "threads",
+                "one_by_one_cpu_s_estimated", "speedup_cpu"):
         assert key in out, key
     assert out["configs"] == 1000 and out["samples"] == 10
     assert positive(out["batched_s"], out["one_by_one_s_estimated"], out["us_per_config_sample"],
-                    out["numpy_us_per_config_sample"], out["peak_mb"])
+                    out["numpy_us_per_config_sample"], out["peak_mb"], out["batched_cpu_s"],
+                    out["one_by_one_cpu_s_estimated"])
     assert out["speedup"] == pytest.approx(out["one_by_one_s_estimated"] / out["batched_s"], rel=0.02)
+    assert out["speedup_cpu"] == pytest.approx(out["one_by_one_cpu_s_estimated"] / out["batched_cpu_s"],
+                                               rel=0.05)
+    # 2 chunks of 500: the sweep's default threads
+    assert out["threads"] == (min(2, available_cpus()) if out["engine"] == "compiled" else 1)
 
 
 def test_bench_scheduler_keeps_its_keys(tmp_path):

@@ -97,6 +97,9 @@ def _add_sweep_parser(sub, overrides) -> None:
     sw.add_argument("--chunk", type=int, help="configurations per batch (default: 250)")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on this Dask scheduler")
     sw.add_argument("--workers", type=int, metavar="N", help="run the batches on a local Dask cluster of N workers")
+    sw.add_argument("--threads", type=int, metavar="N",
+                    help="run the batches on N threads of this process (default: one per CPU on the "
+                         "compiled engine, at most one per batch; 1 on numpy, whose ticks hold the GIL)")
     sw.add_argument("--history", action="store_true", help="also keep every batch's recorded history")
     engine_option(sw)
     sw.add_argument("--restart", action="store_true", help="discard the folder's earlier results first")
@@ -292,11 +295,16 @@ def cmd_sweep(args) -> int:
         raise DiagramError(f"--workers must be a positive integer, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:
         raise DiagramError("give --scheduler ADDRESS or --workers N, not both")
+    if args.threads is not None and args.threads < 1:
+        raise DiagramError(f"--threads must be a positive integer, got {args.threads}")
+    if args.threads is not None and (args.workers is not None or args.scheduler is not None):
+        raise DiagramError("--threads N runs the batches on threads of this process, --scheduler/--workers "
+                           "on Dask (one thread per worker): give one of them, not both")
     plan = make_plan(args.diagram, grid=[parse_grid_option(g) for g in args.grid],
                      configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk,
                      engine=args.engine)
     out = Path(args.out or Path("results") / "sweep" / plan.spec.name)
-    result = run_plan(plan, out, scheduler=args.scheduler, workers=args.workers,
+    result = run_plan(plan, out, scheduler=args.scheduler, workers=args.workers, threads=args.threads,
                       keep_history=args.history, restart=args.restart, progress=args.progress)
     table = result.table
     n_div = int(np.sum(~np.isnan(table["diverged_at"])))

@@ -1,4 +1,6 @@
-"""Running sweeps: metrics against recorded runs, resume after SIGKILL, Dask, changed diagrams."""
+"""Running sweeps: metrics against recorded runs, resume after SIGKILL and Ctrl-C (one thread
+and several), Dask, changed diagrams."""
+import json
 import os
 import shutil
 import signal
@@ -82,6 +84,56 @@ def test_resume_after_sigkill_redoes_no_finished_chunk(tmp_path):
         assert (out / "chunks" / name).stat().st_mtime_ns == mtime
     assert_same_table(resumed.table, full.table)
     assert (out / "summary.csv").read_bytes() == (tmp_path / "uninterrupted" / "summary.csv").read_bytes()
+
+
+# 4 chunks of 25 rows and 12,000 ticks: some 0.7 s each on the compiled engine, long next to
+# how soon a stopped thread ends (a few ms) and how often the main thread looks for Ctrl-C
+LONG_GRID = ["nn.eta=logspace(-2.5,-1.5,25)", "seed=0:4"]
+LONG = ["--set", "duration=60.0", "--chunk", "25", "--engine", "compiled"]
+
+
+def long_plan():
+    return make_plan(B, grid=[parse_grid_option(g) for g in LONG_GRID], overrides=["duration=60.0"],
+                     chunk_size=25, engine="compiled")
+
+
+@pytest.fixture(scope="module")
+def long_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("long") / "uninterrupted"
+    return run_plan(long_plan(), out, threads=1), out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "sigkill"])
+def test_a_sweep_on_threads_stopped_half_way_resumes_with_only_what_is_missing(tmp_path, long_sweep, sig):
+    full, full_out = long_sweep
+    out = tmp_path / "stopped"
+    cmd = [sys.executable, "-m", "blocks.cli", "sweep", B, *(f"--grid={g}" for g in LONG_GRID), *LONG,
+           "--threads", "2", "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None and not list((out / "chunks").glob("*.npz")):
+        time.sleep(0.005)
+    sent = time.perf_counter()
+    os.kill(proc.pid, sig)
+    _, err = proc.communicate(timeout=60)
+    waited = time.perf_counter() - sent
+    done = {f.name: f.stat().st_mtime_ns for f in (out / "chunks").glob("*.npz")}
+    assert 1 <= len(done) < 4, f"the sweep must be stopped half-way: {proc.returncode}, {waited} s, {err}"
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130 and "blocks: interrupted" in err
+        assert not list((out / "chunks").glob(".*"))  # no half-written file
+        # the chunks running at Ctrl-C were dropped, not run to their end: the process was gone
+        # well within the time a chunk takes
+        seconds = [json.loads(str(np.load(out / "chunks" / name)["meta"]))["seconds"] for name in done]
+        assert waited < 0.5 * min(seconds), (waited, seconds)
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    resumed = run_plan(long_plan(), out, threads=2)
+    assert (resumed.reused, resumed.ran, resumed.threads) == (len(done), 4 - len(done), min(2, 4 - len(done)))
+    for name, mtime in done.items():  # finished chunks were read, not rewritten
+        assert (out / "chunks" / name).stat().st_mtime_ns == mtime
+    assert_same_table(resumed.table, full.table)
+    assert (out / "summary.csv").read_bytes() == (full_out / "summary.csv").read_bytes()
 
 
 def test_local_dask_cluster_gives_the_in_process_table(tmp_path):

@@ -25,12 +25,14 @@ import ctypes
 import functools
 import os
 import sys
+import threading
 
 import numpy as np
 
 from ..robot.dynamics import _coefficients
 from .batch import ENGINE_FILES, engine_sources
 from .build import BuildError, build_library, load_library
+from .once import cached_once
 from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns
 
 __all__ = ["compiled_library", "wants_compiled", "PumaModel",
@@ -86,16 +88,19 @@ class _NNRows(ctypes.Structure):
 
 
 _notice_given = False
+_notice_lock = threading.Lock()  # chunks on threads may all find the engine missing at once
 
 
 def _notice(reason: str) -> None:
     global _notice_given
-    if not _notice_given:
+    with _notice_lock:
+        if _notice_given:
+            return
         _notice_given = True
-        print(f"blocks: compiled engine unavailable, using numpy ({reason})", file=sys.stderr)
+    print(f"blocks: compiled engine unavailable, using numpy ({reason})", file=sys.stderr)
 
 
-@functools.lru_cache(maxsize=None)
+@cached_once  # threads that start at once build and bind one library, not one each
 def _load(cc_key: tuple):
     """The engine's library for a compiler setting, or the BuildError that stopped it."""
     try:

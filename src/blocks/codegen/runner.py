@@ -32,6 +32,7 @@ import ctypes
 import functools
 import os
 import sys
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,6 +40,7 @@ import numpy as np
 
 from ..core.block import Block
 from .build import BuildError, build_library, load_library
+from .once import cached_once
 
 __all__ = ["NativeKernel", "UnfitView", "c_library", "runner_library", "tick_runner", "TickRunner"]
 
@@ -177,7 +179,7 @@ class NativeKernel:
     keep: Any = field(default=None, repr=False)
 
 
-@functools.lru_cache(maxsize=None)
+@cached_once  # threads that start at once build one library, not one each
 def _load(name: str, source: str, cc_key: tuple):
     try:
         return load_library(build_library(name, {f"{name}.c": source}, [f"{name}.c"]))
@@ -195,11 +197,19 @@ def c_library(name: str, source: str) -> ctypes.CDLL:
     return found
 
 
+#: the first ``lib.runner_ticks`` makes the function object and caches it on the library, and
+#: two threads doing that at once may each make one: one could be called before it has its
+#: signature (its longs passed as ints)
+_signature_lock = threading.Lock()
+
+
 def runner_library() -> ctypes.CDLL:
     """The runner's compiled library; raises :class:`BuildError` when it cannot be had."""
     lib = c_library("blocks_runner", _RUNNER_C)
-    lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
-    lib.runner_ticks.restype = _c_long
+    with _signature_lock:
+        fn = lib.runner_ticks
+        fn.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
+        fn.restype = _c_long
     return lib
 
 
@@ -332,15 +342,19 @@ def _natives_of(sim) -> list[tuple[list, list]] | None:
 
 
 _notice_given = False
+_notice_lock = threading.Lock()
 
 
 def _notice(reason: str) -> None:
-    """One line on stderr, once per process: the runner's C could not be built."""
+    """One line on stderr, once per process (and once for all threads): the runner's C could
+    not be built."""
     global _notice_given
-    if not _notice_given:
+    with _notice_lock:
+        if _notice_given:
+            return
         _notice_given = True
-        print("blocks: compiled tick runner unavailable, running the compiled kernels from the "
-              f"Python loop ({reason})", file=sys.stderr)
+    print("blocks: compiled tick runner unavailable, running the compiled kernels from the "
+          f"Python loop ({reason})", file=sys.stderr)
 
 
 def tick_runner(sim) -> TickRunner | None:

@@ -73,5 +73,10 @@ class DivergenceError(BlocksError, RuntimeError):
         super().__init__(message)
 
 
+class RunStopped(BlocksError):
+    """A run was asked to stop (its ``stop`` event was set, e.g. by a sweep whose user pressed
+    Ctrl-C while this run was on another thread); clock and record are in step where it ended."""
+
+
 class SimulationError(BlocksError, RuntimeError):
     """A block failed while the diagram was running (wraps the original exception)."""

@@ -23,6 +23,7 @@ On the compiled engine, a plan whose every callable has a native form (a C funct
 """
 from __future__ import annotations
 
+import threading
 import zlib
 from functools import partial
 from typing import Any, Sequence
@@ -31,7 +32,7 @@ import numpy as np
 
 from .block import Block, Context, RowGenerators
 from .diagram import Diagram
-from .errors import DiagramError, DivergenceError, SimulationError
+from .errors import DiagramError, DivergenceError, RunStopped, SimulationError
 from .progress import Progress
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
@@ -52,6 +53,11 @@ _DOT_CHECK_MAX = 10_000
 #: chunk (see Simulator._speculate), keeping at most _SNAPSHOT_VALUES arena values of
 #: snapshots; chunks shorter than _SPECULATE_MIN ticks are not worth the chunk's copies
 _SPECULATE_TICKS, _SNAPSHOT_VALUES, _SPECULATE_MIN = 256, 1 << 16, 8
+
+#: a run given a ``stop`` event looks at it every this many row-ticks (at least every tick, at
+#: most every 256): some 40 ms of the compiled robot at any batch, the tick runner's own call
+#: length, so a stopped thread ends soon after and the run costs no more checks than calls
+_STOP_ROW_TICKS = 8192
 
 
 def _nonfinite_flag(values: np.ndarray) -> float:
@@ -369,14 +375,19 @@ class Simulator:
         self._advance(int(steps), None)
 
     def run(self, duration: float | None = None, *, steps: int | None = None,
-            progress: bool | None = None, label: str | None = None) -> Results:
+            progress: bool | None = None, label: str | None = None,
+            stop: threading.Event | None = None) -> Results:
         """Run ``duration`` seconds (default: the diagram's ``duration``) or ``steps`` ticks
         from the current tick; return everything recorded since the last reset.
 
         A duration must be a whole number of samples (:func:`~blocks.core.settings.steps_for`,
         the rule the CLI uses). From tick k the run computes ticks k … k + n − 1: the end
         time (k + n)·T is *not* included; it is the next tick, whose state ``signal`` shows.
-        Raises DivergenceError/SimulationError with the partial results attached."""
+        Raises DivergenceError/SimulationError with the partial results attached.
+
+        ``stop`` (a :class:`threading.Event`, for runs on other threads) ends the run once it
+        is set, within :data:`_STOP_ROW_TICKS` row-ticks, with :class:`RunStopped`; the
+        numbers of a run that is not stopped are the same with or without it."""
         if duration is not None and steps is not None:
             raise ValueError("give duration (s) or steps, not both")
         if steps is None:
@@ -391,12 +402,12 @@ class Simulator:
                 raise ValueError(f"steps must be a non-negative integer, got {steps!r}")
             n = int(steps)
         bar = Progress(n, label or self.diagram.name, enabled=progress)
-        self._advance(n, bar)
+        self._advance(n, bar, stop)
         bar.close()
         self.status = "complete"
         return self.results()
 
-    def _advance(self, n: int, bar: Progress | None) -> None:
+    def _advance(self, n: int, bar: Progress | None, stop: threading.Event | None = None) -> None:
         rec = self._recorder
         try:
             rec.reserve(n)
@@ -405,11 +416,16 @@ class Simulator:
             raise DiagramError(f"recording {n} steps of {rec.source.size} values needs "
                                f"{need:.3g} GiB; run fewer steps or record fewer signals") from None
         chunk = 256 if bar is not None and bar.enabled else max(n, 1)
+        if stop is not None:
+            chunk = min(chunk, 256, max(1, _STOP_ROW_TICKS // self.batch))
         done = 0
         # overflow and invalid operations are caught by the finiteness check, which names the
         # signal; numpy's own warnings would only add noise without the place
         with np.errstate(all="ignore"):
             while done < n:
+                if stop is not None and stop.is_set():
+                    self.status, self.message = "interrupted", "stopped"
+                    raise RunStopped(f"run of '{self.diagram.name}' stopped at t = {self.t:.6g} s")
                 m = min(chunk, n - done)
                 self._loop(self.k, self.k + m)
                 done += m

@@ -17,10 +17,10 @@ from typing import Sequence
 
 import numpy as np
 
-from ..core.errors import SimulationError
+from ..core.errors import DiagramError, SimulationError
 from ..core.progress import Progress
 from .axes import Axis, parse_grid_option
-from .execute import ChunkOutcome, ChunkTask, run_in_process, run_on_dask
+from .execute import ChunkOutcome, ChunkTask, default_threads, run_in_process, run_on_dask
 from .plan import Plan, make_plan
 from .store import Store
 from .summary import as_frame, best_value, build_table, by_value, plot_against, write_all
@@ -32,7 +32,8 @@ __all__ = ["sweep", "run_plan", "make_plan", "SweepResult", "Axis", "best_value"
 @dataclass
 class SweepResult:
     """A finished sweep: its plan, table (structured array), the divergence message per
-    configuration (empty if it converged), and how many chunks ran now or were reused."""
+    configuration (empty if it converged), how many chunks ran now or were reused, and on how
+    many threads of this process they ran (0: none had to; None: on Dask)."""
 
     plan: Plan
     table: np.ndarray
@@ -40,6 +41,7 @@ class SweepResult:
     ran: int
     reused: int
     files: list[Path]
+    threads: int | None = 1
 
 
 def tasks_of(plan: Plan, chunks, keep_history: bool = False) -> list[ChunkTask]:
@@ -52,11 +54,21 @@ def tasks_of(plan: Plan, chunks, keep_history: bool = False) -> list[ChunkTask]:
 
 
 def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None = None,
-             workers: int | None = None, keep_history: bool = False, restart: bool = False,
-             progress: bool | None = None) -> SweepResult:
+             workers: int | None = None, threads: int | None = None, keep_history: bool = False,
+             restart: bool = False, progress: bool | None = None) -> SweepResult:
     """Run every chunk of ``plan`` not already in the folder ``out`` (None: keep nothing on
-    disk), on Dask if ``scheduler`` or ``workers`` is given; write the summary into ``out``."""
+    disk), on Dask if ``scheduler`` or ``workers`` is given, else in this process on ``threads``
+    threads (default: :func:`~blocks.sweep.execute.default_threads`; 1 runs the chunks one
+    after the other on this thread); write the summary into ``out``. The table and files do
+    not depend on where or in which order the chunks ran."""
     from .plan import code_version
+
+    if threads is not None:
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise DiagramError(f"threads must be a positive integer, got {threads!r}")
+        if scheduler is not None or workers is not None:
+            raise DiagramError("threads= runs the chunks in this process, scheduler=/workers= on "
+                               "Dask: give one of them, not both")
 
     store = Store(out, plan, restart=restart) if out is not None else None
     outcomes: dict[int, ChunkOutcome] = {}
@@ -83,8 +95,10 @@ def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None
         bar.update(done)
 
     tasks = tasks_of(plan, missing, keep_history)
+    used = None
     if scheduler is None and workers is None:
-        run_in_process(tasks, finished)
+        used = min(threads or default_threads(plan.engine, len(tasks)), len(tasks)) if tasks else 0
+        run_in_process(tasks, finished, threads=used)
     else:
         run_on_dask(tasks, finished, scheduler=scheduler, workers=workers)
     bar.close()
@@ -94,19 +108,20 @@ def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None
         for pos, msg in zip(chunk.positions, outcomes[chunk.index].messages):
             messages[pos] = msg
     files = write_all(plan, table, Path(out)) if out is not None else []
-    return SweepResult(plan, table, messages, len(missing), reused, files)
+    return SweepResult(plan, table, messages, len(missing), reused, files, used)
 
 
 def sweep(diagram: str | Path, *, grid: Sequence[str | Axis] | dict | None = None,
           configs: str | Path | None = None, overrides: Sequence[str] | None = None,
           out: str | Path | None = None, chunk: int | None = None, scheduler: str | None = None,
-          workers: int | None = None, keep_history: bool = False, restart: bool = False,
-          progress: bool | None = None, engine: str | None = None):
+          workers: int | None = None, threads: int | None = None, keep_history: bool = False,
+          restart: bool = False, progress: bool | None = None, engine: str | None = None):
     """Sweep ``diagram`` over ``grid`` (``["nn.eta=logspace(-3,-0.5,30)", "seed=0:10"]``, Axis
     objects, or a dict name -> values), or the configurations of a CSV file ``configs``; the
     same as ``blocks sweep``. Returns the table: a pandas DataFrame when pandas is installed,
     else a numpy structured array (fields: the swept names, Ep, Ev, Ec, diverged_at (s, NaN when
-    it converged), final_error). ``engine``: the Simulator's (numpy by default, or compiled)."""
+    it converged), final_error). ``engine``: the Simulator's (numpy by default, or compiled);
+    ``threads``: as for :func:`run_plan`."""
     axes = None
     if isinstance(grid, dict):
         axes = [Axis(str(k), tuple(v)) for k, v in grid.items()]
@@ -114,6 +129,6 @@ def sweep(diagram: str | Path, *, grid: Sequence[str | Axis] | dict | None = Non
         axes = [g if isinstance(g, Axis) else parse_grid_option(g) for g in grid]
     plan = make_plan(diagram, grid=axes, configs_csv=configs, overrides=list(overrides or []),
                      chunk_size=chunk, engine=engine)
-    result = run_plan(plan, out, scheduler=scheduler, workers=workers, keep_history=keep_history,
-                      restart=restart, progress=progress)
+    result = run_plan(plan, out, scheduler=scheduler, workers=workers, threads=threads,
+                      keep_history=keep_history, restart=restart, progress=progress)
     return as_frame(result.table)

@@ -1,14 +1,19 @@
-"""Running a sweep's chunks: in this process (the default) or as tasks on a Dask cluster.
+"""Running a sweep's chunks: in this process (the default, on one or several threads) or as
+tasks on a Dask cluster.
 
 A chunk is one batched simulation, one row per configuration; its outcome is the metrics per
 row and each row's divergence, nothing of the history unless asked for. :func:`run_chunk` is a
 plain function of a picklable task, so any executor can run it; executors only differ in
-where it runs and report every finished chunk to ``on_done`` as soon as it is there.
+where it runs and report every finished chunk to ``on_done`` as soon as it is there, always
+from the calling thread (so the store writes its files from one thread).
 """
 from __future__ import annotations
 
+import os
 import re
+import threading
 import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
@@ -49,8 +54,9 @@ class ChunkOutcome:
     history: Any = None   # Results, only when the task asked for it
 
 
-def run_chunk(task: ChunkTask) -> ChunkOutcome:
-    """Run one chunk as a batch; a row that diverges is reported, not raised."""
+def run_chunk(task: ChunkTask, stop: threading.Event | None = None) -> ChunkOutcome:
+    """Run one chunk as a batch; a row that diverges is reported, not raised. Once ``stop`` is
+    set the run ends soon with :class:`~blocks.core.errors.RunStopped` (see Simulator.run)."""
     from .. import catalog
     from .plan import code_version
 
@@ -59,7 +65,7 @@ def run_chunk(task: ChunkTask) -> ChunkOutcome:
     sim = Simulator(diagram, batch=task.rows, seed=task.seed, meta={"sweep_chunk": task.key},
                     engine=task.engine)
     try:
-        sim.run(task.duration, progress=False)
+        sim.run(task.duration, progress=False, stop=stop)
     except DivergenceError:
         pass  # every row diverged: each is in sim.divergences
     values = _metrics.read(sim, task.metrics)
@@ -77,10 +83,82 @@ def run_chunk(task: ChunkTask) -> ChunkOutcome:
                         time.perf_counter() - start, history)
 
 
-def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome], None]) -> None:
-    """Run the chunks one after the other here (needs no server)."""
-    for task in tasks:
-        on_done(run_chunk(task))
+_POLL_S = 0.2  # s: how late a Ctrl-C may be seen while threads run the chunks
+
+
+def available_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the platform has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # macOS, Windows
+        return os.cpu_count() or 1
+
+
+def default_threads(engine: str, chunks: int) -> int:
+    """Threads for ``chunks`` unfinished chunks on ``engine`` when none are asked for.
+
+    On the compiled engine a chunk spends nearly all its time in ctypes calls to the tick runner,
+    which release the GIL: one thread per CPU, at most one per chunk. The numpy engine's ticks
+    are many small numpy operations that hold the GIL between them: measured on 2 cores (Scheme
+    B, 2 chunks of 250 rows, 1 s), 2 threads took NUMPY_MEASURED of the 1-thread time, so
+    it keeps one thread; ask for more with ``threads=``."""
+    if engine != "compiled":
+        return 1
+    from ..codegen.build import BuildError
+    from ..codegen.engine import compiled_library
+    try:
+        compiled_library()  # built here, before the threads (which would also build it just once)
+    except BuildError:
+        return 1  # the chunks fall back to numpy
+    return max(1, min(available_cpus(), chunks))
+
+
+def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome], None], *,
+                   threads: int = 1) -> None:
+    """Run the chunks here (needs no server): one after the other with ``threads`` 1, else on
+    that many threads, ``on_done`` called from this thread as each chunk finishes.
+
+    Ctrl-C (or an error of a chunk or of ``on_done``) stops the chunks still running at their
+    next check (see Simulator.run's ``stop``), drops them and those not begun, and raises here
+    once the running ones have ended. After Ctrl-C every chunk that did finish goes to
+    ``on_done`` first, again if Ctrl-C cut its call short."""
+    tasks = list(tasks)
+    if threads <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            on_done(run_chunk(task))
+        return
+    stop = threading.Event()
+    pool = ThreadPoolExecutor(max_workers=min(threads, len(tasks)), thread_name_prefix="blocks-sweep")
+    futures = [pool.submit(run_chunk, task, stop) for task in tasks]
+    reported: set = set()
+    try:
+        pending = set(futures)
+        while pending:
+            # with a timeout: a Ctrl-C the kernel hands to a worker thread reaches this (main)
+            # thread only when it next runs Python, which a wait without one could put off
+            # until the next chunk finishes
+            done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
+            for future in done:
+                on_done(future.result())
+                reported.add(future)
+    except KeyboardInterrupt:
+        _stop(futures, stop, pool)
+        # chunks that ended while Ctrl-C came in (or whose saving it cut short) are kept too
+        for future in futures:
+            if future not in reported and not future.cancelled() and future.exception() is None:
+                on_done(future.result())
+        raise
+    finally:  # after an error of a chunk or of on_done (a no-op once stopped above)
+        _stop(futures, stop, pool)
+
+
+def _stop(futures, stop: threading.Event, pool: ThreadPoolExecutor) -> None:
+    """Drop the chunks not begun, stop the running ones and wait until they have ended (within
+    some 40 ms, see Simulator.run's ``stop``)."""
+    for future in futures:  # first, so that no thread takes up a chunk once stopped
+        future.cancel()
+    stop.set()
+    pool.shutdown(wait=True)
 
 
 def run_on_dask(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome], None], *,

@@ -1,0 +1,185 @@
+"""Sweeps on threads of this process: the one-thread table and files in any finishing order,
+writes from the main thread, the default thread count, stopping running chunks."""
+import dataclasses
+import json
+import os
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import blocks
+from blocks.cli import main
+from blocks.core import DiagramError, RunStopped
+from blocks.sweep import execute, make_plan, run_plan, tasks_of
+from blocks.sweep.axes import parse_grid_option
+from blocks.sweep.store import Store
+
+REPO = Path(__file__).resolve().parents[2]
+B = str(REPO / "diagrams" / "scheme_b.yaml")
+GRID = ["nn.eta=0.06,3.0,0.02", "seed=0:2"]  # eta 3.0 diverges in its first samples
+
+
+def plan(chunk=1, engine="numpy", duration=0.5, grid=GRID):
+    return make_plan(B, grid=[parse_grid_option(g) for g in grid], overrides=[f"duration={duration}"],
+                     chunk_size=chunk, engine=engine)
+
+
+def assert_same_table(a, b):
+    assert a.dtype == b.dtype
+    for name in a.dtype.names:
+        np.testing.assert_array_equal(a[name], b[name])
+
+
+@pytest.mark.parametrize("engine", ["numpy", "compiled"])
+def test_threads_give_the_one_thread_table_and_files_in_any_finishing_order(tmp_path, monkeypatch, engine):
+    real_run, real_save = execute.run_chunk, Store.save
+    ran_on, saved = set(), []
+
+    def late_first(task, stop=None):  # the first chunks finish last
+        ran_on.add(threading.current_thread().name)
+        time.sleep(0.02 * (6 - task.index))
+        return real_run(task, stop)
+
+    def save(store, outcome):
+        saved.append((outcome.index, threading.current_thread() is threading.main_thread()))
+        real_save(store, outcome)
+
+    monkeypatch.setattr(execute, "run_chunk", late_first)
+    monkeypatch.setattr(Store, "save", save)
+    one = run_plan(plan(engine=engine), tmp_path / "one", threads=1)
+    assert one.threads == 1 and [i for i, _ in saved] == list(range(6))
+    saved.clear(), ran_on.clear()
+    three = run_plan(plan(engine=engine), tmp_path / "three", threads=3)
+    assert three.threads == 3 and three.ran == 6
+    order = [i for i, _ in saved]
+    assert sorted(order) == list(range(6)) and order != sorted(order), "chunks must finish out of order"
+    assert all(main for _, main in saved), "every chunk file is written by the main thread"
+    assert len(ran_on) == 3 and threading.main_thread().name not in ran_on
+
+    assert_same_table(three.table, one.table)
+    assert three.messages == one.messages and any(three.messages)
+    for name in ("summary.csv", "summary.md", "manifest.json"):
+        assert (tmp_path / "three" / name).read_bytes() == (tmp_path / "one" / name).read_bytes(), name
+    files = sorted(p.name for p in (tmp_path / "one" / "chunks").iterdir())
+    assert files == sorted(p.name for p in (tmp_path / "three" / "chunks").iterdir()) and len(files) == 6
+    for name in files:
+        with np.load(tmp_path / "one" / "chunks" / name) as a, np.load(tmp_path / "three" / "chunks" / name) as b:
+            assert a.files == b.files
+            for key in a.files:
+                if key != "meta":  # its run time differs
+                    np.testing.assert_array_equal(a[key], b[key])
+            assert json.loads(str(a["meta"]))["key"] == json.loads(str(b["meta"]))["key"]
+
+
+def test_the_progress_bar_counts_configurations_as_chunks_finish(monkeypatch):
+    seen = []
+
+    class Recorder:
+        def __init__(self, total, label, **kwargs):
+            seen.append(("total", total))
+
+        def update(self, done):
+            seen.append(done)
+
+        def close(self):
+            seen.append("closed")
+
+    monkeypatch.setattr(blocks.sweep, "Progress", Recorder)
+    run_plan(plan(chunk=2), None, threads=2)
+    assert seen == [("total", 6), 0, 2, 4, 6, "closed"]
+
+
+def test_default_threads_are_the_usable_cpus_on_the_compiled_engine_and_one_on_numpy(monkeypatch):
+    cpus = execute.available_cpus()
+    assert cpus >= 1
+    assert execute.default_threads("compiled", 1) == 1
+    assert execute.default_threads("compiled", 1000) == cpus
+    assert execute.default_threads("numpy", 1000) == 1
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 5, 7}, raising=False)
+    assert execute.available_cpus() == 5
+    assert (execute.default_threads("compiled", 3), execute.default_threads("compiled", 9)) == (3, 5)
+    monkeypatch.delattr(os, "sched_getaffinity")
+    monkeypatch.setattr(os, "cpu_count", lambda: 3)
+    assert execute.available_cpus() == 3
+    assert execute.default_threads("numpy", 9) == 1
+
+
+def test_run_plan_uses_the_default_threads_never_more_than_the_unfinished_chunks(tmp_path, monkeypatch):
+    monkeypatch.setattr(execute, "available_cpus", lambda: 8)
+    p = plan(chunk=2, engine="compiled")  # 3 chunks
+    first = run_plan(p, tmp_path / "s")
+    assert (first.threads, first.ran) == (3, 3)
+    next(iter((tmp_path / "s" / "chunks").iterdir())).unlink()
+    again = run_plan(p, tmp_path / "s")
+    assert (again.threads, again.ran, again.reused) == (1, 1, 2)
+    assert (run_plan(p, tmp_path / "s").threads, run_plan(plan(chunk=2), None).threads) == (0, 1)
+
+
+def test_threads_are_a_positive_integer_and_not_given_with_dask(tmp_path, capsys):
+    for bad in (0, -1, True, 1.5):
+        with pytest.raises(DiagramError, match="threads must be a positive integer"):
+            run_plan(plan(), None, threads=bad)
+    with pytest.raises(DiagramError, match="not both"):
+        run_plan(plan(), None, threads=2, workers=1)
+    args = ["sweep", B, "--grid", "nn.eta=0.06", "--set", "duration=0.1", "--out", str(tmp_path / "s")]
+    assert main(args + ["--threads", "0"]) == 2
+    assert "--threads must be a positive integer, got 0" in capsys.readouterr().err
+    assert main(args + ["--threads", "2", "--scheduler", "tcp://localhost:1"]) == 2
+    err = capsys.readouterr().err
+    assert "--threads" in err and "--scheduler/--workers" in err and "not both" in err
+    assert not (tmp_path / "s").exists()
+    assert main(args + ["--threads", "2"]) == 0
+
+
+@pytest.mark.parametrize("engine", ["numpy", "compiled"])
+def test_a_stop_event_ends_a_run_and_an_unset_one_changes_no_number(engine):
+    for path, batch in (("diagrams/example_lqr.yaml", 1), (B, 3)):  # speculating; limits, per-row seeds
+        diagram = blocks.load_diagram(REPO / path, ["duration=1.0"])
+        plain = blocks.Simulator(diagram, batch=batch, engine=engine).run()
+        stop = threading.Event()
+        watched = blocks.Simulator(diagram, batch=batch, engine=engine).run(stop=stop)
+        assert plain.signals.keys() == watched.signals.keys()
+        for name in plain.signals:
+            np.testing.assert_array_equal(plain[name], watched[name])
+        stop.set()
+        sim = blocks.Simulator(diagram, batch=batch, engine=engine)
+        with pytest.raises(RunStopped, match="stopped at t = 0 s"):
+            sim.run(stop=stop)
+        assert (sim.k, sim.status) == (0, "interrupted")
+
+
+def test_an_interrupt_drops_running_chunks_at_once_and_starts_no_more(monkeypatch):
+    p = plan(chunk=10, engine="compiled", duration=60.0, grid=["nn.eta=logspace(-2.5,-1.5,10)", "seed=0:4"])
+    tasks = tasks_of(p, p.chunks)  # 4 chunks of 10 rows, 12,000 ticks each
+    tasks[0] = dataclasses.replace(tasks[0], duration=0.05)  # finishes first, by far
+    real = execute.run_chunk
+    full = real(tasks[1]).seconds
+    ends, delivered = {}, []
+
+    def watched(task, stop=None):
+        try:
+            out = real(task, stop)
+        except RunStopped:
+            ends[task.index] = "stopped"
+            raise
+        ends[task.index] = "done"
+        return out
+
+    def ctrl_c(outcome):  # Ctrl-C in the main thread as the first chunk comes in
+        delivered.append((outcome.index, time.perf_counter()))
+        if len(delivered) == 1:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(execute, "run_chunk", watched)
+    with pytest.raises(KeyboardInterrupt):
+        execute.run_in_process(tasks, ctrl_c, threads=2)
+    waited = time.perf_counter() - delivered[0][1]
+    # the chunk whose on_done Ctrl-C cut short is given to it again, so that it is saved
+    assert [i for i, _ in delivered] == [0, 0] and ends.pop(0) == "done"
+    # the other thread was running chunk 1 (and the first perhaps began chunk 2): both stopped
+    # within a few ms, not run to their end; chunk 3 never began
+    assert 1 in ends and set(ends.values()) == {"stopped"} and 3 not in ends
+    assert waited < 0.3 * full, (waited, full)
