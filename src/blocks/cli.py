@@ -299,7 +299,7 @@ def cmd_sweep(args) -> int:
         raise DiagramError(f"--threads must be a positive integer, got {args.threads}")
     if args.threads is not None and (args.workers is not None or args.scheduler is not None):
         raise DiagramError("--threads N runs the batches on threads of this process, --scheduler/--workers "
-                           "on Dask (one thread per worker): give one of them, not both")
+                           "on Dask workers: give one of them, not both")
     plan = make_plan(args.diagram, grid=[parse_grid_option(g) for g in args.grid],
                      configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk,
                      engine=args.engine)
@@ -308,8 +308,9 @@ def cmd_sweep(args) -> int:
                       keep_history=args.history, restart=args.restart, progress=args.progress)
     table = result.table
     n_div = int(np.sum(~np.isnan(table["diverged_at"])))
+    on = f" on {result.threads} threads" if result.threads and result.threads > 1 else ""
     print(f"{plan.spec.name}: {len(table)} configurations in {len(plan.chunks)} batches "
-          f"({result.ran} run, {result.reused} already done); {n_div} diverged; results in {out}")
+          f"({result.ran} run{on}, {result.reused} already done); {n_div} diverged; results in {out}")
     ok = table[np.isnan(table["diverged_at"])]
     if len(ok):
         metric = plan.metrics.names[0]

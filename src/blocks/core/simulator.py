@@ -55,8 +55,8 @@ _DOT_CHECK_MAX = 10_000
 _SPECULATE_TICKS, _SNAPSHOT_VALUES, _SPECULATE_MIN = 256, 1 << 16, 8
 
 #: a run given a ``stop`` event looks at it every this many row-ticks (at least every tick, at
-#: most every 256): some 40 ms of the compiled robot at any batch, the tick runner's own call
-#: length, so a stopped thread ends soon after and the run costs no more checks than calls
+#: most every 256): 15-40 ms of the compiled robot at any batch, the tick runner's own call
+#: length, so a stopped thread ends soon after and the checks cost nothing next to the calls
 _STOP_ROW_TICKS = 8192
 
 

@@ -97,11 +97,13 @@ def available_cpus() -> int:
 def default_threads(engine: str, chunks: int) -> int:
     """Threads for ``chunks`` unfinished chunks on ``engine`` when none are asked for.
 
-    On the compiled engine a chunk spends nearly all its time in ctypes calls to the tick runner,
-    which release the GIL: one thread per CPU, at most one per chunk. The numpy engine's ticks
-    are many small numpy operations that hold the GIL between them: measured on 2 cores (Scheme
-    B, 2 chunks of 250 rows, 1 s), 2 threads took NUMPY_MEASURED of the 1-thread time, so
-    it keeps one thread; ask for more with ``threads=``."""
+    On the compiled engine a chunk spends nearly all its time (97 % of a 250-row Scheme B chunk)
+    in ctypes calls to the tick runner, which release the GIL: one thread per usable CPU, at
+    most one per chunk. The numpy engine's tick is dozens of small numpy operations on (250, 3)
+    arrays, each too short to release the GIL for long, so threads mostly wait for it: measured
+    on this 2-core machine (Scheme B, 2 chunks of 250 rows, 1 s, 3 repeats, shared), 2 threads
+    took 4.3-4.7 s against 3.3-3.7 s on one, and 12 % more CPU. So numpy keeps one thread
+    (``threads=`` still asks for more)."""
     if engine != "compiled":
         return 1
     from ..codegen.build import BuildError
@@ -154,7 +156,7 @@ def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome],
 
 def _stop(futures, stop: threading.Event, pool: ThreadPoolExecutor) -> None:
     """Drop the chunks not begun, stop the running ones and wait until they have ended (within
-    some 40 ms, see Simulator.run's ``stop``)."""
+    tens of ms on the compiled engine, see Simulator.run's ``stop``)."""
     for future in futures:  # first, so that no thread takes up a chunk once stopped
         future.cancel()
     stop.set()
