@@ -35,19 +35,22 @@ def _first_run():
 
 
 def test_threads_starting_together_build_each_library_once(monkeypatch, tmp_path):
-    monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "empty"))  # a new cache key: nothing loaded
+    cache = tmp_path / "empty"
+    monkeypatch.setenv("BLOCKS_CACHE", str(cache))  # a new cache key: nothing loaded yet
     compiles = []
     real = build.subprocess.run
 
     def slow_compiler(cmd, **kwargs):  # a wide window for threads to meet in
-        compiles.append(Path(cmd[cmd.index("-o") + 1]).parent.name)
-        threading.Event().wait(0.3)
+        out = Path(cmd[cmd.index("-o") + 1]) if "-o" in cmd else None
+        if out is not None and cache in out.parents:  # a library's build, not a probe of the compiler
+            compiles.append(out.parent.name)
+            threading.Event().wait(0.3)
         return real(cmd, **kwargs)
 
     monkeypatch.setattr(build.subprocess, "run", slow_compiler)
     found = _on_threads(_first_run)
     assert len(compiles) == 3, compiles  # the engine, the runner and the library kernels
-    assert sorted(p.name.split("-")[0] for p in (tmp_path / "empty").iterdir()) == [
+    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == [
         "blocks_engine", "blocks_native_kernels", "blocks_runner"]
     assert all(native for native, _, _ in found)
     for _, libs, _ in found[1:]:  # one ctypes handle each, shared
