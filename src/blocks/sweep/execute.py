@@ -100,10 +100,12 @@ def default_threads(engine: str, chunks: int) -> int:
     On the compiled engine a chunk spends nearly all its time (97 % of a 250-row Scheme B chunk)
     in ctypes calls to the tick runner, which release the GIL: one thread per usable CPU, at
     most one per chunk. The numpy engine's tick is dozens of small numpy operations on (250, 3)
-    arrays, each too short to release the GIL for long, so threads mostly wait for it: measured
-    on this 2-core machine (Scheme B, 2 chunks of 250 rows, 1 s, 3 repeats, shared), 2 threads
-    took 4.3-4.7 s against 3.3-3.7 s on one, and 12 % more CPU. So numpy keeps one thread
-    (``threads=`` still asks for more)."""
+    arrays, and the GIL is held between and mostly during them. Measured on this shared 2-core
+    machine (Scheme B, 2 chunks of 250 rows, both engines in turn, 4 rounds): with the second
+    core free the compiled engine ran 1.92x faster on 2 threads, numpy 1.07-1.31x for 35-55 %
+    more CPU; with it busy, compiled 0.91-1.15x and numpy 0.97x (0.75-0.8x in other runs). So
+    numpy keeps one thread: a small gain at best, a loss on a busy machine, and the GIL caps it
+    however many cores there are (``threads=`` still asks for more)."""
     if engine != "compiled":
         return 1
     from ..codegen.build import BuildError
