@@ -30,7 +30,10 @@ import shlex
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
+
+from .once import cached_once
 
 __all__ = ["BuildError", "cache_dir", "compiler", "compiler_message", "build_library", "load_library",
            "library_suffix", "host_tuning", "host_library", "fallback_notice", "CFLAGS"]
@@ -205,7 +208,7 @@ def host_library(name: str, sources: dict[str, str], compile_files: list[str]) -
     return found
 
 
-@functools.lru_cache(maxsize=None)
+@cached_once  # threads that start at once (a sweep's chunks) build and load it once, not each
 def _host_library(name: str, sources: tuple, compile_files: tuple, setting: tuple):
     """The library, or the BuildError that stopped it (``setting``: $CC and $BLOCKS_CACHE)."""
     try:
@@ -215,11 +218,14 @@ def _host_library(name: str, sources: tuple, compile_files: tuple, setting: tupl
 
 
 _noticed: set[str] = set()
+_notice_lock = threading.Lock()  # chunks on threads may all find a library missing at once
 
 
 def fallback_notice(what: str, instead: str, exc: BuildError) -> None:
     """``blocks: <what> unavailable, <instead> (<why>)`` on stderr in one line, once per
     process for each ``what``: a run without a library goes on, but not silently."""
-    if what not in _noticed:
+    with _notice_lock:
+        if what in _noticed:
+            return
         _noticed.add(what)
-        print(f"blocks: {what} unavailable, {instead} ({exc})", file=sys.stderr)
+    print(f"blocks: {what} unavailable, {instead} ({exc})", file=sys.stderr)

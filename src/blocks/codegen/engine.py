@@ -29,6 +29,7 @@ import numpy as np
 from ..robot.dynamics import _coefficients
 from . import batch
 from .build import BuildError, fallback_notice, host_library
+from .once import cached_once
 from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns, merged_layout
 
 __all__ = ["compiled_library", "wants_compiled", "PumaModel",
@@ -84,7 +85,7 @@ class _NNRows(ctypes.Structure):
                 + [(name, _Rows) for name in _NN_ROWS + _NN_PORTS + _NN_STATES + _NN_SCRATCH])
 
 
-@functools.lru_cache(maxsize=None)
+@cached_once  # two threads declaring at once could each make (and one call) a function object
 def _declared(lib: ctypes.CDLL) -> ctypes.CDLL:
     """``lib`` with its entry points' argument types set (once per loaded library)."""
     for name, job in (("puma_plant_rows", _PlantRows), ("puma_plant_outputs", _PlantRows),

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -182,11 +183,19 @@ def c_library(name: str, source: str) -> ctypes.CDLL:
     return host_library(name, {f"{name}.c": source}, [f"{name}.c"])
 
 
+#: the first ``lib.runner_ticks`` makes the function object and caches it on the library, and
+#: two threads doing that at once may each make one: one could be called before it has its
+#: signature (its longs passed as ints)
+_signature_lock = threading.Lock()
+
+
 def runner_library() -> ctypes.CDLL:
     """The runner's compiled library; raises :class:`BuildError` when it cannot be had."""
     lib = c_library("blocks_runner", _RUNNER_C)
-    lib.runner_ticks.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
-    lib.runner_ticks.restype = _c_long
+    with _signature_lock:
+        fn = lib.runner_ticks
+        fn.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
+        fn.restype = _c_long
     return lib
 
 
