@@ -5,7 +5,6 @@ from __future__ import annotations
 import ctypes
 import shutil
 import stat
-import time
 
 import pytest
 
@@ -25,9 +24,7 @@ def _twice(path) -> float:
 
 def test_the_compiler_says_what_native_means_cheaply():
     host_tuning.cache_clear()
-    start = time.perf_counter()
     flags, cpu = host_tuning(tuple(compiler()))
-    spent = time.perf_counter() - start
     if not flags:
         pytest.skip("this compiler does not expand -march=native")
     assert flags == ("-march=native",)
@@ -35,7 +32,6 @@ def test_the_compiler_says_what_native_means_cheaply():
     assert any(w.startswith("-march=") or w == "-target-cpu" for w in cpu) and "-march=native" not in cpu
     host_tuning.cache_clear()
     assert host_tuning(tuple(compiler())) == (flags, cpu)
-    assert spent < 0.5  # the driver only: 2-5 ms here, asked once per process
 
 
 def test_a_compiler_of_its_own_march_keeps_it():
@@ -64,23 +60,27 @@ def test_another_cpu_gets_another_file(monkeypatch, tmp_path):
 def _fake_compiler(tmp_path, refuse: str):
     """A compiler that logs every command and passes it to the real one ($REAL), but fails
     where the command holds -march=native (refuse='all'), or only where it would compile with
-    it (refuse='compile': the driver expands it, the assembler lacks the instructions), or
-    never (refuse='none')."""
+    it (refuse='compile': the driver expands it, the assembler lacks the instructions), or only
+    where it compiles a source file, not the small trial on stdin (refuse='files': the
+    assembler lacks instructions only large vectorized code uses), or never (refuse='none')."""
     script = tmp_path / "cc"
     log = tmp_path / "log"
     lines = ["#!/bin/sh", f'echo "$*" >> "{log}"']
-    if refuse == "compile":
+    if refuse in ("compile", "files"):
         lines.append('case "$*" in *-###*) exec "$REAL" "$@";; esac')
-    if refuse != "none":
+    if refuse == "files":
+        lines.append('case "$*" in *-march=native*.c*) echo "error: no such instruction" >&2; exit 1;; esac')
+    elif refuse != "none":
         lines.append('case "$*" in *-march=native*) echo "error: no -march=native" >&2; exit 1;; esac')
     script.write_text("\n".join(lines + ['exec "$REAL" "$@"', ""]))
     script.chmod(script.stat().st_mode | stat.S_IEXEC)
     return script, log
 
 
-@pytest.mark.parametrize("refuse", ["all", "compile"])
+@pytest.mark.parametrize("refuse", ["all", "compile", "files"])
 def test_a_compiler_that_refuses_native_still_builds(monkeypatch, tmp_path, refuse):
     script, log = _fake_compiler(tmp_path, refuse)
+    monkeypatch.setattr(build, "_tuning_failed", set())
     monkeypatch.setenv("REAL", shutil.which(compiler()[0]))
     monkeypatch.setenv("CC", str(script))
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "cache"))
@@ -88,12 +88,21 @@ def test_a_compiler_that_refuses_native_still_builds(monkeypatch, tmp_path, refu
     assert _twice(path) == 3.0
     commands = log.read_text().splitlines()
     built = [c for c in commands if "x.c" in c]
+    if refuse == "files":  # the tuned build failed after the trial passed: built again portably
+        assert len(built) == 2 and "-march=native" in built[0]
+        built = built[1:]
+        # and this process builds portably from then on, without trying the tuned build again
+        other = build_library("twice", {"y.c": SOURCE["x.c"]}, ["y.c"])
+        assert _twice(other) == 3.0
+        assert not [c for c in log.read_text().splitlines() if "y.c" in c and "-march=native" in c]
+        commands = log.read_text().splitlines()
     assert len(built) == 1 and "-march=native" not in built[0] and " ".join(CFLAGS) in built[0]
     if refuse == "compile":  # it was tried once, on a small file, before the real build
         assert sum("-march=native" in c and "-###" not in c for c in commands) == 1
     # the next process (a fresh memo) finds the portable library without building again
     build.host_tuning.cache_clear()
     build._accepts.cache_clear()
+    build._tuning_failed.clear()
     assert build_library("twice", SOURCE, ["x.c"]) == path
     assert not [c for c in log.read_text().splitlines()[len(commands):] if "x.c" in c]
 

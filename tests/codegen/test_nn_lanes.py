@@ -87,3 +87,39 @@ def test_lanes_equal_numpy(lanes):
         finite = b[name][np.isfinite(b[name])]  # the frozen row holds its non-finite values
         scale = max(1.0, float(np.abs(finite).max(initial=0.0)))
         np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12 * scale, err_msg=name)
+
+
+@pytest.mark.parametrize("build", ["-march=x86-64", "-DNN_LANES_ON=0", "-DNN_LANES_ON=1"])
+def test_the_build_does_not_change_the_bits(monkeypatch, build):
+    """The README's "which numbers are the same on every machine": the C does the same IEEE
+    operations however it is built (no contraction into FMA, no reassociation), so a portable
+    build, one for this CPU (-march=native, the default), and the NN with or without its lanes
+    give the same bits, here Scheme B with ten rows of their own η, α, gains and seed, the
+    plant in part-full lockstep groups."""
+    if build.startswith("-march") and os.uname().machine != "x86_64":
+        pytest.skip("an x86-64 target name")
+    from blocks.codegen.engine import compiled_library
+
+    order = list(range(10))
+    _, native = _run("scheme_b", [], order, 400)
+    as_built = compiled_library()._name
+    monkeypatch.setenv("CC", (os.environ.get("CC") or "gcc") + " " + build)
+    _, other = _run("scheme_b", [], order, 400)
+    assert compiled_library()._name != as_built  # another library ran
+    assert native.names == other.names
+    for name in native.names:
+        np.testing.assert_array_equal(native[name], other[name], err_msg=f"{build}: {name}")
+
+
+def test_the_lanes_are_built_in_where_the_compiler_targets_avx():
+    """As built (-march=native where the compiler takes it), an AVX machine gets the lanes."""
+    import ctypes
+
+    from blocks.codegen.build import compiler, host_tuning
+    from blocks.codegen.engine import compiled_library
+
+    flags, cpu = host_tuning(tuple(compiler()))
+    if not flags:
+        pytest.skip("this compiler does not build for the host CPU")
+    avx = "-mavx" in cpu or "+avx" in cpu  # -march=native on an AVX machine (gcc; clang)
+    assert ctypes.c_int.in_dll(compiled_library(), "nn_lanes_on").value == int(avx)

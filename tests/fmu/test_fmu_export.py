@@ -214,9 +214,10 @@ def test_a_failing_compile_is_one_line_with_the_compiler_message(tmp_path):
     assert not (tmp_path / "x.fmu").exists()
 
 
-def test_the_fmu_is_built_portably(tmp_path, monkeypatch):
+@pytest.mark.parametrize("cc", [None, "gcc -march=native -mtune=native"])
+def test_the_fmu_is_built_portably(tmp_path, monkeypatch, cc):
     """An FMU is shipped to other machines: its binary gets the portable flags only, never the
-    compiled engine's -march=native (even where the compiler would take it)."""
+    compiled engine's -march=native (even where the compiler would take it, or $CC asks)."""
     from blocks.codegen.build import CFLAGS
     from blocks.fmu import build as fmu_build
 
@@ -228,7 +229,10 @@ def test_the_fmu_is_built_portably(tmp_path, monkeypatch):
         return real_run(cmd, *args, **kwargs)
 
     monkeypatch.setattr(fmu_build.subprocess, "run", recording_run)
-    monkeypatch.delenv("CC", raising=False)  # gcc, with no flags of the caller's
+    if cc is None:
+        monkeypatch.delenv("CC", raising=False)  # gcc, with no flags of the caller's
+    else:
+        monkeypatch.setenv("CC", cc)
     (tmp_path / "model.c").write_text("double twice(double v) { return 2.0 * v; }\n")
     fmu_build.compile_library(tmp_path, "model.c", tmp_path / "out" / "model.so")
     (cmd,) = commands

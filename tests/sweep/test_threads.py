@@ -183,3 +183,37 @@ def test_an_interrupt_drops_running_chunks_at_once_and_starts_no_more(monkeypatc
     # within a few ms, not run to their end; chunk 3 never began
     assert 1 in ends and set(ends.values()) == {"stopped"} and 3 not in ends
     assert waited < 0.3 * full, (waited, full)
+
+
+def test_an_error_of_one_chunk_keeps_its_finished_siblings(monkeypatch):
+    """A chunk that fails stops the sweep, but the chunks that had finished meanwhile are still
+    handed on (saved), each once, and the error goes up."""
+    def run(task, stop=None):
+        if task.index == 0:
+            time.sleep(0.3)  # the others finish while this one runs
+            raise RuntimeError("chunk 0 failed")
+        return task.index
+
+    monkeypatch.setattr(execute, "run_chunk", run)
+    done = []
+    p = plan(chunk=2)  # 3 chunks
+    tasks = tasks_of(p, p.chunks)
+    with pytest.raises(RuntimeError, match="chunk 0 failed"):
+        execute.run_in_process(tasks, done.append, threads=3)
+    assert sorted(done) == [1, 2]
+
+
+def test_a_failing_save_is_not_tried_again_and_the_others_are_kept(monkeypatch):
+    monkeypatch.setattr(execute, "run_chunk", lambda task, stop=None: task.index)
+    calls = []
+
+    def on_done(index):
+        calls.append(index)
+        if index == 0:
+            raise OSError("disk full")
+
+    p = plan(chunk=2)  # 3 chunks
+    tasks = tasks_of(p, p.chunks)
+    with pytest.raises(OSError, match="disk full"):
+        execute.run_in_process(tasks, on_done, threads=3)
+    assert calls.count(0) == 1 and sorted(calls) == [0, 1, 2]

@@ -158,14 +158,38 @@ def _build(name: str, sources: dict[str, str], compile_files: list[str], flags: 
     cc = compiler()
     tuning, cpu = host_tuning(tuple(cc))
     target = _target(name, sources, compile_files, cc, flags + tuning, cpu)
+    refused = target.with_name(target.name + ".refused")  # a tuned build of it failed before
+    if tuning and (tuple(cc) in _tuning_failed or refused.exists()):
+        tuning = cpu = ()
+        target = _target(name, sources, compile_files, cc, flags, ())
     if target.exists():
         return target
     if tuning and not _accepts(tuple(cc), tuning):  # silently: the portable build instead
-        tuning = ()
+        tuning = cpu = ()
         target = _target(name, sources, compile_files, cc, flags, ())
         if target.exists():
             return target
-    flags += tuning
+    try:
+        return _compile(name, sources, compile_files, cc, flags + tuning, target)
+    except BuildError:
+        if not tuning:
+            raise
+    # the tuned build failed where the trial passed (say an assembler that lacks some vector
+    # instructions only the large files use): the portable build gives the same numbers, only
+    # slower, so it is what this process builds from now on, and what later ones load for it
+    _tuning_failed.add(tuple(cc))
+    refused.touch()
+    target = _target(name, sources, compile_files, cc, flags, ())
+    return target if target.exists() else _compile(name, sources, compile_files, cc, flags, target)
+
+
+#: compilers whose -march=native build failed in this process (they build portably from then on)
+_tuning_failed: set[tuple[str, ...]] = set()
+
+
+def _compile(name: str, sources: dict[str, str], compile_files: list[str], cc: list[str],
+             flags: tuple[str, ...], target: Path) -> Path:
+    """Compile into ``target`` (atomically); :class:`BuildError` with the compiler's message."""
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=f".{name}-") as tmp:
         for fname, text in sources.items():
             Path(tmp, fname).write_text(text)

@@ -29,6 +29,7 @@ import numpy as np
 from ..robot.dynamics import _coefficients
 from . import batch
 from .build import BuildError, fallback_notice, host_library
+from .nn import MAX_HIDDEN as NN_MAX_HIDDEN, MAX_INPUTS as NN_MAX_INPUTS
 from .once import cached_once
 from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns, merged_layout
 
@@ -168,7 +169,8 @@ def _model_fields(lib, job, models, rows: int) -> list:
     groups = 1 if index is None else -(-rows // lanes)  # the last group perhaps part full
     tables = np.empty((max(groups, 1), (len(merged_layout()[0]) + 6) * lanes))  # K, friction
     done = lib.puma_lane_models(table, job.model_of_row, rows, tables.ctypes.data_as(_p_double))
-    assert done == groups, (done, groups)
+    if done != groups:  # the C counts its groups from the same rows and lanes: a mismatch is a bug
+        raise RuntimeError(f"puma_lane_models filled {done} lockstep groups, expected {groups}")
     job.lanes = tables.ctypes.data_as(_p_double)
     return [table, index, tables]
 
@@ -235,8 +237,6 @@ def wrist_kernel(ctx, model=None) -> list:
     return [functools.partial(lib.puma_wrist_rows, ctypes.byref(job))]
 
 
-# the C keeps a few per-row vectors on its stack
-_NN_MAX_INPUTS, _NN_MAX_HIDDEN = 64, 256
 
 
 class NNJob:
@@ -259,7 +259,7 @@ def nn_job(ctx, block) -> NNJob | None:
     momentum and input scale are one value for all rows or one per row (a row step of 0 or
     the value's width)."""
     s = block.shape
-    if s.n_in > _NN_MAX_INPUTS or s.n_hidden > _NN_MAX_HIDDEN:
+    if s.n_in > NN_MAX_INPUTS or s.n_hidden > NN_MAX_HIDDEN:
         return None
     lib = compiled_library()
     job = _NNRows(rows=ctx.batch, n=block.joints, n_hidden=s.n_hidden, n_out=s.n_out,

@@ -45,7 +45,10 @@ gcc does not vectorize.
 """
 from __future__ import annotations
 
-__all__ = ["NN_C"]
+__all__ = ["NN_C", "MAX_INPUTS", "MAX_HIDDEN"]
+
+#: the largest network the C takes: it keeps a few per-row vectors of these sizes on its stack
+MAX_INPUTS, MAX_HIDDEN = 64, 256
 
 NN_C = r"""/* nn_batch.c: the NN prefilter's tick for blocks' compiled engine (see blocks.codegen.nn) */
 #include <math.h>
@@ -167,10 +170,10 @@ NN_INLINE void nn_scaled(double *xs, const double *x, const double *scale, long 
     for (i = 0; i < ni; ++i) xs[i] = scale ? x[i] * scale[i] : x[i];
 }
 
-/* the sizes the engine allows (blocks.codegen.engine._NN_MAX_INPUTS, _NN_MAX_HIDDEN); n_out
-   <= 3n = n_in, so an output-sized buffer is an input-sized one */
-#define NN_MAX_IN 64
-#define NN_MAX_HIDDEN 256
+/* the sizes the engine allows (blocks.codegen.nn.MAX_INPUTS, MAX_HIDDEN); n_out <= 3n = n_in,
+   so an output-sized buffer is an input-sized one */
+#define NN_MAX_IN @MAX_INPUTS@
+#define NN_MAX_HIDDEN @MAX_HIDDEN@
 
 /* row r's tick of the outputs: the arithmetic every row gets, also in the lockstep code below */
 NN_INLINE void nn_outputs_row(const NNRows *job, const long r, const long learning, const long n,
@@ -272,9 +275,7 @@ NN_INLINE void nn_outputs_row(const NNRows *job, const long r, const long learni
 /* the input scale of an unscaled network in the lanes: x * 1.0 is x, bit for bit, so the lanes
    need no switch (and a loop of multiplications vectorizes where gcc leaves a plain strided copy
    scalar, whose stores the vector loads after it would wait for) */
-#define NN_ONES4 1.0, 1.0, 1.0, 1.0
-#define NN_ONES16 NN_ONES4, NN_ONES4, NN_ONES4, NN_ONES4
-static const double nn_ones[NN_MAX_IN] = {NN_ONES16, NN_ONES16, NN_ONES16, NN_ONES16};
+static const double nn_ones[NN_MAX_IN] = {@ONES@};
 
 /* nn_outputs_row for rows r0 .. r0 + NN_LANES - 1 (lane l is row r0 + l) */
 NN_INLINE void nn_outputs_lanes(const NNRows *job, const long r0, const long learning,
@@ -418,6 +419,9 @@ NN_INLINE void nn_outputs_lanes(const NNRows *job, const long r0, const long lea
 #define NN_LANES_ON 0
 #endif
 #endif
+/* whether this build has them, for the tests (a silent fallback to the row code would pass
+   every bit-identity test) */
+const int nn_lanes_on = NN_LANES_ON;
 
 /* the paper's networks: rows NN_LANES at a time (NN_LANES_ON), the remainder one by one */
 NN_INLINE void nn_outputs_sized(const NNRows *job, const long learning, const long n,
@@ -504,3 +508,5 @@ PUMA_API void nn_update(const NNRows *job)
         nn_update_sized(job, job->n, job->n_hidden, job->n_out);
 }
 """
+NN_C = (NN_C.replace("@MAX_INPUTS@", str(MAX_INPUTS)).replace("@MAX_HIDDEN@", str(MAX_HIDDEN))
+        .replace("@ONES@", ", ".join(["1.0"] * MAX_INPUTS)))

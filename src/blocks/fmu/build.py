@@ -38,11 +38,14 @@ def platform_folder(fmi_version: int) -> str:
 
 def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
     """$CC (default gcc) with codegen.build.CFLAGS on sources/<main_source> -> ``output``: the
-    compiler and flags of the compiled engine, so one setting serves both.
+    compiler and flags of the compiled engine, so one setting serves both, except that an FMU
+    is shipped to other machines: ``-march=native`` (and ``-mtune``/``-mcpu=native``) in $CC,
+    which suits the engine's libraries, is left out here (a named target such as
+    ``-march=x86-64-v3`` is the caller's choice and stays).
 
     Raises FMUBuildError in one line: the compiler missing, or the first error it reported.
     """
-    cc = compiler()
+    cc = [w for w in compiler() if w not in ("-march=native", "-mtune=native", "-mcpu=native")]
     name = cc[0] if cc else "gcc"
     path = shutil.which(name)
     if not path:

@@ -106,15 +106,29 @@ def default_threads(engine: str, chunks: int) -> int:
     more CPU; with it busy, compiled 0.91-1.15x and numpy 0.97x (0.75-0.8x in other runs). So
     numpy keeps one thread: a small gain at best, a loss on a busy machine, and the GIL caps it
     however many cores there are (``threads=`` still asks for more)."""
-    if engine != "compiled":
-        return 1
+    if engine != "compiled" or not _compiled_libraries():
+        return 1  # without the C the chunks fall back to numpy
+    return max(1, min(available_cpus(), chunks))
+
+
+def _compiled_libraries() -> bool:
+    """Build (or load) the compiled engine's libraries in this thread; False without the
+    engine's. Before the threads start: a first build inside them would hold every other
+    thread's first use, and a Ctrl-C, until the compiler is done."""
     from ..codegen.build import BuildError
     from ..codegen.engine import compiled_library
+    from ..codegen.native_kernels import kernel_library
+    from ..codegen.runner import runner_library
     try:
-        compiled_library()  # built here, before the threads (which would also build it just once)
+        compiled_library()
     except BuildError:
-        return 1  # the chunks fall back to numpy
-    return max(1, min(available_cpus(), chunks))
+        return False
+    for library in (runner_library, kernel_library):
+        try:
+            library()
+        except BuildError:  # a chunk then keeps the Python loop, saying so itself
+            pass
+    return True
 
 
 def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome], None], *,
@@ -131,11 +145,13 @@ def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome],
         for task in tasks:
             on_done(run_chunk(task))
         return
+    if any(task.engine == "compiled" for task in tasks):
+        _compiled_libraries()
     stop = threading.Event()
-    pool = ThreadPoolExecutor(max_workers=min(threads, len(tasks)), thread_name_prefix="blocks-sweep")
-    futures = [pool.submit(run_chunk, task, stop) for task in tasks]
-    reported: set = set()
+    pool, futures, reported = None, [], set()
     try:
+        pool = ThreadPoolExecutor(max_workers=min(threads, len(tasks)), thread_name_prefix="blocks-sweep")
+        futures = [pool.submit(run_chunk, task, stop) for task in tasks]
         pending = set(futures)
         while pending:
             # with a timeout: a Ctrl-C the kernel hands to a worker thread reaches this (main)
@@ -143,26 +159,37 @@ def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome],
             # until the next chunk finishes
             done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
             for future in done:
-                on_done(future.result())
+                try:
+                    on_done(future.result())
+                except KeyboardInterrupt:
+                    raise  # not reported: it is saved (again) below
+                except BaseException:
+                    reported.add(future)  # its error goes up, and is not tried again
+                    raise
                 reported.add(future)
-    except KeyboardInterrupt:
-        _stop(futures, stop, pool)
-        # chunks that ended while Ctrl-C came in (or whose saving it cut short) are kept too
-        for future in futures:
-            if future not in reported and not future.cancelled() and future.exception() is None:
-                on_done(future.result())
-        raise
-    finally:  # after an error of a chunk or of on_done (a no-op once stopped above)
-        _stop(futures, stop, pool)
+    finally:  # Ctrl-C, or an error of a chunk or of on_done
+        if pool is not None:
+            _stop(futures, stop, pool)
+            # chunks that ended meanwhile (or whose saving Ctrl-C cut short) are kept too
+            for future in futures:
+                if future not in reported and not future.cancelled() and future.exception() is None:
+                    reported.add(future)
+                    on_done(future.result())
 
 
 def _stop(futures, stop: threading.Event, pool: ThreadPoolExecutor) -> None:
     """Drop the chunks not begun, stop the running ones and wait until they have ended (within
-    tens of ms on the compiled engine, see Simulator.run's ``stop``)."""
+    tens of ms on the compiled engine, see Simulator.run's ``stop``); a second Ctrl-C meanwhile
+    does not cut the wait short, so the chunks that finished can still be saved."""
     for future in futures:  # first, so that no thread takes up a chunk once stopped
         future.cancel()
     stop.set()
-    pool.shutdown(wait=True)
+    while True:
+        try:
+            pool.shutdown(wait=True)
+            return
+        except KeyboardInterrupt:
+            continue
 
 
 def run_on_dask(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome], None], *,
