@@ -97,6 +97,27 @@ def test_per_row_values_are_explicit_and_counted():
         Simulator(d, batch=3)
 
 
+def test_count_messages_have_one_wording_and_say_row_for_one_row():
+    """row_values and the blocks' own count checks (Block.row_groups, Step's and Saturation's
+    check_row_counts) share count_message: "1 row", not "1 rows"."""
+    from blocks.core.params import row_values
+
+    with pytest.raises(ValueError, match=r"^has 2 per-row values but the batch has 1 row$"):
+        row_values(PerRow([1.0, 2.0]), 1)
+    with pytest.raises(ValueError, match=r"^has 2 per-row values but the batch has 3 rows$"):
+        row_values(PerRow([1.0, 2.0]), 3)
+    # the arm plant reads its per-row parameters with row_groups: counts that disagree are
+    # the count error of the one that is not the diagram's batch, located where it is set
+    two, three = "plant.payload_mass={per_row: [0, 5]}", "plant.coulomb={per_row: [0, 1, 2]}"
+    with pytest.raises(DiagramError, match=r"--set plant.payload_mass=.*block 'plant', parameter "
+                                           r"'payload_mass': has 2 per-row values but the batch "
+                                           r"has 1 row$"):
+        blocks.load_diagram("diagrams/ct_only.yaml", [two, three])
+    with pytest.raises(DiagramError, match=r"--set plant.coulomb=.*parameter 'coulomb': has 3 "
+                                           r"per-row values but the batch has 2 rows$"):
+        blocks.load_diagram("diagrams/ct_only.yaml", [two, three, "batch=2"])
+
+
 def test_row_i_of_a_batch_equals_it_run_alone():
     """Scheme B, one batch row per (η, payload, K_P, seed); row 1 diverges at once and must not
     disturb rows 0 and 2, which equal their configurations run alone."""

@@ -20,7 +20,8 @@ from typing import Any, Callable, ClassVar, Iterable, Sequence
 import numpy as np
 
 from .errors import DiagramError
-from .params import REQUIRED, Param, ParamError, PerRow, count_message, row_values
+from .params import (REQUIRED, Param, ParamError, PerRow, check_row_counts, count_message,
+                     row_values)
 
 ALL_INPUTS = "*"
 RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every", "engine"})
@@ -221,15 +222,12 @@ class Block:
         distinct payload."""
         names = list(names)
         values = {k: getattr(self, k) for k in names}
-        per_row = {k: len(v) for k, v in values.items() if isinstance(v, PerRow)}
-        if not per_row:
+        check_row_counts(self, names)
+        counts = [len(v) for v in values.values() if isinstance(v, PerRow)]
+        if not counts:
             return [(None, values)]
-        first, batch = next(iter(per_row.items()))
-        for k, n in per_row.items():
-            if n != batch:
-                raise self.param_error(k, f"has {n} per-row values but '{first}' has {batch}")
-        columns = {k: row_values(v, batch) if isinstance(v, PerRow) else [v] * batch
-                   for k, v in values.items()}
+        batch = counts[0]
+        columns = {k: row_values(v, batch) for k, v in values.items()}
         groups: dict[bytes, tuple[list[int], dict[str, Any]]] = {}
         for i in range(batch):
             row = {k: columns[k][i] for k in names}

@@ -80,7 +80,7 @@ def row_values(value, batch: int) -> list:
     repeated (ValueError if a PerRow has another length)."""
     if isinstance(value, PerRow):
         if len(value) != batch:
-            raise ValueError(f"has {len(value)} per-row values but the batch has {batch} rows")
+            raise ValueError(count_message(len(value), batch))
         return list(value)
     return [value] * batch
 

@@ -241,11 +241,8 @@ class Saturation(Block):
         if len(sizes) > 1:
             raise self.param_error("upper", f"has {upper.shape[-1]} elements but 'lower' has "
                                    f"{lower.shape[-1]}")
-        try:
-            self._lower, self._upper = np.broadcast_arrays(lower, upper)
-        except ValueError:
-            raise self.param_error("upper", f"has {len(upper)} per-row values but 'lower' has "
-                                   f"{len(lower)}") from None
+        # the counts (check_row_counts) and the widths agree, so the bounds broadcast
+        self._lower, self._upper = np.broadcast_arrays(lower, upper)
         if np.any(self._lower > self._upper):
             raise self.param_error("upper", "must be >= lower")
         # vector bounds fix the width, so a mismatch is found when the diagram is built

@@ -63,10 +63,8 @@ class Step(Block):
         b, a = row_array(self, "before"), row_array(self, "after")  # (w,) or (batch, w)
         if b.shape[-1] != a.shape[-1] and 1 not in (b.shape[-1], a.shape[-1]):
             raise self.param_error("after", f"has {a.shape[-1]} elements but 'before' has {b.shape[-1]}")
-        try:
-            self._before, self._after = np.broadcast_arrays(b, a)
-        except ValueError:
-            raise self.param_error("after", f"has {len(a)} per-row values but 'before' has {len(b)}") from None
+        # the counts (check_row_widths) and the widths agree, so the levels broadcast
+        self._before, self._after = np.broadcast_arrays(b, a)
         self._time = row_array(self, "time")[:, 0] if isinstance(self.time, PerRow) else None  # (batch,)
         self.add_output("y", self._before.shape[-1], depends_on=(), doc="stepped value")
 
