@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,6 +37,7 @@ import numpy as np
 
 from ..core.block import Block
 from .build import BuildError, fallback_notice, host_library
+from .once import cached_once
 
 __all__ = ["NativeKernel", "UnfitView", "c_library", "runner_library", "tick_runner", "TickRunner"]
 
@@ -183,20 +183,17 @@ def c_library(name: str, source: str) -> ctypes.CDLL:
     return host_library(name, {f"{name}.c": source}, [f"{name}.c"])
 
 
-#: the first ``lib.runner_ticks`` makes the function object and caches it on the library, and
-#: two threads doing that at once may each make one: one could be called before it has its
-#: signature (its longs passed as ints)
-_signature_lock = threading.Lock()
+@cached_once  # two threads declaring at once could each make (and one call) a function object
+def _declared(lib: ctypes.CDLL) -> ctypes.CDLL:
+    """``lib`` with ``runner_ticks``' argument types set (once per loaded library)."""
+    fn = lib.runner_ticks
+    fn.argtypes, fn.restype = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p], _c_long
+    return lib
 
 
 def runner_library() -> ctypes.CDLL:
     """The runner's compiled library; raises :class:`BuildError` when it cannot be had."""
-    lib = c_library("blocks_runner", _RUNNER_C)
-    with _signature_lock:
-        fn = lib.runner_ticks
-        fn.argtypes = [ctypes.POINTER(_Runner), _c_long, _c_long, _c_void_p]
-        fn.restype = _c_long
-    return lib
+    return _declared(c_library("blocks_runner", _RUNNER_C))
 
 
 def _from_partial(f) -> NativeKernel | None:
