@@ -297,7 +297,7 @@ def cmd_analyze(args) -> int:
 def cmd_sweep(args) -> int:
     import numpy as np
 
-    from .sweep import make_plan, run_plan
+    from .sweep import check_threads, make_plan, run_plan
     from .sweep.axes import parse_grid_option
 
     if args.chunk is not None and args.chunk < 1:
@@ -306,11 +306,8 @@ def cmd_sweep(args) -> int:
         raise DiagramError(f"--workers must be a positive integer, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:
         raise DiagramError("give --scheduler ADDRESS or --workers N, not both")
-    if args.threads is not None and args.threads < 1:
-        raise DiagramError(f"--threads must be a positive integer, got {args.threads}")
-    if args.threads is not None and (args.workers is not None or args.scheduler is not None):
-        raise DiagramError("--threads N runs the batches on threads of this process, --scheduler/--workers "
-                           "on Dask workers: give one of them, not both")
+    check_threads(args.threads, dask=args.workers is not None or args.scheduler is not None,
+                  names=("--threads", "--scheduler/--workers"))
     plan = make_plan(args.diagram, grid=[parse_grid_option(g) for g in args.grid],
                      configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk,
                      engine=args.engine)

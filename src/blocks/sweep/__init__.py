@@ -25,8 +25,8 @@ from .plan import Plan, make_plan
 from .store import Store
 from .summary import as_frame, best_value, build_table, by_value, plot_against, write_all
 
-__all__ = ["sweep", "run_plan", "make_plan", "SweepResult", "Axis", "best_value", "by_value",
-           "plot_against", "as_frame"]
+__all__ = ["sweep", "run_plan", "check_threads", "make_plan", "SweepResult", "Axis", "best_value",
+           "by_value", "plot_against", "as_frame"]
 
 
 @dataclass
@@ -53,6 +53,20 @@ def tasks_of(plan: Plan, chunks, keep_history: bool = False) -> list[ChunkTask]:
     return out
 
 
+def check_threads(threads, *, dask: bool,
+                  names: tuple[str, str] = ("threads", "scheduler/workers")) -> None:
+    """DiagramError unless ``threads`` (a thread count) is None, or a positive integer given
+    without Dask (``dask``: a scheduler or workers given). ``names`` spell the thread count
+    and the Dask settings in the message as the caller takes them (the CLI: its options)."""
+    if threads is None:
+        return
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise DiagramError(f"{names[0]} must be a positive integer, got {threads!r}")
+    if dask:
+        raise DiagramError(f"{names[0]} runs the chunks on threads of this process, {names[1]} on "
+                           "Dask workers: give one of them, not both")
+
+
 def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None = None,
              workers: int | None = None, threads: int | None = None, keep_history: bool = False,
              restart: bool = False, progress: bool | None = None) -> SweepResult:
@@ -63,13 +77,7 @@ def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None
     not depend on where or in which order the chunks ran."""
     from .plan import code_version
 
-    if threads is not None:
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise DiagramError(f"threads must be a positive integer, got {threads!r}")
-        if scheduler is not None or workers is not None:
-            raise DiagramError("threads= runs the chunks in this process, scheduler=/workers= on "
-                               "Dask: give one of them, not both")
-
+    check_threads(threads, dask=scheduler is not None or workers is not None)
     store = Store(out, plan, restart=restart) if out is not None else None
     outcomes: dict[int, ChunkOutcome] = {}
     if store is not None:
