@@ -93,6 +93,17 @@ def test_the_progress_bar_counts_configurations_as_chunks_finish(monkeypatch):
 
 
 def test_default_threads_are_the_usable_cpus_on_the_compiled_engine_and_one_on_numpy(monkeypatch):
+    from blocks.codegen import engine
+    from blocks.codegen.build import BuildError
+
+    def no_compiler():
+        raise BuildError("no C compiler")
+
+    # default_threads asks for the compiled library: whether this machine can build it is
+    # not what is tested, so the library is there, and then it is not (the chunks use numpy)
+    monkeypatch.setattr(engine, "compiled_library", no_compiler)
+    assert execute.default_threads("compiled", 1000) == 1
+    monkeypatch.setattr(engine, "compiled_library", lambda: None)
     cpus = execute.available_cpus()
     assert cpus >= 1
     assert execute.default_threads("compiled", 1) == 1
@@ -108,7 +119,13 @@ def test_default_threads_are_the_usable_cpus_on_the_compiled_engine_and_one_on_n
 
 
 def test_run_plan_uses_the_default_threads_never_more_than_the_unfinished_chunks(tmp_path, monkeypatch):
-    monkeypatch.setattr(execute, "available_cpus", lambda: 8)
+    asked = []
+
+    def eight_on_compiled(engine, chunks):  # default_threads without this machine's compiler
+        asked.append((engine, chunks))
+        return 8 if engine == "compiled" else 1
+
+    monkeypatch.setattr(blocks.sweep, "default_threads", eight_on_compiled)
     p = plan(chunk=2, engine="compiled")  # 3 chunks
     first = run_plan(p, tmp_path / "s")
     assert (first.threads, first.ran) == (3, 3)
@@ -116,6 +133,7 @@ def test_run_plan_uses_the_default_threads_never_more_than_the_unfinished_chunks
     again = run_plan(p, tmp_path / "s")
     assert (again.threads, again.ran, again.reused) == (1, 1, 2)
     assert (run_plan(p, tmp_path / "s").threads, run_plan(plan(chunk=2), None).threads) == (0, 1)
+    assert asked == [("compiled", 3), ("compiled", 1), ("numpy", 3)]  # not asked with none to run
 
 
 def test_threads_are_a_positive_integer_and_not_given_with_dask(tmp_path, capsys):
