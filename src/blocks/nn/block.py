@@ -5,7 +5,7 @@ import numpy as np
 
 from ..codegen.engine import nn_job, wants_compiled
 from ..core import Block, Param, positive_vector, register
-from ..core.params import row_array, row_items
+from ..core.params import count_message, row_array, row_items
 from .gradients import FORMS, output_error
 from .network import ACTIVATIONS, NetShape, backward, forward, init_weights, momentum_step
 
@@ -86,7 +86,7 @@ class NNPrefilter(Block):
     def _per_row(self, ctx, name):
         v = np.asarray(getattr(self, name), dtype=float)
         if v.ndim == 1 and v.size != ctx.batch:
-            raise ValueError(f"'{name}' has {v.size} values but the batch has {ctx.batch} rows")
+            raise ValueError(f"'{name}' {count_message(v.size, ctx.batch)}")
         return float(v) if v.ndim == 0 else v
 
     def init(self, ctx):
