@@ -176,34 +176,59 @@ PUMA_API int puma_plant_step(const PumaModel *m, double x[9], const double tau[3
 _FEATURE = {1: "c2", 2: "c3", 3: "c23", 5: "s2", 6: "s3", 7: "s23"}
 
 
+#: the (cos, sin) features of one angle: the products c·c and s·s of a column merge by c² + s² = 1
+_SQUARES = ((1, 5), (2, 6), (3, 7))
+
+
 @functools.lru_cache(maxsize=1)
 def merged_layout() -> tuple[list, dict]:
-    """(merged, columns) of the evaluation: f_a f_b = f_b f_a, so the coefficients of the two
-    products enter as one sum.  ``merged[k]`` lists the indices into ``coef`` whose sum is
-    merged coefficient k; ``columns[j]`` lists ``(k, (a, b))`` over the products a <= b that
-    enter column j, for every column that can be non-zero and is not a duplicate."""
+    """(merged, columns) of the evaluation.  ``columns[j]`` lists ``(k, (a, b))`` over the
+    products f_a f_b (a <= b, f_0 = 1) that enter column j, for every column that can be
+    non-zero and is not a duplicate; merged coefficient k is ``sum(coef[plus]) -
+    sum(coef[minus])`` for ``merged[k] = (plus, minus)``, two lists of indices into ``coef``.
+
+    Two identities shrink the sums an evaluation makes: f_a f_b = f_b f_a, so the
+    coefficients of the two products add; and where a column holds both c·c and s·s of one
+    angle (coefficients K_c, K_s), c² + s² = 1 turns K_c c² + K_s s² into K_s + (K_c - K_s) c²,
+    one product and one multiplication fewer (the constant K_s joins the column's constant)."""
     pattern = coefficient_pattern().copy()
     pattern[:, list(duplicate_columns())] = False
     merged, columns = [], {}
     for j in range(NCOLS):
-        entries = []
+        sums: dict[tuple[int, int], tuple[list, list]] = {}
         for a in range(8):
             for b in range(a, 8):
                 sources = sorted({8 * a + b, 8 * b + a})
                 used = [p * NCOLS + j for p in sources if pattern[p, j]]
                 if used:
-                    entries.append((len(merged), (a, b)))
-                    merged.append(used)
+                    sums[(a, b)] = (used, [])
+        for c, s in _SQUARES:
+            if (c, c) in sums and (s, s) in sums:
+                sine = sums.pop((s, s))[0]
+                sums[(c, c)] = (sums[(c, c)][0], sine)
+                constant = sums.get((0, 0), ([], []))[0]
+                sums[(0, 0)] = (constant + sine, [])
+        entries = []
+        for ab in sorted(sums):
+            entries.append((len(merged), ab))
+            merged.append(sums[ab])
         if entries:
             columns[j] = entries
     return merged, columns
 
 
 def _merge_body(target: str = "K[{}]") -> str:
-    """C statements target(k) = the sum of the model's coefficients c merged into k."""
+    """C statements target(k) = the model's coefficients c merged into k (see merged_layout)."""
     merged, _ = merged_layout()
-    return "\n".join(f"    {target.format(k)} = {' + '.join(f'c[{i}]' for i in sources)};"
-                     for k, sources in enumerate(merged))
+
+    def total(sources, group):
+        text = " + ".join(f"c[{i}]" for i in sources)
+        return f"({text})" if group and len(sources) > 1 else text
+
+    return "\n".join(
+        f"    {target.format(k)} = {total(plus, bool(minus))}"
+        + (f" - {total(minus, True)}" if minus else "") + ";"
+        for k, (plus, minus) in enumerate(merged))
 
 
 def _product(a: int, b: int) -> str:
