@@ -1,6 +1,7 @@
 """The generated C's own sine and cosine (``blocks.codegen.puma._TRIG``) against mpmath at 40
-digits: the error bounds its comment states (1.6 ulp below 1000 rad, 2.1 ulp up to 1e5 rad), at
-random angles and at the points a reduction by n·π/2 gets wrong first (near multiples of π/2)."""
+digits: the error bounds its comment states (``TRIG_ULP``: below 1000 rad, and up to 1e5 rad), at
+random angles and at the points a reduction by n·π/2 gets wrong first (near multiples of π/2);
+and its polynomial coefficients are the minimax ones of ``blocks.codegen.minimax``."""
 from __future__ import annotations
 
 import ctypes
@@ -10,7 +11,8 @@ import numpy as np
 import pytest
 
 from blocks.codegen.build import build_library, load_library
-from blocks.codegen.puma import _TRIG
+from blocks.codegen.minimax import sincos_coefficients
+from blocks.codegen.puma import COS_COEFFICIENTS, SIN_COEFFICIENTS, TRIG_ULP, _TRIG
 
 WRAPPER = _TRIG + """
 void trig_many(const double *x, double *c, double *s, long n)
@@ -60,10 +62,20 @@ def test_sine_and_cosine_within_their_stated_ulp(trig):
     half_pi = np.pi / 2
     near_quadrants = np.array([k * half_pi + d for k in range(-8, 9) for d in (0.0, 1e-9, -1e-9, 1e-4)])
     far = np.array([63661 * half_pi, 63661 * half_pi + 1e-6, 45877.197849984484])  # the last: 2.05 ulp
-    for bound, limit, extra in ((1000.0, 1.6, near_quadrants), (1e5, 2.1, far)):
+    for bound, limit, extra in ((1000.0, TRIG_ULP[0], near_quadrants), (1e5, TRIG_ULP[1], far)):
         x = np.concatenate([rng.uniform(-bound, bound, 600), rng.uniform(-4, 4, 200), extra])
         c, s = trig(x)
         assert ulp_errors(x, c, mpmath.cos).max() <= limit
         assert ulp_errors(x, s, mpmath.sin).max() <= limit
         np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=1e-15)
         np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=1e-15)
+
+
+def test_coefficients_are_the_minimax_ones():
+    # derived again by the Remez exchange: the C's numbers are those, and their relative error
+    # (before rounding to double) is far below half an ulp, 1.1e-16
+    sin_coef, cos_coef, sin_error, cos_error = sincos_coefficients()
+    assert tuple(sin_coef) == SIN_COEFFICIENTS
+    assert tuple(cos_coef) == COS_COEFFICIENTS
+    assert sin_error < 1e-17 and cos_error < 1e-17
+    assert abs(SIN_COEFFICIENTS[0] + 1 / 6) < 1e-14 and abs(COS_COEFFICIENTS[0] - 1 / 24) < 1e-14

@@ -41,11 +41,11 @@ dt must be finite and > 0 and substeps >= 1; otherwise it returns -1 and leaves 
 
 How an evaluation is kept cheap (the plant makes 21 per sample)
 ---------------------------------------------------------------
-Each function first merges the model's coefficients over f_a f_b = f_b f_a into the 84
-numbers the evaluation reads (``puma_plant_step`` once per call, not per evaluation), then
+Each function first merges the model's coefficients over f_a f_b = f_b f_a and c² + s² = 1
+(:func:`merged_layout`) into the 76 numbers the evaluation reads (``puma_plant_step`` once per call, not per evaluation), then
 evaluates D's upper triangle, the distinct Christoffel symbols and G as straight-line sums;
 h_k is assembled from the symbols with the products q̇_i q̇_j.  Cosine and sine are the C's
-own (``_TRIG``: a Cody-Waite reduction and Taylor polynomials, within 2.1 ulp of exact, libm
+own (``_TRIG``: a Cody-Waite reduction and minimax polynomials, within 2.1 ulp of exact, libm
 beyond 1e5 rad), because libm's sincos was 40 % of the plant's time and cannot be
 vectorized.  :func:`lane_sources` gives the same arithmetic for several rows in lockstep, so
 that the compiler evaluates two rows per SSE2 instruction (four per AVX2 one); it gives the
@@ -327,11 +327,14 @@ def _eval_body(coef: str = "K[{}]", rate: str = "qd[{}]", out: str = "{}[{}]") -
     return "\n".join(lines)
 
 
-_TRIG = """\
-/* cos and sin of x for |x| <= PUMA_TRIG_MAX (rad), within 2.1 ulp of the exact values (1.6 ulp
-   for |x| < 1000; measured against mpmath, tests/codegen/test_trig_c.py): x is reduced by n pi/2 (Cody-Waite: pi/2 split into 33 + 33 + 53 bits,
-   so n times the first two parts is exact for |n| < 2^20), then Taylor polynomials of
-   degrees 17 and 18 on [-pi/4, pi/4] (remainders below 1e-19); the quadrant is applied by
+_TRIG_TEMPLATE = """\
+/* cos and sin of x for |x| <= PUMA_TRIG_MAX (rad), within @ULP_FAR@ ulp of the exact values (@ULP_NEAR@ ulp
+   for |x| < 1000; measured against mpmath, tests/codegen/test_trig_c.py): x is reduced by
+   n pi/2 (Cody-Waite: pi/2 split into 33 + 33 + 53 bits, so n times the first two parts is
+   exact for |n| < 2^20), then polynomials of degrees 13 and 14 on [-pi/4, pi/4] whose
+   coefficients minimise the relative error (blocks.codegen.minimax; below 4e-18 before
+   rounding, against 1e-19 for Taylor polynomials of degrees 17 and 18, which take four
+   operations more each); the quadrant is applied by
    exact multiplications with 0 and +-1 instead of branches.  Beyond PUMA_TRIG_MAX (and for
    inf and NaN) the callers take libm's cos and sin.  Own code rather than libm's sincos,
    because that call was 40 % of the plant's time and a loop over rows calling it cannot be
@@ -344,13 +347,8 @@ static void puma_sincos_reduced(double x, double *c, double *s)
     const double r = ((x - n * 1.5707963267341256) - n * 6.077100506303966e-11)
                      - n * 2.0222662487959506e-21;
     const double z = r * r;
-    const double sr = r + r * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0
-        + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0 + z * (1.0 / 6227020800.0
-        + z * (-1.0 / 1307674368000.0 + z * (1.0 / 355687428096000.0))))))));
-    const double cr = 1.0 - 0.5 * z + z * z * (1.0 / 24.0 + z * (-1.0 / 720.0
-        + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0
-        + z * (-1.0 / 87178291200.0 + z * (1.0 / 20922789888000.0
-        + z * (-1.0 / 6402373705728000.0))))))));
+    const double sr = r + r * z * @SIN@;
+    const double cr = 1.0 - 0.5 * z + z * z * @COS@;
     const double quadrant = n - 4.0 * ((n * 0.25 - 0.375 + shift) - shift); /* n mod 4 */
     const double odd = quadrant - 2.0 * ((quadrant * 0.5 - 0.25 + shift) - shift);
     const double upper = 0.5 * (quadrant - odd); /* 1 for quadrants 2 and 3 */
@@ -361,6 +359,29 @@ static void puma_sincos_reduced(double x, double *c, double *s)
 }
 
 """
+
+#: S and C of blocks.codegen.minimax (lowest first): sin r = r + r z S(z), cos r = 1 - z/2 +
+#: z^2 C(z), z = r^2, |r| <= pi/4; tests/codegen/test_trig_c.py derives them again
+SIN_COEFFICIENTS = (-0.1666666666666663, 0.008333333333322118, -0.0001984126982958931,
+                    2.7557313621304234e-06, -2.5050747749746312e-08, 1.5896229377611197e-10)
+COS_COEFFICIENTS = (0.041666666666666595, -0.0013888888888873056, 2.480158728885146e-05,
+                    -2.755731417922446e-07, 2.0875700831913972e-09, -1.1358535988490383e-11)
+#: the error bounds (ulp) the tests hold the C to, below 1000 rad and up to PUMA_TRIG_MAX
+TRIG_ULP = (1.6, 2.1)
+
+
+def _horner(coefficients) -> str:
+    """C text of the polynomial in z with these coefficients (lowest first), Horner's way."""
+    *rest, top = [repr(float(v)) for v in coefficients]
+    text = f"({top})" if top.startswith("-") else top
+    for v in reversed(rest):
+        text = f"({v} + z * {text})"
+    return text
+
+
+_TRIG = (_TRIG_TEMPLATE.replace("@SIN@", _horner(SIN_COEFFICIENTS))
+         .replace("@COS@", _horner(COS_COEFFICIENTS))
+         .replace("@ULP_NEAR@", str(TRIG_ULP[0])).replace("@ULP_FAR@", str(TRIG_ULP[1])))
 
 _SOLVE3 = """\
 /* x = A^-1 b for a symmetric positive definite 3x3 row-major A (the inertia matrix, whose
