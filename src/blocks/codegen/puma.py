@@ -257,7 +257,7 @@ def _features(lanes: bool = False) -> str:
     q = "q[{}][l]" if lanes else "q[{}]"
     exprs = [e.format(q1=q.format(1), q2=q.format(2)) for e in _angles().values()]
     lines = [f"    double angle[{n_angles}]{dim}, cos_of[{n_angles}]{dim}, sin_of[{n_angles}]{dim};",
-             "    int l, n;" if lanes else "    int n;"]
+             "    int far, l, n;" if lanes else "    int n;"]
     if lanes:
         lines += ["    for (l = 0; l < PUMA_LANES; ++l) {"]
         lines += [f"        angle[{n}][l] = {e};" for n, e in enumerate(exprs)] + ["    }"]
@@ -267,9 +267,15 @@ def _features(lanes: bool = False) -> str:
         loop = [f"    for (n = 0; n < {n_angles}; ++n)"]
     pad = "    " * (len(loop) + 1)
     lines += loop + [f"{pad}puma_sincos_reduced(angle[n]{lane}, &cos_of[n]{lane}, &sin_of[n]{lane});"]
-    lines += loop + [f"{pad}if (!(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX)) {{",
-                     f"{pad}    cos_of[n]{lane} = cos(angle[n]{lane});",
-                     f"{pad}    sin_of[n]{lane} = sin(angle[n]{lane});", f"{pad}}}"]
+    fallback = [f"{pad}if (!(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX)) {{",
+                f"{pad}    cos_of[n]{lane} = cos(angle[n]{lane});",
+                f"{pad}    sin_of[n]{lane} = sin(angle[n]{lane});", f"{pad}}}"]
+    if not lanes:
+        return "\n".join(lines + loop + fallback)
+    # the lanes first ask at once whether any angle is beyond the range: gcc vectorizes that
+    # loop (an OR of comparisons), not the one with the calls, which cost 16 scalar tests
+    lines += ["    far = 0;"] + loop + [f"{pad}far |= !(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX);"]
+    lines += ["    if (far)"] + ["    " + line for line in loop + fallback]
     return "\n".join(lines)
 
 
