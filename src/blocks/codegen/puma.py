@@ -340,28 +340,33 @@ _TRIG_TEMPLATE = """\
    exact for |n| < 2^20), then polynomials of degrees 13 and 14 on [-pi/4, pi/4] whose
    coefficients minimise the relative error (blocks.codegen.minimax; below 4e-18 before
    rounding, against 1e-19 for Taylor polynomials of degrees 17 and 18, which take four
-   operations more each); the quadrant is applied by
-   exact multiplications with 0 and +-1 instead of branches.  Beyond PUMA_TRIG_MAX (and for
+   operations more each); the quadrant, bits 0 and 1 of n, is applied by selecting and
+   flipping sign bits with integer masks (exact, and vectorized, where branches are not).  Beyond PUMA_TRIG_MAX (and for
    inf and NaN) the callers take libm's cos and sin.  Own code rather than libm's sincos,
    because that call was 40 % of the plant's time and a loop over rows calling it cannot be
    vectorized; this one can. */
+#include <stdint.h>
+#include <string.h>
 #define PUMA_TRIG_MAX 1e5
 static void puma_sincos_reduced(double x, double *c, double *s)
 {
     const double shift = 6755399441055744.0; /* 1.5 * 2^52: (v + shift) - shift rounds v */
-    const double n = (x * 0.63661977236758138 + shift) - shift;
+    const double rounded = x * 0.63661977236758138 + shift; /* n in its low mantissa bits */
+    const double n = rounded - shift;
     const double r = ((x - n * 1.5707963267341256) - n * 6.077100506303966e-11)
                      - n * 2.0222662487959506e-21;
     const double z = r * r;
     const double sr = r + r * z * @SIN@;
     const double cr = 1.0 - 0.5 * z + z * z * @COS@;
-    const double quadrant = n - 4.0 * ((n * 0.25 - 0.375 + shift) - shift); /* n mod 4 */
-    const double odd = quadrant - 2.0 * ((quadrant * 0.5 - 0.25 + shift) - shift);
-    const double upper = 0.5 * (quadrant - odd); /* 1 for quadrants 2 and 3 */
-    const double sin_sign = 1.0 - 2.0 * upper;
-    const double cos_sign = 1.0 - 2.0 * (upper + odd - 2.0 * upper * odd);
-    *s = sin_sign * (odd * cr + (1.0 - odd) * sr);
-    *c = cos_sign * (odd * sr + (1.0 - odd) * cr);
+    uint64_t quadrant, sin_bits, cos_bits, odd, sin_out, cos_out;
+    memcpy(&quadrant, &rounded, 8); /* bits 0 and 1 of n (two's complement for n < 0) */
+    memcpy(&sin_bits, &sr, 8);
+    memcpy(&cos_bits, &cr, 8);
+    odd = 0 - (quadrant & 1); /* all ones in quadrants 1 and 3, where sin and cos swap */
+    sin_out = ((cos_bits & odd) | (sin_bits & ~odd)) ^ ((quadrant & 2) << 62); /* - in 2, 3 */
+    cos_out = ((sin_bits & odd) | (cos_bits & ~odd)) ^ (((quadrant + 1) & 2) << 62); /* 1, 2 */
+    memcpy(s, &sin_out, 8);
+    memcpy(c, &cos_out, 8);
 }
 
 """
@@ -680,7 +685,7 @@ def lane_sources(lanes: int = 4) -> str:
 
 def trig_source() -> str:
     """C text of the own cosine and sine, ``puma_sincos_reduced`` (static, with
-    ``PUMA_TRIG_MAX``; needs ``<math.h>``): the plant's, for other C of the engine."""
+    ``PUMA_TRIG_MAX``; needs ``<math.h>``, includes ``<stdint.h>`` and ``<string.h>``): the plant's, for other C of the engine."""
     return _TRIG
 
 
