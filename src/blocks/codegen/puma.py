@@ -42,8 +42,8 @@ dt must be finite and > 0 and substeps >= 1; otherwise it returns -1 and leaves 
 How an evaluation is kept cheap (the plant makes 21 per sample)
 ---------------------------------------------------------------
 Each function first merges the model's coefficients over f_a f_b = f_b f_a and c² + s² = 1
-(:func:`merged_layout`) into the 76 numbers the evaluation reads (``puma_plant_step`` once per call, not per evaluation), then
-evaluates D's upper triangle, the distinct Christoffel symbols and G as straight-line sums;
+(:func:`merged_layout`) into the 76 numbers the evaluation reads (``puma_plant_step`` once
+per call, not per evaluation), then evaluates D's upper triangle, the distinct Christoffel symbols and G as straight-line sums;
 h_k is assembled from the symbols with the products q̇_i q̇_j.  Cosine and sine are the C's
 own (``_TRIG``: a Cody-Waite reduction and minimax polynomials, within 2.1 ulp of exact, libm
 beyond 1e5 rad), because libm's sincos was 40 % of the plant's time and cannot be
@@ -273,7 +273,7 @@ def _features(lanes: bool = False) -> str:
     if not lanes:
         return "\n".join(lines + loop + fallback)
     # the lanes first ask at once whether any angle is beyond the range: gcc vectorizes that
-    # loop (an OR of comparisons), not the one with the calls, which cost 16 scalar tests
+    # loop (an OR of comparisons), not the one with the calls, a scalar test per angle and lane
     lines += ["    far = 0;"] + loop + [f"{pad}far |= !(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX);"]
     lines += ["    if (far)"] + ["    " + line for line in loop + fallback]
     return "\n".join(lines)
@@ -341,10 +341,10 @@ _TRIG_TEMPLATE = """\
    coefficients minimise the relative error (blocks.codegen.minimax; below 4e-18 before
    rounding, against 1e-19 for Taylor polynomials of degrees 17 and 18, which take four
    operations more each); the quadrant, bits 0 and 1 of n, is applied by selecting and
-   flipping sign bits with integer masks (exact, and vectorized, where branches are not).  Beyond PUMA_TRIG_MAX (and for
-   inf and NaN) the callers take libm's cos and sin.  Own code rather than libm's sincos,
-   because that call was 40 % of the plant's time and a loop over rows calling it cannot be
-   vectorized; this one can. */
+   flipping sign bits with integer masks (exact, and vectorized, where branches are not).
+   Beyond PUMA_TRIG_MAX (and for inf and NaN) the callers take libm's cos and sin.  Own code
+   rather than libm's sincos, because that call was 40 % of the plant's time and a loop over
+   rows calling it cannot be vectorized; this one can. */
 #include <stdint.h>
 #include <string.h>
 #define PUMA_TRIG_MAX 1e5
@@ -685,7 +685,8 @@ def lane_sources(lanes: int = 4) -> str:
 
 def trig_source() -> str:
     """C text of the own cosine and sine, ``puma_sincos_reduced`` (static, with
-    ``PUMA_TRIG_MAX``; needs ``<math.h>``, includes ``<stdint.h>`` and ``<string.h>``): the plant's, for other C of the engine."""
+    ``PUMA_TRIG_MAX``; needs ``<math.h>``, includes ``<stdint.h>`` and ``<string.h>``): the
+    plant's, for other C of the engine."""
     return _TRIG
 
 
