@@ -41,11 +41,11 @@ dt must be finite and > 0 and substeps >= 1; otherwise it returns -1 and leaves 
 
 How an evaluation is kept cheap (the plant makes 21 per sample)
 ---------------------------------------------------------------
-Each function first merges the model's coefficients over f_a f_b = f_b f_a into the 84
-numbers the evaluation reads (``puma_plant_step`` once per call, not per evaluation), then
-evaluates D's upper triangle, the distinct Christoffel symbols and G as straight-line sums;
+Each function first merges the model's coefficients over f_a f_b = f_b f_a and c² + s² = 1
+(:func:`merged_layout`) into the 76 numbers the evaluation reads (``puma_plant_step`` once
+per call, not per evaluation), then evaluates D's upper triangle, the distinct Christoffel symbols and G as straight-line sums;
 h_k is assembled from the symbols with the products q̇_i q̇_j.  Cosine and sine are the C's
-own (``_TRIG``: a Cody-Waite reduction and Taylor polynomials, within 2.1 ulp of exact, libm
+own (``_TRIG``: a Cody-Waite reduction and minimax polynomials, within 2.1 ulp of exact, libm
 beyond 1e5 rad), because libm's sincos was 40 % of the plant's time and cannot be
 vectorized.  :func:`lane_sources` gives the same arithmetic for several rows in lockstep, so
 that the compiler evaluates two rows per SSE2 instruction (four per AVX2 one); it gives the
@@ -176,34 +176,59 @@ PUMA_API int puma_plant_step(const PumaModel *m, double x[9], const double tau[3
 _FEATURE = {1: "c2", 2: "c3", 3: "c23", 5: "s2", 6: "s3", 7: "s23"}
 
 
+#: the (cos, sin) features of one angle: the products c·c and s·s of a column merge by c² + s² = 1
+_SQUARES = ((1, 5), (2, 6), (3, 7))
+
+
 @functools.lru_cache(maxsize=1)
 def merged_layout() -> tuple[list, dict]:
-    """(merged, columns) of the evaluation: f_a f_b = f_b f_a, so the coefficients of the two
-    products enter as one sum.  ``merged[k]`` lists the indices into ``coef`` whose sum is
-    merged coefficient k; ``columns[j]`` lists ``(k, (a, b))`` over the products a <= b that
-    enter column j, for every column that can be non-zero and is not a duplicate."""
+    """(merged, columns) of the evaluation.  ``columns[j]`` lists ``(k, (a, b))`` over the
+    products f_a f_b (a <= b, f_0 = 1) that enter column j, for every column that can be
+    non-zero and is not a duplicate; merged coefficient k is ``sum(coef[plus]) -
+    sum(coef[minus])`` for ``merged[k] = (plus, minus)``, two lists of indices into ``coef``.
+
+    Two identities shrink the sums an evaluation makes: f_a f_b = f_b f_a, so the
+    coefficients of the two products add; and where a column holds both c·c and s·s of one
+    angle (coefficients K_c, K_s), c² + s² = 1 turns K_c c² + K_s s² into K_s + (K_c - K_s) c²,
+    one product and one multiplication fewer (the constant K_s joins the column's constant)."""
     pattern = coefficient_pattern().copy()
     pattern[:, list(duplicate_columns())] = False
     merged, columns = [], {}
     for j in range(NCOLS):
-        entries = []
+        sums: dict[tuple[int, int], tuple[list, list]] = {}
         for a in range(8):
             for b in range(a, 8):
                 sources = sorted({8 * a + b, 8 * b + a})
                 used = [p * NCOLS + j for p in sources if pattern[p, j]]
                 if used:
-                    entries.append((len(merged), (a, b)))
-                    merged.append(used)
+                    sums[(a, b)] = (used, [])
+        for c, s in _SQUARES:
+            if (c, c) in sums and (s, s) in sums:
+                sine = sums.pop((s, s))[0]
+                sums[(c, c)] = (sums[(c, c)][0], sine)
+                constant = sums.get((0, 0), ([], []))[0]
+                sums[(0, 0)] = (constant + sine, [])
+        entries = []
+        for ab in sorted(sums):
+            entries.append((len(merged), ab))
+            merged.append(sums[ab])
         if entries:
             columns[j] = entries
     return merged, columns
 
 
 def _merge_body(target: str = "K[{}]") -> str:
-    """C statements target(k) = the sum of the model's coefficients c merged into k."""
+    """C statements target(k) = the model's coefficients c merged into k (see merged_layout)."""
     merged, _ = merged_layout()
-    return "\n".join(f"    {target.format(k)} = {' + '.join(f'c[{i}]' for i in sources)};"
-                     for k, sources in enumerate(merged))
+
+    def total(sources, group):
+        text = " + ".join(f"c[{i}]" for i in sources)
+        return f"({text})" if group and len(sources) > 1 else text
+
+    return "\n".join(
+        f"    {target.format(k)} = {total(plus, bool(minus))}"
+        + (f" - {total(minus, True)}" if minus else "") + ";"
+        for k, (plus, minus) in enumerate(merged))
 
 
 def _product(a: int, b: int) -> str:
@@ -232,7 +257,7 @@ def _features(lanes: bool = False) -> str:
     q = "q[{}][l]" if lanes else "q[{}]"
     exprs = [e.format(q1=q.format(1), q2=q.format(2)) for e in _angles().values()]
     lines = [f"    double angle[{n_angles}]{dim}, cos_of[{n_angles}]{dim}, sin_of[{n_angles}]{dim};",
-             "    int l, n;" if lanes else "    int n;"]
+             "    int far, l, n;" if lanes else "    int n;"]
     if lanes:
         lines += ["    for (l = 0; l < PUMA_LANES; ++l) {"]
         lines += [f"        angle[{n}][l] = {e};" for n, e in enumerate(exprs)] + ["    }"]
@@ -242,9 +267,15 @@ def _features(lanes: bool = False) -> str:
         loop = [f"    for (n = 0; n < {n_angles}; ++n)"]
     pad = "    " * (len(loop) + 1)
     lines += loop + [f"{pad}puma_sincos_reduced(angle[n]{lane}, &cos_of[n]{lane}, &sin_of[n]{lane});"]
-    lines += loop + [f"{pad}if (!(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX)) {{",
-                     f"{pad}    cos_of[n]{lane} = cos(angle[n]{lane});",
-                     f"{pad}    sin_of[n]{lane} = sin(angle[n]{lane});", f"{pad}}}"]
+    fallback = [f"{pad}if (!(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX)) {{",
+                f"{pad}    cos_of[n]{lane} = cos(angle[n]{lane});",
+                f"{pad}    sin_of[n]{lane} = sin(angle[n]{lane});", f"{pad}}}"]
+    if not lanes:
+        return "\n".join(lines + loop + fallback)
+    # the lanes first ask at once whether any angle is beyond the range: gcc vectorizes that
+    # loop (an OR of comparisons), not the one with the calls, a scalar test per angle and lane
+    lines += ["    far = 0;"] + loop + [f"{pad}far |= !(fabs(angle[n]{lane}) <= PUMA_TRIG_MAX);"]
+    lines += ["    if (far)"] + ["    " + line for line in loop + fallback]
     return "\n".join(lines)
 
 
@@ -302,57 +333,82 @@ def _eval_body(coef: str = "K[{}]", rate: str = "qd[{}]", out: str = "{}[{}]") -
     return "\n".join(lines)
 
 
-_TRIG = """\
-/* cos and sin of x for |x| <= PUMA_TRIG_MAX (rad), within 2.1 ulp of the exact values (1.6 ulp
-   for |x| < 1000; measured against mpmath, tests/codegen/test_trig_c.py): x is reduced by n pi/2 (Cody-Waite: pi/2 split into 33 + 33 + 53 bits,
-   so n times the first two parts is exact for |n| < 2^20), then Taylor polynomials of
-   degrees 17 and 18 on [-pi/4, pi/4] (remainders below 1e-19); the quadrant is applied by
-   exact multiplications with 0 and +-1 instead of branches.  Beyond PUMA_TRIG_MAX (and for
-   inf and NaN) the callers take libm's cos and sin.  Own code rather than libm's sincos,
-   because that call was 40 % of the plant's time and a loop over rows calling it cannot be
-   vectorized; this one can. */
+_TRIG_TEMPLATE = """\
+/* cos and sin of x for |x| <= PUMA_TRIG_MAX (rad), within @ULP_FAR@ ulp of the exact values (@ULP_NEAR@ ulp
+   for |x| < 1000; measured against mpmath, tests/codegen/test_trig_c.py): x is reduced by
+   n pi/2 (Cody-Waite: pi/2 split into 33 + 33 + 53 bits, so n times the first two parts is
+   exact for |n| < 2^20), then polynomials of degrees 13 and 14 on [-pi/4, pi/4] whose
+   coefficients minimise the relative error (blocks.codegen.minimax; below 4e-18 before
+   rounding, against 1e-19 for Taylor polynomials of degrees 17 and 18, which take four
+   operations more each); the quadrant, bits 0 and 1 of n, is applied by selecting and
+   flipping sign bits with integer masks (exact, and vectorized, where branches are not).
+   Beyond PUMA_TRIG_MAX (and for inf and NaN) the callers take libm's cos and sin.  Own code
+   rather than libm's sincos, because that call was 40 % of the plant's time and a loop over
+   rows calling it cannot be vectorized; this one can. */
+#include <stdint.h>
+#include <string.h>
 #define PUMA_TRIG_MAX 1e5
 static void puma_sincos_reduced(double x, double *c, double *s)
 {
     const double shift = 6755399441055744.0; /* 1.5 * 2^52: (v + shift) - shift rounds v */
-    const double n = (x * 0.63661977236758138 + shift) - shift;
+    const double rounded = x * 0.63661977236758138 + shift; /* n in its low mantissa bits */
+    const double n = rounded - shift;
     const double r = ((x - n * 1.5707963267341256) - n * 6.077100506303966e-11)
                      - n * 2.0222662487959506e-21;
     const double z = r * r;
-    const double sr = r + r * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0
-        + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0 + z * (1.0 / 6227020800.0
-        + z * (-1.0 / 1307674368000.0 + z * (1.0 / 355687428096000.0))))))));
-    const double cr = 1.0 - 0.5 * z + z * z * (1.0 / 24.0 + z * (-1.0 / 720.0
-        + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0
-        + z * (-1.0 / 87178291200.0 + z * (1.0 / 20922789888000.0
-        + z * (-1.0 / 6402373705728000.0))))))));
-    const double quadrant = n - 4.0 * ((n * 0.25 - 0.375 + shift) - shift); /* n mod 4 */
-    const double odd = quadrant - 2.0 * ((quadrant * 0.5 - 0.25 + shift) - shift);
-    const double upper = 0.5 * (quadrant - odd); /* 1 for quadrants 2 and 3 */
-    const double sin_sign = 1.0 - 2.0 * upper;
-    const double cos_sign = 1.0 - 2.0 * (upper + odd - 2.0 * upper * odd);
-    *s = sin_sign * (odd * cr + (1.0 - odd) * sr);
-    *c = cos_sign * (odd * sr + (1.0 - odd) * cr);
+    const double sr = r + r * z * @SIN@;
+    const double cr = 1.0 - 0.5 * z + z * z * @COS@;
+    uint64_t quadrant, sin_bits, cos_bits, odd, sin_out, cos_out;
+    memcpy(&quadrant, &rounded, 8); /* bits 0 and 1 of n (two's complement for n < 0) */
+    memcpy(&sin_bits, &sr, 8);
+    memcpy(&cos_bits, &cr, 8);
+    odd = 0 - (quadrant & 1); /* all ones in quadrants 1 and 3, where sin and cos swap */
+    sin_out = ((cos_bits & odd) | (sin_bits & ~odd)) ^ ((quadrant & 2) << 62); /* - in 2, 3 */
+    cos_out = ((sin_bits & odd) | (cos_bits & ~odd)) ^ (((quadrant + 1) & 2) << 62); /* 1, 2 */
+    memcpy(s, &sin_out, 8);
+    memcpy(c, &cos_out, 8);
 }
 
 """
 
+#: S and C of blocks.codegen.minimax (lowest first): sin r = r + r z S(z), cos r = 1 - z/2 +
+#: z^2 C(z), z = r^2, |r| <= pi/4; tests/codegen/test_trig_c.py derives them again
+SIN_COEFFICIENTS = (-0.1666666666666663, 0.008333333333322118, -0.0001984126982958931,
+                    2.7557313621304234e-06, -2.5050747749746312e-08, 1.5896229377611197e-10)
+COS_COEFFICIENTS = (0.041666666666666595, -0.0013888888888873056, 2.480158728885146e-05,
+                    -2.755731417922446e-07, 2.0875700831913972e-09, -1.1358535988490383e-11)
+#: the error bounds (ulp) the tests hold the C to, below 1000 rad and up to PUMA_TRIG_MAX
+TRIG_ULP = (1.6, 2.1)
+
+
+def _horner(coefficients) -> str:
+    """C text of the polynomial in z with these coefficients (lowest first), Horner's way."""
+    *rest, top = [repr(float(v)) for v in coefficients]
+    text = f"({top})" if top.startswith("-") else top
+    for v in reversed(rest):
+        text = f"({v} + z * {text})"
+    return text
+
+
+_TRIG = (_TRIG_TEMPLATE.replace("@SIN@", _horner(SIN_COEFFICIENTS))
+         .replace("@COS@", _horner(COS_COEFFICIENTS))
+         .replace("@ULP_NEAR@", str(TRIG_ULP[0])).replace("@ULP_FAR@", str(TRIG_ULP[1])))
+
 _SOLVE3 = """\
 /* x = A^-1 b for a symmetric positive definite 3x3 row-major A (the inertia matrix, whose
-   diagonal holds the motor inertias) by A = L diag(d) L^T */
+   diagonal holds the motor inertias), as the adjugate over the determinant: one division,
+   where an L D L^T factorisation takes three in a chain, each waiting on the last.  As
+   accurate on the PUMA's inertia matrices (condition number below 25): at 600 random
+   states, largest error 1.5e-15 of |x| against mpmath, the factorisation's 1.2e-15 */
 static void puma_solve3(const double A[9], const double b[3], double x[3])
 {
-    /* three divisions, one per pivot: a division costs several multiplications */
-    const double r0 = 1.0 / A[0];
-    const double l10 = A[3] * r0, l20 = A[6] * r0;
-    const double d1 = A[4] - l10 * A[3];
-    const double r1 = 1.0 / d1;
-    const double l21 = (A[7] - l20 * A[3]) * r1;
-    const double d2 = A[8] - l20 * A[6] - l21 * l21 * d1;
-    const double y0 = b[0], y1 = b[1] - l10 * y0, y2 = b[2] - l20 * y0 - l21 * y1;
-    x[2] = y2 / d2;
-    x[1] = y1 * r1 - l21 * x[2];
-    x[0] = y0 * r0 - l10 * x[1] - l20 * x[2];
+    const double c00 = A[4] * A[8] - A[5] * A[5], c01 = A[2] * A[5] - A[1] * A[8];
+    const double c02 = A[1] * A[5] - A[2] * A[4], c11 = A[0] * A[8] - A[2] * A[2];
+    const double c12 = A[1] * A[2] - A[0] * A[5], c22 = A[0] * A[4] - A[1] * A[1];
+    const double r = 1.0 / (A[0] * c00 + A[1] * c01 + A[2] * c02);
+    x[0] = (c00 * b[0] + c01 * b[1] + c02 * b[2]) * r;
+    x[1] = (c01 * b[0] + c11 * b[1] + c12 * b[2]) * r;
+    x[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) * r;
 }
 
 """
@@ -629,7 +685,8 @@ def lane_sources(lanes: int = 4) -> str:
 
 def trig_source() -> str:
     """C text of the own cosine and sine, ``puma_sincos_reduced`` (static, with
-    ``PUMA_TRIG_MAX``; needs ``<math.h>``): the plant's, for other C of the engine."""
+    ``PUMA_TRIG_MAX``; needs ``<math.h>``, includes ``<stdint.h>`` and ``<string.h>``): the
+    plant's, for other C of the engine."""
     return _TRIG
 
 
