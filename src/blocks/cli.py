@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import threading
 from pathlib import Path
 
 from .core.errors import BlocksError, DiagramError, DivergenceError, SimulationError
@@ -335,6 +337,12 @@ def entry() -> None:
     except BrokenPipeError:  # `blocks list | head`: the reader left, that is not an error
         code = EXIT_OK
         sys.stdout = None
+    if code == 130 and any(t.name.startswith("blocks-sweep") and t.is_alive()
+                           for t in threading.enumerate()):
+        # a sweep's chunks abandoned at a repeated Ctrl-C: everything finished is saved (by
+        # this thread, atomically), and exiting normally would wait for them to end
+        sys.stderr.flush()
+        os._exit(code)
     sys.exit(code)
 
 

@@ -9,7 +9,7 @@ import stat
 import pytest
 
 from blocks.codegen import build
-from blocks.codegen.build import CFLAGS, build_library, compiler, host_tuning, load_library
+from blocks.codegen.build import CFLAGS, BuildError, build_library, compiler, host_tuning, load_library
 
 SOURCE = {"x.c": "double twice(double v) { return 2.0 * v; }\n"}
 
@@ -22,7 +22,7 @@ def _twice(path) -> float:
     return fn(1.5)
 
 
-def test_the_compiler_says_what_native_means_cheaply():
+def test_the_compiler_says_what_native_means():
     host_tuning.cache_clear()
     flags, cpu = host_tuning(tuple(compiler()))
     if not flags:
@@ -91,6 +91,8 @@ def test_a_compiler_that_refuses_native_still_builds(monkeypatch, tmp_path, refu
     if refuse == "files":  # the tuned build failed after the trial passed: built again portably
         assert len(built) == 2 and "-march=native" in built[0]
         built = built[1:]
+        (marker,) = (tmp_path / "cache").glob("twice-*.refused")  # for later processes
+        assert "no such instruction" in marker.read_text()
         # and this process builds portably from then on, without trying the tuned build again
         other = build_library("twice", {"y.c": SOURCE["x.c"]}, ["y.c"])
         assert _twice(other) == 3.0
@@ -134,3 +136,15 @@ def test_one_notice_per_process_for_each_library(monkeypatch, capsys):
         "blocks: compiled engine unavailable, using numpy (compiling x with 'cc' failed: x.c:1: error: oops)",
         "blocks: compiled tick runner unavailable, running the kernels from Python "
         "(compiling x with 'cc' failed: x.c:1: error: oops)"]
+
+
+def test_a_source_error_is_raised_and_leaves_no_marker(monkeypatch, tmp_path):
+    """A source that fails on both builds is the source's fault: its error, and no marker that
+    would keep this library portable for good."""
+    monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
+    monkeypatch.setattr(build, "_tuning_failed", set())
+    if not host_tuning(tuple(compiler()))[0]:
+        pytest.skip("this compiler does not expand -march=native")
+    with pytest.raises(BuildError, match="failed"):
+        build_library("broken", {"x.c": "double twice(double v) { return 2.0 * ; }\n"}, ["x.c"])
+    assert not list(tmp_path.glob("*.refused")) and not build._tuning_failed

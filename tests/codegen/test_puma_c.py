@@ -180,3 +180,21 @@ def test_terms_equal_python_at_large_angles(lib):
             D_py, h_py, g_py = dynamics_terms(model, q, qd)
             for c_value, py in ((D, D_py.ravel()), (h, h_py), (g, g_py)):
                 np.testing.assert_allclose(np.array(c_value), py, rtol=TOL, atol=TOL * np.abs(py).max())
+
+
+@pytest.mark.parametrize("mass", [100.0, 1000.0])
+def test_forward_dynamics_at_heavy_payloads(lib, mass):
+    """examples/payload_robustness.py goes to 100 kg and a diagram may carry any payload: the
+    C's 3x3 solve (adjugate over determinant) stays within round-off times D's condition
+    number of numpy's (cond(D) reaches about 80 at 100 kg, 800 at 1000 kg)."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        point = rng.uniform(-0.3, 0.6, 3)
+        q, qd, tau = rng.uniform(-np.pi, np.pi, 3), rng.normal(0.0, 2.0, 3), rng.normal(0.0, 300.0, 3)
+        model = puma560_true(mass, point, np.full(3, 5.0), np.full(3, 8.0))
+        qdd = _out(3)
+        lib.puma_forward_dynamics(ctypes.byref(_c_model(lib, mass, point, [5.0] * 3, [8.0] * 3)),
+                                  _vec(q), _vec(qd), _vec(tau), qdd)
+        py = forward_dynamics(model, q, qd, tau)
+        cond = np.linalg.cond(dynamics_terms(model, q, qd)[0])
+        np.testing.assert_allclose(np.array(qdd), py, rtol=0, atol=20 * cond * 2.2e-16 * np.abs(py).max())

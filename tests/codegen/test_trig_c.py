@@ -77,5 +77,5 @@ def test_coefficients_are_the_minimax_ones():
     sin_coef, cos_coef, sin_error, cos_error = sincos_coefficients()
     assert tuple(sin_coef) == SIN_COEFFICIENTS
     assert tuple(cos_coef) == COS_COEFFICIENTS
-    assert sin_error < 1e-17 and cos_error < 1e-17
+    assert sin_error < 5e-18 and cos_error < 5e-18  # the C comment's "below 4e-18"
     assert abs(SIN_COEFFICIENTS[0] + 1 / 6) < 1e-14 and abs(COS_COEFFICIENTS[0] - 1 / 24) < 1e-14

@@ -235,3 +235,25 @@ def test_a_failing_save_is_not_tried_again_and_the_others_are_kept(monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         execute.run_in_process(tasks, on_done, threads=3)
     assert calls.count(0) == 1 and sorted(calls) == [0, 1, 2]
+
+
+def test_a_second_ctrl_c_abandons_chunks_that_do_not_stop(monkeypatch, capsys):
+    """A chunk busy outside the tick loop does not see the stop event: after the Ctrl-C that
+    stops the sweep, the next one says what it waits for, and one more stops waiting instead of
+    being swallowed."""
+    import signal
+
+    def deaf(task, stop=None):  # ignores stop, as set-up or a stuck user block would
+        time.sleep(3.0)
+        return task.index
+
+    monkeypatch.setattr(execute, "run_chunk", deaf)
+    p = plan(chunk=2)
+    timers = [threading.Timer(t, os.kill, (os.getpid(), signal.SIGINT)) for t in (0.3, 0.6, 0.9)]
+    start = time.perf_counter()
+    for timer in timers:
+        timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        execute.run_in_process(tasks_of(p, p.chunks), lambda outcome: None, threads=3)
+    assert time.perf_counter() - start < 2.0
+    assert "Ctrl-C again to abandon" in capsys.readouterr().err

@@ -171,16 +171,27 @@ def _build(name: str, sources: dict[str, str], compile_files: list[str], flags: 
             return target
     try:
         return _compile(name, sources, compile_files, cc, flags + tuning, target)
-    except BuildError:
+    except _CompilerFailed as exc:
         if not tuning:
             raise
+        tuned_error = exc
     # the tuned build failed where the trial passed (say an assembler that lacks some vector
     # instructions only the large files use): the portable build gives the same numbers, only
-    # slower, so it is what this process builds from now on, and what later ones load for it
+    # slower; if it builds (else the source is at fault: its error is raised), it is what this
+    # process builds from now on and what later ones load for this library (the marker), and
+    # the user is told once
+    portable = _target(name, sources, compile_files, cc, flags, ())
+    if not portable.exists():
+        _compile(name, sources, compile_files, cc, flags, portable)
     _tuning_failed.add(tuple(cc))
-    refused.touch()
-    target = _target(name, sources, compile_files, cc, flags, ())
-    return target if target.exists() else _compile(name, sources, compile_files, cc, flags, target)
+    refused.write_text(f"{tuned_error}\n")
+    fallback_notice(f"a build for this CPU ({cc[0]} -march=native)", "built portably", tuned_error)
+    return portable
+
+
+class _CompilerFailed(BuildError):
+    """The compiler ran and reported an error; not a timeout, a missing compiler or a signal,
+    which other flags would not cure and which must leave no marker."""
 
 
 #: compilers whose -march=native build failed in this process (they build portably from then on)
@@ -200,7 +211,8 @@ def _compile(name: str, sources: dict[str, str], compile_files: list[str], cc: l
         except (OSError, subprocess.SubprocessError) as exc:
             raise BuildError(f"cannot run the C compiler '{cc[0]}' (set CC to one): {exc}") from None
         if proc.returncode != 0 or not out.exists():
-            raise BuildError(f"compiling {name} with '{cc[0]}' failed: {compiler_message(proc)}")
+            failure = _CompilerFailed if proc.returncode > 0 else BuildError  # < 0: a signal
+            raise failure(f"compiling {name} with '{cc[0]}' failed: {compiler_message(proc)}")
         os.replace(out, target)  # atomic: another process sees no file or the whole one
     return target
 

@@ -237,8 +237,6 @@ def wrist_kernel(ctx, model=None) -> list:
     return [functools.partial(lib.puma_wrist_rows, ctypes.byref(job))]
 
 
-
-
 class NNJob:
     """The compiled tick of one NNPrefilter in one run: ``outputs(learning)`` and ``update()``
     do what the block's numpy ``outputs`` and ``update`` do, for every row in one call;

@@ -65,20 +65,20 @@ def sincos_coefficients() -> tuple[list[float], list[float], float, float]:
     rounding."""
     import mpmath as mp
 
-    mp.mp.dps = 50
-    top = mp.mpf(HALF_QUADRANT) ** 2
-    tiny = mp.mpf("1e-12")  # f and weight at z = 0 are limits; the grid starts just above
+    with mp.workdps(50):  # not the caller's mpmath precision
+        top = mp.mpf(HALF_QUADRANT) ** 2
+        tiny = mp.mpf("1e-12")  # f and weight at z = 0 are limits; the grid starts just above
 
-    def sin_part(z):  # S(z) = (sin r − r) / r³
-        r = mp.sqrt(z)
-        return (mp.sin(r) - r) / (r * z)
+        def sin_part(z):  # S(z) = (sin r − r) / r³
+            r = mp.sqrt(z)
+            return (mp.sin(r) - r) / (r * z)
 
-    def cos_part(z):  # C(z) = (cos r − 1 + z/2) / z²
-        return (mp.cos(mp.sqrt(z)) - 1 + z / 2) / (z * z)
+        def cos_part(z):  # C(z) = (cos r − 1 + z/2) / z²
+            return (mp.cos(mp.sqrt(z)) - 1 + z / 2) / (z * z)
 
-    s, s_err = remez(sin_part, lambda z: mp.sqrt(z) * z / mp.sin(mp.sqrt(z)), tiny, top, DEGREE)
-    c, c_err = remez(cos_part, lambda z: z * z / mp.cos(mp.sqrt(z)), tiny, top, DEGREE)
-    return [float(v) for v in s], [float(v) for v in c], float(s_err), float(c_err)
+        s, s_err = remez(sin_part, lambda z: mp.sqrt(z) * z / mp.sin(mp.sqrt(z)), tiny, top, DEGREE)
+        c, c_err = remez(cos_part, lambda z: z * z / mp.cos(mp.sqrt(z)), tiny, top, DEGREE)
+        return [float(v) for v in s], [float(v) for v in c], float(s_err), float(c_err)
 
 
 if __name__ == "__main__":

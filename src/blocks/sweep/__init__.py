@@ -98,8 +98,9 @@ def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None
                                   f"(chunk {outcome.index}); install the same code on the workers")
         if store is not None:
             store.save(outcome)
+        if outcome.index not in outcomes:  # saved again after a Ctrl-C cut its first call short
+            done += len(plan.chunks[outcome.index].configs)
         outcomes[outcome.index] = outcome
-        done += len(plan.chunks[outcome.index].configs)
         bar.update(done)
 
     tasks = tasks_of(plan, missing, keep_history)

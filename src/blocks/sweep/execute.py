@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
@@ -170,26 +171,49 @@ def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome],
     finally:  # Ctrl-C, or an error of a chunk or of on_done
         if pool is not None:
             _stop(futures, stop, pool)
-            # chunks that ended meanwhile (or whose saving Ctrl-C cut short) are kept too
+            # chunks that ended meanwhile (or whose saving Ctrl-C cut short) are kept too; a
+            # failing save does not keep the others from being saved, nor hide the first error
+            failed = None
             for future in futures:
-                if future not in reported and not future.cancelled() and future.exception() is None:
+                if future.done() and future not in reported and not future.cancelled() \
+                        and future.exception() is None:
                     reported.add(future)
-                    on_done(future.result())
+                    try:
+                        on_done(future.result())
+                    except Exception as exc:  # noqa: BLE001 - raised below, after the others
+                        failed = failed or exc
+            if failed is not None:
+                if sys.exc_info()[1] is None:
+                    raise failed
+                sys.exc_info()[1].add_note(f"saving a finished chunk then failed too: {failed!r}")
+
+
+#: Ctrl-C while the running chunks stop: the first is waited out (finished chunks can then
+#: still be saved), one more abandons the chunks that do not stop
+_ABANDON_AFTER = 2
 
 
 def _stop(futures, stop: threading.Event, pool: ThreadPoolExecutor) -> None:
     """Drop the chunks not begun, stop the running ones and wait until they have ended (within
-    tens of ms on the compiled engine, see Simulator.run's ``stop``); a second Ctrl-C meanwhile
-    does not cut the wait short, so the chunks that finished can still be saved."""
+    tens of ms on the compiled engine, see Simulator.run's ``stop``). A Ctrl-C meanwhile says
+    what it waits for; the next one stops waiting (a chunk busy outside the tick loop, say in
+    set-up, does not see ``stop``): its thread is left to end on its own, its result unused."""
     for future in futures:  # first, so that no thread takes up a chunk once stopped
         future.cancel()
     stop.set()
+    interrupts = 0
     while True:
         try:
             pool.shutdown(wait=True)
             return
         except KeyboardInterrupt:
-            continue
+            interrupts += 1
+            running = sum(not f.done() for f in futures)
+            if interrupts >= _ABANDON_AFTER or not running:
+                pool.shutdown(wait=False, cancel_futures=True)
+                return
+            print(f"blocks: waiting for {running} running chunk(s) to stop; Ctrl-C again to "
+                  "abandon them", file=sys.stderr, flush=True)
 
 
 def run_on_dask(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome], None], *,
