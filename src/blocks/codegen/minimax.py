@@ -22,6 +22,15 @@ DEGREE = 5
 HALF_QUADRANT = 0.7854
 
 
+def _horner(p, x):
+    """p[0] + p[1] x + ... (lowest first), in the precision of x (mpmath's polyval wants the
+    highest first, and newer versions warn about that order)."""
+    total = 0
+    for c in reversed(p):
+        total = total * x + c
+    return total
+
+
 def remez(f, weight, a: float, b: float, degree: int, grid: int = 3000, iterations: int = 30):
     """Coefficients p[0..degree] (lowest first, mpmath numbers) of the polynomial minimising
     max |weight(x)·(p(x) − f(x))| over [a, b], and that maximum: the Remez exchange on a
@@ -41,7 +50,7 @@ def remez(f, weight, a: float, b: float, degree: int, grid: int = 3000, iteratio
         solution = mp.lu_solve(mp.matrix(rows), mp.matrix([fx[i] for i in ref]))
         p = [solution[k] for k in range(degree + 1)]
         level = abs(solution[degree + 1])
-        err = [wx[i] * (mp.polyval(p[::-1], xs[i]) - fx[i]) for i in range(grid)]
+        err = [wx[i] * (_horner(p, xs[i]) - fx[i]) for i in range(grid)]
         # the new reference: the largest |err| of each run of one sign, n of them
         runs, start = [], 0
         for i in range(1, grid + 1):
