@@ -16,7 +16,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "src"))
 
-from blocks.robot import (  # noqa: E402
+from blocks.jung_hsia.robot import (  # noqa: E402
     coriolis,
     dynamics_terms,
     forward_dynamics,

@@ -23,10 +23,10 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from blocks.arm.plant import PumaPlant  # noqa: E402
+from blocks.jung_hsia.arm.plant import PumaPlant  # noqa: E402
 from blocks.core.block import Context  # noqa: E402
 from blocks.core.simulator import Simulator  # noqa: E402
-from blocks.fmu.plant import export_plant_fmu  # noqa: E402
+from blocks.jung_hsia.plant_fmu import export_plant_fmu  # noqa: E402
 from blocks.io import load_diagram  # noqa: E402
 
 DT = 0.005

@@ -45,7 +45,7 @@ def peak_mb() -> float:
 
 def compiled_available() -> bool:
     """True if the compiled engine can be had here (a C compiler, the built library)."""
-    from blocks.codegen.engine import compiled_library
+    from blocks.jung_hsia.compiled.engine import compiled_library
 
     try:
         return compiled_library() is not None

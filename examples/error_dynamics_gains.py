@@ -10,7 +10,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from blocks.analysis.error_dynamics import gains_for
+from blocks.jung_hsia.analysis.error_dynamics import gains_for
 from blocks.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ import numpy as np
 
 import blocks
 from blocks import Simulator
-from blocks.experiments.metrics import tracking_metrics
+from blocks.jung_hsia.experiments.metrics import tracking_metrics
 
 ETAS = [0.01, 0.03, 0.06]
 

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 import blocks
-from blocks.analysis import arm_loop
-from blocks.experiments.metrics import tracking_metrics
+from blocks.jung_hsia.analysis import arm_loop
+from blocks.jung_hsia.experiments.metrics import tracking_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 d = blocks.load_diagram(ROOT / "diagrams/ct_only.yaml")

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from blocks import Results, Simulator, load_diagram
-from blocks.experiments.metrics import tracking_metrics
+from blocks.jung_hsia.experiments.metrics import tracking_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -46,7 +46,7 @@ def assert_same(a: Results, b: Results) -> None:
 @pytest.fixture(scope="module")
 def plant_fmu(tmp_path_factory):
     """The plant FMU that diagrams with an FMU block name, built for this module (never committed)."""
-    from blocks.fmu.plant import export_plant_fmu
+    from blocks.jung_hsia.plant_fmu import export_plant_fmu
 
     return export_plant_fmu(tmp_path_factory.mktemp("fmu") / "PumaPlant.fmu", fmi_version=2)
 

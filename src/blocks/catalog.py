@@ -1,20 +1,61 @@
-"""Every block type shipped with blocks, registered by importing its package.
+"""Every block type a diagram file may name: the toolkit's own and those of installed plugins.
 
 Diagram files may only name types found here (or registered by the user's own Python code):
-YAML never imports modules.
+YAML never imports modules. Which plugins run is the user's choice of environment: a package
+contributes block types through the ``blocks.blocks`` entry-point group (as pytest plugins
+do), and installing it is what enables it. The Jung & Hsia study ships this way
+(:mod:`blocks.jung_hsia`, named in ``pyproject.toml``), so the toolkit never imports it.
 """
 from __future__ import annotations
 
 import importlib
+from importlib import metadata
 
 from .core.block import REGISTRY, Registry
 
-# Packages whose import registers block types; order is irrelevant.
-BLOCK_PACKAGES = ("blocks.library", "blocks.arm", "blocks.nn.block", "blocks.fmu.block")
+#: the toolkit's packages whose import registers block types; order is irrelevant
+BLOCK_PACKAGES = ("blocks.library", "blocks.fmu.block")
+
+#: the entry-point group through which installed packages contribute block types
+PLUGIN_GROUP = "blocks.blocks"
+
+_loaded: dict[str, str] = {}   # plugin name -> module it loaded
+_failed: dict[str, str] = {}   # plugin name -> one line: why it did not load
+
+
+def plugins() -> dict[str, str]:
+    """Installed plugins that loaded: name -> module."""
+    registry()
+    return dict(_loaded)
+
+
+def plugin_failures() -> dict[str, str]:
+    """Installed plugins that failed to import: name -> one line naming the module and the
+    error (their block types are missing; the rest of the toolkit works)."""
+    registry()
+    return dict(_failed)
+
+
+def _load_plugins() -> None:
+    for ep in metadata.entry_points(group=PLUGIN_GROUP):
+        if ep.name in _loaded or ep.name in _failed:
+            continue
+        try:
+            importlib.import_module(ep.value.split(":")[0])
+        except Exception as exc:  # a broken plugin must not break the toolkit: say which
+            _failed[ep.name] = f"plugin '{ep.name}' ({ep.value}) failed to import: {type(exc).__name__}: {exc}"
+        else:
+            _loaded[ep.name] = ep.value
 
 
 def registry() -> Registry:
-    """The registry with every shipped block type loaded."""
+    """The registry with the toolkit's block types and every installed plugin's loaded."""
     for name in BLOCK_PACKAGES:
         importlib.import_module(name)
+    _load_plugins()
     return REGISTRY
+
+
+def unknown_type_hint() -> str:
+    """What to add to an 'unknown block type' message: the plugins that failed to load."""
+    return "".join(f" ({line})" for line in plugin_failures().values())

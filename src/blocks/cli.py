@@ -98,7 +98,7 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="results/reproduce", help="output folder")
     rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
     rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
-    from .experiments.paper import ENGINE as PAPER_ENGINE  # its runs and eta sweeps; see there
+    from .jung_hsia.experiments.paper import ENGINE as PAPER_ENGINE  # its runs and eta sweeps; see there
     engine_option(rp, PAPER_ENGINE)
     _export_fmu_parser(sub)
     _add_sweep_parser(sub, overrides)
@@ -290,7 +290,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .experiments.reproduce import reproduce
+    from .jung_hsia.experiments.reproduce import reproduce
 
     reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams, engine=args.engine)
     return EXIT_OK

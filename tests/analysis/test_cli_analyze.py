@@ -115,7 +115,7 @@ def test_blocks_analyze_writes_one_folder_per_row(tmp_path, capsys):
 
 def test_rows_that_differ_only_in_their_seed_are_analysed_one_by_one():
     from blocks.analysis.analyze import has_rows
-    from blocks.analysis.learning import hidden_magnitude
+    from blocks.jung_hsia.analysis.learning import hidden_magnitude
 
     d = blocks.load_diagram(ROOT / "diagrams/scheme_b.yaml", ["seed=[0, 3]"])
     assert has_rows(d)  # blocks analyze then takes analyze_rows

@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 import blocks
-from blocks.codegen import batch, build, native_kernels, runner
+from blocks.codegen import build, native_kernels, runner
+from blocks.jung_hsia.compiled import batch
 from blocks.codegen.build import CFLAGS, compiler
 
 PACKAGE = Path(blocks.__file__).resolve().parent
@@ -43,8 +44,9 @@ def _cc() -> list[str]:
 
 
 def _real(name: str) -> str:
-    """Package path of the real file a library's source ``name`` is (codegen's C)."""
-    return f"codegen/{name}"
+    """Package path of the real file a library's source ``name`` is (generated ones have none)."""
+    found = [f for f in C_SOURCES if f.rsplit("/", 1)[-1] == name]
+    return found[0] if len(found) == 1 else f"(generated) {name}"
 
 
 def test_the_strict_flags_are_the_build_flags():
@@ -73,13 +75,15 @@ def test_the_fmus_c_compiles_with_every_warning_an_error_and_ships_as_is(tmp_pat
     import control
 
     from blocks.fmu.lti import export_lti_fmu
-    from blocks.fmu.plant import export_plant_fmu
+    from blocks.jung_hsia.plant_fmu import export_plant_fmu
     plant = export_plant_fmu(tmp_path / "plant.fmu", fmi_version=fmi_version)
     lti = export_lti_fmu(control.ss([[0.9, 0.1], [0.0, 0.8]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]], 0.1),
                          tmp_path / "lti.fmu", fmi_version=fmi_version)
-    expected = {plant: {"model.c": "fmu/templates/plant_model.c", "puma_dynamics.c": "codegen/puma_dynamics.c",
-                        "puma_lanes.h": "codegen/puma_lanes.h", "puma_trig.h": "codegen/puma_trig.h",
-                        "puma_dynamics.h": "codegen/puma_dynamics.h"},
+    expected = {plant: {"model.c": "jung_hsia/compiled/plant_model.c",
+                        "puma_dynamics.c": "jung_hsia/compiled/puma_dynamics.c",
+                        "puma_lanes.h": "jung_hsia/compiled/puma_lanes.h",
+                        "puma_trig.h": "jung_hsia/compiled/puma_trig.h",
+                        "puma_dynamics.h": "jung_hsia/compiled/puma_dynamics.h"},
                 lti: {"model.c": "codegen/lti_model.c"}}
     for fmu, files in expected.items():
         with zipfile.ZipFile(fmu) as z:
@@ -94,8 +98,8 @@ def test_the_fmus_c_compiles_with_every_warning_an_error_and_ships_as_is(tmp_pat
 def test_every_c_file_of_the_package_is_compiled_by_a_test_here():
     """The tests above reach every .c under src/blocks: a new file must be added to them."""
     covered = {_real(f) for _, sources, files in LIBRARIES for f in files}
-    covered |= {"fmu/templates/fmi2.c", "fmu/templates/fmi3.c", "fmu/templates/plant_model.c",
-                "codegen/lti_model.c", "codegen/puma_dynamics.c"}
+    covered |= {"fmu/templates/fmi2.c", "fmu/templates/fmi3.c", "jung_hsia/compiled/plant_model.c",
+                "codegen/lti_model.c", "jung_hsia/compiled/puma_dynamics.c"}
     assert set(C_FILES) == covered
 
 
@@ -135,7 +139,7 @@ def test_a_non_editable_install_ships_every_c_file(tmp_path):
          "        if c.is_dir(): yield from walk(c, name + '/')\n"
          "        elif c.name.endswith(('.c', '.h')): yield name\n"
          "print('\\n'.join(sorted(walk(r.files('blocks')))))\n"
-         "from blocks.codegen.batch import engine_sources\n"
+         "from blocks.jung_hsia.compiled.batch import engine_sources\n"
          "assert engine_sources() and blocks.__file__.startswith(" + repr(str(out)) + ")\n"],
         env={**os.environ, "PYTHONPATH": str(out)}, cwd=tmp_path, capture_output=True, text=True,
         timeout=300)

@@ -11,7 +11,7 @@ import pytest
 
 from blocks.codegen import build
 from blocks.core import Simulator, SimulationError
-from blocks.experiments.runs import Run, execute
+from blocks.jung_hsia.experiments.runs import Run, execute
 from blocks.io import load_diagram
 from blocks.sweep import make_plan, run_plan
 from blocks.sweep.axes import parse_grid_option
@@ -56,7 +56,7 @@ def test_a_compiled_run_with_a_compiler_says_so():
 
 
 def test_blocks_that_fall_back_alone_are_named():
-    from blocks.codegen.nn import MAX_HIDDEN
+    from blocks.jung_hsia.compiled.nn import MAX_HIDDEN
 
     # a network too large for the C runs on numpy while the robot blocks run compiled
     meta = _meta("scheme_b", "compiled", [f"nn.hidden={MAX_HIDDEN + 1}"], steps=3)
@@ -69,9 +69,9 @@ def test_which_engine_ran_is_read_without_cpython_internals(monkeypatch):
     """A compiled kernel is known by the native form job_call gives it (its documented
     ``native_kernel``), not by ctypes' private ``_CFuncPtr`` class: the same metadata
     without that name (before: AttributeError)."""
-    from blocks.codegen.engine import compiled_library
+    from blocks.jung_hsia.compiled.engine import compiled_library
     from blocks.codegen.native_kernels import kernel_library
-    from blocks.codegen.nn import MAX_HIDDEN
+    from blocks.jung_hsia.compiled.nn import MAX_HIDDEN
     from blocks.codegen.runner import runner_library
 
     compiled_library(), runner_library(), kernel_library()  # first: ctypes loads with that class
@@ -136,7 +136,7 @@ def test_a_worker_that_runs_another_engine_is_refused(tmp_path):
 
 
 def test_the_reproduction_keys_its_analyses_on_the_engine_they_run_on(no_compiler):
-    from blocks.experiments.analysis_runs import analysis_key
+    from blocks.jung_hsia.experiments.analysis_runs import analysis_key
 
     without, _ = no_compiler
     path = DIAGRAMS / "scheme_b.yaml"

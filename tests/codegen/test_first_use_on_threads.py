@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from blocks.codegen import build, engine, runner
+from blocks.codegen import build, runner
+from blocks.jung_hsia.compiled import engine
 from blocks.codegen.native_kernels import kernel_library
 from blocks.core import Simulator
 from blocks.io import load_diagram

@@ -11,13 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blocks.arm import WristPosition
-from blocks.codegen import build, engine, native_kernels, runner
+from blocks.jung_hsia.arm import WristPosition
+from blocks.codegen import build, native_kernels, runner
+from blocks.jung_hsia.compiled import engine
 from blocks.codegen.build import BuildError, compiler, host_library
 from blocks.codegen.layout import check_layout
 from blocks.core import Simulator
 from blocks.io import load_diagram
-from blocks.robot import wrist_position
+from blocks.jung_hsia.robot import wrist_position
 
 DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 

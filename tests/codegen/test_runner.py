@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blocks.arm import CircleTrajectory
+from blocks.jung_hsia.arm import CircleTrajectory
 from blocks.codegen import build, runner
 from blocks.core import DiagramBuilder, DivergenceError, Simulator
 from blocks.core.params import PerRow

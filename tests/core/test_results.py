@@ -154,7 +154,7 @@ def test_sweep_and_analysis_figures_leave_the_backend_alone(tmp_path):
             "import numpy as np\n"
             "from pathlib import Path\n"
             "from blocks.sweep.summary import plot_against\n"
-            "from blocks.analysis.figures import z_plane\n"
+            "from blocks.jung_hsia.analysis.figures import z_plane\n"
             "t = np.array([(0.01, 1.0, np.nan), (0.1, 2.0, np.nan)],\n"
             "             dtype=[('nn.eta', float), ('Ep', float), ('diverged_at', float)])\n"
             f"out = Path({str(tmp_path)!r})\n"

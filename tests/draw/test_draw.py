@@ -22,7 +22,7 @@ PAPER = [p for p in sorted(DIAGRAMS.glob("*.yaml")) if p.name != "scheme_b_fmu.y
 @pytest.fixture(scope="module")
 def plant_fmu(tmp_path_factory):
     """scheme_b_fmu.yaml names a built FMU; build one (never committed)."""
-    from blocks.fmu.plant import export_plant_fmu
+    from blocks.jung_hsia.plant_fmu import export_plant_fmu
 
     return export_plant_fmu(tmp_path_factory.mktemp("fmu") / "PumaPlant.fmu")
 
@@ -182,7 +182,7 @@ def test_depth_is_checked_and_accepted():
 
 
 def test_reproduction_figures_1_to_3_are_the_schemes_drawn(tmp_path):
-    from blocks.experiments.figures import block_diagrams
+    from blocks.jung_hsia.experiments.figures import block_diagrams
 
     paths = block_diagrams(DIAGRAMS, tmp_path)
     assert [p.name for p in paths] == ["fig1.svg", "fig2.svg", "fig3.svg"]

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks.arm.plant import PumaPlant
+from blocks.jung_hsia.arm.plant import PumaPlant
 from blocks.core.block import Context
 from blocks.fmu.lti import export_lti_fmu
-from blocks.fmu.plant import export_plant_fmu
+from blocks.jung_hsia.plant_fmu import export_plant_fmu
 
 LTI_MATRICES = ([[0.9, 0.1], [0.0, 0.8]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.5]])
 LTI_DT = 0.01  # s
@@ -51,7 +51,7 @@ def gain_fmus(fmu_dir):
 
 def native_plant_run(taus, dt=0.005, **params):
     """x (q, q̇, q̈) before each of the steps under the torques ``taus`` (N, 3), computed by
-    blocks.arm.plant.PumaPlant.update itself; returns (N + 1, 9)."""
+    blocks.jung_hsia.arm.plant.PumaPlant.update itself; returns (N + 1, 9)."""
     params.setdefault("q0", [0.0, 0.0, 0.0])
     params.setdefault("qd0", [0.0, 0.0, 0.0])
     block = PumaPlant(**params)

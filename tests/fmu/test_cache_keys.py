@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks.experiments.runs import Run, execute, run_key
+from blocks.jung_hsia.experiments.runs import Run, execute, run_key
 from blocks.fmu.lti import export_lti_fmu
 from blocks.io import load_diagram
 from blocks.sweep import make_plan

@@ -22,7 +22,7 @@ import json, sys
 import numpy as np
 from blocks.core.errors import DivergenceError
 from blocks.core.simulator import Simulator
-from blocks.fmu.plant import export_plant_fmu
+from blocks.jung_hsia.plant_fmu import export_plant_fmu
 from blocks.io import diagram_from_text
 path = export_plant_fmu(sys.argv[1], fmi_version=int(sys.argv[2]))
 diagram = '''

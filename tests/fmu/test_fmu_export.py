@@ -179,8 +179,8 @@ def test_where_round_off_decides_the_fmu_and_the_native_plant_part(plant_fmus):
     agree with numpy's, so only the bound is pinned); the friction has no stiction (sgn(0) = 0), so
     an imbalance of 2 N.m, below the 5 N.m Coulomb level, moves the arm 1e-3 rad in 2 s; and a
     step of h = 2 s returns OK 0.39 rad away from a 0.5 ms integration."""
-    from blocks.robot import puma560_true
-    from blocks.robot.dynamics import gravity
+    from blocks.jung_hsia.robot import puma560_true
+    from blocks.jung_hsia.robot.dynamics import gravity
 
     balance = gravity(puma560_true(10.0, coulomb=5.0, viscous=8.0), np.array(Q0))
     taus = np.tile(balance, (400, 1))  # 2 s at 5 ms

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from blocks.experiments.runs import Run, execute, run_key
+from blocks.jung_hsia.experiments.runs import Run, execute, run_key
 from blocks.io import load_diagram
 from blocks.sweep import make_plan
 from blocks.sweep.axes import parse_grid_option

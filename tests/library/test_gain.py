@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import blocks
-from blocks.arm import CircleTrajectory
+from blocks.jung_hsia.arm import CircleTrajectory
 from blocks.core import DiagramBuilder, DiagramError, Simulator
 from blocks.core.params import PerRow
 from blocks.io import diagram_from_text

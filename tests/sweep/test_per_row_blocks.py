@@ -200,7 +200,7 @@ def test_sweep_over_the_nn_gains_batches_them_and_equals_single_runs():
 
 
 def test_per_row_plant_start_state_equals_single_runs():
-    from blocks.arm import PumaPlant
+    from blocks.jung_hsia.arm import PumaPlant
     from blocks.core import build
     from blocks.library import Constant
 
@@ -219,7 +219,7 @@ def test_per_row_plant_start_state_equals_single_runs():
 
 
 def test_per_row_joint_trajectories_equal_single_runs():
-    from blocks.arm import JointQuinticTrajectory, JointSineTrajectory
+    from blocks.jung_hsia.arm import JointQuinticTrajectory, JointSineTrajectory
     from blocks.core import build
 
     rows = {"sine": dict(amplitude=[0.2, [0.1, 0.3, 0.2]], frequency=[0.25, 1.0], phase=[0.0, 0.5]),

@@ -13,7 +13,7 @@ import pytest
 import blocks
 from blocks.cli import main
 from blocks.core import DiagramError
-from blocks.experiments.metrics import tracking_metrics
+from blocks.jung_hsia.experiments.metrics import tracking_metrics
 from blocks.sweep import make_plan, run_plan, sweep
 from blocks.sweep.axes import parse_grid_option
 

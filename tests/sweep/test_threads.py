@@ -101,7 +101,7 @@ def test_the_progress_bar_counts_configurations_as_chunks_finish(monkeypatch):
 
 
 def test_default_threads_are_the_usable_cpus_on_the_compiled_engine_and_one_on_numpy(monkeypatch):
-    from blocks.codegen import engine
+    from blocks.jung_hsia.compiled import engine
     from blocks.codegen.build import BuildError
 
     def no_compiler():

@@ -17,8 +17,8 @@ import numpy as np
 from ..core.diagram import Diagram
 from ..core.params import positive_vector
 from ..core.settings import seeds_per_row
-from . import arm_loop, error_dynamics, eta_search, learning
-from .error_dynamics import complex_pairs
+from ..jung_hsia.analysis import arm_loop, error_dynamics, eta_search, learning
+from ..jung_hsia.analysis.error_dynamics import complex_pairs
 from .export import OneStepMap, block_params, diagram_seed, is_flag, rebuilt
 from .linearize import central_jacobian, linearize, operating_point, spectrum
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import figures
+from ..jung_hsia.analysis import figures
 from .analyze import numbers_only
 
 

@@ -1,11 +1,7 @@
-"""One source of truth for the robot dynamics in C, shared by the FMU and the compiled engine.
+"""C for the compiled engine: the native tick loop, the library blocks' kernels, and the build.
 
-:func:`puma_sources` generates ``puma_dynamics.h`` and ``puma_dynamics.c`` from
-``blocks.robot``'s model (contract: :mod:`blocks.codegen.puma`); :mod:`blocks.codegen.build`
-compiles C into a cache folder and loads it with ctypes.
+:mod:`blocks.codegen.build` compiles C sources (real ``.c``/``.h`` files in the package, read by
+:mod:`blocks.codegen.csource`) into a private cache and loads them with ctypes;
+:mod:`blocks.codegen.runner` runs whole chunks of ticks in one C call when every step of a run's
+plan has a native form; :mod:`blocks.codegen.native_kernels` gives the library blocks theirs.
 """
-from __future__ import annotations
-
-from .puma import puma_sources
-
-__all__ = ["puma_sources"]

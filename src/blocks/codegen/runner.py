@@ -20,7 +20,7 @@ arena, and the library blocks' kernels (:mod:`blocks.codegen.native_kernels`) do
 operations in the same order as numpy.
 
 A native kernel comes from one of two places: a callable made by :func:`job_call` (how
-:mod:`blocks.codegen.engine` binds the robot and NN kernels) carries its own; other blocks give
+:mod:`blocks.jung_hsia.compiled.engine` binds the robot and NN kernels) carries its own; other blocks give
 them from :meth:`Block.native_kernels <blocks.core.block.Block.native_kernels>`, built with the
 functions of :mod:`blocks.codegen.native_kernels`. A plan with any other callable keeps the
 Python loop.
@@ -244,7 +244,7 @@ def tick_runner(sim) -> TickRunner | None:
     keeps the Python loop), or the runner's C cannot be built (then with a one-line notice).
     Any other error of a block's native kernels is a bug and propagates. Without the compiled
     engine's own library the run is on numpy, and only the engine's notice is printed."""
-    from . import engine
+    from ..jung_hsia.compiled import engine
     try:
         engine.compiled_library()
     except BuildError as exc:

@@ -85,7 +85,7 @@ class Simulator(RowFreezing):
     ``engine`` (one of :data:`ENGINES`) picks the implementation of blocks that have a compiled
     one (the robot blocks and the NN prefilter): ``"numpy"`` (default) or ``"compiled"``.
     Results' metadata say what ran: ``engine`` ("numpy", "compiled", or "mixed" with
-    ``engines`` per block, see :func:`blocks.codegen.engine.engines_that_ran`),
+    ``engines`` per block, see :func:`blocks.jung_hsia.compiled.engine.engines_that_ran`),
     ``engine_requested`` and ``tick_loop`` ("native": the compiled tick runner, else "python").
     """
 
@@ -229,7 +229,7 @@ class Simulator(RowFreezing):
         # what runs, not what was asked for (a compiled run without a compiler is numpy)
         ran = {"engine_requested": self.engine, "engine": "numpy"}
         if self.engine == "compiled":  # whole chunks of ticks in one C call, where all is native
-            from ..codegen.engine import engines_that_ran
+            from ..jung_hsia.compiled.engine import engines_that_ran
             from ..codegen.runner import tick_runner
             self._runner = tick_runner(self)
             ran.update(engines_that_ran(self.contexts, kernels))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..core.errors import DiagramError, SourceLocation
 from .lti import export_lti_fmu, parse_matrix, split_matrices, system_from_reference
-from .plant import PARAMETERS, export_plant_fmu
+from ..jung_hsia.plant_fmu import PARAMETERS, export_plant_fmu
 
 
 def plant_overrides(overrides: list[str]) -> dict:

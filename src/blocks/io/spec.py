@@ -423,8 +423,10 @@ def build_diagram(spec: DiagramSpec, registry: Registry | None = None) -> Diagra
         if bspec.type is None:
             raise DiagramError("block entry has no 'type'", block=bname, location=bspec.location)
         if bspec.type not in registry:
+            from ..catalog import unknown_type_hint
             raise DiagramError(f"unknown block type '{bspec.type}'{_suggest(bspec.type, registry)}; "
-                               f"'blocks list' shows them all", block=bname, location=bspec.type_location)
+                               f"'blocks list' shows them all{unknown_type_hint()}", block=bname,
+                               location=bspec.type_location)
         cls = registry.get(bspec.type)
         specs = cls.param_specs()
         for pname in bspec.params:

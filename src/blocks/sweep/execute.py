@@ -46,7 +46,7 @@ class ChunkOutcome:
     """Per row: each metric, ``final_error``, ``diverged_at`` (s, NaN if it did not diverge),
     ``terminated_at`` (s, NaN unless a block ended the row: RunTerminated) and the message of
     either (metrics and ``final_error`` are NaN for such rows); plus the code version that computed it, the run's time, the engine
-    that could run there (``runs_on``, :func:`~blocks.codegen.engine.engine_that_runs`: part of
+    that could run there (``runs_on``, :func:`~blocks.jung_hsia.compiled.engine.engine_that_runs`: part of
     the chunk's key) and the one that ran (``engine``, the run's ``meta["engine"]``)."""
 
     index: int
@@ -64,7 +64,7 @@ def run_chunk(task: ChunkTask, stop: threading.Event | None = None) -> ChunkOutc
     """Run one chunk as a batch; a row that diverges is reported, not raised. Once ``stop`` is
     set the run ends soon with :class:`~blocks.core.errors.RunStopped` (see Simulator.run)."""
     from .. import catalog
-    from ..codegen.engine import engine_that_runs
+    from ..jung_hsia.compiled.engine import engine_that_runs
     from .plan import code_version
 
     start = time.perf_counter()
@@ -129,7 +129,7 @@ def _compiled_libraries() -> bool:
     engine's. Before the threads start: a first build inside them would hold every other
     thread's first use, and a Ctrl-C, until the compiler is done."""
     from ..codegen.build import BuildError
-    from ..codegen.engine import compiled_library
+    from ..jung_hsia.compiled.engine import compiled_library
     from ..codegen.native_kernels import kernel_library
     from ..codegen.runner import runner_library
     try:

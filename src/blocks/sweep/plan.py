@@ -130,7 +130,7 @@ def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_cs
         raise DiagramError(f"the chunk size must be a positive integer, got {size!r}")
     plan = Plan(str(diagram), base, names, configs, _metrics.metric_spec(section, duration, file=str(diagram)),
                 duration, engine=engine)
-    from ..codegen.engine import engine_that_runs
+    from ..jung_hsia.compiled.engine import engine_that_runs
 
     plan.runs_on = engine_that_runs(engine)  # in the chunks' keys
     plan.per_row = {n: _per_row(base, n) for n in names}

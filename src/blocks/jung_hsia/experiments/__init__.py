@@ -1,0 +1,1 @@
+"""The paper's experiments: the runs, sweeps, tables and figures of ``blocks reproduce``."""
