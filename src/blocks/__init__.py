@@ -9,6 +9,7 @@ Quick start::
 from .core import *  # noqa: F401,F403
 from .core import __all__ as _core_all
 from . import library  # noqa: F401  (registers the generic blocks)
+from . import codegen  # noqa: F401  (registers the compiled engine)
 
 __version__ = "0.1.0"
 

@@ -23,12 +23,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}\n")
 
 
-def engine_option(sp, default: str = "numpy") -> None:
-    """--engine: which implementation blocks with a compiled path use (Simulator's engine)."""
-    from .core.simulator import ENGINES
-    sp.add_argument("--engine", choices=ENGINES, default=default,
-                    help=f"numpy (the reference) or compiled (generated C, built with $CC at first "
-                         f"use; falls back to numpy with a notice where it cannot be); default {default}")
+def engine_option(sp, default: str = "auto") -> None:
+    """--engine: which implementation blocks with several use (the Simulator's engine)."""
+    from .core.engines import engine_names
+    sp.add_argument("--engine", choices=engine_names(), default=default,
+                    help=f"auto (compiled where a block has C and a compiler works, numpy "
+                         f"elsewhere), numpy (the reference: the same numbers on every machine) "
+                         f"or compiled (as auto, with a notice where it cannot be); default {default}")
 
 
 def _non_negative(text: str) -> int:

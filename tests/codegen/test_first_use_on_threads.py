@@ -32,7 +32,7 @@ def _on_threads(job):
 def _first_run():
     sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), batch=2, engine="compiled")
     libs = (engine.compiled_library(), runner.runner_library(), kernel_library())
-    return sim._runner is not None, libs, sim.run(steps=60, progress=False)
+    return sim.meta["tick_loop"] == "native", libs, sim.run(steps=60, progress=False)
 
 
 def test_threads_starting_together_build_each_library_once(monkeypatch, tmp_path):
@@ -70,6 +70,6 @@ def test_threads_without_a_compiler_give_one_notice(monkeypatch, tmp_path, capsy
     monkeypatch.setattr(build, "_noticed", set())
     diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
     sims = _on_threads(lambda: Simulator(diagram, engine="compiled"))
-    assert all(not hasattr(s.contexts["plant"], "_compiled_job") for s in sims)  # numpy
+    assert all(not s.plan.engines.get("plant") == "compiled" for s in sims)  # numpy
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err

@@ -105,13 +105,13 @@ from blocks.core import DivergenceError, Simulator
 from blocks.io import load_diagram
 diagram, overrides, out = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
 sim = Simulator(load_diagram(diagram, overrides), engine="compiled")
-assert sim._runner is not None  # the tick runner's own check is under test too
+assert sim.meta["tick_loop"] == "native"  # the tick runner's own check is under test too
 try:
     res, error = sim.run(steps=1600, progress=False), None
 except DivergenceError as exc:
     res, error = exc.results, str(exc)
 np.savez(out, **{name: res[name] for name in res.names})
-print(json.dumps({"error": error, "tick": sim.k, "compiled": "_compiled_job" in vars(sim.contexts["plant"])}))
+print(json.dumps({"error": error, "tick": sim.k, "compiled": sim.plan.engines.get("plant") == "compiled"}))
 """
 
 

@@ -104,7 +104,7 @@ def test_the_runners_struct_out_of_step_falls_back_with_a_notice(monkeypatch, ca
     with pytest.raises(BuildError, match="field 'done' of struct Runner is 8 bytes in the C and 4"):
         runner.runner_library()
     sim = Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"), engine="compiled")
-    assert sim._runner is None and "_compiled_job" in vars(sim.contexts["plant"])
+    assert sim.meta["tick_loop"] != "native" and sim.plan.engines.get("plant") == "compiled"
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled tick runner unavailable" in err and "Runner" in err
 
@@ -120,7 +120,7 @@ def test_a_compiled_kernel_carries_its_native_form():
     (call,) = engine.wrist_kernel(ctx)
     native = call.native_kernel
     assert native.address == ctypes.cast(lib.puma_wrist_rows, ctypes.c_void_p).value
-    assert native.job == ctypes.addressof(ctx._compiled_job) and native.kind == runner.JOB
+    assert native.job == ctypes.addressof(native.keep) and native.kind == runner.JOB
     call()  # and the Python loop's call runs the same C on the same job
     np.testing.assert_allclose(ctx.x, wrist_position(ctx.q), rtol=0, atol=1e-15)
 
@@ -131,17 +131,20 @@ def test_the_runner_does_not_guess_a_native_form_from_a_partial(monkeypatch):
     runner, and a plan with any other callable keeps the Python loop."""
     lib = engine.compiled_library()
 
-    def plain_partial(self, ctx):
-        engine.wrist_kernel(ctx)
-        return [functools.partial(lib.puma_wrist_rows, ctypes.byref(ctx._compiled_job))], None
+    def plain_partial(block, ctx):
+        (call,) = engine.wrist_kernel(ctx)
+        assert call.func is lib.puma_wrist_rows
+        return [functools.partial(call.func, *call.args)], None
 
     diagram = load_diagram(DIAGRAMS / "scheme_b.yaml")
     assert any(isinstance(b, WristPosition) for b in diagram.blocks.values())
     reference = Simulator(diagram, engine="compiled")
-    assert reference._runner is not None
-    monkeypatch.setattr(WristPosition, "kernels", plain_partial)
+    assert reference.meta["tick_loop"] == "native"
+    from blocks.core import engines
+    monkeypatch.setitem(engines._IMPLEMENTATIONS, (WristPosition, "compiled"),
+                        engines._Implementation(plain_partial))
     sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), engine="compiled")
-    assert sim._runner is None
+    assert sim.meta["tick_loop"] != "native"
     a, b = reference.run(steps=50, progress=False), sim.run(steps=50, progress=False)
     for name in a.names:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)

@@ -32,9 +32,9 @@ def _outcome(sim, steps):
 def _both(diagram, steps, **kw):
     """The same run through the runner and through the Python loop."""
     native = Simulator(diagram, engine="compiled", **kw)
-    assert native._runner is not None  # the runner did run
+    assert native.meta["tick_loop"] == "native"  # the runner did run
     python = Simulator(diagram, engine="compiled", **kw)
-    python._runner = None
+    python._backend = None
     return _outcome(native, steps), _outcome(python, steps)
 
 
@@ -118,8 +118,8 @@ def test_rows_frozen_at_different_ticks_by_two_limits(pattern):
     def run(native):
         sim = Simulator(diagram, engine="compiled", batch=4)
         if not native:
-            sim._runner = None
-        assert (sim._runner is not None) == native
+            sim._backend = None
+        assert isinstance(sim._backend, runner.TickRunner) == native
         for steps in pattern:
             if steps == "reset":
                 sim.reset()
@@ -152,7 +152,7 @@ def test_a_call_is_a_few_thousand_row_ticks(batch):
     at batch 1 take five calls, at batch 40 a few dozen of one length (the last shorter)."""
     diagram = _library_diagram([0.15, 0.1] * (batch // 2) or [0.15])
     sim = Simulator(diagram, engine="compiled", batch=batch)
-    sim._runner._lib = counted = _CountedCalls(sim._runner._lib)
+    sim._backend._lib = counted = _CountedCalls(sim._backend._lib)
     sim.run(steps=5000, progress=False)
     calls = counted.calls
     assert [k0 for k0, _ in calls] == [0] + [k1 for _, k1 in calls[:-1]] and calls[-1][1] == 5000
@@ -161,7 +161,7 @@ def test_a_call_is_a_few_thousand_row_ticks(batch):
     assert ticks[0] <= 1024 and ticks[0] * batch <= 8192
     assert ticks[0] == 1024 or ticks[0] * batch > 8192 - batch  # as long as those allow
     python = Simulator(diagram, engine="compiled", batch=batch)
-    python._runner = None
+    python._backend = None
     _assert_identical((sim.results(), None, sim.k, sim.arena.copy()),
                       _outcome(python, 5000))
 
@@ -208,20 +208,20 @@ def test_mux_gain_saturation_demux_integrators_run_native_alike(batch, limit):
 
 
 def test_a_zero_bound_or_a_matrix_gain_keeps_the_python_loop():
-    """np.clip's zero of either sign (see Saturation.native_kernels) and a matrix product's
+    """np.clip's zero of either sign (see Saturation.tick_ops) and a matrix product's
     summation order are numpy's own: those diagrams stay on the Python loop."""
     def runner_of(block):
         b = DiagramBuilder(0.01)
         b.add("traj", CircleTrajectory(radius=0.1, period=0.5))
         b.add("x", block)
         b.connect("traj.q_d", "x.u")
-        return Simulator(b.build(), engine="compiled")._runner
+        return Simulator(b.build(), engine="compiled").meta["tick_loop"] == "native"
 
-    assert runner_of(Saturation(lower=-1.0, upper=1.0)) is not None
-    assert runner_of(Saturation(lower=0.0, upper=1.0)) is None
-    assert runner_of(Saturation(lower=[-1, -1, -1], upper=[1, -0.0, 1])) is None
-    assert runner_of(Gain(K=2.0)) is not None
-    assert runner_of(Gain(K=np.eye(3))) is None
+    assert runner_of(Saturation(lower=-1.0, upper=1.0))
+    assert not runner_of(Saturation(lower=0.0, upper=1.0))
+    assert not runner_of(Saturation(lower=[-1, -1, -1], upper=[1, -0.0, 1]))
+    assert runner_of(Gain(K=2.0))
+    assert not runner_of(Gain(K=np.eye(3)))
 
 
 def test_saturation_kernel_matches_np_clip_on_special_values():
@@ -269,8 +269,8 @@ def test_a_sweep_chunk_with_its_metric_blocks_runs_native():
 def test_a_non_native_callable_keeps_the_python_loop():
     # with freeze_after the NN's outputs depend on t and stay a method
     diagram = load_diagram(DIAGRAMS / "scheme_b.yaml", ["nn.freeze_after=0.5"])
-    assert Simulator(diagram, engine="compiled")._runner is None
-    assert Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), engine="numpy")._runner is None
+    assert Simulator(diagram, engine="compiled").meta["tick_loop"] != "native"
+    assert Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), engine="numpy").meta["tick_loop"] != "native"
 
 
 class _CtrlCOnCall:
@@ -298,8 +298,8 @@ def test_ctrl_c_leaves_clock_and_record_in_step(when, calls_kept):
     if it had not been interrupted."""
     diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
     sim = Simulator(diagram, engine="compiled")
-    sim._runner._lib = ctrl_c = _CtrlCOnCall(sim._runner._lib, 3, when)
-    ticks_kept = calls_kept * sim._runner.chunk
+    sim._backend._lib = ctrl_c = _CtrlCOnCall(sim._backend._lib, 3, when)
+    ticks_kept = calls_kept * sim._backend.chunk
     # Python's own handler, as under an interactive shell (a background job starts with
     # SIGINT ignored, and Python then keeps it so)
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -322,17 +322,17 @@ def test_runner_build_failure_falls_back_with_one_line(monkeypatch, tmp_path, ca
     try:
         diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
         sim = Simulator(diagram, engine="compiled")
-        assert sim._runner is None and hasattr(sim.contexts["plant"], "_compiled_job")
+        assert sim.meta["tick_loop"] != "native" and sim.plan.engines.get("plant") == "compiled"
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "blocks_runner" in err
         assert "compiled tick runner unavailable, running the compiled kernels" in err
         fallback = sim.run(steps=50, progress=False)
-        sim._runner = runner.tick_runner(sim)  # asked again: no second notice
-        assert sim._runner is None and capsys.readouterr().err == ""
+        again = runner.native_loop(sim.plan, sim.arena, sim._recorder)  # no second notice
+        assert again is None and capsys.readouterr().err == ""
     finally:
         monkeypatch.undo()
     native = Simulator(diagram, engine="compiled")
-    assert native._runner is not None
+    assert native.meta["tick_loop"] == "native"
     reference = native.run(steps=50, progress=False)
     for name in reference.names:
         np.testing.assert_array_equal(fallback[name], reference[name])
@@ -342,7 +342,7 @@ def test_a_native_kernel_bug_is_not_swallowed(monkeypatch):
     def broken(self, ctx):
         raise ValueError("a bug in a native kernel")
 
-    monkeypatch.setattr(Sum, "native_kernels", broken)
+    monkeypatch.setattr(Sum, "tick_ops", broken)
     with pytest.raises(ValueError, match="a bug in a native kernel"):
         Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"), engine="compiled")
 
@@ -353,7 +353,7 @@ def test_without_a_compiler_the_runner_is_not_used(monkeypatch, tmp_path, capsys
     monkeypatch.setattr(build, "_noticed", set())
     diagram = load_diagram(DIAGRAMS / "scheme_b.yaml")
     sim = Simulator(diagram, engine="compiled")
-    assert sim._runner is None and not hasattr(sim.contexts["plant"], "_compiled_job")
+    assert sim.meta["tick_loop"] != "native" and not sim.plan.engines.get("plant") == "compiled"
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err
     assert "with 'false' failed: exit status 1, no message" in err  # the compiler said nothing

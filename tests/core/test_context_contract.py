@@ -227,7 +227,7 @@ def test_values_written_in_init_which_reset_would_zero_are_refused():
         Simulator(b.build())
 
 
-@pytest.mark.parametrize("name", ["engine", "inputs_known_at_start", "offers_compiled"])
+@pytest.mark.parametrize("name", ["batch", "inputs_known_at_start"])
 def test_a_port_named_as_a_context_attribute_is_refused(name):
     class Named(Block):
         def setup(self):

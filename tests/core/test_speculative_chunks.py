@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from blocks.core import DiagramBuilder, DivergenceError, Simulator
+from blocks.core.loops import SpeculativeLoop
 from blocks.core.params import PerRow
 from blocks.library import Constant, Gain, LTISystem, Sum, UnitDelay
 
@@ -22,11 +23,11 @@ def loop(pole, gain, batch=1):
                      ("K.y", "plant.u"), ("K.y", "held.u")]:
         b.connect(src, dst)
     b.record("plant.y", "K.y", "held.y")
-    return Simulator(b.build(), batch=batch)
+    return Simulator(b.build(), batch=batch, engine="numpy")  # core's own loops, no engine's
 
 
 def tick_by_tick(sim):
-    sim._chunk = 0  # the loop that checks every tick
+    sim._backend = None  # the loop that checks every tick
     return sim
 
 
@@ -38,7 +39,7 @@ def assert_same_results(a, b):
 
 def test_a_stable_run_equals_the_tick_by_tick_loop_bit_for_bit():
     fast, slow = loop(1.0, 0.5), tick_by_tick(loop(1.0, 0.5))
-    assert fast._chunk > 0  # else this test compares the loop with itself
+    assert isinstance(fast._backend, SpeculativeLoop)  # else this compares the loop with itself
     for sim in (fast, slow):
         sim.step(3)
         sim.step(300)  # chunks of 256 and a tail
@@ -80,4 +81,4 @@ def test_diagrams_with_a_non_replayable_block_are_checked_every_tick():
     b.add("i", Integrator(method="forward"))
     b.connect("c.y", "i.u")
     b.record("i.y")
-    assert Simulator(b.build())._chunk == 0
+    assert Simulator(b.build(), engine="numpy")._backend is None

@@ -89,7 +89,7 @@ def test_element_wise_and_scalar_gains_run_natively_bit_for_bit(K):
     b.record("g.y", "mux.y")
     d = b.build()
     native = Simulator(d, batch=2, engine="compiled")
-    assert native._runner is not None
+    assert native.meta["tick_loop"] == "native"
     python = Simulator(d, batch=2, engine="numpy")
     yn, yp = native.run(steps=60)["g.y"], python.run(steps=60)["g.y"]
     np.testing.assert_array_equal(yn, yp)

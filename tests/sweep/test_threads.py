@@ -101,21 +101,22 @@ def test_the_progress_bar_counts_configurations_as_chunks_finish(monkeypatch):
 
 
 def test_default_threads_are_the_usable_cpus_on_the_compiled_engine_and_one_on_numpy(monkeypatch):
-    from blocks.jung_hsia.compiled import engine
-    from blocks.codegen.build import BuildError
+    from blocks.core import engines
 
-    def no_compiler():
-        raise BuildError("no C compiler")
-
-    # default_threads asks for the compiled library: whether this machine can build it is
-    # not what is tested, so the library is there, and then it is not (the chunks use numpy)
-    monkeypatch.setattr(engine, "compiled_library", no_compiler)
+    # default_threads asks whether the compiled engine can run here: whether this machine can
+    # build its C is not what is tested, so it can, and then it cannot (the chunks use numpy)
+    compiled = engines._ENGINES["compiled"]
+    monkeypatch.setitem(engines._ENGINES, "compiled", dataclasses.replace(
+        compiled, unavailable=lambda: "no C compiler"))
     assert execute.default_threads("compiled", 1000) == 1
-    monkeypatch.setattr(engine, "compiled_library", lambda: None)
+    assert execute.default_threads("auto", 1000) == 1
+    monkeypatch.setitem(engines._ENGINES, "compiled", dataclasses.replace(
+        compiled, unavailable=lambda: None))
     cpus = execute.available_cpus()
     assert cpus >= 1
     assert execute.default_threads("compiled", 1) == 1
     assert execute.default_threads("compiled", 1000) == cpus
+    assert execute.default_threads("auto", 1000) == cpus
     assert execute.default_threads("numpy", 1000) == 1
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 5, 7}, raising=False)
     assert execute.available_cpus() == 5

@@ -541,7 +541,7 @@ _noticed: set[str] = set()
 _notice_lock = threading.Lock()  # chunks on threads may all find a library missing at once
 
 
-def fallback_notice(what: str, instead: str, exc: BuildError) -> None:
+def fallback_notice(what: str, instead: str, exc: BuildError | str) -> None:
     """``blocks: <what> unavailable, <instead> (<why>)`` on stderr in one line, once per
     process for each ``what``: a run without a library goes on, but not silently."""
     _notice_once(what, f"blocks: {what} unavailable, {instead} ({exc})")

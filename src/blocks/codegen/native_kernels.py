@@ -15,12 +15,13 @@ from typing import Sequence
 
 import numpy as np
 
+from ..core import ops
 from .csource import c_file
 from .runner import _LONG, JOB, JOB_LONG, JOB_TICK, NativeKernel, UnfitView, c_library
 
 __all__ = ["kernel_library", "sum_kernel", "row_copy_kernel", "table_kernel",
            "difference_kernels", "square_sum_kernel", "saturation_kernel", "scale_kernel",
-           "integrator_kernels"]
+           "integrator_kernels", "native_kernels_of"]
 
 #: the kernels' C (``blocks_native_kernels.c``, next to this module)
 _KERNELS_C = c_file("blocks_native_kernels.c")
@@ -216,3 +217,27 @@ def integrator_kernels(method: str, y, u, x, primed, dt: float,
         return [row_copy_kernel(y, x)], [_kernel("native_integrate_forward", job, keep=keep)]
     return ([_kernel("native_integrate_outputs", job, keep=keep)],
             [_kernel("native_integrate_update", job, JOB_LONG, keep, int(method == "trapezoidal"))])
+
+
+def native_kernels_of(op, part: str) -> list[NativeKernel]:
+    """The C kernels doing ``op`` (a :mod:`blocks.core.ops` operation) where it stands in a
+    block's ``part`` ("outputs" or "update"); TypeError for an operation this module has no C
+    for (a bug: every operation of core has one)."""
+    if isinstance(op, ops.Copy):
+        return [row_copy_kernel(op.dst, op.src)]
+    if isinstance(op, ops.SignedSum):
+        return [sum_kernel(op.y, op.inputs, op.signs)]
+    if isinstance(op, ops.Scale):
+        return [scale_kernel(op.y, op.u, op.k)]
+    if isinstance(op, ops.Clip):
+        return [saturation_kernel(op.y, op.u, op.lower, op.upper)]
+    if isinstance(op, ops.PeriodicTable):
+        return [table_kernel(op.table, op.every, op.outputs, op.rows)]
+    if isinstance(op, ops.WindowedSquareSum):
+        return [square_sum_kernel(op.u, op.total, op.last, op.T, op.dt, op.start, op.stop)]
+    if isinstance(op, ops.Difference):
+        return [difference_kernels(op.y, op.u, op.previous, op.primed, op.dt)[part == "update"]]
+    if isinstance(op, ops.Integrate):
+        kernels = integrator_kernels(op.method, op.y, op.u, op.x, op.primed, op.dt, op.gain)
+        return kernels[part == "update"]
+    raise TypeError(f"no C kernel for the operation {type(op).__name__}")

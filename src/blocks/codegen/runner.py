@@ -1,29 +1,30 @@
 """The native tick runner of the compiled engine: whole chunks of ticks in one C call.
 
 On the compiled engine the robot blocks' kernels are C functions, so a tick of the Python loop
-(:meth:`blocks.core.simulator.Simulator._ticks`) spends most of its time crossing from Python
-into C, a dozen times per tick. When *every* callable of a run's plan has a native form (a C
-function and its job, :class:`NativeKernel`), :func:`tick_runner` plans the run for
-``runner_ticks`` below, which performs exactly the tick of ``_ticks`` for a chunk of ticks:
+spends most of its time crossing from Python into C, a dozen times per tick. When *every* step
+of a run's plan (:class:`~blocks.core.plan.ExecutionPlan`) has a native form (a C function and
+its job, :class:`NativeKernel`), :func:`native_loop` gives the Simulator a loop backend
+(:mod:`blocks.core.loops`) that runs ``runner_ticks`` below, which performs exactly the
+Simulator's checked tick for a chunk of ticks:
 
     for each tick k:  the output kernels of k's phase, in order;  park the frozen rows;
                       if a value of the arena is non-finite or a limited signal is beyond its
                       bound: stop before recording tick k;
                       record the recorded columns;  the update kernels;  park again.
 
-The Python loop then runs the tick that stopped it (outputs are pure, so running them again
+The checked loop then runs the tick that stopped it (outputs are pure, so running them again
 gives the same values), which finds, records and freezes the diverged rows or raises exactly as
 it does without the runner, and the runner goes on from the next tick with the new frozen rows.
-The check after the last tick's update stays where it is, in ``Simulator._advance``. Results are
-bit-identical to the Python loop's: the same C functions run in the same order on the same
-arena, and the library blocks' kernels (:mod:`blocks.codegen.native_kernels`) do the same IEEE
-operations in the same order as numpy.
+Results are bit-identical to the Python loop's: the same C functions run in the same order on
+the same arena, and the operations blocks describe their ticks with (:mod:`blocks.core.ops`,
+in C in :mod:`blocks.codegen.native_kernels`) do the same IEEE operations in the same order as
+numpy.
 
-A native kernel comes from one of two places: a callable made by :func:`job_call` (how
-:mod:`blocks.jung_hsia.compiled.engine` binds the robot and NN kernels) carries its own; other blocks give
-them from :meth:`Block.native_kernels <blocks.core.block.Block.native_kernels>`, built with the
-functions of :mod:`blocks.codegen.native_kernels`. A plan with any other callable keeps the
-Python loop.
+A native kernel comes from one of two places: a step whose callable was made by
+:func:`job_call` (how compiled implementations bind their C) carries its own; other blocks
+describe their steps with :meth:`Block.tick_ops <blocks.core.block.Block.tick_ops>`. A plan
+with any other step keeps the Python loop. The runner reads the plan, the arena and the
+recorder, nothing else of the Simulator.
 """
 from __future__ import annotations
 
@@ -34,11 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from ..core.block import Block
 from .build import BuildError, fallback_notice, host_library
 from .csource import c_file
 
-__all__ = ["NativeKernel", "UnfitView", "c_library", "job_call", "runner_library", "tick_runner",
+__all__ = ["NativeKernel", "UnfitView", "c_library", "job_call", "runner_library", "native_loop",
            "TickRunner"]
 
 #: row-ticks per C call at most (a chunk is at most 1024 ticks): Python sees Ctrl-C only
@@ -129,15 +129,16 @@ def job_call(fn, job: ctypes.Structure, *extra: int) -> functools.partial:
 
 
 class TickRunner:
-    """A run's plan for ``runner_ticks``: its native kernels by phase, the limits, the arena
-    and the recorder, and the frozen rows as of the last call."""
+    """A loop backend for ``runner_ticks``: a plan's native kernels by phase, its limits, the
+    arena and the recorder, and the frozen rows as of the last call."""
 
-    def __init__(self, sim, phases: list[tuple[list, list]]):
-        self.sim = sim
+    name = "native"  # the results' tick_loop
+
+    def __init__(self, plan, arena: np.ndarray, recorder, phases: list[tuple[list, list]]):
         self._lib = runner_library()
-        arena = sim.arena
         if not arena.flags.c_contiguous or arena.dtype != np.float64:
             raise UnfitView("the arena must be a C-contiguous float64 array")
+        self._recorder = recorder
         kernels, bounds = [], []
         for outs, upds in phases:
             bounds += [len(kernels), len(kernels) + len(outs), len(kernels) + len(outs) + len(upds)]
@@ -146,22 +147,22 @@ class TickRunner:
         self._kernels = (_Kernel * max(1, len(kernels)))(
             *(_Kernel(k.address, k.job, k.kind, k.extra) for k in kernels))
         self._bounds = np.array(bounds, dtype=_LONG)
-        cols = [sim.offsets[sig] for sig, _, _ in sim._limits]
-        self._limit_cols = np.array([c for pair in cols for c in pair] or [0], dtype=_LONG)
-        self._limit_bounds = np.array([float(b) for _, _, b in sim._limits] or [0.0])
+        self._limit_cols = np.array([c for lim in plan.limits for c in (lim.start, lim.stop)] or [0],
+                                    dtype=_LONG)
+        self._limit_bounds = np.array([lim.bound for lim in plan.limits] or [0.0])
         self._job = _Runner(arena=arena.ctypes.data, rows=arena.shape[0], width=arena.shape[1],
-                            n_rec=sim._recorder.source.shape[1], n_phases=len(phases),
+                            n_rec=plan.recorded_width, n_phases=len(phases),
                             kernels=ctypes.addressof(self._kernels),
-                            bounds=self._bounds.ctypes.data, n_limits=len(cols),
+                            bounds=self._bounds.ctypes.data, n_limits=len(plan.limits),
                             limit_cols=self._limit_cols.ctypes.data,
                             limit_bounds=self._limit_bounds.ctypes.data)
         self._ref = ctypes.byref(self._job)
+        self._arena = arena  # what the job points into
         self.chunk = max(1, min(_MAX_CHUNK, _CHUNK_ROW_TICKS // arena.shape[0]))
         self._parked_for = None
         self._parked_rows = None
 
-    def _sync_parked(self) -> None:
-        parked = self.sim._parked
+    def _sync_parked(self, parked) -> None:
         if parked is self._parked_for:
             return
         self._parked_for = parked
@@ -173,63 +174,63 @@ class TickRunner:
         self._job.parked = self._parked_rows.ctypes.data
         self._job.n_parked, self._job.donor = len(self._parked_rows), int(donor)
 
-    def run(self, k0: int, k1: int) -> None:
-        """Ticks k0 … k1 − 1, as ``Simulator._ticks`` runs them; a tick whose outputs trip
-        the finiteness or limit check runs in ``_ticks`` (which records, freezes or raises)."""
-        sim, rec = self.sim, self.sim._recorder
+    def run(self, k0: int, k1: int, frozen) -> tuple[int, int]:
+        """Ticks k0 … k1 − 1 as the checked loop runs them, until one whose outputs trip the
+        finiteness or limit check: (that tick, the next), for the checked loop to run it."""
+        rec = self._recorder
         row_bytes = rec.source.size * 8
+        self._sync_parked(frozen)
         k = k0
         while k < k1:
-            self._sync_parked()
             m = min(k1 - k, self.chunk)
             self._job.done = 0
             try:
                 self._lib.runner_ticks(self._ref, k, k + m, rec.buffer.ctypes.data + rec.n * row_bytes)
-            finally:  # even if interrupted on the way back: clock and record in step
+            finally:  # even if interrupted on the way back: the record in step with the ticks
                 done = self._job.done
                 self._job.done = 0
                 rec.n += done
-                sim.k = k = k + done
+                k += done
             if done < m:
-                sim._ticks(k, k + 1)
-                k = sim.k
+                return k, k + 1
+        return k1, k1
 
 
-def _natives_of(sim) -> list[tuple[list, list]] | None:
-    """The run's phases with every callable replaced by its native kernels, or None if one
-    has none."""
-    offered = {b for b, blk in sim.diagram.blocks.items()
-               if type(blk).native_kernels is not Block.native_kernels}
-    owner_of: dict[int, tuple] = {}
-    for key, found in sim._calls.items():
-        for i, f in enumerate(found):
-            owner_of[id(f)] = (key, i)
-    given: dict[str, tuple] = {}
+def _natives_of(plan) -> list[tuple[list, list]] | None:
+    """The plan's phases with every step replaced by its native kernels, or None if one has
+    none."""
+    from .native_kernels import native_kernels_of
 
-    def native(f) -> list | None:
-        found = getattr(f, "native_kernel", None)
+    described: dict[str, tuple] = {}
+    counts: dict[tuple[str, str], int] = {}
+    for s in plan.steps():
+        counts[s.block, s.part] = counts.get((s.block, s.part), 0) + 1
+
+    def native(step) -> list | None:
+        found = getattr(step.call, "native_kernel", None)
         if isinstance(found, NativeKernel):
             return [found]
-        (bname, which, _port), i = owner_of[id(f)]
-        if which == "compute" or bname not in offered:
+        if step.part == "compute":
             return None
-        if bname not in given:
-            given[bname] = sim.diagram.blocks[bname].native_kernels(sim.contexts[bname])
-        natives = given[bname][0 if which == "outputs" else 1]
-        if natives is None:
+        if step.block not in described:
+            blk = plan.blocks[step.block]
+            described[step.block] = blk.tick_ops(plan.contexts[step.block])
+        listed = described[step.block][0 if step.part == "outputs" else 1]
+        if listed is None:
             return None
-        if (bname, which, "") in sim._timed:  # called through its method: natives replace it
-            return list(natives)
-        python = sim._calls[(bname, which, "")]
-        return [natives[i]] if len(natives) == len(python) else None
+        if step.method:  # the loop calls the method: the operations replace that call
+            return [k for op in listed for k in native_kernels_of(op, step.part)]
+        if len(listed) != counts[step.block, step.part]:
+            return None
+        return native_kernels_of(listed[step.index], step.part)
 
     phases = []
-    for outs, upds in sim._phases:
+    for outs, upds in plan.phases:
         lists = []
-        for calls in (outs, upds):
+        for steps in (outs, upds):
             mapped = []
-            for f in calls:
-                found = native(f)
+            for step in steps:
+                found = native(step)
                 if found is None:
                     return None
                 mapped += found
@@ -238,21 +239,13 @@ def _natives_of(sim) -> list[tuple[list, list]] | None:
     return phases
 
 
-def tick_runner(sim) -> TickRunner | None:
-    """The native runner for a Simulator on the compiled engine, or None when a callable of
-    its plan has no native form or gives a view the C cannot take (:class:`UnfitView`; the run
-    keeps the Python loop), or the runner's C cannot be built (then with a one-line notice).
-    Any other error of a block's native kernels is a bug and propagates. Without the compiled
-    engine's own library the run is on numpy, and only the engine's notice is printed."""
-    from ..jung_hsia.compiled import engine
+def native_loop(plan, arena: np.ndarray, recorder) -> TickRunner | None:
+    """The compiled engine's loop backend for ``plan``, or None when a step of it has no
+    native form or gives a view the C cannot take (:class:`UnfitView`): the run keeps the
+    Python loop. Any other error of a block's operations is a bug and propagates."""
     try:
-        engine.compiled_library()
-    except BuildError as exc:
-        engine.notice(exc)
-        return None
-    try:
-        phases = _natives_of(sim)
-        return None if phases is None else TickRunner(sim, phases)
+        phases = _natives_of(plan)
+        return None if phases is None else TickRunner(plan, arena, recorder, phases)
     except BuildError as exc:
         fallback_notice("compiled tick runner", "running the compiled kernels from the Python loop",
                         exc)

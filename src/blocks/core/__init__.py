@@ -1,7 +1,10 @@
 """Core of blocks: the block contract, diagrams, the scheduler and results. Knows nothing of
-robots or neural networks."""
+robots or neural networks, nor of any engine but numpy: engines register themselves
+(:mod:`blocks.core.engines`)."""
 from .block import ALL_INPUTS, REGISTRY, Block, Context, register
+from . import ops
 from .diagram import Diagram, DiagramBuilder, build
+from .engines import implementation
 from .errors import (BlocksError, DiagramError, DivergenceError, RunStopped, RunTerminated,
                      SimulationError, SourceLocation)
 from .params import REQUIRED, Param, ParamError, positive_vector
@@ -12,4 +15,4 @@ __all__ = ["ALL_INPUTS", "REGISTRY", "Block", "Context", "register", "Diagram", 
            "build", "BlocksError", "DiagramError", "DivergenceError", "RunStopped", "RunTerminated",
            "SimulationError",
            "SourceLocation", "REQUIRED", "Param", "ParamError", "Results", "Simulator",
-           "simulate"]
+           "simulate", "implementation", "ops"]

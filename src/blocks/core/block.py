@@ -27,9 +27,9 @@ from .params import (REQUIRED, Param, ParamError, PerRow, check_row_counts, coun
                      row_values)
 
 ALL_INPUTS = "*"
-#: attributes the Simulator and the engines set on every block's context: no port may take one
-RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every", "engine",
-                            "inputs_known_at_start", "offers_compiled"})
+#: attributes the Simulator sets on every block's context: no port may take one
+RESERVED_NAMES = frozenset({"name", "batch", "dt", "T", "rngs", "block", "every",
+                            "inputs_known_at_start"})
 
 
 class _PortNameError(ValueError):
@@ -121,7 +121,7 @@ class Context:
 
     Attributes: one per input, output and state (arrays (batch, width)), plus ``name``,
     ``batch``, ``dt`` (this block's sample time, s), ``T`` (the diagram's base sample time, s),
-    ``engine`` (the run's choice of implementation, see ``simulator.ENGINES``) and ``rngs``
+    ``rngs``
     (:class:`RowGenerators`: one ``numpy.random.Generator`` per batch row, fresh at every
     reset).
     Blocks may store scratch arrays on it in :meth:`Block.init`, under names of their own.
@@ -203,8 +203,11 @@ class Block:
     #: views (ports and states) and draw no random numbers, so that running ticks again from a
     #: saved arena gives the same values. The run loop may then run a chunk of ticks with one
     #: finiteness check at its end and, if that check fails or a kernel raises, restore the
-    #: arena and run the chunk again tick by tick (see Simulator._speculate). Default False.
+    #: arena and run the chunk again tick by tick (see blocks.core.loops.SpeculativeLoop). Default False.
     replayable: ClassVar[bool] = False
+    #: parameters a block of this type can be built with when some are required (``blocks list``
+    #: shows its ports with them; tests build every registered type with them)
+    example_params: ClassVar[dict] = {}
 
     every = Param(1, kind="int", minimum=1,
                   doc="run at every n-th base sample (multirate); outputs are held in between")
@@ -407,20 +410,18 @@ class Block:
         """
         return None, None
 
-    def native_kernels(self, ctx: Context) -> tuple[list | None, list | None]:
-        """Optional, for the compiled engine's tick runner (``blocks.codegen.runner``):
-        ``(outputs, update)``, each a list of ``NativeKernel`` (a C function and its job) or
-        None (none). Where :meth:`kernels` gives a list, a native list has one kernel per
-        callable, computing bit for bit what it does; where the loop calls the method, the
-        native list replaces that call (a kernel reading the time gets the tick k). A run
-        whose every callable has a native form runs chunks of ticks in one C call; kernels
-        that are already ``functools.partial(ctypes_function, ctypes.byref(job))`` need none.
+    def tick_ops(self, ctx: Context) -> tuple[list | None, list | None]:
+        """Optional: ``(outputs, update)``, each a list of :mod:`blocks.core.ops` operations
+        on the block's views doing bit for bit what its numpy code does, or None. For loops
+        that run whole ticks outside Python (the compiled engine's native loop): where
+        :meth:`kernels` gives a list, the operations correspond one to one with its
+        callables; where the loop calls the method, they replace that call (operations that
+        read the time get the tick k, t = k·T).
 
-        Native output kernels must be pure with respect to the arena and the states: they
-        write their outputs only, from inputs, states and the tick, because the runner runs a
-        tick whose outputs trip the finiteness or limit check once more in Python. Called at
-        most once per Simulator, after :meth:`kernels`, and only while every callable planned
-        before this block's has had a native form.
+        Output operations must be pure with respect to the arena and the states: they write
+        their outputs only, from inputs, states and the tick, because a tick whose outputs
+        trip the finiteness or limit check runs once more in Python. Called at most once per
+        Simulator, after :meth:`kernels`.
         """
         return None, None
 

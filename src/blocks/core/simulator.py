@@ -13,13 +13,11 @@ nothing but the recorded slice, and checks finiteness with one dot product (elem
 large batches, see _DOT_CHECK_MAX). A block only
 reads its own state, so updating states in place equals a simultaneous update.
 
-A diagram of replayable blocks (:attr:`Block.replayable`) runs chunks of ticks with one check
-per chunk over arena snapshots taken where the check would run; if it fails, the chunk runs again
-tick by tick from a copy of the arena, so what a run computes, records and reports is the same.
-
-On the compiled engine, a plan whose every callable has a native form (a C function, see
-:meth:`Block.native_kernels`) runs chunks of these ticks in one C call instead
-(:mod:`blocks.codegen.runner`, imported only then), bit-identical to this loop.
+The Simulator publishes what it runs as an immutable :class:`~blocks.core.plan.ExecutionPlan`.
+A loop backend (:mod:`blocks.core.loops`) may run chunks of its ticks faster and hand back
+whatever needs checking: core's speculative loop for replayable diagrams, or an engine's own
+(the compiled engine runs chunks of ticks in one C call), bit-identical to this loop. Which
+implementation each block runs is chosen per engine (:mod:`blocks.core.engines`).
 """
 from __future__ import annotations
 
@@ -30,9 +28,12 @@ from typing import Any, Sequence
 import numpy as np
 
 from .block import Context, RowGenerators, block_context, stream_key
+from . import engines
 from .contract import Clock, at_clock, check_contract, check_init_wrote_nothing, overrides
 from .diagram import Diagram
 from .divergence import RowFreezing
+from .loops import SpeculativeLoop
+from .plan import ExecutionPlan, Limit, Step
 from .errors import DiagramError, DivergenceError, RunStopped, RunTerminated, SimulationError
 from .initialization import initialization_order, inputs_known_at_start
 from .progress import Progress
@@ -40,27 +41,20 @@ from .recorder import Recorder
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
 
-#: implementations a run may ask blocks for: "numpy" (the reference, the default) or "compiled"
-#: (C, where a block has it; blocks fall back to numpy with a one-line notice where it cannot
-#: be built). numpy is the default so that a diagram gives the same numbers on every machine,
-#: with or without a C compiler: the two agree to round-off, which a chaotic run amplifies
-ENGINES = ("numpy", "compiled")
-
 #: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
 #: finite x, NaN otherwise); BLAS runs larger dots on several threads, which stalls on a busy
 #: machine (2-25 ms for 325,000 values on two shared cores, 0.3 ms on one), so larger arenas
 #: are checked element-wise
 _DOT_CHECK_MAX = 10_000
 
-#: a replayable diagram runs chunks of up to this many ticks with one finiteness check per
-#: chunk (see Simulator._speculate), keeping at most _SNAPSHOT_VALUES arena values of
-#: snapshots; chunks shorter than _SPECULATE_MIN ticks are not worth the chunk's copies
-_SPECULATE_TICKS, _SNAPSHOT_VALUES, _SPECULATE_MIN = 256, 1 << 16, 8
-
 #: a run given a ``stop`` event looks at it every this many row-ticks (at least every tick, at
 #: most every 256): 15-40 ms of the compiled robot at any batch, the tick runner's own call
 #: length, so a stopped thread ends soon after and the checks cost nothing next to the calls
 _STOP_ROW_TICKS = 8192
+
+
+def _call_at(fn, clock: Clock) -> None:
+    fn(clock.t)
 
 
 def _nonfinite_flag(values: np.ndarray) -> float:
@@ -82,22 +76,22 @@ class Simulator(RowFreezing):
     numpy's batched matrix kernels sum in another order than the batch-1 ones, and a chaotic
     run amplifies that.
 
-    ``engine`` (one of :data:`ENGINES`) picks the implementation of blocks that have a compiled
-    one (the robot blocks and the NN prefilter): ``"numpy"`` (default) or ``"compiled"``.
-    Results' metadata say what ran: ``engine`` ("numpy", "compiled", or "mixed" with
-    ``engines`` per block, see :func:`blocks.jung_hsia.compiled.engine.engines_that_ran`),
-    ``engine_requested`` and ``tick_loop`` ("native": the compiled tick runner, else "python").
+    ``engine`` picks the implementation of blocks that have more than one
+    (:mod:`blocks.core.engines`): ``"auto"`` (default: an available engine's implementation
+    where a block has one, numpy elsewhere), ``"numpy"`` (every block's reference code, the
+    same numbers on every machine) or a registered engine's name (``"compiled"``). Results'
+    metadata say what ran: ``engine`` ("numpy", the engine, or "mixed" with ``engines`` per
+    block that has alternatives), ``engine_requested`` and ``tick_loop`` (the loop backend:
+    "python", "speculative" or the engine's, e.g. "native").
     """
 
     def __init__(self, diagram: Diagram, *, batch: int | None = None,
                  seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None,
-                 engine: str = "numpy"):
+                 engine: str = engines.AUTO):
         """``batch`` and ``seed`` default to the diagram's (``diagram.batch``, ``diagram.seed``;
         a list of seeds alone sets the batch to its length). ``meta`` is added to the
         metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`)."""
-        if engine not in ENGINES:
-            raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
-        self.engine = engine
+        self.engine = engines.check_engine(engine)
         if batch is None:
             batch = len(seed) if seed is not None and np.ndim(seed) == 1 else diagram.batch
         self.diagram = diagram
@@ -161,8 +155,7 @@ class Simulator(RowFreezing):
             # an input's view is its driver's output (see _layout), made read-only
             fields.update((p, ("input", self.view(f"{bname}.{p}"))) for p in blk.inputs)
             self.contexts[bname] = block_context(
-                fields, name=bname, batch=self.batch, T=self.T, engine=self.engine,
-                dt=self.T * blk.every, rngs=[])
+                fields, name=bname, batch=self.batch, T=self.T, dt=self.T * blk.every, rngs=[])
         for bname, blk in d.blocks.items():
             blk.check_batch(self.batch)
             try:
@@ -174,42 +167,63 @@ class Simulator(RowFreezing):
                                    location=blk.location) from exc
             check_init_wrote_nothing(bname, blk, self.view)
 
+    def _implementations(self) -> tuple[dict, dict]:
+        """Each block's (outputs, update) kernels (None: its method) from the implementation
+        of the engine it runs, and that engine for the blocks that have alternatives."""
+        candidates = engines.candidate_engines(self.engine)
+        kernels, chosen = {}, {}
+        for bname, blk in self.diagram.blocks.items():
+            ctx = self.contexts[bname]
+            found = None
+            for name in candidates:
+                make = engines.implementation_for(blk, name)
+                found = make(blk, ctx) if make is not None else None
+                if found is not None:
+                    chosen[bname] = name
+                    break
+            if found is None:
+                found = blk.kernels(ctx)
+                if engines.offered_engines(blk):
+                    chosen[bname] = engines.NUMPY
+            kernels[bname] = tuple(found)
+        return kernels, chosen
+
     def _plan(self) -> None:
         d = self.diagram
         period = d.rate_period
         # The loop calls zero-argument callables only: a block's kernels (C-level partials,
         # no Python frame) or a closure that passes the current time to its method.
         self._clock = Clock()
-        self._phases = []
-        self._owner: dict[int, str] = {}
-        kernels = {b: blk.kernels(self.contexts[b]) for b, blk in d.blocks.items()}
-        calls: dict[tuple, list] = {}
-        timed: list[tuple] = []  # (block, which, port) the loop calls through a method, with t
+        kernels, chosen = self._implementations()
+        made: dict[tuple, tuple[Step, ...]] = {}
 
-        def steps(bname: str, which: str, method, port: str = "") -> list:
+        def steps(bname: str, which: str, method, port: str = "") -> tuple[Step, ...]:
             key = (bname, which, port)
-            if key not in calls:  # built once, shared by all phases: one id per callable
+            if key not in made:  # built once, shared by all phases: one object per step
                 fast = kernels[bname][0 if which == "outputs" else 1] if which != "compute" else None
                 writes = port or next(iter(d.blocks[bname].output_ports if which != "update"
                                            else d.blocks[bname].states), "?")
-                found = list(fast) if fast is not None else [at_clock(
-                    method, self._clock, self.contexts[bname], f"ctx.{writes}")]
+                timed = fast is None or isinstance(fast, engines.AtTime)
                 if fast is None:
-                    timed.append(key)
-                for f in found:
-                    self._owner[id(f)] = bname
-                calls[key] = found
-            return calls[key]
+                    calls = [at_clock(method, self._clock, self.contexts[bname], f"ctx.{writes}")]
+                elif timed:  # an implementation's step that reads the time, as a method does
+                    calls = [partial(_call_at, fast.fn, self._clock)]
+                else:
+                    calls = list(fast)
+                made[key] = tuple(Step(bname, which, port, i, f, timed)
+                                  for i, f in enumerate(calls))
+            return made[key]
 
-        def unit_steps(u) -> list:
+        def unit_steps(u) -> tuple[Step, ...]:
             blk = d.blocks[u.block]
             if u.own_compute:
                 return steps(u.block, "compute", blk.output_ports[u.ports[0]].compute, u.ports[0])
             if overrides(blk, "outputs"):
                 return steps(u.block, "outputs", blk.outputs)
-            return []  # outputs set once at reset (Constant) or from outside (Inport)
+            return ()  # outputs set once at reset (Constant) or from outside (Inport)
 
         check_contract(d, kernels)
+        phases = []
         for phase in range(period):
             outs, upds = [], []
             for u in d.order:
@@ -218,39 +232,47 @@ class Simulator(RowFreezing):
             for bname, blk in d.blocks.items():
                 if blk.states and not phase % blk.every and overrides(blk, "update"):
                     upds += steps(bname, "update", blk.update)
-            self._phases.append((outs, upds))
-        self._init_plan = [(bname, [f for u in units for f in unit_steps(u)])
-                           for bname, units in initialization_order(d)]
+            phases.append((tuple(outs), tuple(upds)))
+        init_plan = [(bname, [s for u in units for s in unit_steps(u)])
+                     for bname, units in initialization_order(d)]
+        self._init_plan = [(bname, [s.call for s in found]) for bname, found in init_plan]
+        self._owner = {id(s.call): s.block for key in made for s in made[key]}
         for bname, _ in self._init_plan:
             self.contexts[bname].inputs_known_at_start = inputs_known_at_start(d, bname)
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
-        self._calls, self._timed = calls, set(timed)  # for the runner's plan
-        self._runner = None
-        # what runs, not what was asked for (a compiled run without a compiler is numpy)
-        ran = {"engine_requested": self.engine, "engine": "numpy"}
-        if self.engine == "compiled":  # whole chunks of ticks in one C call, where all is native
-            from ..jung_hsia.compiled.engine import engines_that_ran
-            from ..codegen.runner import tick_runner
-            self._runner = tick_runner(self)
-            ran.update(engines_that_ran(self.contexts, kernels))
-        ran["tick_loop"] = "native" if self._runner is not None else "python"
-        self.meta.update(ran)
-        self._plan_speculation(replayable=not timed and not self._limits and all(
-            blk.replayable for blk in d.blocks.values()))
+        all_steps = [s for found in made.values() for s in found]
+        self.plan = ExecutionPlan(
+            T=self.T, batch=self.batch, width=self.arena.shape[1],
+            recorded_width=self._recorder.source.shape[1], phases=tuple(phases),
+            limits=tuple(Limit(sig, *self.offsets[sig], float(bound)) for sig, bound in d.limits.items()),
+            blocks=d.blocks, contexts=self.contexts, engines=chosen,
+            replayable=not any(s.method for s in all_steps) and not self._limits
+            and all(blk.replayable for blk in d.blocks.values()))
+        self._phases = [([s.call for s in outs], [s.call for s in upds]) for outs, upds in phases]
+        self._choose_loop()
 
-    def _plan_speculation(self, replayable: bool) -> None:
-        """Buffers for :meth:`_speculate`: a copy of the arena at the chunk's start and one
-        arena snapshot per tick, taken where the tick-by-tick loop checks finiteness."""
-        size = self.arena.size
-        self._chunk = min(_SPECULATE_TICKS, _SNAPSHOT_VALUES // size) if replayable else 0
-        if self._chunk < _SPECULATE_MIN:
-            self._chunk = 0
-            return
-        self._saved = np.empty_like(self.arena)
-        self._snapshots = np.empty((self._chunk,) + self.arena.shape)
-        rows = self._snapshots.reshape(self._chunk, -1)
-        self._snap = [partial(rows[j].__setitem__, Ellipsis, self._flat) for j in range(self._chunk)]
-        self._chunk_plans: dict[tuple[int, int], list] = {}
+    def _choose_loop(self) -> None:
+        """The loop backend: the first engine in use whose loop takes the plan, else core's
+        speculative loop for a replayable plan, else none (the checked loop runs it all)."""
+        self._backend, loop = None, "python"
+        for name in engines.candidate_engines(self.engine, notice=False):
+            factory = engines.loop_of(name)
+            backend = factory(self.plan, self.arena, self._recorder) if factory else None
+            if backend is not None:
+                self._backend, loop = backend, getattr(backend, "name", name)
+                break
+        if self._backend is None:  # core's own: Python, with fewer checks where that is safe
+            self._backend = SpeculativeLoop.for_plan(self.plan, self.arena, self._recorder)
+        ran = {"engine_requested": self.engine, "tick_loop": loop}
+        used = set(self.plan.engines.values())
+        if not used or used == {engines.NUMPY}:
+            ran["engine"] = engines.NUMPY
+        elif len(used) == 1:
+            ran["engine"] = used.pop()
+        else:
+            ran.update(engine="mixed", engines=dict(self.plan.engines))
+        self.meta.pop("engines", None)
+        self.meta.update(ran)
 
     # ------------------------------------------------------------------ control
     def reset(self, seed: int | Sequence[int] | None = None) -> None:
@@ -423,55 +445,22 @@ class Simulator(RowFreezing):
                 self._diverged(self.k, self.k * self.T)
 
     def _loop(self, k0: int, k1: int) -> None:
-        if self._runner is not None:
-            self._runner.run(k0, k1)
-            return
+        """Ticks k0 … k1 − 1: by the loop backend where there is one, the checked loop for
+        what it hands back (see :mod:`blocks.core.loops`)."""
+        backend, rec = self._backend, self._recorder
         k = k0
         while k < k1:
-            m = k1 - k
-            if self._chunk and self._parked is None and m >= _SPECULATE_MIN:
-                m = min(m, self._chunk)
-                if self._speculate(k, k + m):
-                    k += m
-                    continue
-            self._ticks(k, k + m)
-            k += m
-
-    def _speculate(self, k0: int, k1: int) -> bool:
-        """Run ticks k0 … k1 − 1 of a replayable diagram (every block ``replayable``, all
-        called through kernels, no limits, no frozen row) with one finiteness check at the end,
-        over the arena snapshots each tick took where :meth:`_ticks` checks. True: the ticks
-        are recorded. False: a value was non-finite or a kernel raised; the arena, clock and
-        record are as they were at k0, and the caller runs the chunk again tick by tick, which
-        computes the same values, stops at the tick it should and names block, signal, time."""
-        m = k1 - k0
-        key = (k0 % len(self._phases), m)
-        calls = self._chunk_plans.get(key)
-        if calls is None:
-            if len(self._chunk_plans) > 8:  # step(n) with many different n
-                self._chunk_plans.clear()
-            calls = self._chunk_plans[key] = [
-                f for j in range(m) for outs, upds in [self._phases[(k0 + j) % len(self._phases)]]
-                for f in (*outs, self._snap[j], *upds)]
-        np.copyto(self._saved, self.arena)
-        try:
-            for f in calls:
-                f()
-        except Exception:
-            np.copyto(self.arena, self._saved)
-            return False
-        except BaseException:  # KeyboardInterrupt: back to k0, clock and record in step
-            np.copyto(self.arena, self._saved)
-            raise
-        snaps = self._snapshots[:m]
-        if not np.isfinite(snaps).all():
-            np.copyto(self.arena, self._saved)
-            return False
-        rec = self._recorder
-        rec.buffer[rec.n:rec.n + m] = snaps[:, :, :rec.source.shape[1]]
-        rec.n += m
-        self.k = k1
-        return True
+            if backend is None:
+                self._ticks(k, k1)
+                return
+            n0 = rec.n
+            try:
+                stop, resume = backend.run(k, k1, self._parked)
+            finally:  # even if interrupted: the clock follows what was recorded
+                self.k = k + (rec.n - n0)
+            if stop < resume:
+                self._ticks(stop, resume)
+            k = resume
 
     def _ticks(self, k0: int, k1: int) -> None:
         """Run ticks k0 … k1 − 1 one by one, checking every tick."""
@@ -562,7 +551,7 @@ class Simulator(RowFreezing):
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
              batch: int | None = None, seed: int | Sequence[int] | None = None,
-             progress: bool | None = None, engine: str = "numpy") -> Results:
+             progress: bool | None = None, engine: str = engines.AUTO) -> Results:
     """One-call run: ``simulate(diagram)`` runs the diagram's duration, batch and seed (as
     ``blocks run`` does); each may be given to override it; ``engine`` as for
     :class:`Simulator`. Returns :class:`Results`."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 from .arm import (CircleTrajectory, CompositeTrajectory, ComputedTorque, JointQuinticTrajectory,
                   JointSineTrajectory, PumaPlant, WristPosition)
 from .nn.block import NNPrefilter
+from .compiled import implementations  # noqa: F401  (the blocks' compiled implementations)
 
 __all__ = ["PumaPlant", "ComputedTorque", "CircleTrajectory", "CompositeTrajectory",
            "JointQuinticTrajectory", "JointSineTrajectory", "WristPosition", "NNPrefilter"]

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import Block, Param, register
+from ..core import Block, Param, ops, register
 from ..core.params import row_array
 from .math import copy_kernel
 
@@ -31,9 +31,8 @@ class UnitDelay(Block):
     def kernels(self, ctx):
         return [copy_kernel(ctx.y, ctx.x)], [copy_kernel(ctx.x, ctx.u)]
 
-    def native_kernels(self, ctx):
-        from ..codegen.native_kernels import row_copy_kernel  # the compiled engine's tick runner
-        return [row_copy_kernel(ctx.y, ctx.x)], [row_copy_kernel(ctx.x, ctx.u)]
+    def tick_ops(self, ctx):
+        return [ops.Copy(ctx.y, ctx.x)], [ops.Copy(ctx.x, ctx.u)]
 
 
 @register
@@ -75,10 +74,9 @@ class Differencer(Block):
         np.copyto(ctx.previous, ctx.u)
         ctx.primed[...] = 1.0
 
-    def native_kernels(self, ctx):
-        from ..codegen.native_kernels import difference_kernels  # the compiled engine's tick runner
-        outputs, update = difference_kernels(ctx.y, ctx.u, ctx.previous, ctx.primed, ctx.dt)
-        return [outputs], [update]
+    def tick_ops(self, ctx):
+        op = ops.Difference(ctx.y, ctx.u, ctx.previous, ctx.primed, ctx.dt)
+        return [op], [op]
 
 
 @register
@@ -130,7 +128,7 @@ class Integrator(Block):
             np.add(ctx.x, ctx._gain * ctx.u, out=ctx.x)
         ctx.primed[...] = 1.0
 
-    def native_kernels(self, ctx):
-        from ..codegen.native_kernels import integrator_kernels  # the compiled engine's tick runner
-        return integrator_kernels(self.method, ctx.y, ctx.u, ctx.x, getattr(ctx, "primed", None),
-                                  ctx.dt, ctx._gain)
+    def tick_ops(self, ctx):
+        op = ops.Integrate(self.method, ctx.y, ctx.u, ctx.x, getattr(ctx, "primed", None), ctx.dt,
+                           ctx._gain)
+        return [op], [op]

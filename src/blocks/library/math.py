@@ -5,7 +5,7 @@ from functools import partial
 
 import numpy as np
 
-from ..core import Block, Param, register
+from ..core import Block, Param, ops, register
 from ..core.params import PerRow, check_row_counts, row_array, row_items
 
 
@@ -53,6 +53,7 @@ class Gain(Block):
     K = Param(kind="array", ndim=(0, 1, 2), per_row=True,
               doc="gain: a scalar, n values (element-wise on an n-wide input) or an m×n matrix "
                   "(a row vector is [[...]])")
+    example_params = {"K": 2.0}
     width = Param(None, kind="int", optional=True, minimum=1,
                   doc="input width for a scalar K (default: taken from the driver)")
 
@@ -100,14 +101,13 @@ class Gain(Block):
             return [matmul_kernel(ctx.u, ctx._KT, ctx.y, ctx.batch)], None
         return [partial(ctx._mul, ctx.u, ctx._KT, ctx.y)], None
 
-    def native_kernels(self, ctx):
-        # the compiled engine's tick runner: a scalar or element-wise gain (one or per row) is
-        # one product per element, as np.multiply; a matrix gain stays numpy's (BLAS or
-        # numpy's own loops sum in an order that is theirs, so no C here could promise its bits)
+    def tick_ops(self, ctx):
+        # a scalar or element-wise gain (one or per row) is one product per element, as
+        # np.multiply; a matrix gain stays numpy's (BLAS or numpy's own loops sum in an order
+        # that is theirs, so no other loop could promise its bits)
         if ctx._mul is not np.multiply:
             return None, None
-        from ..codegen.native_kernels import scale_kernel
-        return [scale_kernel(ctx.y, ctx.u, ctx._KT)], None
+        return [ops.Scale(ctx.y, ctx.u, ctx._KT)], None
 
 
 def _rowwise_matmul(u, KT, out):
@@ -167,10 +167,8 @@ class Sum(Block):
             return None, None
         return [ufunc_kernel(ctx._ufunc, ctx._u1, ctx._u2, ctx.y)], None
 
-    def native_kernels(self, ctx):
-        # the compiled engine's tick runner: the same adds, left to right, in C
-        from ..codegen.native_kernels import sum_kernel
-        return [sum_kernel(ctx.y, ctx._ins, self.signs)], None
+    def tick_ops(self, ctx):
+        return [ops.SignedSum(ctx.y, ctx._ins, self.signs)], None
 
 
 @register
@@ -179,6 +177,7 @@ class Mux(Block):
 
     summary = "concatenate vectors"
     widths = Param(kind="int_list", doc="width of each input, e.g. [3, 3]")
+    example_params = {"widths": [2, 3]}
 
     def setup(self):
         if not self.widths or 0 in self.widths:
@@ -196,8 +195,8 @@ class Mux(Block):
         for dst, src in ctx._pairs:
             np.copyto(dst, src)
 
-    def native_kernels(self, ctx):
-        return _copies(ctx._pairs), None
+    def tick_ops(self, ctx):
+        return [ops.Copy(dst, src) for dst, src in ctx._pairs], None
 
 
 @register
@@ -206,6 +205,7 @@ class Demux(Block):
 
     summary = "split a vector"
     widths = Param(kind="int_list", doc="width of each output, e.g. [3, 3]")
+    example_params = {"widths": [2, 3]}
 
     def setup(self):
         if not self.widths or 0 in self.widths:
@@ -223,15 +223,8 @@ class Demux(Block):
         for dst, src in ctx._pairs:
             np.copyto(dst, src)
 
-    def native_kernels(self, ctx):
-        return _copies(ctx._pairs), None
-
-
-def _copies(pairs) -> list:
-    """Mux's and Demux's copies, dst = src per (dst, src) pair of column views, in C for the
-    compiled engine's tick runner."""
-    from ..codegen.native_kernels import row_copy_kernel
-    return [row_copy_kernel(dst, src) for dst, src in pairs]
+    def tick_ops(self, ctx):
+        return [ops.Copy(dst, src) for dst, src in ctx._pairs], None
 
 
 @register
@@ -260,12 +253,11 @@ class Saturation(Block):
     def outputs(self, t, ctx):
         np.clip(ctx.u, self._lower, self._upper, out=ctx.y)
 
-    def native_kernels(self, ctx):
-        # the compiled engine's tick runner, for nonzero bounds only: with a zero bound, an
-        # input zero of the other sign comes out of np.clip as either zero by the arrays'
-        # layout (numpy 2.4: -0.0 clipped below 0.0 stays -0.0 with scalar bounds and becomes
-        # 0.0 with vector ones), which no one C loop matches
+    def tick_ops(self, ctx):
+        # nonzero bounds only: with a zero bound, an input zero of the other sign comes out of
+        # np.clip as either zero by the arrays' layout (numpy 2.4: -0.0 clipped below 0.0
+        # stays -0.0 with scalar bounds and becomes 0.0 with vector ones), which no one loop
+        # matches
         if np.any(self._lower == 0.0) or np.any(self._upper == 0.0):
             return None, None
-        from ..codegen.native_kernels import saturation_kernel
-        return [saturation_kernel(ctx.y, ctx.u, self._lower, self._upper)], None
+        return [ops.Clip(ctx.y, ctx.u, self._lower, self._upper)], None

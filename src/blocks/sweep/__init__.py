@@ -134,7 +134,7 @@ def sweep(diagram: str | Path, *, grid: Sequence[str | Axis] | dict | None = Non
     objects, or a dict name -> values), or the configurations of a CSV file ``configs``; the
     same as ``blocks sweep``. Returns the table: a pandas DataFrame when pandas is installed,
     else a numpy structured array (fields: the swept names, Ep, Ev, Ec, diverged_at (s, NaN when
-    it converged), final_error). ``engine``: the Simulator's (numpy by default, or compiled);
+    it converged), final_error). ``engine``: the Simulator's (auto by default, numpy or compiled);
     ``threads``: as for :func:`run_plan`."""
     axes = None
     if isinstance(grid, dict):

@@ -38,7 +38,7 @@ class ChunkTask:
     duration: float
     metrics: _metrics.MetricSpec
     keep_history: bool = False
-    engine: str = "numpy"        # the Simulator's engine
+    engine: str = "auto"         # the Simulator's engine
 
 
 @dataclass
@@ -46,7 +46,7 @@ class ChunkOutcome:
     """Per row: each metric, ``final_error``, ``diverged_at`` (s, NaN if it did not diverge),
     ``terminated_at`` (s, NaN unless a block ended the row: RunTerminated) and the message of
     either (metrics and ``final_error`` are NaN for such rows); plus the code version that computed it, the run's time, the engine
-    that could run there (``runs_on``, :func:`~blocks.jung_hsia.compiled.engine.engine_that_runs`: part of
+    that could run there (``runs_on``, :func:`~blocks.core.engines.engine_that_runs`: part of
     the chunk's key) and the one that ran (``engine``, the run's ``meta["engine"]``)."""
 
     index: int
@@ -64,7 +64,7 @@ def run_chunk(task: ChunkTask, stop: threading.Event | None = None) -> ChunkOutc
     """Run one chunk as a batch; a row that diverges is reported, not raised. Once ``stop`` is
     set the run ends soon with :class:`~blocks.core.errors.RunStopped` (see Simulator.run)."""
     from .. import catalog
-    from ..jung_hsia.compiled.engine import engine_that_runs
+    from ..core.engines import engine_that_runs
     from .plan import code_version
 
     start = time.perf_counter()
@@ -119,29 +119,22 @@ def default_threads(engine: str, chunks: int) -> int:
     more CPU; with it busy, compiled 0.91-1.15x and numpy 0.97x (0.75-0.8x in other runs). So
     numpy keeps one thread: a small gain at best, a loss on a busy machine, and the GIL caps it
     however many cores there are (``threads=`` still asks for more)."""
-    if engine != "compiled" or not _compiled_libraries():
-        return 1  # without the C the chunks fall back to numpy
+    from ..core.engines import NUMPY, engine_that_runs
+    if engine_that_runs(engine) == NUMPY:
+        return 1  # the chunks run numpy's code (asked for, or no compiler)
     return max(1, min(available_cpus(), chunks))
 
 
-def _compiled_libraries() -> bool:
-    """Build (or load) the compiled engine's libraries in this thread; False without the
-    engine's. Before the threads start: a first build inside them would hold every other
-    thread's first use, and a Ctrl-C, until the compiler is done."""
-    from ..codegen.build import BuildError
-    from ..jung_hsia.compiled.engine import compiled_library
-    from ..codegen.native_kernels import kernel_library
-    from ..codegen.runner import runner_library
-    try:
-        compiled_library()
-    except BuildError:
-        return False
-    for library in (runner_library, kernel_library):
-        try:
-            library()
-        except BuildError:  # a chunk then keeps the Python loop, saying so itself
-            pass
-    return True
+def _prepare(tasks: list[ChunkTask]) -> None:
+    """Build (or load) what the chunks' engines need in this thread, before the threads
+    start (:func:`blocks.core.engines.prepare_engines`)."""
+    from .. import catalog
+    from ..core.engines import prepare_engines
+    registry = catalog.registry()
+    for engine in {task.engine for task in tasks}:
+        types = {registry.get(b.type) for task in tasks if task.engine == engine
+                 for b in task.spec.blocks.values() if b.type in registry}
+        prepare_engines(types, engine)
 
 
 def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome], None], *,
@@ -158,8 +151,7 @@ def run_in_process(tasks: Iterable[ChunkTask], on_done: Callable[[ChunkOutcome],
         for task in tasks:
             on_done(run_chunk(task))
         return
-    if any(task.engine == "compiled" for task in tasks):
-        _compiled_libraries()
+    _prepare(tasks)
     stop = threading.Event()
     pool, futures, reported = None, [], set()
     try:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import Block, Param
+from ..core import Block, Param, ops
 from ..core.block import Registry
 from ..core.errors import DiagramError, SourceLocation
 from ..io.spec import BlockSpec, DiagramSpec, WireSpec
@@ -61,10 +61,8 @@ class WindowedSquareSum(Block):
         if t >= self.start - half and (self.stop is None or t < self.stop - half):
             np.add(ctx.total, sq, out=ctx.total)  # no Context.__setattr__ per tick
 
-    def native_kernels(self, ctx):
-        # the compiled engine's tick runner
-        from ..codegen.native_kernels import row_copy_kernel, square_sum_kernel
-        return [row_copy_kernel(ctx.y, ctx.total)], [square_sum_kernel(
+    def tick_ops(self, ctx):
+        return [ops.Copy(ctx.y, ctx.total)], [ops.WindowedSquareSum(
             ctx.u, ctx.total, ctx.last, ctx.T, ctx.dt, self.start, self.stop)]
 
 

@@ -21,7 +21,7 @@ from typing import Any
 from .. import catalog
 from ..core.errors import DiagramError, SourceLocation
 from ..core.results import code_fingerprint, numerical_versions
-from ..core.simulator import ENGINES
+from ..core.engines import AUTO, check_engine, engine_that_runs
 from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec
 from . import metrics as _metrics
 from .axes import Axis, product, read_list, axes_from_section
@@ -65,7 +65,7 @@ class Plan:
     duration: float
     chunks: list[Chunk] = field(default_factory=list)
     per_row: dict[str, bool] = field(default_factory=dict)
-    engine: str = "numpy"        # the Simulator's engine: numpy or compiled
+    engine: str = "auto"         # the Simulator's engine: auto, numpy or compiled
     runs_on: str = ""            # the engine that runs it here (numpy where compiled falls back)
     # Diagram.key_material of the first chunk's diagram, less the swept names' files
     key_material: dict = field(default_factory=dict)
@@ -122,16 +122,12 @@ def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_cs
         raise DiagramError("the diagram gives one seed per row; sweep a seed axis instead "
                            "(--grid seed=0:10)")
     duration = base.duration
-    engine = "numpy" if engine is None else engine  # the Simulator's default, named in the keys
-    if engine not in ENGINES:
-        raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    engine = check_engine(AUTO if engine is None else engine)  # the Simulator's default
     size = chunk_size or section.get("chunk") or DEFAULT_CHUNK
     if isinstance(size, bool) or not isinstance(size, int) or size < 1:
         raise DiagramError(f"the chunk size must be a positive integer, got {size!r}")
     plan = Plan(str(diagram), base, names, configs, _metrics.metric_spec(section, duration, file=str(diagram)),
                 duration, engine=engine)
-    from ..jung_hsia.compiled.engine import engine_that_runs
-
     plan.runs_on = engine_that_runs(engine)  # in the chunks' keys
     plan.per_row = {n: _per_row(base, n) for n in names}
     plan.chunks = _chunks(plan, size)

@@ -50,9 +50,9 @@ def _assert_same_run(a, b):
 def test_compiled_equals_numpy_over_a_run(name, steps):
     sim, compiled = _run(name, "compiled", steps)
     for block in ("plant", "ct", "wrist"):  # the C did run
-        assert hasattr(sim.contexts[block], "_compiled_job"), block
+        assert sim.plan.engines.get(block) == "compiled", block
     if "nn" in sim.contexts:
-        assert sim.contexts["nn"]._compiled is not None
+        assert sim.plan.engines["nn"] == "compiled"
     _, reference = _run(name, "numpy", steps)
     assert len(compiled) == (steps or 1600)
     _assert_same_run(compiled, reference)
@@ -76,7 +76,7 @@ def test_compiled_nn_variants_equal_numpy(overrides):
     runs, diverged = {}, {}
     for eng in ("compiled", "numpy"):
         sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml", overrides), engine=eng)
-        assert (getattr(sim.contexts["nn"], "_compiled", None) is not None) == (eng == "compiled")
+        assert (sim.plan.engines["nn"] == "compiled") == (eng == "compiled")
         try:
             runs[eng], diverged[eng] = sim.run(steps=300, progress=False), None
         except DivergenceError as exc:
@@ -168,14 +168,19 @@ def test_divergence_is_reported_at_the_same_tick():
     assert len(compiled.results) == len(reference.results)
 
 
-def test_numpy_is_the_default_engine():
+def test_auto_is_the_default_engine_and_numpy_the_reference_on_request():
+    """auto: the C where a block has it and the compiler works (here), recorded per block."""
     sim = Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"))
-    assert sim.engine == "numpy" and not hasattr(sim.contexts["plant"], "_compiled_job")
+    assert sim.engine == "auto" and sim.meta["engine_requested"] == "auto"
+    assert dict(sim.plan.engines) == {"ct": "compiled", "plant": "compiled", "wrist": "compiled"}
+    assert sim.meta["engine"] == "compiled" and sim.meta["tick_loop"] == "native"
+    reference = Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"), engine="numpy")
+    assert set(reference.plan.engines.values()) == {"numpy"} and reference.meta["engine"] == "numpy"
 
 
 def test_unknown_engine_is_a_diagram_error():
     diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
-    with pytest.raises(DiagramError, match="engine must be one of numpy, compiled"):
+    with pytest.raises(DiagramError, match="engine must be one of auto, numpy, compiled, got 'fortran'"):
         Simulator(diagram, engine="fortran")
 
 
@@ -185,7 +190,7 @@ def test_missing_compiler_falls_back_to_numpy_with_one_line(monkeypatch, tmp_pat
     monkeypatch.setattr(build, "_noticed", set())
     for _ in range(2):  # the notice is given once per process
         sim, fallback = _run("ct_only", "compiled", steps=50)
-        assert not hasattr(sim.contexts["plant"], "_compiled_job")
+        assert not sim.plan.engines.get("plant") == "compiled"
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err
     assert "no-such-cc" in err
@@ -255,7 +260,7 @@ def _per_row_runs(overrides, batch, steps):
         sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml", overrides), batch=batch,
                         seed=list(range(batch)), engine=eng)
         runs[eng] = sim.run(steps=steps, progress=False)
-        assert (sim.contexts["nn"]._compiled is not None) == (eng == "compiled")  # the C did run
+        assert (sim.plan.engines["nn"] == "compiled") == (eng == "compiled")  # the C did run
     return runs
 
 
@@ -335,7 +340,7 @@ def test_a_row_gives_the_same_bits_in_lockstep_and_alone():
                          ("plant.q", "ct.q"), ("plant.qd", "ct.qd"), ("ct.tau", "plant.tau")):
             b.connect(src, dst)
         sim = Simulator(b.build(), batch=len(rows), engine="compiled")
-        assert hasattr(sim.contexts["plant"], "_compiled_job")
+        assert sim.plan.engines.get("plant") == "compiled"
         sim.view("plant.x")[...] = x[rows]
         sim.view("q_r.y")[...] = q_r[rows]
         sim.step()
@@ -392,7 +397,7 @@ def test_a_job_merges_each_model_once_as_the_one_row_code_reads_it():
                              viscous=[2.0, 3.0, 1.0], q0=[0.0] * 3, qd0=[0.0] * 3))
     b.connect("tau.y", "plant.tau")
     sim = Simulator(b.build(), batch=3, engine="compiled")
-    assert hasattr(sim.contexts["plant"], "_compiled_job") and 3 < LANES // 2 + 1
+    assert sim.plan.engines.get("plant") == "compiled" and 3 < LANES // 2 + 1
     sim.view("plant.x")[...] = x
     sim.view("tau.y")[...] = tau
     sim.step()

@@ -45,7 +45,7 @@ def _run(diagram, overrides, order, steps, engine="compiled"):
     sim = Simulator(load_diagram(DIAGRAMS / f"{diagram}.yaml",
                                  [o for o in overrides if o != "scaled"] + rows),
                     batch=len(order), seed=[SEEDS[i] for i in order], engine=engine)
-    assert (getattr(sim.contexts["nn"], "_compiled", None) is not None) == (engine == "compiled")
+    assert (sim.plan.engines["nn"] == "compiled") == (engine == "compiled")
     try:
         return sim, sim.run(steps=steps, progress=False)
     except DivergenceError as exc:  # every row diverged: what ran up to then

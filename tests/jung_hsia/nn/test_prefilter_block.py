@@ -294,7 +294,7 @@ def test_the_numpy_scratch_only_on_the_numpy_path(engine, numpy_scratch):
     blocks["nn"] = NNPrefilter()
     sim = Simulator(build(T, blocks, [f"{p}.y -> nn.{p}" for p in ports]), engine=engine)
     ctx = sim.contexts["nn"]
-    assert (getattr(ctx, "_compiled", None) is None) == numpy_scratch
+    assert (sim.plan.engines["nn"] == "numpy") == numpy_scratch
     for name in ("_W1n", "_W2n", "_D1", "_D2", "_g1", "_g2", "_y", "_g"):
         assert hasattr(ctx, name) == numpy_scratch, name
     sim.step(3)

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compiled.engine import torque_kernel, wants_compiled
 from blocks.core import Block, Param, positive_vector, register
 from ..robot import dynamics_terms
 from ._model import arm_model
@@ -27,8 +26,8 @@ class ComputedTorque(Block):
                     doc="viscous friction the model compensates")
 
     def setup(self):
-        self._kp = positive_vector(self, "K_P", 3)     # (3,), or (batch, 3) per row
-        self._kd = positive_vector(self, "K_D", 3)
+        self.kp = positive_vector(self, "K_P", 3)     # (3,), or (batch, 3) per row, 1/s²
+        self.kd = positive_vector(self, "K_D", 3)     # 1/s
         # one nominal model per distinct per-row payload/friction: [(rows or None = all, ArmModel)]
         self.models = [(rows, arm_model(self, v["payload_mass"], coulomb=v["coulomb"], viscous=v["viscous"]))
                        for rows, v in self.row_groups(("payload_mass", "coulomb", "viscous"))]
@@ -38,15 +37,8 @@ class ComputedTorque(Block):
             self.add_input(name, 3, unit=unit, doc="reference" if name.endswith("_r") else "measured")
         self.add_output("tau", 3, unit="N·m", doc="joint torques")
 
-    def kernels(self, ctx):
-        # the compiled engine: the generated C of the same model, all rows in one call
-        if wants_compiled(ctx):
-            models = getattr(self, "models", None) or self.model  # per-row models, if any
-            return torque_kernel(ctx, models, self._kp, self._kd), None
-        return None, None
-
     def outputs(self, t, ctx):
-        u = ctx.qdd_r + self._kd * (ctx.qd_r - ctx.qd) + self._kp * (ctx.q_r - ctx.q)
+        u = ctx.qdd_r + self.kd * (ctx.qd_r - ctx.qd) + self.kp * (ctx.q_r - ctx.q)
         for rows, model in self.models:
             if rows is None:
                 ctx.tau[...] = self._torque(model, u, ctx.q, ctx.qd)

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compiled.engine import plant_kernels, wants_compiled
 from blocks.core import Block, Param, register
 from blocks.core.params import row_array
 from ..robot import forward_dynamics
@@ -73,13 +72,6 @@ class PumaPlant(Block):
         ctx.q[...] = x[:, 0:3]
         ctx.qd[...] = x[:, 3:6]
         ctx.qdd[...] = x[:, 6:9]
-
-    def kernels(self, ctx):
-        # the compiled engine: the generated C of the same model, all rows in one call
-        if wants_compiled(ctx):
-            models = getattr(self, "models", None) or self.model  # per-row models, if any
-            return plant_kernels(ctx, models, self.substeps)
-        return None, None
 
     def update(self, t, ctx):
         for rows, model in self.models:

@@ -5,8 +5,7 @@ import math
 
 import numpy as np
 
-from ..compiled.engine import wants_compiled, wrist_kernel
-from blocks.core import Block, DiagramError, Param, register
+from blocks.core import Block, DiagramError, Param, ops, register
 from ..robot import Circle, Composite, JointQuintic, JointSine, wrist_position
 
 _CHUNK = 1024
@@ -70,15 +69,18 @@ class _TrajectorySource(Block):
             ctx.qdd_d[where] = row[6:9]
             ctx.x_d[where] = row[9:12]
 
-    def native_kernels(self, ctx):
-        # the compiled engine's tick runner: the same table rows, looked up in C by tick;
-        # aperiodic paths (sampled chunk by chunk) keep the method
+    def tick_ops(self, ctx):
+        # the same table rows, looked up by tick; aperiodic paths (sampled chunk by chunk)
+        # keep the method
         if any(path.cycle is None for path in ctx._paths):
             return None, None
-        from blocks.codegen.native_kernels import table_kernel
         outputs = [ctx.q_d, ctx.qd_d, ctx.qdd_d, ctx.x_d]
-        return [table_kernel(path.periodic_table(ctx.dt), self.every, outputs, path.rows)
-                for path in ctx._paths], None
+        try:
+            tables = [path.periodic_table(ctx.dt) for path in ctx._paths]
+        except ValueError:  # a path out of reach: the method says so at the first tick, located
+            return None, None
+        return [ops.PeriodicTable(table, self.every, outputs, path.rows)
+                for table, path in zip(tables, ctx._paths)], None
 
 
 class _Tabulated:
@@ -196,10 +198,6 @@ class WristPosition(Block):
     def setup(self):
         self.add_input("q", 3, unit="rad", doc="joint angles")
         self.add_output("x", 3, unit="m", doc="wrist-centre position, base frame")
-
-    def kernels(self, ctx):
-        # the compiled engine: the same formula in C, all rows in one call
-        return (wrist_kernel(ctx), None) if wants_compiled(ctx) else (None, None)
 
     def outputs(self, t, ctx):
         ctx.x[...] = wrist_position(ctx.q)

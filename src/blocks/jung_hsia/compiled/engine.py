@@ -1,15 +1,9 @@
-"""The compiled engine: the robot blocks' batched C kernels, bound with ctypes.
+"""The study's C bound with ctypes: the robot blocks' and the NN's batched kernels.
 
-A run picks its engine by name (``Simulator(..., engine=...)``, ``blocks run --engine``;
-the names are ``blocks.core.simulator.ENGINES``):
-
-* ``"numpy"`` (the default): the blocks' numpy code, the checked reference;
-* ``"compiled"``: the generated C (:mod:`blocks.jung_hsia.compiled.puma`, :mod:`blocks.jung_hsia.compiled.batch`,
-  :mod:`blocks.jung_hsia.compiled.nn`), compiled with ``$CC`` at first use into the cache
-  (:mod:`blocks.codegen.build`).
-
-Where the C cannot be built or loaded (no compiler, a failing build), ``compiled`` falls back
-to numpy and says so once per process in one line on stderr.
+:mod:`blocks.jung_hsia.compiled.implementations` registers them as the blocks' ``compiled``
+implementations (:mod:`blocks.core.engines`); the C (:mod:`.puma`, :mod:`.batch`, :mod:`.nn`)
+is compiled with ``$CC`` at first use into the cache (:mod:`blocks.codegen.build`). Where it
+cannot be built or loaded the blocks run their numpy code, with a one-line notice.
 
 Why ctypes on generated C rather than numba (measured on this shared 2-core machine, load ~5):
 the C is the FMU's code (one source of truth) and needs only the standard library and a C
@@ -31,10 +25,10 @@ from . import batch
 from blocks.codegen.build import BuildError, fallback_notice, host_library
 from .nn import MAX_HIDDEN as NN_MAX_HIDDEN, MAX_INPUTS as NN_MAX_INPUTS
 from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns, merged_layout
-from blocks.codegen.runner import NativeKernel, job_call
+from blocks.codegen.runner import job_call
 
-__all__ = ["compiled_library", "wants_compiled", "engine_that_runs", "engines_that_ran", "PumaModel",
-           "model_table", "plant_kernels", "torque_kernel", "wrist_kernel", "NNJob", "nn_job"]
+__all__ = ["compiled_library", "PumaModel", "model_table", "plant_kernels", "torque_kernel",
+           "wrist_kernel", "NNJob", "nn_job"]
 
 _c_long, _c_double = ctypes.c_long, ctypes.c_double
 _p_double = ctypes.POINTER(ctypes.c_double)
@@ -139,59 +133,6 @@ def notice(exc: BuildError) -> None:
     fallback_notice("compiled engine", "using numpy", exc)
 
 
-def wants_compiled(ctx) -> bool:
-    """True when the run asks for the compiled engine and it can be had; the fallback notice
-    is printed here. Every block with a compiled form asks this (its context is marked
-    ``offers_compiled``, which :func:`engines_that_ran` reads)."""
-    if getattr(ctx, "engine", "numpy") != "compiled":
-        return False
-    ctx.offers_compiled = True
-    try:
-        compiled_library()
-    except BuildError as exc:
-        notice(exc)
-        return False
-    return True
-
-
-def engine_that_runs(requested: str) -> str:
-    """The engine a run asking for ``requested`` runs on this machine: "compiled" only where
-    the compiled engine's library can be had (built at first use), else "numpy" (what the
-    fallback runs). Run caches key on it, so a numpy fallback is never served as a compiled
-    run, nor the reverse. Which blocks a compiled run runs compiled then follows from the
-    diagram (a network too large for the C stays on numpy: see :func:`engines_that_ran`)."""
-    if requested != "compiled":
-        return requested
-    try:
-        compiled_library()
-    except BuildError:
-        return "numpy"
-    return "compiled"
-
-
-def _is_c(kernel) -> bool:
-    """A kernel that is a C function bound to its job: one made by
-    :func:`blocks.codegen.runner.job_call` (how this module binds them), which carries its
-    native form."""
-    return isinstance(getattr(kernel, "native_kernel", None), NativeKernel)
-
-
-def engines_that_ran(contexts: dict, kernels: dict) -> dict:
-    """What a run asking for the compiled engine runs, for its Results' metadata: ``engine``
-    "compiled" (every block with a compiled form runs its C), "numpy" (none does: no
-    compiler) or "mixed", and then ``engines`` (block -> "compiled" or "numpy", for the blocks
-    with a compiled form). ``contexts`` and ``kernels`` (block -> (output, update) kernel lists
-    or None) are the Simulator's."""
-    offered = {b: any(_is_c(f) for which in kernels[b] for f in which or ())
-               for b, ctx in contexts.items() if getattr(ctx, "offers_compiled", False)}
-    if offered and all(offered.values()):
-        return {"engine": "compiled"}
-    if not any(offered.values()):
-        return {"engine": "numpy"}
-    return {"engine": "mixed",
-            "engines": {b: "compiled" if c else "numpy" for b, c in offered.items()}}
-
-
 def model_table(models, batch: int) -> tuple:
     """(ctypes array of the distinct PumaModels, index array of each row's model or None).
 
@@ -270,7 +211,6 @@ def plant_kernels(ctx, models, substeps: int) -> tuple[list, list]:
     _bind_views(job, ctx, ("x",), 9)
     _bind_views(job, ctx, ("tau", "q", "qd", "qdd"), 3)
     job._keep = (keep, ctx)  # the views and the models must outlive the job
-    ctx._compiled_job = job
     return [job_call(lib.puma_plant_outputs, job)], [job_call(lib.puma_plant_rows, job)]
 
 
@@ -287,7 +227,6 @@ def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
     keep = _model_fields(lib, job, models, ctx.batch)
     _bind_views(job, ctx, ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"), 3)
     job._keep = (keep, kp, kd, ctx)
-    ctx._compiled_job = job
     return [job_call(lib.puma_torque_rows, job)]
 
 
@@ -300,7 +239,6 @@ def wrist_kernel(ctx, model=None) -> list:
     job = _WristRows(a1=a1, a2=a2, a3=a3, d1=d1, z_offset=z_offset, d4=d4, rows=ctx.batch)
     _bind_views(job, ctx, ("q", "x"), 3)
     job._keep = ctx
-    ctx._compiled_job = job
     return [job_call(lib.puma_wrist_rows, job)]
 
 
@@ -311,7 +249,8 @@ class NNJob:
     ``freeze_after`` (train, once primed) decided in C, so it needs no time and can be a kernel."""
 
     def __init__(self, lib, job, keep, train: bool):
-        self._job, self._keep = job, keep
+        self._job = job
+        job._keep = keep  # the arrays the job points into live as long as its kernels
         self._outputs = (job_call(lib.nn_outputs, job, 0), job_call(lib.nn_outputs, job, 1))
         self.unfrozen = job_call(lib.nn_outputs_unfrozen, job, int(train))
         self.update = job_call(lib.nn_update, job)
@@ -333,8 +272,9 @@ def nn_job(ctx, block) -> NNJob | None:
     job = _NNRows(rows=ctx.batch, n=block.joints, n_hidden=s.n_hidden, n_out=s.n_out,
                   sigmoid=int(s.activation == "sigmoid"), literal=int(block.gradient == "literal"))
     keep = [ctx]
+    tick = block.tick_parameters(ctx)
     for name in _NN_ROWS:
-        value = getattr(ctx, "_" + name)
+        value = tick[name]
         if value is None:  # no input scale
             continue
         value = np.asarray(value, dtype=float)
@@ -349,7 +289,7 @@ def nn_job(ctx, block) -> NNJob | None:
             ptr, step = _rows(view, view.shape[1], f"{ctx.name}.{name}")
             setattr(job, name, _Rows(ptr, step))
     for name, width in (("x", s.n_in), ("h", s.n_hidden)):  # the block's scratch: this pass
-        ptr, step = _rows(getattr(ctx, "_" + name), width, f"{ctx.name}._{name}")
+        ptr, step = _rows(tick[name], width, f"{ctx.name} scratch {name}")
         setattr(job, name, _Rows(ptr, step))
     # the update's inputs, per row: whether the outputs learned, g (n_out), delta (n_hidden)
     grad = np.zeros((ctx.batch, 1 + s.n_out + s.n_hidden))

@@ -45,9 +45,9 @@ def run_key(run: Run, diagram, *, code: str | None = None) -> str:
     its resolved path and sha256, :meth:`~blocks.core.diagram.Diagram.key_material`), the
     seed, the engine that runs (the one asked for, but numpy where the compiled engine cannot
     be had:
-    :func:`~blocks.jung_hsia.compiled.engine.engine_that_runs`), the package source (``code``: default
+    :func:`~blocks.core.engines.engine_that_runs`), the package source (``code``: default
     :func:`code_fingerprint`) and the numerical packages' versions."""
-    from ..compiled.engine import engine_that_runs
+    from blocks.core.engines import engine_that_runs
 
     versions = numerical_versions()
     payload = json.dumps({**diagram.key_material(run.overrides), "seed": run.seed,

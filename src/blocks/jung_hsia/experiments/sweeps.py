@@ -60,7 +60,7 @@ def eta_sweeps(diagrams: Path, out: Path, progress=None, log=sys.stdout,
     the best η (lowest median E_p over the seeds, none of them diverging), the paper's η, the
     median E_p at each, their ratios, and whether the paper's η is near the best: within a
     factor NEAR in η and in E_p, with no seed diverging."""
-    from ..compiled.engine import engine_that_runs
+    from blocks.core.engines import engine_that_runs
 
     metrics, tables = {}, {}
     ran = engine_that_runs(engine)  # what the tables were computed with, not what was asked for

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compiled.engine import nn_job, wants_compiled
 from blocks.core import Block, Param, positive_vector, register
 from blocks.core.params import count_message, row_array, row_items
 from .gradients import FORMS, output_error
@@ -111,15 +110,17 @@ class NNPrefilter(Block):
                         for i, name in enumerate(("q_d", "qd_d", "qdd_d"))]
         ctx._eddot = ctx.eps_ddot if self._blocks == 3 else None
 
+    def tick_parameters(self, ctx) -> dict:
+        """What another implementation of the tick reads (the compiled one): ``kp``, ``kd``
+        (1/s², 1/s; (n,) or (batch, n)), ``eta``, ``alpha`` (a number or (batch,)), ``scale``
+        (None, (3n,) or (batch, 3n)) and the scratch the outputs leave for the update: ``x``
+        (batch, 3n) the pass's inputs, ``h`` (batch, n_hidden) its hidden activations."""
+        return {"kp": ctx._kp, "kd": ctx._kd, "eta": ctx._eta, "alpha": ctx._alpha,
+                "scale": ctx._scale, "x": ctx._x, "h": ctx._h}
+
     def kernels(self, ctx):
-        # the compiled engine: one C call per tick for all rows; with freeze_after the learning
-        # switch depends on t, so outputs() stays a method that hands it to the C
-        ctx._compiled = nn_job(ctx, self) if wants_compiled(ctx) else None
-        if ctx._compiled is None:
-            self._numpy_scratch(ctx)
-            return None, None
-        outputs = [ctx._compiled.unfrozen] if self.freeze_after is None else None
-        return outputs, [ctx._compiled.update]
+        self._numpy_scratch(ctx)  # the numpy tick runs (another implementation keeps its own)
+        return None, None
 
     def _numpy_scratch(self, ctx):
         """The numpy tick's scratch (the C keeps its own): the weights and momentum this tick
@@ -140,20 +141,18 @@ class NNPrefilter(Block):
         ctx._W1[...] = W1
         ctx._W2[...] = W2
 
-    def _learning(self, t, ctx) -> bool:
+    def learning(self, t: float, ctx) -> bool:
+        """Whether the tick at time t (s) trains the network: training on, a pass to train
+        (primed) and before ``freeze_after``."""
         return (self.train and ctx.primed[0, 0] == 1.0
                 and (self.freeze_after is None or t < self.freeze_after - 1e-9 * ctx.T))
 
     def outputs(self, t, ctx):
-        compiled = getattr(ctx, "_compiled", None)
-        if compiled is not None:
-            compiled.outputs(1 if self._learning(t, ctx) else 0)
-            return
         for dst, src in ctx._x_parts:
             np.copyto(dst, src)
         np.copyto(ctx._W1n, ctx._W1)
         np.copyto(ctx._W2n, ctx._W2)
-        if self._learning(t, ctx):
+        if self.learning(t, ctx):
             g = output_error(ctx.eps, ctx.eps_dot, ctx._eddot, ctx._kp, ctx._kd, self.gradient,
                              self.shape.n_out, out=ctx._g, per_row=ctx._rowwise_gains)
             backward(ctx._W2, ctx.x_prev, ctx.h_prev, g, self.activation, ctx._scale,

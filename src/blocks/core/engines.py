@@ -1,0 +1,181 @@
+"""Engines: which implementation of each block a run uses, and which loop runs its plan.
+
+Core knows one engine, ``numpy``: every block's own methods and kernels, the reference. Other
+engines register themselves (:func:`register_engine`; :mod:`blocks.codegen` registers
+``compiled``) with a test of whether they can run here and, optionally, a loop backend that
+runs whole chunks of a plan (:mod:`blocks.core.loops`). A block type gets an engine's
+implementation by registration, as Drake declares scalar conversions, not by importing it::
+
+    @implementation(PumaPlant, "compiled")
+    def compiled_plant(block, ctx):
+        return [outputs_kernel], [update_kernel]     # or None: not for this configuration
+
+A run asks for an engine by name, or ``auto`` (the default): every block with an implementation
+for an available engine runs it (engines in the order they registered), every other block its
+numpy code. ``numpy`` gives the same numbers on every machine; the others agree with it to
+round-off, which a chaotic run amplifies.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Callable
+
+from .errors import DiagramError
+
+__all__ = ["NUMPY", "AUTO", "Engine", "AtTime", "register_engine", "engine_names",
+           "check_engine", "implementation", "implementation_for", "offered_engines",
+           "engine_that_runs", "candidate_engines", "prepare_engines"]
+
+NUMPY, AUTO = "numpy", "auto"
+
+
+@dataclass(frozen=True)
+class Engine:
+    """An engine: ``unavailable()`` says in one line why it cannot run on this machine (None
+    when it can; called often, so cache it); ``loop(plan, arena, recorder)`` gives a loop
+    backend for a plan it can run wholly, or None (:class:`blocks.core.loops.LoopBackend`);
+    ``prepare()`` readies what its runs need (a build) before threads start; ``notice(why)``
+    says on stderr, in one line and once per process, that a run asking for it by name runs
+    numpy instead (default: core's own line)."""
+
+    name: str
+    doc: str
+    unavailable: Callable[[], str | None]
+    loop: Callable | None = None
+    prepare: Callable[[], None] | None = None
+    notice: Callable[[str], None] | None = None
+
+
+@dataclass(frozen=True)
+class AtTime:
+    """A step of an implementation that reads the tick's time: ``fn(t)`` (t in s), where a
+    kernel takes no argument."""
+
+    fn: Callable[[float], None]
+
+
+@dataclass
+class _Implementation:
+    make: Callable
+    prepare: Callable[[], None] | None = None
+
+
+_ENGINES: dict[str, Engine] = {NUMPY: Engine(NUMPY, "every block's own numpy code (the reference)",
+                                             lambda: None)}
+_IMPLEMENTATIONS: dict[tuple[type, str], _Implementation] = {}
+_NOTICED: set[str] = set()  # engines whose unavailability was noticed on stderr
+
+
+def register_engine(engine: Engine) -> Engine:
+    """Make ``engine`` available to runs under its name (once; a second registration of the
+    same name replaces the first, as a reloaded module does)."""
+    if engine.name in (AUTO, NUMPY):
+        raise ValueError(f"'{engine.name}' is not a name an engine can register")
+    _ENGINES[engine.name] = engine
+    return engine
+
+
+def engine_names() -> tuple[str, ...]:
+    """What a run may ask for: ``auto``, ``numpy`` and every registered engine."""
+    return (AUTO, *_ENGINES)
+
+
+def check_engine(name: str) -> str:
+    """``name`` if a run may ask for it, else a DiagramError listing the choices."""
+    if name not in engine_names():
+        raise DiagramError(f"engine must be one of {', '.join(engine_names())}, got {name!r}")
+    return name
+
+
+def implementation(block_type: type, engine: str, *, prepare: Callable[[], None] | None = None):
+    """Decorator: ``make(block, ctx)`` is ``block_type``'s implementation on ``engine``.
+
+    Called once per run, after the block's ``init``, it returns ``(outputs, update)``: each a
+    list of zero-argument kernels, an :class:`AtTime` step, or None (that part stays the
+    block's numpy code), computing what the block's methods compute. It returns None for a
+    configuration it does not cover (the block runs its numpy code). ``prepare()`` readies what
+    it needs (a build) before a sweep's threads start. Subclasses inherit it."""
+    def decorate(make: Callable) -> Callable:
+        _IMPLEMENTATIONS[(block_type, engine)] = _Implementation(make, prepare)
+        return make
+    return decorate
+
+
+def implementation_for(block, engine: str) -> Callable | None:
+    """The implementation of ``block``'s type (or of the nearest base class) on ``engine``;
+    ``block`` may be a block or a block type."""
+    for cls in (block if isinstance(block, type) else type(block)).__mro__:
+        found = _IMPLEMENTATIONS.get((cls, engine))
+        if found is not None:
+            return found.make
+    return None
+
+
+def offered_engines(block) -> tuple[str, ...]:
+    """The registered engines other than numpy with an implementation of ``block``."""
+    return tuple(e for e in _ENGINES if e != NUMPY and implementation_for(block, e) is not None)
+
+
+def _why_not(name: str) -> str | None:
+    return _ENGINES[name].unavailable()
+
+
+def engine_that_runs(requested: str) -> str:
+    """The engine a run asking for ``requested`` runs on here: ``numpy``, or the engine asked
+    for (for ``auto``: the first registered one) where it is available. Run caches and sweep
+    chunks key on it, so a numpy fallback is never served as a compiled run, nor the reverse;
+    which blocks then run which implementation follows from the diagram."""
+    for name in candidate_engines(check_engine(requested), notice=False):
+        return name
+    return NUMPY
+
+
+def candidate_engines(requested: str, *, notice: bool = True) -> list[str]:
+    """The available engines other than numpy a run asking for ``requested`` may use, in the
+    order of preference. An engine asked for by name that is unavailable is dropped with a
+    one-line notice on stderr (once per process, when ``notice``); ``auto`` drops them
+    silently (the results' metadata say what ran)."""
+    if requested == NUMPY:
+        return []
+    names = [n for n in _ENGINES if n != NUMPY] if requested == AUTO else [requested]
+    found = []
+    for name in names:
+        why = _why_not(name)
+        if why is None:
+            found.append(name)
+        elif notice and requested != AUTO:
+            _notice(_ENGINES[name], why)
+    return found
+
+
+def _notice(engine: Engine, why: str) -> None:
+    if engine.notice is not None:
+        engine.notice(why)
+    elif engine.name not in _NOTICED:
+        _NOTICED.add(engine.name)
+        print(f"blocks: {engine.name} engine unavailable, using numpy ({why})", file=sys.stderr)
+
+
+def prepare_engines(block_types, requested: str) -> None:
+    """Ready the engines a run asking for ``requested`` would use for blocks of
+    ``block_types`` before threads start (a first build inside them would hold every other
+    thread's first use, and a Ctrl-C, until the compiler is done): each engine's and each
+    used implementation's ``prepare``. Failures are left to the run, which falls back as it
+    always does."""
+    for name in candidate_engines(requested, notice=False):
+        steps = [_ENGINES[name].prepare]
+        for block_type in block_types:
+            found = next((_IMPLEMENTATIONS[(cls, name)] for cls in block_type.__mro__
+                          if (cls, name) in _IMPLEMENTATIONS), None)
+            steps.append(found and found.prepare)
+        for prepare in dict.fromkeys(s for s in steps if s is not None):
+            try:
+                prepare()
+            except Exception:  # the run meets the same failure and falls back, with its notice
+                pass
+
+
+def loop_of(name: str) -> Callable | None:
+    """The loop backend factory of engine ``name`` (None: it has none)."""
+    return _ENGINES[name].loop

@@ -1,0 +1,108 @@
+"""Loop backends: faster ways to run a plan's ticks than the checked loop, with its results.
+
+The Simulator's own loop (``Simulator._ticks``) is the reference: tick by tick, checking
+every value for finiteness and limits after the outputs, recording, updating, freezing the rows
+that diverge. A backend runs the same ticks another way and hands back to it whatever needs
+checking. The protocol::
+
+    backend = factory(plan, arena, recorder)      # None: it cannot run this plan
+    stop, resume = backend.run(k0, k1, frozen)
+
+runs ticks k0 … stop − 1 exactly as the checked loop would (same values, same record, the
+recorder's count advanced by the ticks recorded), and asks the checked loop to run ticks
+stop … resume − 1 before it is called again (stop = resume = k1: all done). ``frozen`` is the
+frozen rows and their donor row, ``(rows, donor)`` or None (see
+:mod:`blocks.core.divergence`): a backend that runs with frozen rows parks them after every
+output pass and every update, as the checked loop does.
+
+:class:`SpeculativeLoop` is core's own; engines register theirs (:mod:`blocks.core.engines`;
+the compiled engine's runs chunks of ticks in one C call).
+"""
+from __future__ import annotations
+
+from functools import partial
+from typing import Protocol
+
+import numpy as np
+
+from .plan import ExecutionPlan
+from .recorder import Recorder
+
+__all__ = ["LoopBackend", "SpeculativeLoop"]
+
+#: a replayable plan runs chunks of up to this many ticks with one finiteness check per chunk,
+#: keeping at most _SNAPSHOT_VALUES arena values of snapshots; chunks shorter than
+#: _SPECULATE_MIN ticks are not worth the chunk's copies
+_SPECULATE_TICKS, _SNAPSHOT_VALUES, _SPECULATE_MIN = 256, 1 << 16, 8
+
+
+class LoopBackend(Protocol):
+    def run(self, k0: int, k1: int, frozen) -> tuple[int, int]:
+        """Run ticks k0 … stop − 1; return (stop, resume): the checked loop runs stop …
+        resume − 1 next."""
+
+
+class SpeculativeLoop:
+    """Chunks of ticks of a replayable plan with one finiteness check per chunk, over arena
+    snapshots taken where the checked loop would check. If the check fails or a kernel raises,
+    the arena and the record are put back as they were at the chunk's start and the checked
+    loop runs the chunk, which computes the same values, stops at the tick it should and names
+    block, signal and time."""
+
+    @classmethod
+    def for_plan(cls, plan: ExecutionPlan, arena: np.ndarray, recorder: Recorder):
+        """The backend, or None where the plan is not replayable or its arena too large for
+        chunks worth their copies."""
+        chunk = min(_SPECULATE_TICKS, _SNAPSHOT_VALUES // arena.size) if plan.replayable else 0
+        return cls(plan, arena, recorder, chunk) if chunk >= _SPECULATE_MIN else None
+
+    def __init__(self, plan: ExecutionPlan, arena: np.ndarray, recorder: Recorder, chunk: int):
+        self._phases = [([s.call for s in outs], [s.call for s in upds]) for outs, upds in plan.phases]
+        self._arena, self._recorder, self._chunk = arena, recorder, chunk
+        self._saved = np.empty_like(arena)
+        self._snapshots = np.empty((chunk,) + arena.shape)
+        rows, flat = self._snapshots.reshape(chunk, -1), arena.reshape(-1)
+        self._snap = [partial(rows[j].__setitem__, Ellipsis, flat) for j in range(chunk)]
+        self._chunk_plans: dict[tuple[int, int], list] = {}
+
+    def run(self, k0: int, k1: int, frozen) -> tuple[int, int]:
+        if frozen is not None:  # parking rows every tick is the checked loop's job
+            return k0, k1
+        k = k0
+        while k1 - k >= _SPECULATE_MIN:
+            m = min(k1 - k, self._chunk)
+            if not self._speculate(k, k + m):
+                return k, k + m
+            k += m
+        return k, k1
+
+    def _speculate(self, k0: int, k1: int) -> bool:
+        """Ticks k0 … k1 − 1 with one check at the end. True: they are recorded. False: the
+        arena and record are as they were at k0."""
+        m = k1 - k0
+        key = (k0 % len(self._phases), m)
+        calls = self._chunk_plans.get(key)
+        if calls is None:
+            if len(self._chunk_plans) > 8:  # step(n) with many different n
+                self._chunk_plans.clear()
+            calls = self._chunk_plans[key] = [
+                f for j in range(m) for outs, upds in [self._phases[(k0 + j) % len(self._phases)]]
+                for f in (*outs, self._snap[j], *upds)]
+        np.copyto(self._saved, self._arena)
+        try:
+            for f in calls:
+                f()
+        except Exception:
+            np.copyto(self._arena, self._saved)
+            return False
+        except BaseException:  # KeyboardInterrupt: back to k0, clock and record in step
+            np.copyto(self._arena, self._saved)
+            raise
+        snaps = self._snapshots[:m]
+        if not np.isfinite(snaps).all():
+            np.copyto(self._arena, self._saved)
+            return False
+        rec = self._recorder
+        rec.buffer[rec.n:rec.n + m] = snaps[:, :, :rec.source.shape[1]]
+        rec.n += m
+        return True

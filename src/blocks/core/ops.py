@@ -1,0 +1,120 @@
+"""A block's tick as primitive operations on its arena views: a declared interface for loops
+that run ticks outside Python.
+
+A block may describe what its numpy ``outputs``/``update`` (or their kernels) do as a short
+list of these operations (:meth:`Block.tick_ops <blocks.core.block.Block.tick_ops>`). Core
+never runs them; an engine that runs whole ticks in another language does (the compiled
+engine's native tick loop, :mod:`blocks.codegen.native_kernels`), and must give the bits the
+numpy code gives: each operation below states the IEEE operations and their order. Every array
+is a (batch, width) float64 view of the run's arena unless said otherwise, read or written in
+place; nothing here imports an engine.
+
+A block gives ``(outputs, update)`` lists: an operation in the first is run where the block's
+outputs are computed, in the second where its state is updated. Most operations are one or the
+other; :class:`Difference` and :class:`Integrate` have both parts, and the list they are in
+says which part runs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["Copy", "SignedSum", "Scale", "Clip", "Difference", "Integrate", "PeriodicTable",
+           "WindowedSquareSum", "Op"]
+
+
+@dataclass(frozen=True, eq=False)
+class Copy:
+    """dst = src."""
+
+    dst: np.ndarray
+    src: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SignedSum:
+    """y = ±u1 ± u2 ± …, added left to right; ``signs`` one '+' or '-' per input."""
+
+    y: np.ndarray
+    inputs: Sequence[np.ndarray]
+    signs: str
+
+
+@dataclass(frozen=True, eq=False)
+class Scale:
+    """y = u·k, one product per element (np.multiply(u, k, out=y)); ``k`` broadcasts to y:
+    one number, one per row ((batch, 1)), one per element ((width,)) or both."""
+
+    y: np.ndarray
+    u: np.ndarray
+    k: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """y = min(max(u, lower), upper) element-wise (np.clip), the bounds broadcasting to y and
+    none of them zero (np.clip's result for a zero of the other sign is not fixed)."""
+
+    y: np.ndarray
+    u: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Difference:
+    """The backward difference: outputs y = (u − previous)·(1/dt)·primed; update previous = u,
+    primed = 1. ``primed`` is (batch, 1), ``dt`` in s."""
+
+    y: np.ndarray
+    u: np.ndarray
+    previous: np.ndarray
+    primed: np.ndarray
+    dt: float
+
+
+@dataclass(frozen=True, eq=False)
+class Integrate:
+    """A discrete integrator's tick for rule ``method`` (:class:`blocks.library.Integrator`):
+    outputs (forward: y = x; otherwise y = (gain·primed)·u + x), then the
+    update (forward: x = x + dt·u; backward: x = y; trapezoidal: x = y + gain·u; then primed
+    = 1). ``gain`` is 0, dt or dt/2 (s), ``primed`` (batch, 1) or None (forward)."""
+
+    method: str
+    y: np.ndarray
+    u: np.ndarray
+    x: np.ndarray
+    primed: np.ndarray | None
+    dt: float
+    gain: float
+
+
+@dataclass(frozen=True, eq=False)
+class PeriodicTable:
+    """At tick k, row (k // every) % len(table) of ``table`` (its columns the outputs' side by
+    side) into ``outputs`` at ``rows`` (an index array, or None: every row)."""
+
+    table: np.ndarray
+    every: int
+    outputs: Sequence[np.ndarray]
+    rows: np.ndarray | None
+
+
+@dataclass(frozen=True, eq=False)
+class WindowedSquareSum:
+    """At tick k (t = k·T): last = Σ u_i² per row, left to right; added to ``total`` where
+    start − dt/2 ≤ t < stop − dt/2 (``stop`` None: no end). ``T``, ``dt``, ``start``, ``stop``
+    in s; ``total`` and ``last`` are (batch, 1)."""
+
+    u: np.ndarray
+    total: np.ndarray
+    last: np.ndarray
+    T: float
+    dt: float
+    start: float
+    stop: float | None
+
+
+Op = Copy | SignedSum | Scale | Clip | Difference | Integrate | PeriodicTable | WindowedSquareSum

@@ -1,0 +1,74 @@
+"""The execution plan a Simulator publishes: what one tick calls, in which order, on which arena.
+
+A plan is fixed when the Simulator is built and never changes: the phases of the multirate
+cycle, each a tuple of output steps (dependency order) and update steps; the signals with
+limits; the arena's shape and the recorded columns; and which engine implements each block.
+Loop backends (:mod:`blocks.core.loops`, and the ones engines register) read it and nothing
+else of the Simulator, so a backend never depends on the Simulator's internals.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Callable, Mapping
+
+__all__ = ["Step", "Limit", "ExecutionPlan"]
+
+
+@dataclass(frozen=True, eq=False)
+class Step:
+    """One call of the tick loop: ``call()`` computes ``part`` ("outputs", "update", or
+    "compute": the output ``port`` of a block that computes it alone) of ``block``.
+
+    ``index`` is the step's place among the block's steps for that part (a block's kernels are
+    several steps, a method one). ``method`` is True where the loop calls the block's method
+    with the tick's time (no kernel stands for it)."""
+
+    block: str
+    part: str
+    port: str
+    index: int
+    call: Callable[[], None]
+    method: bool
+
+
+@dataclass(frozen=True)
+class Limit:
+    """A signal whose magnitude is bounded: arena columns [start, stop) and the bound."""
+
+    signal: str
+    start: int
+    stop: int
+    bound: float
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutionPlan:
+    """What the Simulator runs (see the module docstring). ``phases[k % len(phases)]`` is tick
+    k's (outputs, updates); ``recorded_width`` the arena's first columns, which each tick
+    records; ``blocks`` and ``contexts`` by block name; ``engines`` the engine each block with
+    alternative implementations runs (numpy or another); ``replayable`` whether ticks may run
+    speculatively (every block replayable, every step a kernel, no limits)."""
+
+    T: float
+    batch: int
+    width: int
+    recorded_width: int
+    phases: tuple[tuple[tuple[Step, ...], tuple[Step, ...]], ...]
+    limits: tuple[Limit, ...]
+    blocks: Mapping
+    contexts: Mapping
+    engines: Mapping[str, str]
+    replayable: bool
+
+    def __post_init__(self):
+        for name in ("blocks", "contexts", "engines"):
+            object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
+
+    def steps(self):
+        """Every distinct step of the plan once, in the order of their first call."""
+        seen: dict[int, Step] = {}
+        for outs, upds in self.phases:
+            for step in (*outs, *upds):
+                seen.setdefault(id(step), step)
+        return list(seen.values())

@@ -1,0 +1,112 @@
+"""Every block type with more than one implementation: they agree on random inputs and states.
+
+Two kinds of second implementation exist (README, "Engines"): an engine's registered
+implementation of a block (``@implementation(Block, "compiled")``), which agrees with the
+block's numpy code to round-off, and the C of the operations a block describes its tick with
+(``Block.tick_ops``), which the compiled engine's native loop runs bit for bit as numpy does.
+The block types come from the registry, plugins included, so a new block with a second
+implementation is checked without a test of its own. Each is driven alone, its inputs from
+Inports set to random values every tick; the states it reaches after some random ticks are the
+random states the rest of the run starts from.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from blocks import catalog
+from blocks.core import Block, DiagramBuilder, Simulator, engines
+from blocks.library import Inport
+
+BATCH, WARMUP, TICKS, T = 4, 15, 25, 0.005
+
+
+def _types_with(kind: str) -> list[tuple[type, str]]:
+    """(block type, engine) pairs: registered implementations, or blocks describing tick_ops."""
+    registry = catalog.registry()
+    found = []
+    for name in registry:
+        cls = registry.get(name)
+        if kind == "implementation":
+            found += [(cls, e) for e in engines.engine_names()
+                      if e not in (engines.AUTO, engines.NUMPY) and engines.implementation_for(cls, e)]
+        elif cls.tick_ops is not Block.tick_ops:
+            found.append((cls, "compiled"))
+    return found
+
+
+def _alone(cls) -> DiagramBuilder:
+    """The block with its example parameters (the defaults, and what is required), each input
+    driven by an Inport of its width (3 where the block takes its width from the driver)."""
+    b = DiagramBuilder(T)
+    blk = b.add("x", cls(**cls.example_params))
+    for port, spec in blk.inputs.items():
+        b.add(f"in_{port}", Inport(width=spec.width or 3))
+        b.connect(f"in_{port}.y", f"x.{port}")
+    b.record(*[f"x.{p}" for p in blk.output_ports])
+    return b
+
+
+def _drive(sim: Simulator, inputs: list[dict]) -> list[np.ndarray]:
+    """The block's outputs and states after each tick of random inputs."""
+    blk = sim.diagram.blocks["x"]
+    seen = []
+    for values in inputs:
+        for port, value in values.items():
+            sim.set_input(f"in_{port}.y", value)
+        sim.step(1)
+        seen.append(np.concatenate([sim.signal(f"x.{n}") for n in (*blk.output_ports, *blk.states)],
+                                   axis=1))
+    return seen
+
+
+def _random_inputs(sim: Simulator, seed: int) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    blk = sim.diagram.blocks["x"]
+    return [{p: 0.5 * rng.standard_normal((BATCH, sim.view(f"x.{p}").shape[1])) for p in blk.inputs}
+            for _ in range(WARMUP + TICKS)]
+
+
+def _runs(cls, engine: str, *, force_python_loop: bool = False):
+    diagram = _alone(cls).build()
+    reference = Simulator(diagram, batch=BATCH, seed=5, engine="numpy")
+    other = Simulator(diagram, batch=BATCH, seed=5, engine=engine)
+    if force_python_loop:
+        other._backend = None
+    inputs = _random_inputs(reference, 11)
+    return reference, other, _drive(reference, inputs), _drive(other, inputs)
+
+
+IMPLEMENTED = _types_with("implementation")
+DESCRIBED = _types_with("ops")
+
+
+def test_the_registry_has_blocks_of_both_kinds():
+    """The checks below are not vacuous: the toolkit's own blocks describe their ticks."""
+    assert {cls.__name__ for cls, _ in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
+                                                       "Integrator", "Mux", "Saturation"}
+
+
+@pytest.mark.parametrize("cls, engine", IMPLEMENTED, ids=[f"{c.__name__}-{e}" for c, e in IMPLEMENTED])
+def test_a_registered_implementation_agrees_with_numpy(cls, engine):
+    if engines.engine_that_runs(engine) != engine:
+        pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")
+    reference, other, a, b = _runs(cls, engine)
+    assert other.plan.engines["x"] == engine  # the implementation did run
+    # to round-off, which 40 ticks of random forcing of an on-line learner grow to a few 1e-12
+    # (the paper's loops agree to 1e-12 over whole runs: tests/jung_hsia/compiled/test_engine.py)
+    for k, (x, y) in enumerate(zip(a, b)):
+        np.testing.assert_allclose(y, x, rtol=1e-10, atol=1e-10, err_msg=f"tick {k}")
+
+
+@pytest.mark.parametrize("cls, engine", DESCRIBED, ids=[c.__name__ for c, _ in DESCRIBED])
+def test_the_c_of_a_block_s_tick_ops_is_bit_identical_to_numpy(cls, engine):
+    if engines.engine_that_runs(engine) != engine:
+        pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")
+    reference, other, a, b = _runs(cls, engine)
+    if other.meta["tick_loop"] != "native":
+        ops = other.diagram.blocks["x"].tick_ops(other.contexts["x"])
+        assert ops == (None, None), f"{cls.__name__} gives operations but the native loop refused them"
+        pytest.skip(f"{cls.__name__}'s default configuration has no operations (numpy's own order)")
+    for k, (x, y) in enumerate(zip(a, b)):
+        np.testing.assert_array_equal(y, x, err_msg=f"tick {k}")
