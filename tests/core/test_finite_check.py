@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from blocks.core import DiagramBuilder, DivergenceError, Simulator
-from blocks.core.simulator import _DOT_CHECK_MAX
+from blocks.core.planning import _DOT_CHECK_MAX
 from blocks.library import Gain, Inport
 
 

@@ -649,7 +649,7 @@ def test_chained_initial_conditions_see_initialised_values():
     res = Simulator(d).run(steps=2)
     for name in ("p1.y", "p2.y", "p3.y"):
         np.testing.assert_array_equal(res[name][:, 0], [[5.0, -5.0], [6.0, -4.0]])
-    from blocks.core.simulator import initialization_order
+    from blocks.core.initialization import initialization_order
     assert [b for b, _ in initialization_order(d)] == ["p1", "p2", "p3"]
 
 

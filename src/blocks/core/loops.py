@@ -25,10 +25,11 @@ from typing import Protocol
 
 import numpy as np
 
+from .errors import DivergenceError, RunTerminated, SimulationError
 from .plan import ExecutionPlan
 from .recorder import Recorder
 
-__all__ = ["LoopBackend", "SpeculativeLoop"]
+__all__ = ["LoopBackend", "SpeculativeLoop", "CheckedLoop"]
 
 #: a replayable plan runs chunks of up to this many ticks with one finiteness check per chunk,
 #: keeping at most _SNAPSHOT_VALUES arena values of snapshots; chunks shorter than
@@ -106,3 +107,92 @@ class SpeculativeLoop:
         rec.buffer[rec.n:rec.n + m] = snaps[:, :, :rec.source.shape[1]]
         rec.n += m
         return True
+
+
+class CheckedLoop:
+    """The part of :class:`~blocks.core.simulator.Simulator` that runs ticks: the reference
+    loop, which checks every tick (``_ticks``), and the backend's chunks between the ticks it
+    hands back (``_loop``)."""
+
+    def _loop(self, k0: int, k1: int) -> None:
+        """Ticks k0 … k1 − 1: by the loop backend where there is one, the checked loop for
+        what it hands back (see :mod:`blocks.core.loops`)."""
+        backend, rec = self._backend, self._recorder
+        k = k0
+        while k < k1:
+            if backend is None:
+                self._ticks(k, k1)
+                return
+            n0 = rec.n
+            try:
+                stop, resume = backend.run(k, k1, self._parked)
+            finally:  # even if interrupted: the clock follows what was recorded
+                self.k = k + (rec.n - n0)
+            if stop < resume:
+                self._ticks(stop, resume)
+            k = resume
+
+    def _ticks(self, k0: int, k1: int) -> None:
+        """Run ticks k0 … k1 − 1 one by one, checking every tick."""
+        T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
+        nonfinite, limits = self._nonfinite, self._limits
+        buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
+        i0 = i
+        f = None
+        k = k0
+        outs, upds = phases[0]
+        try:
+            for k in range(k0, k1):
+                clock.t = t = k * T
+                if n_phases > 1:
+                    outs, upds = phases[k % n_phases]
+                for f in outs:
+                    f()
+                f = None
+                if self._parked is not None:
+                    self._park()
+                if nonfinite() != 0.0 or (limits and self._beyond_limits()):
+                    found = self._find_diverged(k, t, check_limits=True)
+                    buf[i] = src
+                    self._recorder.n = i + 1
+                    self._freeze(found)
+                else:
+                    buf[i] = src
+                i += 1
+                try:
+                    for f in upds:
+                        f()
+                except RunTerminated as exc:
+                    self._end_rows(exc, k, i - 1, upds, f)
+                f = None
+                if self._parked is not None:
+                    self._park()
+        except DivergenceError as exc:
+            if exc.results is None:  # raised by a block's own method (an FMU's Discard)
+                self._recorder.n = i
+                self.k = k0 + (i - i0)
+                self.status, self.message = "diverged", str(exc)
+                self.meta["diverged_at"] = exc.time
+                exc.results = self.results()
+                raise
+            self.k = k + 1
+            raise
+        except (KeyboardInterrupt, RunTerminated):
+            # keep the clock and the record in step: k = ticks recorded so far
+            self._recorder.n = i
+            self.k = k0 + (i - i0)
+            raise
+        except Exception as exc:
+            self._recorder.n = i
+            self.k = k0 + (i - i0)
+            # every callable in the plan is its own object, made for one block
+            owner = self._owner.get(id(f), "?") if f is not None else "?"
+            self.status = "failed"
+            self.message = (f"block '{owner}' failed at t = {k * T:.6g} s: {type(exc).__name__}: "
+                            f"{exc}{self._read_only_hint(owner, exc)}")
+            err = SimulationError(self.message)
+            err.block, err.time = owner, k * T
+            err.results = self.results()
+            raise err from exc
+        self._recorder.n = i
+        self.k = k1

@@ -22,30 +22,20 @@ implementation each block runs is chosen per engine (:mod:`blocks.core.engines`)
 from __future__ import annotations
 
 import threading
-from functools import partial
 from typing import Any, Sequence
 
 import numpy as np
 
-from .block import Context, RowGenerators, block_context, stream_key
 from . import engines
-from .contract import Clock, at_clock, check_contract, check_init_wrote_nothing, overrides
+from .block import RowGenerators, stream_key
 from .diagram import Diagram
 from .divergence import RowFreezing
-from .loops import SpeculativeLoop
-from .plan import ExecutionPlan, Limit, Step
-from .errors import DiagramError, DivergenceError, RunStopped, RunTerminated, SimulationError
-from .initialization import initialization_order, inputs_known_at_start
+from .loops import CheckedLoop
+from .planning import Planning
+from .errors import DiagramError, RunStopped, RunTerminated, SimulationError
 from .progress import Progress
-from .recorder import Recorder
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
-
-#: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
-#: finite x, NaN otherwise); BLAS runs larger dots on several threads, which stalls on a busy
-#: machine (2-25 ms for 325,000 values on two shared cores, 0.3 ms on one), so larger arenas
-#: are checked element-wise
-_DOT_CHECK_MAX = 10_000
 
 #: a run given a ``stop`` event looks at it every this many row-ticks (at least every tick, at
 #: most every 256): 15-40 ms of the compiled robot at any batch, the tick runner's own call
@@ -53,16 +43,7 @@ _DOT_CHECK_MAX = 10_000
 _STOP_ROW_TICKS = 8192
 
 
-def _call_at(fn, clock: Clock) -> None:
-    fn(clock.t)
-
-
-def _nonfinite_flag(values: np.ndarray) -> float:
-    """0.0 if every value is finite, else 1.0 (what the dot check returns, but thread-free)."""
-    return 0.0 if np.isfinite(values).all() else 1.0
-
-
-class Simulator(RowFreezing):
+class Simulator(Planning, CheckedLoop, RowFreezing):
     """Runs a :class:`Diagram` for ``batch`` configurations at once.
 
     >>> sim = Simulator(diagram, seed=1)          # doctest: +SKIP
@@ -110,169 +91,6 @@ class Simulator(RowFreezing):
         self.reset()
 
     # ------------------------------------------------------------------ compile
-    def _layout(self) -> None:
-        d = self.diagram
-        outputs = [f"{b}.{p}" for b, blk in d.blocks.items() for p in blk.output_ports]
-        states = [f"{b}.{s}" for b, blk in d.blocks.items() for s in blk.states]
-        # the recorded signals' outputs and states first, so a tick records one slice
-        recorded = list(dict.fromkeys(d.source_of(s) for s in d.recorded))
-        ordered = recorded + [s for s in outputs + states if s not in recorded]
-        self.offsets: dict[str, tuple[int, int]] = {}
-        pos = 0
-        for sig in ordered:
-            w = d.widths[sig]
-            self.offsets[sig] = (pos, pos + w)
-            pos += w
-        for (bname, port), (src, src_port) in d.driver.items():  # an input is its driver's view
-            self.offsets[f"{bname}.{port}"] = self.offsets[f"{src}.{src_port}"]
-        n_rec = sum(d.widths[s] for s in recorded)
-        try:
-            self.arena = np.zeros((self.batch, pos))
-            self._flat = self.arena.reshape(-1)
-            # nonzero when the arena holds a non-finite value
-            self._nonfinite = (partial(self._flat.dot, np.zeros(self._flat.size))
-                               if self._flat.size <= _DOT_CHECK_MAX else
-                               partial(_nonfinite_flag, self._flat))
-            self._recorder = Recorder(self.arena[:, :n_rec])
-        except (MemoryError, ValueError, OverflowError) as exc:  # absurd widths or batch
-            raise DiagramError(f"the signals of {self.batch} configuration(s) x {pos} values "
-                               f"do not fit in memory: {exc}") from None
-        self._state_signals = states
-        self._output_signals = [f"{u.block}.{p}" for u in d.order for p in u.ports]
-
-    def view(self, signal: str) -> np.ndarray:
-        """The live (batch, width) array of an output, input or state: read it, do not keep
-        it."""
-        a, b = self.offsets[signal]
-        return self.arena[:, a:b]
-
-    def _bind(self) -> None:
-        d = self.diagram
-        self.contexts: dict[str, Context] = {}
-        for bname, blk in d.blocks.items():
-            fields = {p: ("output", self.view(f"{bname}.{p}")) for p in blk.output_ports}
-            fields.update((s, ("state", self.view(f"{bname}.{s}"))) for s in blk.states)
-            # an input's view is its driver's output (see _layout), made read-only
-            fields.update((p, ("input", self.view(f"{bname}.{p}"))) for p in blk.inputs)
-            self.contexts[bname] = block_context(
-                fields, name=bname, batch=self.batch, T=self.T, dt=self.T * blk.every, rngs=[])
-        for bname, blk in d.blocks.items():
-            blk.check_batch(self.batch)
-            try:
-                blk.init(self.contexts[bname])
-            except DiagramError:
-                raise
-            except Exception as exc:  # a block that cannot run with these widths/params
-                raise DiagramError(f"cannot prepare {blk.type_label()}: {exc}", block=bname,
-                                   location=blk.location) from exc
-            check_init_wrote_nothing(bname, blk, self.view)
-
-    def _implementations(self) -> tuple[dict, dict]:
-        """Each block's (outputs, update) kernels (None: its method) from the implementation
-        of the engine it runs, and that engine for the blocks that have alternatives."""
-        candidates = engines.candidate_engines(self.engine)
-        kernels, chosen = {}, {}
-        for bname, blk in self.diagram.blocks.items():
-            ctx = self.contexts[bname]
-            found = None
-            for name in candidates:
-                make = engines.implementation_for(blk, name)
-                found = make(blk, ctx) if make is not None else None
-                if found is not None:
-                    chosen[bname] = name
-                    break
-            if found is None:
-                found = blk.kernels(ctx)
-                if engines.offered_engines(blk):
-                    chosen[bname] = engines.NUMPY
-            kernels[bname] = tuple(found)
-        return kernels, chosen
-
-    def _plan(self) -> None:
-        d = self.diagram
-        period = d.rate_period
-        # The loop calls zero-argument callables only: a block's kernels (C-level partials,
-        # no Python frame) or a closure that passes the current time to its method.
-        self._clock = Clock()
-        kernels, chosen = self._implementations()
-        made: dict[tuple, tuple[Step, ...]] = {}
-
-        def steps(bname: str, which: str, method, port: str = "") -> tuple[Step, ...]:
-            key = (bname, which, port)
-            if key not in made:  # built once, shared by all phases: one object per step
-                fast = kernels[bname][0 if which == "outputs" else 1] if which != "compute" else None
-                writes = port or next(iter(d.blocks[bname].output_ports if which != "update"
-                                           else d.blocks[bname].states), "?")
-                timed = fast is None or isinstance(fast, engines.AtTime)
-                if fast is None:
-                    calls = [at_clock(method, self._clock, self.contexts[bname], f"ctx.{writes}")]
-                elif timed:  # an implementation's step that reads the time, as a method does
-                    calls = [partial(_call_at, fast.fn, self._clock)]
-                else:
-                    calls = list(fast)
-                made[key] = tuple(Step(bname, which, port, i, f, timed)
-                                  for i, f in enumerate(calls))
-            return made[key]
-
-        def unit_steps(u) -> tuple[Step, ...]:
-            blk = d.blocks[u.block]
-            if u.own_compute:
-                return steps(u.block, "compute", blk.output_ports[u.ports[0]].compute, u.ports[0])
-            if overrides(blk, "outputs"):
-                return steps(u.block, "outputs", blk.outputs)
-            return ()  # outputs set once at reset (Constant) or from outside (Inport)
-
-        check_contract(d, kernels)
-        phases = []
-        for phase in range(period):
-            outs, upds = [], []
-            for u in d.order:
-                if not phase % d.blocks[u.block].every:
-                    outs += unit_steps(u)
-            for bname, blk in d.blocks.items():
-                if blk.states and not phase % blk.every and overrides(blk, "update"):
-                    upds += steps(bname, "update", blk.update)
-            phases.append((tuple(outs), tuple(upds)))
-        init_plan = [(bname, [s for u in units for s in unit_steps(u)])
-                     for bname, units in initialization_order(d)]
-        self._init_plan = [(bname, [s.call for s in found]) for bname, found in init_plan]
-        self._owner = {id(s.call): s.block for key in made for s in made[key]}
-        for bname, _ in self._init_plan:
-            self.contexts[bname].inputs_known_at_start = inputs_known_at_start(d, bname)
-        self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
-        all_steps = [s for found in made.values() for s in found]
-        self.plan = ExecutionPlan(
-            T=self.T, batch=self.batch, width=self.arena.shape[1],
-            recorded_width=self._recorder.source.shape[1], phases=tuple(phases),
-            limits=tuple(Limit(sig, *self.offsets[sig], float(bound)) for sig, bound in d.limits.items()),
-            blocks=d.blocks, contexts=self.contexts, engines=chosen,
-            replayable=not any(s.method for s in all_steps) and not self._limits
-            and all(blk.replayable for blk in d.blocks.values()))
-        self._phases = [([s.call for s in outs], [s.call for s in upds]) for outs, upds in phases]
-        self._choose_loop()
-
-    def _choose_loop(self) -> None:
-        """The loop backend: the first engine in use whose loop takes the plan, else core's
-        speculative loop for a replayable plan, else none (the checked loop runs it all)."""
-        self._backend, loop = None, "python"
-        for name in engines.candidate_engines(self.engine, notice=False):
-            factory = engines.loop_of(name)
-            backend = factory(self.plan, self.arena, self._recorder) if factory else None
-            if backend is not None:
-                self._backend, loop = backend, getattr(backend, "name", name)
-                break
-        if self._backend is None:  # core's own: Python, with fewer checks where that is safe
-            self._backend = SpeculativeLoop.for_plan(self.plan, self.arena, self._recorder)
-        ran = {"engine_requested": self.engine, "tick_loop": loop}
-        used = set(self.plan.engines.values())
-        if not used or used == {engines.NUMPY}:
-            ran["engine"] = engines.NUMPY
-        elif len(used) == 1:
-            ran["engine"] = used.pop()
-        else:
-            ran.update(engine="mixed", engines=dict(self.plan.engines))
-        self.meta.pop("engines", None)
-        self.meta.update(ran)
 
     # ------------------------------------------------------------------ control
     def reset(self, seed: int | Sequence[int] | None = None) -> None:
@@ -444,88 +262,6 @@ class Simulator(RowFreezing):
             if n and self._nonfinite() != 0.0:
                 self._diverged(self.k, self.k * self.T)
 
-    def _loop(self, k0: int, k1: int) -> None:
-        """Ticks k0 … k1 − 1: by the loop backend where there is one, the checked loop for
-        what it hands back (see :mod:`blocks.core.loops`)."""
-        backend, rec = self._backend, self._recorder
-        k = k0
-        while k < k1:
-            if backend is None:
-                self._ticks(k, k1)
-                return
-            n0 = rec.n
-            try:
-                stop, resume = backend.run(k, k1, self._parked)
-            finally:  # even if interrupted: the clock follows what was recorded
-                self.k = k + (rec.n - n0)
-            if stop < resume:
-                self._ticks(stop, resume)
-            k = resume
-
-    def _ticks(self, k0: int, k1: int) -> None:
-        """Run ticks k0 … k1 − 1 one by one, checking every tick."""
-        T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
-        nonfinite, limits = self._nonfinite, self._limits
-        buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
-        i0 = i
-        f = None
-        k = k0
-        outs, upds = phases[0]
-        try:
-            for k in range(k0, k1):
-                clock.t = t = k * T
-                if n_phases > 1:
-                    outs, upds = phases[k % n_phases]
-                for f in outs:
-                    f()
-                f = None
-                if self._parked is not None:
-                    self._park()
-                if nonfinite() != 0.0 or (limits and self._beyond_limits()):
-                    found = self._find_diverged(k, t, check_limits=True)
-                    buf[i] = src
-                    self._recorder.n = i + 1
-                    self._freeze(found)
-                else:
-                    buf[i] = src
-                i += 1
-                try:
-                    for f in upds:
-                        f()
-                except RunTerminated as exc:
-                    self._end_rows(exc, k, i - 1, upds, f)
-                f = None
-                if self._parked is not None:
-                    self._park()
-        except DivergenceError as exc:
-            if exc.results is None:  # raised by a block's own method (an FMU's Discard)
-                self._recorder.n = i
-                self.k = k0 + (i - i0)
-                self.status, self.message = "diverged", str(exc)
-                self.meta["diverged_at"] = exc.time
-                exc.results = self.results()
-                raise
-            self.k = k + 1
-            raise
-        except (KeyboardInterrupt, RunTerminated):
-            # keep the clock and the record in step: k = ticks recorded so far
-            self._recorder.n = i
-            self.k = k0 + (i - i0)
-            raise
-        except Exception as exc:
-            self._recorder.n = i
-            self.k = k0 + (i - i0)
-            # every callable in the plan is its own object, made for one block
-            owner = self._owner.get(id(f), "?") if f is not None else "?"
-            self.status = "failed"
-            self.message = (f"block '{owner}' failed at t = {k * T:.6g} s: {type(exc).__name__}: "
-                            f"{exc}{self._read_only_hint(owner, exc)}")
-            err = SimulationError(self.message)
-            err.block, err.time = owner, k * T
-            err.results = self.results()
-            raise err from exc
-        self._recorder.n = i
-        self.k = k1
 
     # ------------------------------------------------------------------ results
     def results(self) -> Results:
