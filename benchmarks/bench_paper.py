@@ -29,7 +29,7 @@ def timed_engine(engine: str, repeat: int, steps: int = STEPS):
     """(best wall µs per sample, results of the last run, T) of Scheme B on ``engine``; the best
     CPU µs per sample in ``timed_engine.cpu_us`` (the machine may be shared)."""
     sim = Simulator(load_diagram(DIAGRAM), engine=engine)
-    if engine == "compiled" and "_compiled_job" not in vars(sim.contexts["plant"]):
+    if engine == "compiled" and sim.plan.engines.get("plant") != "compiled":
         raise SystemExit("bench_paper: the compiled engine is not available here (see the notice)")
     sim.run(steps=min(steps, 10), progress=False)  # untimed: first-call costs (package versions)
     best, best_cpu, results = float("inf"), float("inf"), None

@@ -22,7 +22,8 @@ WITHOUT_STUDY = os.environ.get("BLOCKS_WITHOUT_STUDY") == "1"
 STUDY = "blocks.jung_hsia"
 #: what a test's code says when it uses the study: its package, its block types, its diagrams
 STUDY_WORDS = ("jung_hsia", "PumaPlant", "ComputedTorque", "NNPrefilter", "Trajectory",
-               "WristPosition", "scheme_", "ct_only", "composite_", "reproduce", "PAPER")
+               "WristPosition", "scheme_", "ct_only", "composite_", "reproduce", "PAPER",
+               "plant_fmu", "native_plant_run")
 _HERE = Path(__file__).resolve().parent
 
 

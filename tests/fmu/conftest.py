@@ -5,10 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks.jung_hsia.arm.plant import PumaPlant
 from blocks.core.block import Context
 from blocks.fmu.lti import export_lti_fmu
-from blocks.jung_hsia.plant_fmu import export_plant_fmu
 
 LTI_MATRICES = ([[0.9, 0.1], [0.0, 0.8]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.5]])
 LTI_DT = 0.01  # s
@@ -22,6 +20,8 @@ def fmu_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def plant_fmus(fmu_dir):
     """{2: path, 3: path} of the PumaPlant FMU with the block's default parameters."""
+    from blocks.jung_hsia.plant_fmu import export_plant_fmu  # the study's: only where it is used
+
     return {v: export_plant_fmu(fmu_dir / f"PumaPlant-fmi{v}.fmu", fmi_version=v) for v in (2, 3)}
 
 
@@ -54,6 +54,8 @@ def native_plant_run(taus, dt=0.005, **params):
     blocks.jung_hsia.arm.plant.PumaPlant.update itself; returns (N + 1, 9)."""
     params.setdefault("q0", [0.0, 0.0, 0.0])
     params.setdefault("qd0", [0.0, 0.0, 0.0])
+    from blocks.jung_hsia.arm.plant import PumaPlant
+
     block = PumaPlant(**params)
     block._configure("plant")
     ctx = Context()
