@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from blocks.core import DiagramError
+from blocks.core.engines import engine_that_runs
 from blocks.sweep import make_plan
 from blocks.sweep.axes import parse_grid_option, parse_values, read_list
 
@@ -49,8 +50,11 @@ def test_per_row_axes_share_batches_and_others_split_them():
     other = make_plan(B, grid=grid, chunk_size=10, overrides=["ct.K_D=21"])
     assert not {c.key for c in other.chunks} & {c.key for c in plan.chunks}
     assert other.diagram_hash != plan.diagram_hash
-    compiled = make_plan(B, grid=grid, chunk_size=10, engine="compiled")
-    assert not {c.key for c in compiled.chunks} & {c.key for c in plan.chunks}
+    # the engine that runs is in the keys: auto's (the default) is numpy's or compiled's
+    keys = {e: {c.key for c in make_plan(B, grid=grid, chunk_size=10, engine=e).chunks}
+            for e in ("numpy", "compiled")}
+    assert not keys["numpy"] & keys["compiled"] or engine_that_runs("compiled") == "numpy"
+    assert {c.key for c in plan.chunks} == keys[engine_that_runs("auto")]
 
 
 def test_bad_axes_name_the_problem(tmp_path):

@@ -86,7 +86,7 @@ def test_slower_rate_samples_at_its_own_ticks():
 def test_wrist_position_block():
     rng = np.random.default_rng(0)
     d = build(T, {"q": Inport(width=3), "w": WristPosition()}, ["q.y -> w.q"], record=["w.x"])
-    sim = Simulator(d, batch=5)
+    sim = Simulator(d, batch=5, engine="numpy")  # the block's numpy code (the C: test_engine.py)
     for _ in range(3):
         q = rng.uniform(-3, 3, size=(5, 3))
         sim.set_input("q.y", q)

@@ -53,7 +53,7 @@ def test_execute_writes_the_cache_and_serves_it_back(tmp_path):
 
     # the numbers are those of a plain simulation of the same diagram
     d = load_diagram(DIAGRAMS / "scheme_b.yaml", SHORT)
-    direct = Simulator(d, seed=d.spec.seed).run(d.spec.duration)
+    direct = Simulator(d, seed=d.spec.seed, engine=run.engine).run(d.spec.duration)
     for name in direct.names:
         np.testing.assert_array_equal(first.results[name], direct[name])
 

@@ -35,7 +35,7 @@ def make_sim(params, batch=1, seed=0):
     blocks = {p: Inport(width=n) for p in ports}
     blocks["nn"] = NNPrefilter(**params)
     d = build(T, blocks, [f"{p}.y -> nn.{p}" for p in ports])
-    return Simulator(d, batch=batch, seed=seed), ports
+    return Simulator(d, batch=batch, seed=seed, engine="numpy"), ports  # the numpy tick itself
 
 
 def random_inputs(ports, steps, batch, n, seed):

@@ -26,7 +26,7 @@ class Run:
     diagram: Path
     overrides: list[str] = field(default_factory=list)
     seed: int | None = None
-    engine: str = "numpy"  # see blocks.core.simulator.ENGINES
+    engine: str = "numpy"  # see blocks.core.engines
 
 
 @dataclass
