@@ -13,49 +13,29 @@ nothing but the recorded slice, and checks finiteness with one dot product (elem
 large batches, see _DOT_CHECK_MAX). A block only
 reads its own state, so updating states in place equals a simultaneous update.
 
-A diagram of replayable blocks (:attr:`Block.replayable`) runs chunks of ticks with one check
-per chunk over arena snapshots taken where the check would run; if it fails, the chunk runs again
-tick by tick from a copy of the arena, so what a run computes, records and reports is the same.
-
-On the compiled engine, a plan whose every callable has a native form (a C function, see
-:meth:`Block.native_kernels`) runs chunks of these ticks in one C call instead
-(:mod:`blocks.codegen.runner`, imported only then), bit-identical to this loop.
+The Simulator publishes what it runs as an immutable :class:`~blocks.core.plan.ExecutionPlan`.
+A loop backend (:mod:`blocks.core.loops`) may run chunks of its ticks faster and hand back
+whatever needs checking: core's speculative loop for replayable diagrams, or an engine's own
+(the compiled engine runs chunks of ticks in one C call), bit-identical to this loop. Which
+implementation each block runs is chosen per engine (:mod:`blocks.core.engines`).
 """
 from __future__ import annotations
 
 import threading
-from functools import partial
 from typing import Any, Sequence
 
 import numpy as np
 
-from .block import Context, RowGenerators, block_context, stream_key
-from .contract import Clock, at_clock, check_contract, check_init_wrote_nothing, overrides
+from . import engines
+from .block import RowGenerators, stream_key
 from .diagram import Diagram
 from .divergence import RowFreezing
-from .errors import DiagramError, DivergenceError, RunStopped, RunTerminated, SimulationError
-from .initialization import initialization_order, inputs_known_at_start
+from .loops import CheckedLoop
+from .planning import Planning
+from .errors import DiagramError, RunStopped, RunTerminated, SimulationError
 from .progress import Progress
-from .recorder import Recorder
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
-
-#: implementations a run may ask blocks for: "numpy" (the reference, the default) or "compiled"
-#: (C, where a block has it; blocks fall back to numpy with a one-line notice where it cannot
-#: be built). numpy is the default so that a diagram gives the same numbers on every machine,
-#: with or without a C compiler: the two agree to round-off, which a chaotic run amplifies
-ENGINES = ("numpy", "compiled")
-
-#: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
-#: finite x, NaN otherwise); BLAS runs larger dots on several threads, which stalls on a busy
-#: machine (2-25 ms for 325,000 values on two shared cores, 0.3 ms on one), so larger arenas
-#: are checked element-wise
-_DOT_CHECK_MAX = 10_000
-
-#: a replayable diagram runs chunks of up to this many ticks with one finiteness check per
-#: chunk (see Simulator._speculate), keeping at most _SNAPSHOT_VALUES arena values of
-#: snapshots; chunks shorter than _SPECULATE_MIN ticks are not worth the chunk's copies
-_SPECULATE_TICKS, _SNAPSHOT_VALUES, _SPECULATE_MIN = 256, 1 << 16, 8
 
 #: a run given a ``stop`` event looks at it every this many row-ticks (at least every tick, at
 #: most every 256): 15-40 ms of the compiled robot at any batch, the tick runner's own call
@@ -63,12 +43,7 @@ _SPECULATE_TICKS, _SNAPSHOT_VALUES, _SPECULATE_MIN = 256, 1 << 16, 8
 _STOP_ROW_TICKS = 8192
 
 
-def _nonfinite_flag(values: np.ndarray) -> float:
-    """0.0 if every value is finite, else 1.0 (what the dot check returns, but thread-free)."""
-    return 0.0 if np.isfinite(values).all() else 1.0
-
-
-class Simulator(RowFreezing):
+class Simulator(Planning, CheckedLoop, RowFreezing):
     """Runs a :class:`Diagram` for ``batch`` configurations at once.
 
     >>> sim = Simulator(diagram, seed=1)          # doctest: +SKIP
@@ -82,22 +57,22 @@ class Simulator(RowFreezing):
     numpy's batched matrix kernels sum in another order than the batch-1 ones, and a chaotic
     run amplifies that.
 
-    ``engine`` (one of :data:`ENGINES`) picks the implementation of blocks that have a compiled
-    one (the robot blocks and the NN prefilter): ``"numpy"`` (default) or ``"compiled"``.
-    Results' metadata say what ran: ``engine`` ("numpy", "compiled", or "mixed" with
-    ``engines`` per block, see :func:`blocks.jung_hsia.compiled.engine.engines_that_ran`),
-    ``engine_requested`` and ``tick_loop`` ("native": the compiled tick runner, else "python").
+    ``engine`` picks the implementation of blocks that have more than one
+    (:mod:`blocks.core.engines`): ``"auto"`` (default: an available engine's implementation
+    where a block has one, numpy elsewhere), ``"numpy"`` (every block's reference code, the
+    same numbers on every machine) or a registered engine's name (``"compiled"``). Results'
+    metadata say what ran: ``engine`` ("numpy", the engine, or "mixed" with ``engines`` per
+    block that has alternatives), ``engine_requested`` and ``tick_loop`` (the loop backend:
+    "python", "speculative" or the engine's, e.g. "native").
     """
 
     def __init__(self, diagram: Diagram, *, batch: int | None = None,
                  seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None,
-                 engine: str = "numpy"):
+                 engine: str = engines.AUTO):
         """``batch`` and ``seed`` default to the diagram's (``diagram.batch``, ``diagram.seed``;
         a list of seeds alone sets the batch to its length). ``meta`` is added to the
         metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`)."""
-        if engine not in ENGINES:
-            raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
-        self.engine = engine
+        self.engine = engines.check_engine(engine)
         if batch is None:
             batch = len(seed) if seed is not None and np.ndim(seed) == 1 else diagram.batch
         self.diagram = diagram
@@ -116,141 +91,6 @@ class Simulator(RowFreezing):
         self.reset()
 
     # ------------------------------------------------------------------ compile
-    def _layout(self) -> None:
-        d = self.diagram
-        outputs = [f"{b}.{p}" for b, blk in d.blocks.items() for p in blk.output_ports]
-        states = [f"{b}.{s}" for b, blk in d.blocks.items() for s in blk.states]
-        # the recorded signals' outputs and states first, so a tick records one slice
-        recorded = list(dict.fromkeys(d.source_of(s) for s in d.recorded))
-        ordered = recorded + [s for s in outputs + states if s not in recorded]
-        self.offsets: dict[str, tuple[int, int]] = {}
-        pos = 0
-        for sig in ordered:
-            w = d.widths[sig]
-            self.offsets[sig] = (pos, pos + w)
-            pos += w
-        for (bname, port), (src, src_port) in d.driver.items():  # an input is its driver's view
-            self.offsets[f"{bname}.{port}"] = self.offsets[f"{src}.{src_port}"]
-        n_rec = sum(d.widths[s] for s in recorded)
-        try:
-            self.arena = np.zeros((self.batch, pos))
-            self._flat = self.arena.reshape(-1)
-            # nonzero when the arena holds a non-finite value
-            self._nonfinite = (partial(self._flat.dot, np.zeros(self._flat.size))
-                               if self._flat.size <= _DOT_CHECK_MAX else
-                               partial(_nonfinite_flag, self._flat))
-            self._recorder = Recorder(self.arena[:, :n_rec])
-        except (MemoryError, ValueError, OverflowError) as exc:  # absurd widths or batch
-            raise DiagramError(f"the signals of {self.batch} configuration(s) x {pos} values "
-                               f"do not fit in memory: {exc}") from None
-        self._state_signals = states
-        self._output_signals = [f"{u.block}.{p}" for u in d.order for p in u.ports]
-
-    def view(self, signal: str) -> np.ndarray:
-        """The live (batch, width) array of an output, input or state: read it, do not keep
-        it."""
-        a, b = self.offsets[signal]
-        return self.arena[:, a:b]
-
-    def _bind(self) -> None:
-        d = self.diagram
-        self.contexts: dict[str, Context] = {}
-        for bname, blk in d.blocks.items():
-            fields = {p: ("output", self.view(f"{bname}.{p}")) for p in blk.output_ports}
-            fields.update((s, ("state", self.view(f"{bname}.{s}"))) for s in blk.states)
-            # an input's view is its driver's output (see _layout), made read-only
-            fields.update((p, ("input", self.view(f"{bname}.{p}"))) for p in blk.inputs)
-            self.contexts[bname] = block_context(
-                fields, name=bname, batch=self.batch, T=self.T, engine=self.engine,
-                dt=self.T * blk.every, rngs=[])
-        for bname, blk in d.blocks.items():
-            blk.check_batch(self.batch)
-            try:
-                blk.init(self.contexts[bname])
-            except DiagramError:
-                raise
-            except Exception as exc:  # a block that cannot run with these widths/params
-                raise DiagramError(f"cannot prepare {blk.type_label()}: {exc}", block=bname,
-                                   location=blk.location) from exc
-            check_init_wrote_nothing(bname, blk, self.view)
-
-    def _plan(self) -> None:
-        d = self.diagram
-        period = d.rate_period
-        # The loop calls zero-argument callables only: a block's kernels (C-level partials,
-        # no Python frame) or a closure that passes the current time to its method.
-        self._clock = Clock()
-        self._phases = []
-        self._owner: dict[int, str] = {}
-        kernels = {b: blk.kernels(self.contexts[b]) for b, blk in d.blocks.items()}
-        calls: dict[tuple, list] = {}
-        timed: list[tuple] = []  # (block, which, port) the loop calls through a method, with t
-
-        def steps(bname: str, which: str, method, port: str = "") -> list:
-            key = (bname, which, port)
-            if key not in calls:  # built once, shared by all phases: one id per callable
-                fast = kernels[bname][0 if which == "outputs" else 1] if which != "compute" else None
-                writes = port or next(iter(d.blocks[bname].output_ports if which != "update"
-                                           else d.blocks[bname].states), "?")
-                found = list(fast) if fast is not None else [at_clock(
-                    method, self._clock, self.contexts[bname], f"ctx.{writes}")]
-                if fast is None:
-                    timed.append(key)
-                for f in found:
-                    self._owner[id(f)] = bname
-                calls[key] = found
-            return calls[key]
-
-        def unit_steps(u) -> list:
-            blk = d.blocks[u.block]
-            if u.own_compute:
-                return steps(u.block, "compute", blk.output_ports[u.ports[0]].compute, u.ports[0])
-            if overrides(blk, "outputs"):
-                return steps(u.block, "outputs", blk.outputs)
-            return []  # outputs set once at reset (Constant) or from outside (Inport)
-
-        check_contract(d, kernels)
-        for phase in range(period):
-            outs, upds = [], []
-            for u in d.order:
-                if not phase % d.blocks[u.block].every:
-                    outs += unit_steps(u)
-            for bname, blk in d.blocks.items():
-                if blk.states and not phase % blk.every and overrides(blk, "update"):
-                    upds += steps(bname, "update", blk.update)
-            self._phases.append((outs, upds))
-        self._init_plan = [(bname, [f for u in units for f in unit_steps(u)])
-                           for bname, units in initialization_order(d)]
-        for bname, _ in self._init_plan:
-            self.contexts[bname].inputs_known_at_start = inputs_known_at_start(d, bname)
-        self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
-        self._calls, self._timed = calls, set(timed)  # for the runner's plan
-        self._runner = None
-        # what runs, not what was asked for (a compiled run without a compiler is numpy)
-        ran = {"engine_requested": self.engine, "engine": "numpy"}
-        if self.engine == "compiled":  # whole chunks of ticks in one C call, where all is native
-            from ..jung_hsia.compiled.engine import engines_that_ran
-            from ..codegen.runner import tick_runner
-            self._runner = tick_runner(self)
-            ran.update(engines_that_ran(self.contexts, kernels))
-        ran["tick_loop"] = "native" if self._runner is not None else "python"
-        self.meta.update(ran)
-        self._plan_speculation(replayable=not timed and not self._limits and all(
-            blk.replayable for blk in d.blocks.values()))
-
-    def _plan_speculation(self, replayable: bool) -> None:
-        """Buffers for :meth:`_speculate`: a copy of the arena at the chunk's start and one
-        arena snapshot per tick, taken where the tick-by-tick loop checks finiteness."""
-        size = self.arena.size
-        self._chunk = min(_SPECULATE_TICKS, _SNAPSHOT_VALUES // size) if replayable else 0
-        if self._chunk < _SPECULATE_MIN:
-            self._chunk = 0
-            return
-        self._saved = np.empty_like(self.arena)
-        self._snapshots = np.empty((self._chunk,) + self.arena.shape)
-        rows = self._snapshots.reshape(self._chunk, -1)
-        self._snap = [partial(rows[j].__setitem__, Ellipsis, self._flat) for j in range(self._chunk)]
-        self._chunk_plans: dict[tuple[int, int], list] = {}
 
     # ------------------------------------------------------------------ control
     def reset(self, seed: int | Sequence[int] | None = None) -> None:
@@ -422,121 +262,6 @@ class Simulator(RowFreezing):
             if n and self._nonfinite() != 0.0:
                 self._diverged(self.k, self.k * self.T)
 
-    def _loop(self, k0: int, k1: int) -> None:
-        if self._runner is not None:
-            self._runner.run(k0, k1)
-            return
-        k = k0
-        while k < k1:
-            m = k1 - k
-            if self._chunk and self._parked is None and m >= _SPECULATE_MIN:
-                m = min(m, self._chunk)
-                if self._speculate(k, k + m):
-                    k += m
-                    continue
-            self._ticks(k, k + m)
-            k += m
-
-    def _speculate(self, k0: int, k1: int) -> bool:
-        """Run ticks k0 … k1 − 1 of a replayable diagram (every block ``replayable``, all
-        called through kernels, no limits, no frozen row) with one finiteness check at the end,
-        over the arena snapshots each tick took where :meth:`_ticks` checks. True: the ticks
-        are recorded. False: a value was non-finite or a kernel raised; the arena, clock and
-        record are as they were at k0, and the caller runs the chunk again tick by tick, which
-        computes the same values, stops at the tick it should and names block, signal, time."""
-        m = k1 - k0
-        key = (k0 % len(self._phases), m)
-        calls = self._chunk_plans.get(key)
-        if calls is None:
-            if len(self._chunk_plans) > 8:  # step(n) with many different n
-                self._chunk_plans.clear()
-            calls = self._chunk_plans[key] = [
-                f for j in range(m) for outs, upds in [self._phases[(k0 + j) % len(self._phases)]]
-                for f in (*outs, self._snap[j], *upds)]
-        np.copyto(self._saved, self.arena)
-        try:
-            for f in calls:
-                f()
-        except Exception:
-            np.copyto(self.arena, self._saved)
-            return False
-        except BaseException:  # KeyboardInterrupt: back to k0, clock and record in step
-            np.copyto(self.arena, self._saved)
-            raise
-        snaps = self._snapshots[:m]
-        if not np.isfinite(snaps).all():
-            np.copyto(self.arena, self._saved)
-            return False
-        rec = self._recorder
-        rec.buffer[rec.n:rec.n + m] = snaps[:, :, :rec.source.shape[1]]
-        rec.n += m
-        self.k = k1
-        return True
-
-    def _ticks(self, k0: int, k1: int) -> None:
-        """Run ticks k0 … k1 − 1 one by one, checking every tick."""
-        T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
-        nonfinite, limits = self._nonfinite, self._limits
-        buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
-        i0 = i
-        f = None
-        k = k0
-        outs, upds = phases[0]
-        try:
-            for k in range(k0, k1):
-                clock.t = t = k * T
-                if n_phases > 1:
-                    outs, upds = phases[k % n_phases]
-                for f in outs:
-                    f()
-                f = None
-                if self._parked is not None:
-                    self._park()
-                if nonfinite() != 0.0 or (limits and self._beyond_limits()):
-                    found = self._find_diverged(k, t, check_limits=True)
-                    buf[i] = src
-                    self._recorder.n = i + 1
-                    self._freeze(found)
-                else:
-                    buf[i] = src
-                i += 1
-                try:
-                    for f in upds:
-                        f()
-                except RunTerminated as exc:
-                    self._end_rows(exc, k, i - 1, upds, f)
-                f = None
-                if self._parked is not None:
-                    self._park()
-        except DivergenceError as exc:
-            if exc.results is None:  # raised by a block's own method (an FMU's Discard)
-                self._recorder.n = i
-                self.k = k0 + (i - i0)
-                self.status, self.message = "diverged", str(exc)
-                self.meta["diverged_at"] = exc.time
-                exc.results = self.results()
-                raise
-            self.k = k + 1
-            raise
-        except (KeyboardInterrupt, RunTerminated):
-            # keep the clock and the record in step: k = ticks recorded so far
-            self._recorder.n = i
-            self.k = k0 + (i - i0)
-            raise
-        except Exception as exc:
-            self._recorder.n = i
-            self.k = k0 + (i - i0)
-            # every callable in the plan is its own object, made for one block
-            owner = self._owner.get(id(f), "?") if f is not None else "?"
-            self.status = "failed"
-            self.message = (f"block '{owner}' failed at t = {k * T:.6g} s: {type(exc).__name__}: "
-                            f"{exc}{self._read_only_hint(owner, exc)}")
-            err = SimulationError(self.message)
-            err.block, err.time = owner, k * T
-            err.results = self.results()
-            raise err from exc
-        self._recorder.n = i
-        self.k = k1
 
     # ------------------------------------------------------------------ results
     def results(self) -> Results:
@@ -562,7 +287,7 @@ class Simulator(RowFreezing):
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
              batch: int | None = None, seed: int | Sequence[int] | None = None,
-             progress: bool | None = None, engine: str = "numpy") -> Results:
+             progress: bool | None = None, engine: str = engines.AUTO) -> Results:
     """One-call run: ``simulate(diagram)`` runs the diagram's duration, batch and seed (as
     ``blocks run`` does); each may be given to override it; ``engine`` as for
     :class:`Simulator`. Returns :class:`Results`."""
