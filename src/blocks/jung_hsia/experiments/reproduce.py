@@ -22,7 +22,7 @@ SCHEMES = ("A", "B", "C")
 def find_diagrams(folder: str | Path | None = None) -> Path:
     """The folder of shipped diagrams: ``folder``, ./diagrams, or the one beside the package."""
     candidates = [Path(folder)] if folder else [Path.cwd() / "diagrams",
-                                                Path(__file__).resolve().parents[3] / "diagrams"]
+                                                Path(__file__).resolve().parents[4] / "diagrams"]
     for c in candidates:
         if (c / "scheme_a.yaml").is_file():
             return c
