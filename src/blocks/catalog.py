@@ -41,11 +41,33 @@ def _load_plugins() -> None:
         if ep.name in _loaded or ep.name in _failed:
             continue
         try:
-            importlib.import_module(ep.value.split(":")[0])
+            importlib.import_module(_module_of(ep))
         except Exception as exc:  # a broken plugin must not break the toolkit: say which
-            _failed[ep.name] = f"plugin '{ep.name}' ({ep.value}) failed to import: {type(exc).__name__}: {exc}"
+            _failed[ep.name] = failure_line("plugin", ep, exc)
         else:
             _loaded[ep.name] = ep.value
+
+
+def _module_of(ep: metadata.EntryPoint) -> str:
+    return ep.value.split(":")[0].strip()
+
+
+def failure_line(what: str, ep: metadata.EntryPoint, exc: BaseException, failed_to: str = "import") -> str:
+    """One line saying which plugin (``what`` and the entry point's name and value) failed and
+    why: the exception's type and message, its whitespace folded so that it stays one line."""
+    message = " ".join(str(exc).split())
+    return f"{what} '{ep.name}' ({ep.value}) failed to {failed_to}: {type(exc).__name__}: {message}"
+
+
+def plugin_of(module: str) -> str | None:
+    """The name of the loaded plugin whose package holds ``module`` (a dotted module name, as a
+    block class's ``__module__``), or None for the toolkit's own and the user's own code."""
+    registry()
+    for name, value in _loaded.items():
+        package = value.split(":")[0].strip()
+        if module == package or module.startswith(package + "."):
+            return name
+    return None
 
 
 def registry() -> Registry:

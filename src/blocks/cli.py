@@ -18,9 +18,13 @@ EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
 
 
 class _Parser(argparse.ArgumentParser):
+    #: appended to this parser's errors: the plugins that failed to load, where their absence
+    #: is what the error is about (a KIND of export-fmu only a plugin gives)
+    error_hint = ""
+
     def error(self, message):  # argparse's own errors use exit code 2 too, keep its usage line
         self.print_usage(sys.stderr)
-        self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}\n")
+        self.exit(EXIT_BAD_INPUT, f"blocks: error: {message}{self.error_hint}\n")
 
 
 def engine_option(sp, default: str = "numpy") -> None:
@@ -41,8 +45,13 @@ def _non_negative(text: str) -> int:
     return value
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.")
+def _parser(argv: list[str]) -> argparse.ArgumentParser:
+    """The parser of ``blocks ARGV``: the toolkit's commands, then the plugins' (their failures
+    listed at the end of ``blocks --help``)."""
+    from .plugin_commands import add_plugin_commands
+
+    p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.",
+                formatter_class=argparse.RawDescriptionHelpFormatter)  # one line per plugin failure
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def overrides(sp):
@@ -94,14 +103,13 @@ def _parser() -> argparse.ArgumentParser:
     an.add_argument("--at", type=float, default=0.0, metavar="TIME",
                     help="linearise about the state at this time of the run, s (default 0)")
 
-    rp = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-2 and Figures 1-6")
-    rp.add_argument("--out", default="results/reproduce", help="output folder")
-    rp.add_argument("--diagrams", help="folder of the paper's diagrams (default: ./diagrams)")
-    rp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
-    from .jung_hsia.experiments.paper import ENGINE as PAPER_ENGINE  # its runs and eta sweeps; see there
-    engine_option(rp, PAPER_ENGINE)
-    _export_fmu_parser(sub)
+    # export-fmu's kinds come from the plugins too: loading them (and the toolkit's block
+    # types first) is left to the one command that needs them
+    _export_fmu_parser(sub, with_kinds=argv[:1] == ["export-fmu"])
     _add_sweep_parser(sub, overrides)
+    problems = add_plugin_commands(sub)
+    if problems:
+        p.epilog = "\n".join(problems)
     return p
 
 
@@ -128,32 +136,40 @@ def _add_sweep_parser(sub, overrides) -> None:
                     help="progress bar on stderr (default: when stderr is a terminal)")
 
 
-def _export_fmu_parser(sub) -> None:
+def _export_fmu_parser(sub, with_kinds: bool) -> None:
+    """``blocks export-fmu KIND``, a subcommand per kind of :func:`blocks.fmu.kinds.export_kinds`
+    (without ``with_kinds``, only its line of ``blocks --help``)."""
     ex = sub.add_parser("export-fmu", help="build a co-simulation FMU (FMI 2.0 or 3.0)")
+    if not with_kinds:
+        return
+    from . import catalog
+    from .fmu.kinds import export_kinds
+
     kinds = ex.add_subparsers(dest="fmu_kind", required=True, parser_class=_Parser)
-    pl = kinds.add_parser("plant", help="the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu)")
-    pl.add_argument("--set", dest="overrides", action="append", default=[], metavar="plant.PARAM=VALUE",
-                    help="start value of a plant parameter, e.g. plant.payload_mass=5 (repeatable)")
-    lt = kinds.add_parser("lti", help="a discrete (or discretised) state-space system as an FMU")
-    src = lt.add_mutually_exclusive_group(required=True)
-    src.add_argument("--from", dest="reference", metavar="MODULE:ATTR",
-                     help="a python-control system (or a function returning one) in MODULE")
-    src.add_argument("--ss", nargs="+", metavar="A,B,C,D",
-                     help="matrices A,B,C,D: '[[..]],[[..]],[[..]],[[..]]' or four args like '0.9 0.1; 0 0.8'")
-    lt.add_argument("--dt", type=float, help="sample time, s (discretises a continuous system, zoh)")
-    lt.add_argument("--name", default="LTISystem", help="model identifier (default LTISystem)")
-    for kp in (pl, lt):
+    for kind in export_kinds().values():
+        kp = kinds.add_parser(kind.name, help=kind.help + (f" (plugin {kind.plugin})" if kind.plugin else ""))
+        kind.add_options(kp)
         kp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
-        kp.add_argument("-o", "--out", help="FMU path" + (" (required)" if kp is lt else ""),
-                        required=kp is lt)
+        kp.add_argument("-o", "--out", help="FMU path" + (" (required)" if kind.out_required else ""),
+                        required=kind.out_required)
+        kp.set_defaults(export_kind=kind)
+    ex.error_hint = catalog.unknown_type_hint()  # a kind its plugin would have given
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = _parser(argv)
+    # known args first: a plugin command that failed to load has no options to parse the rest with
+    args, unknown = parser.parse_known_args(argv)
+    if getattr(args, "unavailable", None):
+        print(f"blocks: error: {args.unavailable}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if unknown:
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+    toolkit = {"run": cmd_run, "check": cmd_check, "draw": cmd_draw, "list": cmd_list, "schema": cmd_schema,
+               "plot": cmd_plot, "sweep": cmd_sweep, "export-fmu": cmd_export_fmu, "analyze": cmd_analyze}
     try:
-        return {"run": cmd_run, "check": cmd_check, "draw": cmd_draw, "list": cmd_list, "schema": cmd_schema,
-                "plot": cmd_plot, "reproduce": cmd_reproduce, "sweep": cmd_sweep,
-                "export-fmu": cmd_export_fmu, "analyze": cmd_analyze}[args.command](args)
+        return toolkit[args.command](args) if args.command in toolkit else args.handler(args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -247,9 +263,12 @@ def cmd_list(args) -> int:
     reg = catalog.registry()
     if args.type is None:
         print("\n".join(summary_lines(reg)))
+        for problem in catalog.plugin_failures().values():  # the others' types are listed
+            print(f"blocks: error: {problem}", file=sys.stderr)
         return EXIT_OK
     if args.type not in reg:
-        raise DiagramError(f"unknown block type '{args.type}'; 'blocks list' shows them all")
+        raise DiagramError(f"unknown block type '{args.type}'; 'blocks list' shows them all"
+                           f"{catalog.unknown_type_hint()}")
     print(describe_type(reg.get(args.type)))
     return EXIT_OK
 
@@ -289,20 +308,8 @@ def cmd_plot(args) -> int:
     return EXIT_OK
 
 
-def cmd_reproduce(args) -> int:
-    from .jung_hsia.experiments.reproduce import reproduce
-
-    reproduce(Path(args.out), progress=args.progress, diagrams=args.diagrams, engine=args.engine)
-    return EXIT_OK
-
-
 def cmd_export_fmu(args) -> int:
-    from .fmu import cli as fmu_cli
-
-    path = fmu_cli.export(args.fmu_kind, fmi_version=args.fmi, out=args.out,
-                          overrides=getattr(args, "overrides", []), reference=getattr(args, "reference", None),
-                          matrices=getattr(args, "ss", None), dt=getattr(args, "dt", None),
-                          name=getattr(args, "name", "LTISystem"))
+    path = args.export_kind.export(args)
     print(f"wrote {path}")
     return EXIT_OK
 

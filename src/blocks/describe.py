@@ -3,23 +3,29 @@ from __future__ import annotations
 
 import inspect
 
+from .catalog import plugin_of
 from .core.block import Registry
 from .core.diagram import DiagramBuilder
 from .core.errors import DiagramError
 
 
 def summary_lines(registry: Registry) -> list[str]:
+    """One line per block type, sorted: its name, its summary and, for a plugin's type, which
+    plugin it comes from (``(plugin jung_hsia)``)."""
     lines = []
     for name in registry:
         cls = registry.get(name)
         doc = cls.summary or (inspect.getdoc(cls) or "").splitlines()[0]
-        lines.append(f"{name:22s} {doc}")
+        plugin = plugin_of(cls.__module__)
+        lines.append(f"{name:22s} {doc}" + (f" (plugin {plugin})" if plugin else ""))
     return lines
 
 
 def describe_type(cls) -> str:
     """Docstring, parameters (type, default, unit, doc) and, if the defaults allow, the ports."""
-    out = [cls.type_label(), "", inspect.getdoc(cls) or "", "", "parameters:"]
+    plugin = plugin_of(cls.__module__)
+    out = [cls.type_label() + (f" (plugin {plugin})" if plugin else ""), "", inspect.getdoc(cls) or "", "",
+           "parameters:"]
     for name, p in cls.param_specs().items():
         if p.kind == "object":
             default = "(Python only)"

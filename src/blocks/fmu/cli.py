@@ -1,4 +1,5 @@
-"""What `blocks export-fmu` does, apart from argument parsing: command-line values to exports.
+"""`blocks export-fmu lti`, the toolkit's own kind of FMU export: its options and the export
+they ask for (the kinds' registry is :mod:`blocks.fmu.kinds`).
 
 Bad values become DiagramError (exit code 2); a failed build is an FMUBuildError (exit 1).
 """
@@ -6,48 +7,46 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core.errors import DiagramError, SourceLocation
-from .lti import export_lti_fmu, parse_matrix, split_matrices, system_from_reference
-from ..jung_hsia.plant_fmu import PARAMETERS, export_plant_fmu
+from ..core.errors import DiagramError
+from .kinds import ExportKind, register_export_kind
 
 
-def plant_overrides(overrides: list[str]) -> dict:
-    """``plant.payload_mass=5`` (or ``payload_mass=5``) -> {"payload_mass": 5.0}; values YAML."""
-    import yaml
-
-    params = {}
-    for text in overrides:
-        where = SourceLocation(f"--set {text}")
-        key, sep, raw = text.partition("=")
-        name = key.strip().removeprefix("plant.")
-        if not sep or name not in PARAMETERS:
-            raise DiagramError(f"--set takes plant.PARAM=VALUE with PARAM one of {', '.join(PARAMETERS)}",
-                               location=where)
-        try:
-            params[name] = yaml.safe_load(raw)
-        except yaml.YAMLError:
-            raise DiagramError(f"cannot read the value {raw!r}", location=where) from None
-    return params
+def add_lti_options(parser) -> None:
+    """The system (``--from MODULE:ATTR`` or ``--ss A,B,C,D``), ``--dt`` and ``--name``."""
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--from", dest="reference", metavar="MODULE:ATTR",
+                     help="a python-control system (or a function returning one) in MODULE")
+    src.add_argument("--ss", nargs="+", metavar="A,B,C,D",
+                     help="matrices A,B,C,D: '[[..]],[[..]],[[..]],[[..]]' or four args like '0.9 0.1; 0 0.8'")
+    parser.add_argument("--dt", type=float, help="sample time, s (discretises a continuous system, zoh)")
+    parser.add_argument("--name", default="LTISystem", help="model identifier (default LTISystem)")
 
 
-def export(kind: str, *, fmi_version: int, out: str | None, overrides=(), reference=None,
-           matrices=None, dt=None, name="LTISystem") -> Path:
-    """Build the FMU `blocks export-fmu KIND ...` asks for; returns its path."""
-    if kind == "plant":
-        return export_plant_fmu(out, fmi_version=fmi_version, **plant_overrides(list(overrides)))
+def export_lti(args) -> Path:
+    """Build the LTI FMU the parsed options ask for (``args.reference`` or ``args.ss``, ``dt`` in
+    s, ``name``, ``fmi``, ``out``); returns its path."""
+    # imported here: the kind is registered whenever `blocks export-fmu` builds its parser
+    from .lti import export_lti_fmu, parse_matrix, split_matrices, system_from_reference
+
     try:
-        if reference is not None:
-            system = system_from_reference(reference)
+        if args.reference is not None:
+            system = system_from_reference(args.reference)
         else:
+            matrices = args.ss
             texts = split_matrices(matrices[0]) if len(matrices) == 1 else list(matrices)
             if len(texts) != 4:
                 raise ValueError(f"--ss needs four matrices A,B,C,D, got {len(texts)}")
             import control
 
             A, B, C, D = (parse_matrix(t) for t in texts)
-            system = control.ss(A, B, C, D, dt if dt is not None else True)
-        return export_lti_fmu(system, out, dt=dt, fmi_version=fmi_version, name=name)
+            system = control.ss(A, B, C, D, args.dt if args.dt is not None else True)
+        return export_lti_fmu(system, args.out, dt=args.dt, fmi_version=args.fmi, name=args.name)
     except ValueError as exc:
         if isinstance(exc, DiagramError):
             raise
         raise DiagramError(f"export-fmu lti: {exc}") from None
+
+
+LTI = register_export_kind(ExportKind(
+    "lti", "a discrete (or discretised) state-space system as an FMU", add_lti_options, export_lti,
+    out_required=True))
