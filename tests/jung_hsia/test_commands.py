@@ -2,6 +2,7 @@
 entry point) and ``blocks export-fmu plant`` (a kind the study registers when it loads)."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -59,3 +60,28 @@ def test_the_plant_kind_is_the_studys_and_parses_its_overrides(capsys):
     assert parsed(["export-fmu", "plant"])["out"] is None  # the default path is the plant FMU's
     assert main(["export-fmu", "plant", "--set", "plant.payload_mass", "-o", "x.fmu"]) == 2
     assert "--set takes plant.PARAM=VALUE with PARAM one of payload_mass" in capsys.readouterr().err
+
+
+def blocks(*args):
+    return subprocess.run([sys.executable, "-m", "blocks", *args], capture_output=True, text=True,
+                          env={**os.environ, "COLUMNS": "200"}, timeout=300)
+
+
+def test_blocks_list_and_export_fmu_name_the_study_as_the_origin_of_its_types_and_kind():
+    listed = blocks("list")
+    assert listed.returncode == 0 and listed.stderr == "", listed.stderr
+    lines = {ln.split()[0]: ln for ln in listed.stdout.splitlines()}
+    study = {"PumaPlant", "ComputedTorque", "CircleTrajectory", "CompositeTrajectory", "JointQuinticTrajectory",
+             "JointSineTrajectory", "WristPosition", "NNPrefilter"}
+    assert {name for name, ln in lines.items() if ln.endswith(" (plugin jung_hsia)")} == study
+    helped = blocks("export-fmu", "--help")
+    assert ("    plant      the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu) (plugin jung_hsia)"
+            in helped.stdout.splitlines()), helped.stdout
+
+
+def test_blocks_help_imports_the_command_not_the_experiments_or_the_plant_fmu(modules_blocks_help_imports):
+    loaded = modules_blocks_help_imports
+    assert "blocks.jung_hsia.cli" in loaded
+    for heavy in ("blocks.jung_hsia.experiments.reproduce", "blocks.jung_hsia.experiments.runs",
+                  "blocks.jung_hsia.plant_fmu"):
+        assert heavy not in loaded, heavy
