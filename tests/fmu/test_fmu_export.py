@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import native_plant_run
+from conftest import GAIN_D, native_plant_run
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
@@ -405,8 +405,6 @@ def test_an_lti_fmu_of_whole_samples_declares_its_fixed_internal_step(lti_fmus, 
 @pytest.mark.parametrize("version", [2, 3])
 def test_a_pure_gain_exports_as_an_lti_fmu_and_runs_as_y_equals_d_u(gain_fmus, version):
     """No state (n = 0): no x0; the gates run on it with the others (test_fmpy_validation...)."""
-    from conftest import GAIN_D
-
     from blocks.core.simulator import Simulator
     from blocks.io import diagram_from_text
 
