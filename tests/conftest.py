@@ -1,4 +1,4 @@
-"""The toolkit's tests without the study: ``BLOCKS_WITHOUT_STUDY=1 python3 -m pytest -q``.
+"""Shared fixtures, and the toolkit's tests without the study: ``BLOCKS_WITHOUT_STUDY=1 python3 -m pytest -q``.
 
 The Jung & Hsia study (``blocks.jung_hsia``) is a plugin of the toolkit, which must work without
 it. With ``BLOCKS_WITHOUT_STUDY=1`` the study cannot be imported (as if its folder were deleted:
@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib.abc
 import inspect
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -86,3 +87,16 @@ def pytest_ignore_collect(collection_path, config):
         if any(STUDY in line for line in top):
             return True
     return None
+
+
+_PROBE = ("import sys; from blocks.cli import _parser; _parser(['--help']); "
+          "print(' '.join(m for m in sys.modules if m.startswith('blocks')))")
+
+
+@pytest.fixture(scope="session")
+def modules_blocks_help_imports() -> set[str]:
+    """The blocks.* modules a fresh process has imported once it built `blocks --help`'s parser
+    (what every command pays at start-up, before it does anything)."""
+    proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return set(proc.stdout.split())
