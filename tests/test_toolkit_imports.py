@@ -19,10 +19,6 @@ STUDY = "blocks.jung_hsia"
 NOT_YET = {
     "analysis/analyze.py",
     "analysis/report.py",
-    "core/simulator.py",
-    "codegen/runner.py",
-    "sweep/execute.py",
-    "sweep/plan.py",
 }
 
 
