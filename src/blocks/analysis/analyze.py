@@ -1,32 +1,29 @@
 """`blocks analyze`: every section that applies to a diagram, as numbers (no files, no plots).
 
-:func:`analyze` returns a dict with the sections of issue 6 — ``linearised`` (any diagram),
-``error_dynamics``, ``sampled_loop``, ``arm_loop``/``payload`` (diagrams with a computed-torque
-loop), ``eta_limit`` (diagrams with an NNPrefilter) — plus the arrays the figures need under
-``_plot`` (left out of analysis.json). A diagram with per-row parameters (say the CT gains
-K_P, K_D, one per batch row) is a batch of configurations: :func:`analyze_rows` gives one
+:func:`analyze` returns a dict with ``linearised`` (the one-step map, any diagram) and the
+entries of every registered section that applies (:mod:`.sections`: packages add their own,
+e.g. the Jung & Hsia study's error dynamics, arm loop and η edge), plus the arrays the figures
+need under ``_plot`` (left out of analysis.json). A diagram with per-row parameters (say the CT
+gains K_P, K_D, one per batch row) is a batch of configurations: :func:`analyze_rows` gives one
 analysis per row, as python-control gives a list for a list of systems.
 """
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
 
 from ..core.diagram import Diagram
-from ..core.params import positive_vector
 from ..core.settings import seeds_per_row
-from ..jung_hsia.analysis import arm_loop, error_dynamics, eta_search, learning
-from ..jung_hsia.analysis.error_dynamics import complex_pairs
 from .export import OneStepMap, block_params, diagram_seed, is_flag, rebuilt
-from .linearize import central_jacobian, linearize, operating_point, spectrum
-
-PAYLOAD_MASSES = np.linspace(0.0, 40.0, 9)   # kg
-PATH_POINTS = 64                              # ≥ 50 survive the friction screen on our paths
+from .linearize import central_jacobian, complex_pairs, linearize, operating_point, spectrum
+from .sections import RESERVED, AnalysisContext, applicable
 
 
 def section_linearised(diagram: Diagram, at: float, seed: int) -> dict:
+    """The toolkit's own section, for any diagram with state: ``control.linearize`` of the
+    one-step map about the scheduler's state at ``at`` (s), its eigenvalues, spectral radius and
+    verdict, checked against central differences of the scheduler's tick."""
     op = operating_point(diagram, at, seed=seed)
     lin = linearize(diagram, op, seed=seed)
     spec = spectrum(lin)
@@ -45,87 +42,6 @@ def section_linearised(diagram: Diagram, at: float, seed: int) -> dict:
             "central_difference_mismatch": mismatch, "differentiable": mismatch < 1e-3,
             "least_smooth_state": worst,
             "_plot": {"eigenvalues": spec["eigenvalues"]}}
-
-
-def section_error_dynamics(diagram: Diagram, parts) -> dict:
-    ct = diagram.blocks[parts.ct]
-    out = error_dynamics.error_dynamics(positive_vector(ct, "K_P", 3), positive_vector(ct, "K_D", 3),
-                                        diagram.T)
-    out["block"] = parts.ct
-    return out
-
-
-def section_sampled_loop(diagram: Diagram, parts, at: float, seed: int) -> dict:
-    ct = diagram.blocks[parts.ct]
-    res = arm_loop.hold_effect(diagram, parts, at, positive_vector(ct, "K_P", 3),
-                               positive_vector(ct, "K_D", 3), seed=seed)
-    rows = res["rows"]
-    for r in rows:
-        r["_eig"] = r.pop("eigenvalues")
-        r["_ideal"] = r.pop("ideal_eigenvalues")
-    ratios = [rows[i]["matrix_gap"] / rows[i + 1]["matrix_gap"] for i in range(len(rows) - 1)]
-    eig_ratios = [rows[i]["eigenvalue_gap"] / rows[i + 1]["eigenvalue_gap"] for i in range(len(rows) - 1)]
-    return {"t": res["t"],
-            "T": [r["T"] for r in rows],
-            "eigenvalues": [complex_pairs(r["_eig"]) for r in rows],
-            "ideal_eigenvalues": [complex_pairs(r["_ideal"]) for r in rows],
-            "eigenvalue_gap": [r["eigenvalue_gap"] for r in rows],
-            "matrix_gap": [r["matrix_gap"] for r in rows],
-            "matrix_gap_per_second": [r["matrix_gap"] / r["T"] for r in rows],
-            "matrix_gap_ratio": ratios, "eigenvalue_gap_ratio": eig_ratios,
-            "_plot": {"rows": rows}}
-
-
-def section_arm_loop(diagram: Diagram, parts, seed: int, ideal_z: float) -> tuple[dict, dict]:
-    path = arm_loop.along_path(diagram, parts, n_points=PATH_POINTS, seed=seed)
-    smooth = ~path["non_smooth"]
-    sweep = arm_loop.payload_sweep(diagram, parts, PAYLOAD_MASSES, n_points=PATH_POINTS, seed=seed)
-    plant = diagram.blocks[parts.plant]
-    arm = {"points": int(len(path["t"])), "smooth_points": int(smooth.sum()),
-           "non_smooth_t": [float(t) for t in path["t"][~smooth]],
-           "payload_mass": float(plant.payload_mass),
-           "max_spectral_radius": path["max_spectral_radius"],
-           "min_spectral_radius": float(path["spectral_radius"][smooth].min()),
-           "ideal_pole_z": ideal_z,
-           "stable_along_path": bool(path["max_spectral_radius"] < 1.0),
-           "_plot": {"t": path["t"], "eigenvalues": path["eigenvalues"], "non_smooth": path["non_smooth"]}}
-    return arm, sweep
-
-
-def section_eta_limit(diagram: Diagram, seed: int, measure: bool, log) -> dict | None:
-    found = learning.setup_from(diagram, seed)
-    if found is None:
-        return None
-    setup, nn, traj = found
-    blk = diagram.blocks[nn]
-    diagram_eta = float(np.max(np.atleast_1d(blk.eta)))
-    out: dict = {"diagram_eta": diagram_eta, "diagram_gradient": blk.gradient, "alpha": setup.alpha,
-                 "hidden": int(blk.hidden), "activation": blk.activation, "phi": setup.phi,
-                 "rho": learning.hidden_magnitude(diagram, nn, traj, seed),
-                 "K_P": setup.K_P.tolist(), "K_D": setup.K_D.tolist()}
-    etas = np.geomspace(1e-6, 10.0, 81)
-    curves = {}
-    for form in learning.FORMS:
-        d, r = learning.directions(float(setup.K_P[0]), float(setup.K_D[0]), form, setup.phi)
-        V = np.array([setup.K_P[0], setup.K_D[0], 1.0])[: len(d)]
-        entry = {"predicted": learning.predicted_edge(setup, form),
-                 "loop_gain_V_d": float(V @ d),
-                 "spectral_radius_at_diagram_eta": learning.spectral_radius(setup, diagram_eta, form)}
-        curves[form] = [learning.spectral_radius(setup, e, form) for e in etas]
-        if measure:
-            start = time.perf_counter()
-            search = eta_search.measured_edge(diagram, nn, form, entry["predicted"], seed=seed)
-            entry.update(measured=search.edge, bracket=list(search.bracket),
-                         bisection_steps=search.bisection_steps, runs=search.rounds,
-                         monotone=search.monotone(),
-                         candidates=[{"eta": c.eta, "diverged_at": c.diverged_at}
-                                     for c in sorted(search.candidates, key=lambda c: c.eta)],
-                         seconds=round(time.perf_counter() - start, 2))
-            print(f"  eta edge ({form}): predicted {entry['predicted']:.4g}, measured "
-                  f"{search.edge:.4g} ({search.rounds} batched runs)", file=log, flush=True)
-        out[form] = entry
-    out["_plot"] = {"etas": etas, "curves": curves}
-    return out
 
 
 def per_row_parameters(diagram: Diagram) -> list[tuple[str, str]]:
@@ -174,9 +90,11 @@ def analyze_rows(diagram: Diagram, *, at: float = 0.0, measure: bool = True,
 
 def analyze(diagram: Diagram, *, at: float = 0.0, seed: int | None = None, measure: bool = True,
             log=sys.stderr) -> dict:
-    """All sections that apply to ``diagram``, about time ``at`` (s) of its run. A diagram
-    with per-row parameters is a DiagramError naming the first: :func:`analyze_rows` analyses
-    it row by row."""
+    """All sections that apply to ``diagram``, about time ``at`` (s) of its run: ``linearised``
+    (:func:`section_linearised`), then each registered section that applies
+    (:func:`blocks.analysis.sections.applicable`), in registration order. A diagram with
+    per-row parameters is a DiagramError naming the first: :func:`analyze_rows` analyses it row
+    by row."""
     found = per_row_parameters(diagram)
     if found:
         b, p = found[0]
@@ -186,16 +104,16 @@ def analyze(diagram: Diagram, *, at: float = 0.0, seed: int | None = None, measu
     seed = diagram_seed(diagram, seed)
     result: dict = {"diagram": diagram.name, "T": diagram.T, "seed": seed, "at": float(at)}
     result["linearised"] = section_linearised(diagram, at, seed)
-    parts = arm_loop.find_loop(diagram)
-    if parts is not None:
-        result["error_dynamics"] = section_error_dynamics(diagram, parts)
-        if parts.trajectory is not None:
-            result["sampled_loop"] = section_sampled_loop(diagram, parts, result["linearised"]["t"], seed)
-            ideal_z = result["error_dynamics"]["poles_z"][0][0]
-            result["arm_loop"], result["payload"] = section_arm_loop(diagram, parts, seed, ideal_z)
-    eta = section_eta_limit(diagram, seed, measure, log)
-    if eta is not None:
-        result["eta_limit"] = eta
+    for section in applicable(diagram):
+        entries = section.compute(diagram, AnalysisContext(float(at), seed, measure, log, result))
+        if not isinstance(entries, dict) or section.name not in entries:
+            raise TypeError(f"section '{section.name}' ({section.module}): compute() must return "
+                            f"a dict with an entry '{section.name}', got {type(entries).__name__}")
+        taken = [k for k in entries if k in result or k in RESERVED]
+        if taken:
+            raise TypeError(f"section '{section.name}' ({section.module}) returns '{taken[0]}', "
+                            "which the analysis has already")
+        result.update(entries)
     return result
 
 
@@ -213,4 +131,4 @@ def numbers_only(result: dict) -> dict:
 
 
 __all__ = ["analyze", "analyze_rows", "row_diagrams", "per_row_parameters", "has_rows", "numbers_only",
-           "PAYLOAD_MASSES", "PATH_POINTS"]
+           "section_linearised"]

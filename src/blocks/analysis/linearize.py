@@ -20,6 +20,11 @@ STABILITY_TOL = 1e-6  # |λ| this close to 1 is marginal: python-control lineari
 # differences with a step of 1e-6, so eigenvalues carry errors of that order
 
 
+def complex_pairs(z) -> list[list[float]]:
+    """Complex numbers (eigenvalues, poles) as [re, im] pairs, for JSON."""
+    return [[float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(z)]
+
+
 @dataclass
 class OperatingPoint:
     """State x (diagram state vector) and Inport values u at tick k, t = k·T (s)."""
@@ -139,4 +144,5 @@ def central_jacobian(step: OneStepMap, k: int, x: np.ndarray, u: np.ndarray | No
     return J
 
 
-__all__ = ["OperatingPoint", "operating_point", "linearize", "spectrum", "central_jacobian"]
+__all__ = ["OperatingPoint", "operating_point", "linearize", "spectrum", "central_jacobian",
+           "complex_pairs"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 from .arm import (CircleTrajectory, CompositeTrajectory, ComputedTorque, JointQuinticTrajectory,
                   JointSineTrajectory, PumaPlant, WristPosition)
 from .nn.block import NNPrefilter
+from .analysis import sections as _analysis_sections  # noqa: F401  (registers them with blocks analyze)
 
 __all__ = ["PumaPlant", "ComputedTorque", "CircleTrajectory", "CompositeTrajectory",
            "JointQuinticTrajectory", "JointSineTrajectory", "WristPosition", "NNPrefilter"]

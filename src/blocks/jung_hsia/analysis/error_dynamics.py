@@ -13,10 +13,7 @@ import functools
 
 import numpy as np
 
-
-def complex_pairs(z) -> list[list[float]]:
-    """Complex numbers as [re, im] pairs (for JSON)."""
-    return [[float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(z)]
+from blocks.analysis.linearize import complex_pairs
 
 
 def error_system(K_P: float, K_D: float):
@@ -96,5 +93,5 @@ def gains_for(wn: float, zeta: float) -> tuple[float, float]:
     return wn * wn, 2.0 * zeta * wn
 
 
-__all__ = ["complex_pairs", "error_system", "double_integrator", "sampled_loop_gain", "joint_error_dynamics",
+__all__ = ["error_system", "double_integrator", "sampled_loop_gain", "joint_error_dynamics",
            "error_dynamics", "gains_for"]

@@ -1,44 +1,12 @@
-"""PNG figures of `blocks analyze`, drawn on matplotlib Figures with an Agg canvas (the
-process's pyplot backend is never touched)."""
+"""PNG figures of the paper's sections of `blocks analyze` (sections 2-5), drawn with the
+toolkit's figure helpers (:mod:`blocks.analysis.figures`: Agg canvases, pyplot untouched)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-
-def _figure(rows: int = 1, cols: int = 1, size=(6.4, 4.8)):
-    from blocks.core.results import new_figure
-
-    fig = new_figure(figsize=size, layout="tight")  # constrained layout costs half the report time
-    axes = fig.subplots(rows, cols, squeeze=False)
-    return fig, axes
-
-
-def _unit_circle(ax) -> None:
-    th = np.linspace(0, 2 * np.pi, 400)
-    ax.plot(np.cos(th), np.sin(th), color="0.6", lw=0.8, label="unit circle")
-    ax.set_aspect("equal")
-    ax.set_xlabel("Re z")
-    ax.set_ylabel("Im z")
-    ax.grid(alpha=0.3)
-
-
-def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=110)
-    return path
-
-
-def z_plane(eigenvalues, title: str, path: Path) -> Path:
-    """Section 1: eigenvalues of the linearised one-step map with the unit circle."""
-    fig, ax = _figure()
-    ax = ax[0, 0]
-    _unit_circle(ax)
-    z = np.asarray(eigenvalues)
-    ax.plot(z.real, z.imag, "x", color="C3", label=f"eigenvalues ({z.size})")
-    ax.set_title(title)
-    ax.legend(loc="lower left", fontsize=8)
-    return _save(fig, path)
+from blocks.analysis.figures import figure, save, unit_circle
 
 
 def error_step_bode(K_P: float, K_D: float, T: float, path_step: Path, path_bode: Path) -> list[Path]:
@@ -52,7 +20,7 @@ def error_step_bode(K_P: float, K_D: float, T: float, path_step: Path, path_bode
     t = np.arange(int(round(1.2 / T))) * T
     yc = control.step_response(sys_c, t).outputs
     yd = control.step_response(sys_d, t).outputs
-    fig, ax = _figure()
+    fig, ax = figure()
     ax = ax[0, 0]
     ax.plot(t, yc, label="continuous (eq. 5)")
     ax.step(t, yd, where="post", ls="--", label=f"ZOH at T = {T:g} s")
@@ -61,10 +29,10 @@ def error_step_bode(K_P: float, K_D: float, T: float, path_step: Path, path_bode
     ax.set_title(f"Error dynamics, K_P = {K_P:g}, K_D = {K_D:g}")
     ax.legend()
     ax.grid(alpha=0.3)
-    _save(fig, path_step)
+    save(fig, path_step)
 
     w = np.geomspace(0.1, 0.99 * np.pi / T, 400)
-    fig, axes = _figure(2, 1, size=(6.4, 6.0))
+    fig, axes = figure(2, 1, size=(6.4, 6.0))
     ax1, ax2 = axes[:, 0]
     for sys, label, style in ((sys_c, "continuous", "-"), (sys_d, f"ZOH, T = {T:g} s", "--")):
         resp = control.frequency_response(sys, w)
@@ -77,13 +45,13 @@ def error_step_bode(K_P: float, K_D: float, T: float, path_step: Path, path_bode
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=8)
     ax1.set_title("Bode plot of eq. 5")
-    _save(fig, path_bode)
+    save(fig, path_bode)
     return [path_step, path_bode]
 
 
 def hold_eigenvalues(rows: list[dict], path: Path) -> Path:
     """Section 3: eigenvalues of the perfect-model loop for T, T/2, T/4 against the ZOH poles."""
-    fig, ax = _figure(1, 2, size=(10, 4.2))
+    fig, ax = figure(1, 2, size=(10, 4.2))
     for i, r in enumerate(rows):
         z, zi = np.asarray(r["_eig"]), np.asarray(r["_ideal"])
         ax[0, 0].plot(z.real, z.imag, "x", color=f"C{i}", label=f"loop, T = {r['T']:g} s")
@@ -100,12 +68,12 @@ def hold_eigenvalues(rows: list[dict], path: Path) -> Path:
     ax[0, 1].legend(fontsize=8)
     ax[0, 1].grid(alpha=0.3, which="both")
     ax[0, 1].set_title("The gap shrinks with T")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def path_eigenvalues(plot: dict, ideal_z: float, path: Path) -> Path:
     """Section 4: eigenvalue magnitudes of the CT loop along the path against the ideal z-pole."""
-    fig, ax = _figure(1, 2, size=(10, 4.2))
+    fig, ax = figure(1, 2, size=(10, 4.2))
     t = plot["t"]
     mags = np.array([np.sort(np.abs(e))[::-1][:6] for e in plot["eigenvalues"]])
     for j in range(mags.shape[1]):
@@ -118,7 +86,7 @@ def path_eigenvalues(plot: dict, ideal_z: float, path: Path) -> Path:
     ax[0, 0].set_ylabel("|λ| of the one-step map")
     ax[0, 0].legend(fontsize=8)
     ax[0, 0].grid(alpha=0.3)
-    _unit_circle(ax[0, 1])
+    unit_circle(ax[0, 1])
     for e, b in zip(plot["eigenvalues"], bad):
         if not b:
             ax[0, 1].plot(np.real(e), np.imag(e), ".", ms=2, color="C0")
@@ -126,12 +94,12 @@ def path_eigenvalues(plot: dict, ideal_z: float, path: Path) -> Path:
     ax[0, 1].set_xlim(0.85, 1.05)
     ax[0, 1].set_ylim(-0.1, 0.1)
     ax[0, 1].set_title("eigenvalues along the path (zoom)")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def payload_radius(payload: dict, path: Path) -> Path:
     """Section 4: largest spectral radius along the path against payload mass."""
-    fig, ax = _figure()
+    fig, ax = figure()
     ax = ax[0, 0]
     ax.plot(payload["payload_mass"], payload["spectral_radius"], "o-")
     ax.axhline(1.0, color="C3", ls="--", label="stability limit")
@@ -142,12 +110,12 @@ def payload_radius(payload: dict, path: Path) -> Path:
     ax.set_title("Computed torque alone against payload")
     ax.legend()
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def eta_limit(eta: dict, path: Path) -> Path:
     """Section 5: predicted spectral radius against η, both forms, measured edges marked."""
-    fig, ax = _figure(size=(7, 4.8))
+    fig, ax = figure(size=(7, 4.8))
     ax = ax[0, 0]
     etas = eta["_plot"]["etas"]
     for i, form in enumerate(("residual", "literal")):
@@ -165,29 +133,32 @@ def eta_limit(eta: dict, path: Path) -> Path:
     ax.set_title("Learning loop: predicted stability against η")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
-    return _save(fig, path)
+    return save(fig, path)
 
 
-def draw_all(result: dict, out: Path) -> list[Path]:
-    """Every figure that applies to an :func:`blocks.analysis.analyze.analyze` result."""
-    out = Path(out)
-    files = [z_plane(result["linearised"]["_plot"]["eigenvalues"],
-                     f"{result['diagram']}: one-step map at t = {result['linearised']['t']:g} s",
-                     out / "eigenvalues.png")]
-    if "error_dynamics" in result:
-        e = result["error_dynamics"]
-        files += error_step_bode(e["K_P"], e["K_D"], e["T"], out / "error_step.png",
-                                 out / "error_bode.png")
-    if "sampled_loop" in result:
-        files.append(hold_eigenvalues(result["sampled_loop"]["_plot"]["rows"], out / "torque_hold.png"))
-    if "arm_loop" in result:
-        files.append(path_eigenvalues(result["arm_loop"]["_plot"], result["arm_loop"]["ideal_pole_z"],
-                                      out / "arm_loop_path.png"))
-        files.append(payload_radius(result["payload"], out / "payload.png"))
-    if "eta_limit" in result:
-        files.append(eta_limit(result["eta_limit"], out / "eta_limit.png"))
-    return files
+def error_dynamics_figures(result: dict, out: Path) -> list[Path]:
+    """Section 2's figures: error_step.png and error_bode.png in ``out``."""
+    e = result["error_dynamics"]
+    return error_step_bode(e["K_P"], e["K_D"], e["T"], Path(out) / "error_step.png",
+                           Path(out) / "error_bode.png")
 
 
-__all__ = ["draw_all", "z_plane", "error_step_bode", "hold_eigenvalues", "path_eigenvalues",
-           "payload_radius", "eta_limit"]
+def sampled_loop_figures(result: dict, out: Path) -> list[Path]:
+    """Section 3's figure: torque_hold.png in ``out``."""
+    return [hold_eigenvalues(result["sampled_loop"]["_plot"]["rows"], Path(out) / "torque_hold.png")]
+
+
+def arm_loop_figures(result: dict, out: Path) -> list[Path]:
+    """Section 4's figures: arm_loop_path.png and payload.png in ``out``."""
+    arm = result["arm_loop"]
+    return [path_eigenvalues(arm["_plot"], arm["ideal_pole_z"], Path(out) / "arm_loop_path.png"),
+            payload_radius(result["payload"], Path(out) / "payload.png")]
+
+
+def eta_limit_figures(result: dict, out: Path) -> list[Path]:
+    """Section 5's figure: eta_limit.png in ``out``."""
+    return [eta_limit(result["eta_limit"], Path(out) / "eta_limit.png")]
+
+
+__all__ = ["error_step_bode", "hold_eigenvalues", "path_eigenvalues", "payload_radius", "eta_limit",
+           "error_dynamics_figures", "sampled_loop_figures", "arm_loop_figures", "eta_limit_figures"]

@@ -144,14 +144,21 @@ def hidden_magnitude(diagram, nn_name: str, traj_name: str, seed: int | None = N
     return {"mean": float(rho.mean()), "min": float(rho.min()), "max": float(rho.max())}
 
 
-def setup_from(diagram, seed: int | None = None) -> tuple[LearningSetup, str, str] | None:
-    """The model's inputs from a diagram with an NNPrefilter (and a trajectory source); the
-    initial weights drawn with ``seed`` (default: the diagram's)."""
+def learning_parts(diagram) -> tuple[str, str] | None:
+    """(NNPrefilter block, trajectory source) of the diagram by name, None without either."""
     nn = next((b for b, blk in diagram.blocks.items() if blk.type_label() == "NNPrefilter"), None)
     traj = next((b for b, blk in diagram.blocks.items()
                  if hasattr(blk, "trajectory") and "q_d" in blk.output_ports), None)
-    if nn is None or traj is None:
+    return None if nn is None or traj is None else (nn, traj)
+
+
+def setup_from(diagram, seed: int | None = None) -> tuple[LearningSetup, str, str] | None:
+    """The model's inputs from a diagram with an NNPrefilter (and a trajectory source); the
+    initial weights drawn with ``seed`` (default: the diagram's)."""
+    found = learning_parts(diagram)
+    if found is None:
         return None
+    nn, traj = found
     blk = diagram.blocks[nn]
     alpha = float(np.max(np.atleast_1d(blk.alpha)))
     rho = hidden_magnitude(diagram, nn, traj, seed)["mean"]
@@ -161,4 +168,4 @@ def setup_from(diagram, seed: int | None = None) -> tuple[LearningSetup, str, st
 
 
 __all__ = ["FORMS", "LearningSetup", "directions", "joint_model", "spectral_radius",
-           "predicted_edge", "hidden_magnitude", "setup_from"]
+           "predicted_edge", "hidden_magnitude", "learning_parts", "setup_from"]
