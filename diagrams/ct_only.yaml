@@ -20,3 +20,5 @@ wires:
   - ct.tau -> plant.tau
 record: [traj.q_d, traj.qd_d, traj.x_d, plant.q, plant.qd, wrist.x, e_p.y, e_v.y, ct.tau]
 limits: {e_p.y: 2.0}   # rad: a tracking error this large means the run has diverged
+sweep:   # what `blocks sweep` measures: the paper's E_p, E_v, E_c over the run's second half
+  metrics: {Ep: traj.q_d - plant.q, Ev: traj.qd_d - plant.qd, Ec: traj.x_d - wrist.x}

@@ -35,3 +35,8 @@ wires:
   - K.y -> plant.u
 record: [ref.y, plant.y, K.y]
 limits: {plant.y: 1.0e3}
+sweep:   # what `blocks sweep` measures, over the whole run (the step is at 0.5 s)
+  metrics:
+    E: ref.y - plant.y   # Σ‖r − x‖²: the tracking error's squares, summed over the ticks
+    U: K.y               # Σ‖u‖²: the control effort's
+  window: [0.0, 8.0]     # s

@@ -114,6 +114,9 @@ def _add_sweep_parser(sub, overrides) -> None:
                          "plant.payload_mass=0,5,10,20 (repeatable; the grid is their product)")
     sw.add_argument("--list", dest="configs", metavar="CSV",
                     help="configurations from a CSV file (header: names; one configuration per line)")
+    sw.add_argument("--metric", dest="metrics", action="append", default=[], metavar="NAME=EXPR",
+                    help="measure NAME = Σ‖a − b‖² over the window, EXPR 'a.port - b.port' (or "
+                         "'a.port': Σ‖a‖²); repeatable; replaces the diagram's 'sweep: metrics:'")
     sw.add_argument("--out", help="sweep folder (default: results/sweep/<diagram name>)")
     sw.add_argument("--chunk", type=int, help="configurations per batch (default: 250)")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on this Dask scheduler")
@@ -350,7 +353,7 @@ def cmd_sweep(args) -> int:
                   names=("--threads", "--scheduler/--workers"))
     plan = make_plan(args.diagram, grid=[parse_grid_option(g) for g in args.grid],
                      configs_csv=args.configs, overrides=args.overrides, chunk_size=args.chunk,
-                     engine=args.engine)
+                     engine=args.engine, metrics=args.metrics or None)
     out = Path(args.out or Path("results") / "sweep" / plan.spec.name)
     result = run_plan(plan, out, scheduler=args.scheduler, workers=args.workers, threads=args.threads,
                       keep_history=args.history, restart=args.restart, progress=args.progress)

@@ -154,11 +154,11 @@ def test_sweep_and_analysis_figures_leave_the_backend_alone(tmp_path):
             "import numpy as np\n"
             "from pathlib import Path\n"
             "from blocks.sweep.summary import plot_against\n"
-            "from blocks.jung_hsia.analysis.figures import z_plane\n"
+            "from blocks.analysis.figures import z_plane\n"
             "t = np.array([(0.01, 1.0, np.nan), (0.1, 2.0, np.nan)],\n"
             "             dtype=[('nn.eta', float), ('Ep', float), ('diverged_at', float)])\n"
             f"out = Path({str(tmp_path)!r})\n"
-            "plot_against({'B': t}, 'nn.eta', out / 's.png')\n"
+            "plot_against({'B': t}, 'nn.eta', out / 's.png', metric='Ep')\n"
             "z_plane(np.array([0.5 + 0.1j, 0.9]), 'z', out / 'z.png')\n"
             "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,

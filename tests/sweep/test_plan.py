@@ -94,8 +94,3 @@ def test_default_chunk_is_250_rows():
     plan = make_plan(B, grid=[parse_grid_option("nn.eta=linspace(0.01,0.06,300)")])
     assert [len(c.configs) for c in plan.chunks] == [250, 50]
 
-
-def test_a_metric_of_a_block_the_diagram_lacks_is_named():
-    with pytest.raises(DiagramError, match=r"metric Ep reads 'traj.q_d', but the diagram has no "
-                                           r"block 'traj' \(a default metric.*'sweep: metrics:'"):
-        make_plan("diagrams/example_lqr.yaml", grid=[parse_grid_option("seed=0:2")])

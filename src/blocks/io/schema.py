@@ -5,6 +5,7 @@ from typing import Any
 
 from ..core.block import Registry
 from ..core.params import Param
+from .spec import METRIC_NAME_PATTERN, METRIC_PATTERN
 
 _NUMBER = {"type": "number"}
 _VECTOR = {"type": "array", "items": _NUMBER}
@@ -121,9 +122,18 @@ def diagram_schema(registry: Registry) -> dict[str, Any]:
             "limits": {"type": "object", "additionalProperties": {"type": "number", "exclusiveMinimum": 0}},
             "remove": {"type": "array", "items": {"type": "string"}},
             "sweep": {"type": "object", "description": "axes and metrics for `blocks sweep`",
-                      "properties": {"grid": {"type": "object"}, "chunk": {"type": "integer", "minimum": 1},
-                                     "window": {"type": "array", "items": _NUMBER, "minItems": 2, "maxItems": 2},
-                                     "metrics": {"type": "object", "additionalProperties": {"type": "string"}}},
+                      "properties": {
+                          "grid": {"type": "object", "description": "axes: NAME (block.param, seed, T) -> "
+                                                                    "values or logspace/linspace/a:b"},
+                          "chunk": {"type": "integer", "minimum": 1, "description": "configurations per batch"},
+                          "window": {"type": "array", "items": _NUMBER, "minItems": 2, "maxItems": 2,
+                                     "description": "[start, stop) of the metrics' sums [s] (default: "
+                                                    "the second half of the run)"},
+                          "metrics": {"type": "object",
+                                      "description": "NAME -> 'a.port - b.port' (Σ‖a − b‖² over the "
+                                                     "window) or 'a.port' (Σ‖a‖²)",
+                                      "propertyNames": {"pattern": METRIC_NAME_PATTERN},
+                                      "additionalProperties": {"type": "string", "pattern": METRIC_PATTERN}}},
                       "additionalProperties": False},
         },
         "additionalProperties": False,

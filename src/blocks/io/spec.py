@@ -17,12 +17,17 @@ Format (every key but ``T`` and ``blocks`` optional)::
     record: [loop.y]             # default: every output
     limits: {loop.y: 100.0}      # stop the run if |signal| exceeds the bound
     remove: [old_block]          # with extends: drop a parent's block and its wires
-    sweep: {grid: {nn.eta: "logspace(-3, -1, 20)"}}   # read by `blocks sweep` only
+    sweep:                       # read by `blocks sweep` only; see blocks.sweep
+      grid: {loop.K: "logspace(-1, 1, 20)"}
+      metrics: {E: ref.y - loop.y}   # Σ‖ref.y − loop.y‖² over the window
+      window: [4.0, 8.0]         # s, default: the second half of the run
+      chunk: 250
 """
 from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,6 +44,13 @@ from .located_yaml import LocatedDict, LocatedList, load_located, load_located_f
 TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "blocks", "wires",
             "record", "limits", "remove", "sweep")
 BLOCK_KEYS = ("type", "params", "every", "doc")
+SWEEP_KEYS = ("grid", "metrics", "window", "chunk")
+_PORT = r"[A-Za-z_]\w*\.[A-Za-z_]\w*"
+#: a sweep metric: Σ‖a − b‖² (``a.port - b.port``) or Σ‖a‖² (``a.port``) over the window; the
+#: groups are a and b
+METRIC_PATTERN = rf"^\s*({_PORT})\s*(?:-\s*({_PORT})\s*)?$"
+METRIC_NAME_PATTERN = r"^[A-Za-z_]\w*$"
+METRIC_FORM = "a.port - b.port (Σ‖a − b‖²) or a.port (Σ‖a‖²)"
 _MAX_EXTENDS = 16
 
 
@@ -79,6 +91,8 @@ class DiagramSpec:
     overrides: list[str] = field(default_factory=list)
     remove: list[tuple[str, SourceLocation | None]] = field(default_factory=list)
     sweep: dict[str, Any] | None = None     # the `sweep:` section (plain values), for blocks.sweep
+    # where its entries are: "grid", "metrics", "window", "chunk" and "metrics.NAME" (the expression)
+    sweep_locations: dict[str, SourceLocation | None] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------------- parsing
@@ -146,7 +160,7 @@ def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "")
             spec.limits[sig] = (float(_number(bound, f"the limit of '{sig}'", lim.loc(sig),
                                               positive=True)), lim.loc(sig))
     if "sweep" in data:
-        spec.sweep = _plain(_expect(data["sweep"], dict, "'sweep'", data.loc("sweep")))
+        spec.sweep, spec.sweep_locations = _parse_sweep(data["sweep"], data.loc("sweep"))
     extends = None
     if "extends" in data:
         extends = _expect(data["extends"], str, "'extends'", data.loc("extends"))
@@ -157,6 +171,30 @@ def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "")
         spec.remove = [(_expect(r, str, "a removed block name", rem.loc(i)), rem.loc(i))
                                    for i, r in enumerate(rem)]
     return spec, extends
+
+
+def _parse_sweep(value, where) -> tuple[dict[str, Any], dict[str, SourceLocation | None]]:
+    """The ``sweep:`` section as plain values, with where each entry (and each metric) is. Its
+    keys and the metrics' form are checked here; what they name is checked by the sweep."""
+    section = _expect(value, dict, "'sweep'", where)
+    locations = {}
+    for key in section:
+        if key not in SWEEP_KEYS:
+            raise DiagramError(f"unknown key '{key}' in 'sweep'; it has: {', '.join(SWEEP_KEYS)}",
+                               location=section.key_loc(key))
+        locations[key] = section.loc(key)
+    metrics = section.get("metrics")
+    if metrics is not None:
+        _expect(metrics, dict, "'sweep: metrics'", section.loc("metrics"))
+        for name, expr in metrics.items():
+            if not isinstance(name, str) or not re.match(METRIC_NAME_PATTERN, name):
+                raise DiagramError(f"a metric's name is an identifier (E, Ep, ...), got {brief_repr(name)}",
+                                   location=metrics.key_loc(name))
+            if not isinstance(expr, str) or not re.match(METRIC_PATTERN, expr):
+                raise DiagramError(f"metric {name}: write {name}: {METRIC_FORM}, got {brief_repr(expr)}",
+                                   location=metrics.loc(name))
+            locations[f"metrics.{name}"] = metrics.loc(name)
+    return _plain(section), locations
 
 
 def _parse_seed(value, where):
@@ -266,15 +304,23 @@ def merge_specs(parent: DiagramSpec, child: DiagramSpec, child_data_keys) -> Dia
     (or with no type) updates the parent's parameters; with another type it replaces the block.
     Child wires are added; a child wire into an input the parent already drives re-drives it.
     ``record`` lists are joined, ``limits`` merged, and ``remove`` drops parent blocks with every
-    wire and record entry that names them.
+    wire and record entry that names them. The ``sweep`` section is merged key by key: the
+    child's ``grid``, ``metrics``, ``window`` or ``chunk`` replaces the parent's, the others are
+    inherited.
     """
     out = copy.deepcopy(parent)
     out.name = child.name
     out.files = parent.files + child.files
     out.texts = {**parent.texts, **child.texts}
-    for key in ("T", "duration", "seed", "batch", "description", "sweep"):
+    for key in ("T", "duration", "seed", "batch", "description"):
         if key in child_data_keys:
             setattr(out, key, getattr(child, key))
+    if child.sweep is not None:  # key by key: a child that gives a grid keeps its parent's metrics
+        out.sweep = {**(out.sweep or {}), **child.sweep}
+        given = set(child.sweep)
+        out.sweep_locations = {k: v for k, v in out.sweep_locations.items()
+                               if k.split(".")[0] not in given}
+        out.sweep_locations.update(child.sweep_locations)
     out.locations.update(child.locations)
     out.remove = []
     for bname, where in child.remove:

@@ -129,20 +129,23 @@ def sweep(diagram: str | Path, *, grid: Sequence[str | Axis] | dict | None = Non
           configs: str | Path | None = None, overrides: Sequence[str] | None = None,
           out: str | Path | None = None, chunk: int | None = None, scheduler: str | None = None,
           workers: int | None = None, threads: int | None = None, keep_history: bool = False,
-          restart: bool = False, progress: bool | None = None, engine: str | None = None):
+          restart: bool = False, progress: bool | None = None, engine: str | None = None,
+          metrics=None):
     """Sweep ``diagram`` over ``grid`` (``["nn.eta=logspace(-3,-0.5,30)", "seed=0:10"]``, Axis
     objects, or a dict name -> values), or the configurations of a CSV file ``configs``; the
-    same as ``blocks sweep``. Returns the table: a pandas DataFrame when pandas is installed,
-    else a numpy structured array (fields: the swept names, Ep, Ev, Ec, diverged_at (s, NaN when
-    it converged), final_error). ``engine``: the Simulator's (numpy by default, or compiled);
-    ``threads``: as for :func:`run_plan`."""
+    same as ``blocks sweep``. ``metrics``: what to measure instead of the diagram's ``sweep:
+    metrics`` (``{"E": "ref.y - plant.y"}`` or ``["E=ref.y - plant.y"]``, as ``--metric``).
+    Returns the table: a pandas DataFrame when pandas is installed, else a numpy structured
+    array (fields: the swept names, the metrics in their order, diverged_at (s, NaN when it
+    converged), terminated_at, final_error). ``engine``: the Simulator's (numpy by default, or
+    compiled); ``threads``: as for :func:`run_plan`."""
     axes = None
     if isinstance(grid, dict):
         axes = [Axis(str(k), tuple(v)) for k, v in grid.items()]
     elif grid is not None:
         axes = [g if isinstance(g, Axis) else parse_grid_option(g) for g in grid]
     plan = make_plan(diagram, grid=axes, configs_csv=configs, overrides=list(overrides or []),
-                     chunk_size=chunk, engine=engine)
+                     chunk_size=chunk, engine=engine, metrics=metrics)
     result = run_plan(plan, out, scheduler=scheduler, workers=workers, threads=threads,
                       keep_history=keep_history, restart=restart, progress=progress)
     return as_frame(result.table)

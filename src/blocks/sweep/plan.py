@@ -99,11 +99,13 @@ class Plan:
 
 def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_csv: str | Path | None = None,
               overrides: list[str] | None = None, chunk_size: int | None = None,
-              engine: str | None = None) -> Plan:
+              engine: str | None = None, metrics=None) -> Plan:
     """Plan a sweep of ``diagram`` over the product of ``grid`` (or the ``sweep:`` section's
     grid), or over the configurations of a CSV list, run with ``engine`` (numpy or compiled;
     part of the chunks' keys: a chaotic run's numbers differ between engines by more than
-    round-off). Errors are DiagramErrors naming the axis."""
+    round-off), measuring ``metrics`` (``NAME=EXPR`` texts as ``--metric`` takes them, or a
+    mapping name -> 'a.port - b.port'; default: the ``sweep:`` section's). Errors are
+    DiagramErrors naming the axis or the metric."""
     base = apply_overrides(load_spec(diagram), overrides)
     section = base.sweep or {}
     if configs_csv is not None:
@@ -122,14 +124,18 @@ def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_cs
         raise DiagramError("the diagram gives one seed per row; sweep a seed axis instead "
                            "(--grid seed=0:10)")
     duration = base.duration
+    measured = _metrics.metric_spec(base, duration, given=_metrics.given_metrics(metrics), file=str(diagram))
+    for name, where in zip(measured.names, measured.locations):
+        if name in names:
+            raise DiagramError(f"metric {name} has the name of a swept axis; the table needs one "
+                               "column each", location=where)
     engine = "numpy" if engine is None else engine  # the Simulator's default, named in the keys
     if engine not in ENGINES:
         raise DiagramError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     size = chunk_size or section.get("chunk") or DEFAULT_CHUNK
     if isinstance(size, bool) or not isinstance(size, int) or size < 1:
         raise DiagramError(f"the chunk size must be a positive integer, got {size!r}")
-    plan = Plan(str(diagram), base, names, configs, _metrics.metric_spec(section, duration, file=str(diagram)),
-                duration, engine=engine)
+    plan = Plan(str(diagram), base, names, configs, measured, duration, engine=engine)
     from ..jung_hsia.compiled.engine import engine_that_runs
 
     plan.runs_on = engine_that_runs(engine)  # in the chunks' keys

@@ -1,7 +1,7 @@
 """A sweep's table and what is written from it: summary.csv, summary.md and plots.
 
 The table has one field per swept name, as written on the command line (``nn.eta``, ``seed``),
-then the metrics (``Ep``, ``Ev``, ``Ec`` by default), ``diverged_at`` (s; NaN when the run
+then the metrics in the order declared (the paper's diagrams: ``Ep``, ``Ev``, ``Ec``), ``diverged_at`` (s; NaN when the run
 converged, empty in the CSV), ``terminated_at`` (s; when a block ended the run, e.g. an FMU's
 terminateSimulation; NaN otherwise) and ``final_error``. The metrics of a configuration that
 diverged or was ended are NaN: they were summed over part of the window only.
@@ -127,7 +127,7 @@ def write_csv(table: np.ndarray, path: Path) -> Path:
     return path
 
 
-def by_value(table: np.ndarray, axis: str, metric: str = "Ep") -> list[dict]:
+def by_value(table: np.ndarray, axis: str, metric: str) -> list[dict]:
     """For each value of ``axis``: median, min and max of ``metric`` over the configurations
     with that value that ran to the end (the spread over seeds and the other axes), and how
     many of them diverged."""
@@ -143,7 +143,7 @@ def by_value(table: np.ndarray, axis: str, metric: str = "Ep") -> list[dict]:
     return out
 
 
-def best_value(table: np.ndarray, axis: str, metric: str = "Ep") -> dict | None:
+def best_value(table: np.ndarray, axis: str, metric: str) -> dict | None:
     """The value of ``axis`` with the lowest median ``metric`` among those where no
     configuration diverged (None if every value had a divergence)."""
     stats = [s for s in by_value(table, axis, metric) if s["diverged"] == 0 and not math.isnan(s["median"])]
@@ -165,7 +165,7 @@ def swept_axes(plan: Plan) -> list[str]:
             if n != "seed" and len({json.dumps(c[j]) for c in plan.configs}) > 1]
 
 
-def write_markdown(plan: Plan, table: np.ndarray, path: Path, metric: str = "Ep") -> Path:
+def write_markdown(plan: Plan, table: np.ndarray, path: Path, metric: str) -> Path:
     n_div = int(np.sum(~np.isnan(table["diverged_at"])))
     n_ended = int(np.sum(~np.isnan(table["terminated_at"])))
     ended = f", {n_ended} ended by a block (metrics NaN)" if n_ended else ""
@@ -192,7 +192,7 @@ def write_markdown(plan: Plan, table: np.ndarray, path: Path, metric: str = "Ep"
     return path
 
 
-def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric: str = "Ep",
+def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric: str,
                  title: str | None = None, mark: dict[str, float] | None = None) -> Path:
     """``metric`` against ``axis``, one line per table (e.g. per scheme): the median over the
     other axes (seeds), a band from min to max, values where a configuration diverged as crosses
@@ -241,7 +241,7 @@ def plot_against(tables: dict[str, np.ndarray], axis: str, path: Path, *, metric
 def write_all(plan: Plan, table: np.ndarray, folder: Path) -> list[Path]:
     """summary.csv, summary.md and one plot per swept axis (see :func:`swept_axes`)."""
     folder = Path(folder)
-    metric = plan.metrics.names[0]  # Ep unless the diagram's sweep: section names others
+    metric = plan.metrics.names[0]  # the first declared: the one the summary ranks by
     paths = [write_csv(table, folder / "summary.csv"),
              write_markdown(plan, table, folder / "summary.md", metric)]
     label = Path(plan.diagram).stem

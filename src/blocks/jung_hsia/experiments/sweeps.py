@@ -71,8 +71,8 @@ def eta_sweeps(diagrams: Path, out: Path, progress=None, log=sys.stdout,
                         [Axis("nn.eta", grid), Axis("seed", ETA_SEEDS)], out / f"eta_{s}", progress, log,
                         engine)
         tables[s] = table
-        best = best_value(table, "nn.eta")
-        at_paper = next(v for v in by_value(table, "nn.eta") if v["value"] == ours)
+        best = best_value(table, "nn.eta", "Ep")
+        at_paper = next(v for v in by_value(table, "nn.eta", "Ep") if v["value"] == ours)
         m = {"paper_eta": ours, "etas": len(grid), "seeds": len(ETA_SEEDS), "engine": ran,
              "paper_median_Ep": at_paper["median"], "paper_diverged": at_paper["diverged"],
              "best_eta": None, "best_median_Ep": None, "eta_ratio": None, "Ep_ratio": None,
@@ -109,6 +109,6 @@ def eta_sweep_markdown(metrics: dict) -> str:
 
 
 def eta_sweep_figure(tables: dict, path: Path) -> Path:
-    return plot_against({f"Scheme {s}": t for s, t in tables.items()}, "nn.eta", path,
+    return plot_against({f"Scheme {s}": t for s, t in tables.items()}, "nn.eta", path, metric="Ep",
                         title="E_p against η on the circle (5 seeds; dotted: the paper's η)",
                         mark={f"paper {s}: {paper.TABLE1[s]['eta']}": paper.TABLE1[s]["eta"] for s in tables})
