@@ -13,13 +13,9 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "blocks"
 STUDY = "blocks.jung_hsia"
 
-# Modules that still import the study while other branches remove those imports (the engine
-# registry, the analysis sections' registry, the sweep's metrics). Lead: empty this list as
-# they merge; the test then holds the whole toolkit to the rule.
-NOT_YET = {
-    "analysis/analyze.py",
-    "analysis/report.py",
-}
+# Modules allowed to import the study: none (kept as a set, so that a temporary exception is
+# written here for all to see, and the test below notices when it is no longer needed)
+NOT_YET: set[str] = set()
 
 
 def module_name(path: Path) -> str:
