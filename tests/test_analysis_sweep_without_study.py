@@ -89,14 +89,6 @@ assert not any(m.startswith("blocks.jung_hsia") for m in sys.modules)
     assert "blocked in this test" in failure
 
 
-# The engine lookups that core.simulator, codegen and sweep/{plan,execute}.py still make
-# (which engine runs, the compiled kernels) live in blocks.jung_hsia.compiled until the engine
-# registry (issue 15) replaces them; until then a run without the study cannot work.
-ENGINE_LINES = naming_the_study("core", "codegen", "sweep", "library", "io")
-
-
-@pytest.mark.xfail(bool(ENGINE_LINES), strict=True, raises=AssertionError,
-                   reason=f"the engine lookups still import the study: {', '.join(ENGINE_LINES)}")
 def test_example_lqr_is_analysed_and_swept_without_the_study(tmp_path):
     code = BLOCKER + f"""
 import io, json

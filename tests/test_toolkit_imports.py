@@ -1,4 +1,5 @@
-"""The toolkit never imports the Jung & Hsia study: the study plugs in (issue 15).
+"""The toolkit never imports the Jung & Hsia study, and core and the block library never
+import an engine: the study and the engines plug in (issue 15).
 
 Every import statement of every module of ``src/blocks`` outside ``src/blocks/jung_hsia/``
 (at module level or inside a function), and every ``importlib.import_module`` of a literal
@@ -12,10 +13,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "blocks"
 STUDY = "blocks.jung_hsia"
-
-# Modules allowed to import the study: none (kept as a set, so that a temporary exception is
-# written here for all to see, and the test below notices when it is no longer needed)
-NOT_YET: set[str] = set()
+ENGINE = "blocks.codegen"
 
 
 def module_name(path: Path) -> str:
@@ -49,13 +47,14 @@ def imports_the_study(name: str) -> bool:
     return name == STUDY or name.startswith(STUDY + ".")
 
 
-def offenders() -> dict[str, list[str]]:
+def offenders(of=imports_the_study, rooms: tuple[str, ...] | None = None) -> dict[str, list[str]]:
+    """Modules (of ``rooms``, default every toolkit module) importing a name ``of`` accepts."""
     out = {}
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).as_posix()
-        if rel.startswith("jung_hsia/"):
+        if rel.startswith("jung_hsia/") or (rooms is not None and not rel.startswith(rooms)):
             continue
-        bad = [f"line {line}: {name}" for line, name in sorted(imported_names(path)) if imports_the_study(name)]
+        bad = [f"line {line}: {name}" for line, name in sorted(imported_names(path)) if of(name)]
         if bad:
             out[rel] = bad
     return out
@@ -63,15 +62,16 @@ def offenders() -> dict[str, list[str]]:
 
 def test_no_toolkit_module_imports_the_study():
     found = offenders()
-    new = {rel: lines for rel, lines in found.items() if rel not in NOT_YET}
-    assert not new, "the toolkit imports blocks.jung_hsia (let the study register instead):\n" + "\n".join(
-        f"  src/blocks/{rel}: {', '.join(lines)}" for rel, lines in new.items())
+    assert not found, "the toolkit imports blocks.jung_hsia (let the study register instead):\n" + "\n".join(
+        f"  src/blocks/{rel}: {', '.join(lines)}" for rel, lines in found.items())
 
 
-def test_the_list_of_modules_not_yet_fixed_holds_no_fixed_one():
-    """An entry of NOT_YET that imports the study no more is to be removed from it."""
-    fixed = NOT_YET - set(offenders())
-    assert not fixed, f"these no longer import the study: remove them from NOT_YET: {sorted(fixed)}"
+def test_core_and_the_library_import_no_engine():
+    """Engines register with core (blocks.core.engines); core and the blocks never ask for one."""
+    found = offenders(lambda name: name == ENGINE or name.startswith(ENGINE + "."), ("core/", "library/"))
+    assert not found, "core or the library imports blocks.codegen:\n" + "\n".join(
+        f"  src/blocks/{rel}: {', '.join(lines)}" for rel, lines in found.items())
+    assert offenders(lambda name: name.startswith("blocks.core"), ("library/",))  # the scan sees imports
 
 
 def test_the_scan_sees_every_form_of_import(tmp_path, monkeypatch):

@@ -131,8 +131,9 @@ def _add_sweep_parser(sub, overrides) -> None:
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on this Dask scheduler")
     sw.add_argument("--workers", type=int, metavar="N", help="run the batches on a local Dask cluster of N workers")
     sw.add_argument("--threads", type=int, metavar="N",
-                    help="run the batches on N threads of this process (default: one per CPU on the "
-                         "compiled engine, at most one per batch; 1 on numpy, whose ticks hold the GIL)")
+                    help="run the batches on N threads of this process (default: one per CPU where "
+                         "every block's tick runs in C, at most one per batch; else 1, since numpy's "
+                         "ticks hold the GIL)")
     sw.add_argument("--history", action="store_true", help="also keep every batch's recorded history")
     engine_option(sw)
     sw.add_argument("--restart", action="store_true", help="discard the folder's earlier results first")

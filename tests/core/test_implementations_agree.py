@@ -21,25 +21,48 @@ from blocks.library import Inport
 BATCH, WARMUP, TICKS, T = 4, 15, 25, 0.005
 
 
-def _types_with(kind: str) -> list[tuple[type, str]]:
-    """(block type, engine) pairs: registered implementations, or blocks describing tick_ops."""
+#: configurations beyond a type's example_params that take other paths through the code (names
+#: of types that are not registered, a plugin's absent, are ignored)
+CONFIGURATIONS = {
+    "Gain": [{"K": [1.0, -2.0, 0.5]}, {"K": {"per_row": [1.0, 2.0, -1.0, 0.5]}}],
+    "Integrator": [{"method": "backward"}, {"method": "trapezoidal", "initial": 0.5}],
+    "Differencer": [{"initial": 0.25}],
+    "Saturation": [{"lower": -0.3, "upper": [0.2, 0.4, 0.6]}],
+    "Sum": [{"signs": "+-+"}],
+    "NNPrefilter": [{"freeze_after": 0.05}, {"phi": "pd"}, {"gradient": "literal", "activation": "sigmoid"},
+                    {"eta": {"per_row": [0.01, 0.02, 0.03, 0.04]}, "input_scale": 0.5}],
+    "PumaPlant": [{"q0": [0.1, 0.2, -0.3], "qd0": [0.0, 0.1, 0.0], "payload_mass": {"per_row": [0, 1, 2, 3]}}],
+    "ComputedTorque": [{"K_P": {"per_row": [50.0, 100.0, 150.0, 200.0]}, "payload_mass": 2.0, "coulomb": 1.0}],
+}
+
+
+def _types_with(kind: str) -> list[tuple[type, str, dict]]:
+    """(block type, engine, parameters): registered implementations, or blocks describing
+    tick_ops, each with its example parameters and the configurations above."""
     registry = catalog.registry()
     found = []
     for name in registry:
         cls = registry.get(name)
         if kind == "implementation":
-            found += [(cls, e) for e in engines.engine_names()
-                      if e not in (engines.AUTO, engines.NUMPY) and engines.implementation_for(cls, e)]
-        elif cls.tick_ops is not Block.tick_ops:
-            found.append((cls, "compiled"))
+            pairs = [(cls, e) for e in engines.engine_names()
+                     if e not in (engines.AUTO, engines.NUMPY) and engines.implementation_for(cls, e)]
+        else:
+            pairs = [(cls, "compiled")] if cls.tick_ops is not Block.tick_ops else []
+        for cls, engine in pairs:
+            for params in [{}, *CONFIGURATIONS.get(name, [])]:
+                found.append((cls, engine, {**cls.example_params, **params}))
     return found
 
 
-def _alone(cls) -> DiagramBuilder:
-    """The block with its example parameters (the defaults, and what is required), each input
-    driven by an Inport of its width (3 where the block takes its width from the driver)."""
-    b = DiagramBuilder(T)
-    blk = b.add("x", cls(**cls.example_params))
+def _ids(cases) -> list[str]:
+    return [f"{c.__name__}-{e}-{i}" for i, (c, e, _) in enumerate(cases)]
+
+
+def _alone(cls, params: dict) -> DiagramBuilder:
+    """The block with ``params``, each input driven by an Inport of its width (3 where the
+    block takes its width from the driver)."""
+    b = DiagramBuilder(T, batch=BATCH)
+    blk = b.add("x", cls(**params))
     for port, spec in blk.inputs.items():
         b.add(f"in_{port}", Inport(width=spec.width or 3))
         b.connect(f"in_{port}.y", f"x.{port}")
@@ -67,12 +90,10 @@ def _random_inputs(sim: Simulator, seed: int) -> list[dict]:
             for _ in range(WARMUP + TICKS)]
 
 
-def _runs(cls, engine: str, *, force_python_loop: bool = False):
-    diagram = _alone(cls).build()
+def _runs(cls, engine: str, params: dict):
+    diagram = _alone(cls, params).build()
     reference = Simulator(diagram, batch=BATCH, seed=5, engine="numpy")
     other = Simulator(diagram, batch=BATCH, seed=5, engine=engine)
-    if force_python_loop:
-        other._backend = None
     inputs = _random_inputs(reference, 11)
     return reference, other, _drive(reference, inputs), _drive(other, inputs)
 
@@ -83,15 +104,15 @@ DESCRIBED = _types_with("ops")
 
 def test_the_registry_has_blocks_of_both_kinds():
     """The checks below are not vacuous: the toolkit's own blocks describe their ticks."""
-    assert {cls.__name__ for cls, _ in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
+    assert {cls.__name__ for cls, _, _ in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
                                                        "Integrator", "Mux", "Saturation"}
 
 
-@pytest.mark.parametrize("cls, engine", IMPLEMENTED, ids=[f"{c.__name__}-{e}" for c, e in IMPLEMENTED])
-def test_a_registered_implementation_agrees_with_numpy(cls, engine):
+@pytest.mark.parametrize("cls, engine, params", IMPLEMENTED, ids=_ids(IMPLEMENTED))
+def test_a_registered_implementation_agrees_with_numpy(cls, engine, params):
     if engines.engine_that_runs(engine) != engine:
         pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")
-    reference, other, a, b = _runs(cls, engine)
+    reference, other, a, b = _runs(cls, engine, params)
     assert other.plan.engines["x"] == engine  # the implementation did run
     # to round-off, which 40 ticks of random forcing of an on-line learner grow to a few 1e-12
     # (the paper's loops agree to 1e-12 over whole runs: tests/jung_hsia/compiled/test_engine.py)
@@ -99,11 +120,11 @@ def test_a_registered_implementation_agrees_with_numpy(cls, engine):
         np.testing.assert_allclose(y, x, rtol=1e-10, atol=1e-10, err_msg=f"tick {k}")
 
 
-@pytest.mark.parametrize("cls, engine", DESCRIBED, ids=[c.__name__ for c, _ in DESCRIBED])
-def test_the_c_of_a_block_s_tick_ops_is_bit_identical_to_numpy(cls, engine):
+@pytest.mark.parametrize("cls, engine, params", DESCRIBED, ids=_ids(DESCRIBED))
+def test_the_c_of_a_block_s_tick_ops_is_bit_identical_to_numpy(cls, engine, params):
     if engines.engine_that_runs(engine) != engine:
         pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")
-    reference, other, a, b = _runs(cls, engine)
+    reference, other, a, b = _runs(cls, engine, params)
     if other.meta["tick_loop"] != "native":
         ops = other.diagram.blocks["x"].tick_ops(other.contexts["x"])
         assert ops == (None, None), f"{cls.__name__} gives operations but the native loop refused them"

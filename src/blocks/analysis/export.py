@@ -27,7 +27,7 @@ SIGNAL_SEP = ":"
 # The one-step map runs on the compiled engine (numpy, with a one-line notice, where no C
 # compiler can be had): linearisations take thousands of evaluations, and the two engines agree
 # to 1e-12 (tests/codegen), far below the finite-difference steps.
-ANALYSIS_ENGINE = "compiled"
+ANALYSIS_ENGINE = "auto"
 _RESET_EVERY = 4096  # evaluations between simulator resets, so its record never grows far
 
 

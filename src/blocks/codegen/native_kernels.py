@@ -1,10 +1,11 @@
-"""The C kernels of library blocks for the compiled engine's tick runner.
+"""The C kernels of :mod:`blocks.core.ops` for the compiled engine's tick runner.
 
-Sum, UnitDelay, Differencer, Mux, Demux, Saturation, Integrator, a scalar Gain, the periodic
-trajectory table and the sweep's windowed square sum give these from
-:meth:`Block.native_kernels <blocks.core.block.Block.native_kernels>`; each does the same IEEE
-operations in the same order as the block's numpy kernel, so the runner's results are
-bit-identical to the Python loop's. Every view is a pointer to row 0 and a row step in doubles;
+Blocks describe their ticks as operations (:meth:`Block.tick_ops
+<blocks.core.block.Block.tick_ops>`: Sum, UnitDelay, Differencer, Mux, Demux, Saturation,
+Integrator, a scalar Gain, the periodic trajectory table, the sweep's windowed square sum);
+:func:`native_kernels_of` turns each into its C kernel, which does the same IEEE operations in
+the same order as the block's numpy code, so the runner's results are bit-identical to the
+Python loop's. Every view is a pointer to row 0 and a row step in doubles;
 a view the C cannot take raises :class:`~blocks.codegen.runner.UnfitView`
 (the run keeps the Python loop).
 """

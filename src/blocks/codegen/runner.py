@@ -210,8 +210,8 @@ def _natives_of(plan) -> list[tuple[list, list]] | None:
         found = getattr(step.call, "native_kernel", None)
         if isinstance(found, NativeKernel):
             return [found]
-        if step.part == "compute":
-            return None
+        if step.part == "compute" or (step.timed and not step.method):
+            return None  # a compute= callable, or an implementation's step reading the time
         if step.block not in described:
             blk = plan.blocks[step.block]
             described[step.block] = blk.tick_ops(plan.contexts[step.block])

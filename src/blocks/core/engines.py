@@ -25,7 +25,7 @@ from .errors import DiagramError
 
 __all__ = ["NUMPY", "AUTO", "Engine", "AtTime", "register_engine", "engine_names",
            "check_engine", "implementation", "implementation_for", "offered_engines",
-           "engine_that_runs", "candidate_engines", "prepare_engines"]
+           "engine_that_runs", "candidate_engines", "prepare_engines", "usable_implementation"]
 
 NUMPY, AUTO = "numpy", "auto"
 
@@ -59,6 +59,7 @@ class AtTime:
 class _Implementation:
     make: Callable
     prepare: Callable[[], None] | None = None
+    unavailable: Callable[[], str | None] | None = None
 
 
 _ENGINES: dict[str, Engine] = {NUMPY: Engine(NUMPY, "every block's own numpy code (the reference)",
@@ -88,28 +89,51 @@ def check_engine(name: str) -> str:
     return name
 
 
-def implementation(block_type: type, engine: str, *, prepare: Callable[[], None] | None = None):
+def implementation(block_type: type, engine: str, *, prepare: Callable[[], None] | None = None,
+                   unavailable: Callable[[], str | None] | None = None):
     """Decorator: ``make(block, ctx)`` is ``block_type``'s implementation on ``engine``.
 
     Called once per run, after the block's ``init``, it returns ``(outputs, update)``: each a
     list of zero-argument kernels, an :class:`AtTime` step, or None (that part stays the
     block's numpy code), computing what the block's methods compute. It returns None for a
-    configuration it does not cover (the block runs its numpy code). ``prepare()`` readies what
-    it needs (a build) before a sweep's threads start. Subclasses inherit it."""
+    configuration it does not cover (the block runs its numpy code). ``unavailable()`` says in
+    one line why it cannot run on this machine (None: it can), beyond its engine's own test;
+    ``prepare()`` readies what it needs (a build) before a sweep's threads start. Subclasses
+    inherit it."""
     def decorate(make: Callable) -> Callable:
-        _IMPLEMENTATIONS[(block_type, engine)] = _Implementation(make, prepare)
+        _IMPLEMENTATIONS[(block_type, engine)] = _Implementation(make, prepare, unavailable)
         return make
     return decorate
+
+
+def _entry(block, engine: str) -> _Implementation | None:
+    for cls in (block if isinstance(block, type) else type(block)).__mro__:
+        found = _IMPLEMENTATIONS.get((cls, engine))
+        if found is not None:
+            return found
+    return None
 
 
 def implementation_for(block, engine: str) -> Callable | None:
     """The implementation of ``block``'s type (or of the nearest base class) on ``engine``;
     ``block`` may be a block or a block type."""
-    for cls in (block if isinstance(block, type) else type(block)).__mro__:
-        found = _IMPLEMENTATIONS.get((cls, engine))
-        if found is not None:
-            return found.make
-    return None
+    found = _entry(block, engine)
+    return None if found is None else found.make
+
+
+def usable_implementation(block, engine: str, *, notice: bool) -> Callable | None:
+    """The implementation of ``block`` on the available ``engine`` if it can run here too (see
+    :func:`implementation`); where it cannot, None, with the engine's one-line notice when
+    ``notice`` (a run that asked for the engine by name)."""
+    found = _entry(block, engine)
+    if found is None:
+        return None
+    why = found.unavailable() if found.unavailable is not None else None
+    if why is not None:
+        if notice:
+            _notice(_ENGINES[engine], why)
+        return None
+    return found.make
 
 
 def offered_engines(block) -> tuple[str, ...]:
@@ -121,13 +145,23 @@ def _why_not(name: str) -> str | None:
     return _ENGINES[name].unavailable()
 
 
-def engine_that_runs(requested: str) -> str:
+def engine_that_runs(requested: str, block_types=None) -> str:
     """The engine a run asking for ``requested`` runs on here: ``numpy``, or the engine asked
-    for (for ``auto``: the first registered one) where it is available. Run caches and sweep
-    chunks key on it, so a numpy fallback is never served as a compiled run, nor the reverse;
-    which blocks then run which implementation follows from the diagram."""
-    for name in candidate_engines(check_engine(requested), notice=False):
-        return name
+    for (for ``auto``: the first available one that implements one of ``block_types``, or the
+    first available one when they are not given) where it and the implementations of
+    ``block_types`` it has can run here, or ``mixed`` where only some of those can (the rest
+    runs numpy). Run caches and sweep chunks key on it, so a numpy fallback is never served as
+    a compiled run, nor the reverse; which block runs which implementation then follows from
+    the diagram and the code, which the keys hold too."""
+    candidates = candidate_engines(check_engine(requested), notice=False)
+    if block_types is None:
+        return candidates[0] if candidates else NUMPY
+    for name in candidates:
+        entries = [e for e in (_entry(t, name) for t in block_types) if e is not None]
+        if not entries and requested == AUTO and len(candidates) > 1:
+            continue
+        usable = [e.unavailable is None or e.unavailable() is None for e in entries]
+        return name if all(usable) else "mixed"
     return NUMPY
 
 

@@ -128,6 +128,9 @@ class CheckedLoop:
                 stop, resume = backend.run(k, k1, self._parked)
             finally:  # even if interrupted: the clock follows what was recorded
                 self.k = k + (rec.n - n0)
+            if not k <= stop <= resume <= k1 or resume == k:  # a backend that makes no progress
+                raise RuntimeError(f"loop backend {type(backend).__name__} returned ({stop}, "
+                                   f"{resume}) for ticks {k} … {k1 - 1}")
             if stop < resume:
                 self._ticks(stop, resume)
             k = resume

@@ -21,8 +21,9 @@ class Step:
     "compute": the output ``port`` of a block that computes it alone) of ``block``.
 
     ``index`` is the step's place among the block's steps for that part (a block's kernels are
-    several steps, a method one). ``method`` is True where the loop calls the block's method
-    with the tick's time (no kernel stands for it)."""
+    several steps, a method one). ``method`` is True where the loop calls the block's own
+    method (no kernel or implementation stands for it); ``timed`` where the step reads the
+    tick's time (a method, or an implementation's :class:`~blocks.core.engines.AtTime` step)."""
 
     block: str
     part: str
@@ -30,6 +31,7 @@ class Step:
     index: int
     call: Callable[[], None]
     method: bool
+    timed: bool
 
 
 @dataclass(frozen=True)

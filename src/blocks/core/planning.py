@@ -103,7 +103,7 @@ class Planning:
             ctx = self.contexts[bname]
             found = None
             for name in candidates:
-                make = engines.implementation_for(blk, name)
+                make = engines.usable_implementation(blk, name, notice=name == self.engine)
                 found = make(blk, ctx) if make is not None else None
                 if found is not None:
                     chosen[bname] = name
@@ -130,14 +130,14 @@ class Planning:
                 fast = kernels[bname][0 if which == "outputs" else 1] if which != "compute" else None
                 writes = port or next(iter(d.blocks[bname].output_ports if which != "update"
                                            else d.blocks[bname].states), "?")
-                timed = fast is None or isinstance(fast, engines.AtTime)
                 if fast is None:
                     calls = [at_clock(method, self._clock, self.contexts[bname], f"ctx.{writes}")]
-                elif timed:  # an implementation's step that reads the time, as a method does
+                elif isinstance(fast, engines.AtTime):  # an implementation's step reading t
                     calls = [partial(_call_at, fast.fn, self._clock)]
                 else:
                     calls = list(fast)
-                made[key] = tuple(Step(bname, which, port, i, f, timed)
+                timed = fast is None or isinstance(fast, engines.AtTime)
+                made[key] = tuple(Step(bname, which, port, i, f, fast is None, timed)
                                   for i, f in enumerate(calls))
             return made[key]
 
@@ -173,7 +173,7 @@ class Planning:
             recorded_width=self._recorder.source.shape[1], phases=tuple(phases),
             limits=tuple(Limit(sig, *self.offsets[sig], float(bound)) for sig, bound in d.limits.items()),
             blocks=d.blocks, contexts=self.contexts, engines=chosen,
-            replayable=not any(s.method for s in all_steps) and not self._limits
+            replayable=not any(s.timed for s in all_steps) and not self._limits
             and all(blk.replayable for blk in d.blocks.values()))
         self._phases = [([s.call for s in outs], [s.call for s in upds]) for outs, upds in phases]
         self._choose_loop()

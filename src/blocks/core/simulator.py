@@ -63,7 +63,7 @@ class Simulator(Planning, CheckedLoop, RowFreezing):
     same numbers on every machine) or a registered engine's name (``"compiled"``). Results'
     metadata say what ran: ``engine`` ("numpy", the engine, or "mixed" with ``engines`` per
     block that has alternatives), ``engine_requested`` and ``tick_loop`` (the loop backend:
-    "python", "speculative" or the engine's, e.g. "native").
+    "python", core's own loops, or the engine's, e.g. "native").
     """
 
     def __init__(self, diagram: Diagram, *, batch: int | None = None,

@@ -18,8 +18,6 @@ from ..core.params import REQUIRED
 from .ports import Group, check_values, group_variables, port_name
 from .start_values import StartValue, start_values
 
-BUILD_COMMANDS = {"PumaPlant.fmu": "blocks export-fmu plant",
-                  "PumaPlant-fmi3.fmu": "blocks export-fmu plant --fmi 3"}
 OUTPUTS_STATE = "fmu_outputs"
 TIME_STATE = "fmu_time"
 DISCARD, ERROR = 2, 3
@@ -175,7 +173,8 @@ class FMU(Block):
 
         path = self.fmu_path
         if not path.is_file():
-            command = BUILD_COMMANDS.get(path.name)
+            from .kinds import build_command
+            command = build_command(path.name)
             hint = f"; build it with `{command}` (in the project folder)" if command else ""
             raise self.param_error("path", f"no FMU file {path}{hint}")
         try:

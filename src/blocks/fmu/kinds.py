@@ -21,6 +21,8 @@ class ExportKind:
     gets ``--fmi {2,3}`` and ``-o/--out``, required where ``out_required``); ``export(args)``
     builds the FMU the parsed options ask for and returns the path it wrote, raising
     DiagramError for a bad value (exit code 2) and FMUBuildError for a failed build (exit 1).
+    ``builds``: (file name, command) for the files it writes by default, so that an FMU block
+    naming a missing one can say how to build it.
     """
 
     name: str
@@ -28,6 +30,7 @@ class ExportKind:
     add_options: Callable[[argparse.ArgumentParser], None]
     export: Callable[[argparse.Namespace], Path]
     out_required: bool = False
+    builds: tuple[tuple[str, str], ...] = ()
 
     @property
     def plugin(self) -> str | None:
@@ -57,3 +60,12 @@ def export_kinds() -> dict[str, ExportKind]:
 
     catalog.registry()
     return dict(sorted(_KINDS.items()))
+
+
+def build_command(file_name: str) -> str | None:
+    """The command that builds an FMU of this file name by default, if a kind says so."""
+    for kind in export_kinds().values():
+        for name, command in kind.builds:
+            if name == file_name:
+                return command
+    return None

@@ -48,4 +48,6 @@ def export_plant(args) -> Path:
 
 
 PLANT = register_export_kind(ExportKind(
-    "plant", "the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu)", add_plant_options, export_plant))
+    "plant", "the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu)", add_plant_options,
+    export_plant, builds=(("PumaPlant.fmu", "blocks export-fmu plant"),
+                          ("PumaPlant-fmi3.fmu", "blocks export-fmu plant --fmi 3"))))

@@ -111,7 +111,9 @@ def run_plan(plan: Plan, out: str | Path | None = None, *, scheduler: str | None
     tasks = tasks_of(plan, missing, keep_history)
     used = None
     if scheduler is None and workers is None:
-        used = min(threads or default_threads(plan.engine, len(tasks)), len(tasks)) if tasks else 0
+        # the ticks of a plan that stays in Python hold the GIL: threads would not pay
+        engine = plan.engine if plan.native_ticks else "numpy"
+        used = min(threads or default_threads(engine, len(tasks)), len(tasks)) if tasks else 0
         run_in_process(tasks, finished, threads=used)
     else:
         run_on_dask(tasks, finished, scheduler=scheduler, workers=workers)

@@ -92,7 +92,8 @@ def run_chunk(task: ChunkTask, stop: threading.Event | None = None) -> ChunkOutc
     values["diverged_at"], values["terminated_at"] = diverged_at, terminated_at
     history = sim.results() if task.keep_history else None
     return ChunkOutcome(task.index, task.key, values, messages, code_version(),
-                        time.perf_counter() - start, history, engine_that_runs(task.engine),
+                        time.perf_counter() - start, history,
+                        engine_that_runs(task.engine, {type(b) for b in diagram.blocks.values()}),
                         sim.meta["engine"])
 
 

@@ -67,6 +67,7 @@ class Plan:
     per_row: dict[str, bool] = field(default_factory=dict)
     engine: str = "auto"         # the Simulator's engine: auto, numpy or compiled
     runs_on: str = ""            # the engine that runs it here (numpy where compiled falls back)
+    native_ticks: bool = False   # every block's tick has a form an engine runs outside Python
     # Diagram.key_material of the first chunk's diagram, less the swept names' files
     key_material: dict = field(default_factory=dict)
 
@@ -101,8 +102,8 @@ def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_cs
               overrides: list[str] | None = None, chunk_size: int | None = None,
               engine: str | None = None, metrics=None) -> Plan:
     """Plan a sweep of ``diagram`` over the product of ``grid`` (or the ``sweep:`` section's
-    grid), or over the configurations of a CSV list, run with ``engine`` (numpy or compiled;
-    part of the chunks' keys: a chaotic run's numbers differ between engines by more than
+    grid), or over the configurations of a CSV list, run with ``engine`` (auto, numpy or
+    compiled; the engine that runs is part of the chunks' keys: a chaotic run's numbers differ between engines by more than
     round-off), measuring ``metrics`` (``NAME=EXPR`` texts as ``--metric`` takes them, or a
     mapping name -> 'a.port - b.port'; default: the ``sweep:`` section's). Errors are
     DiagramErrors naming the axis or the metric."""
@@ -134,11 +135,30 @@ def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_cs
     if isinstance(size, bool) or not isinstance(size, int) or size < 1:
         raise DiagramError(f"the chunk size must be a positive integer, got {size!r}")
     plan = Plan(str(diagram), base, names, configs, measured, duration, engine=engine)
-    plan.runs_on = engine_that_runs(engine)  # in the chunks' keys
     plan.per_row = {n: _per_row(base, n) for n in names}
     plan.chunks = _chunks(plan, size)
-    _key_chunks(plan, _check(plan))
+    first = _check(plan)
+    plan.runs_on = engine_that_runs(engine, {type(b) for b in first.blocks.values()})  # in the keys
+    plan.native_ticks = _ticks_outside_python(first, engine)
+    _key_chunks(plan, first)
     return plan
+
+
+def _ticks_outside_python(diagram, engine: str) -> bool:
+    """Whether an available engine other than numpy has a form of every block's tick (an
+    implementation, or the C of its tick_ops), so the run's ticks can leave Python (and its
+    GIL): what makes threads pay (:func:`~blocks.sweep.execute.default_threads`)."""
+    from ..core.block import Block
+    from ..core.contract import overrides
+    from ..core.engines import NUMPY, implementation_for
+
+    name = engine_that_runs(engine)
+    if name == NUMPY:
+        return False
+    return all(type(b).tick_ops is not Block.tick_ops or implementation_for(b, name) is not None
+               or not (overrides(b, "outputs") or overrides(b, "update")
+                       or any(p.compute for p in b.output_ports.values()))
+               for b in diagram.blocks.values())
 
 
 def _per_row(spec: DiagramSpec, name: str) -> bool:

@@ -1,8 +1,8 @@
 """The study's blocks on the compiled engine: their C, registered as implementations.
 
 Each returns the block's kernels for one run (all batch rows in one C call), or None where the
-C does not cover the configuration or cannot be built (the block then runs its numpy code; a
-build failure says so once per process on stderr). The C computes what the numpy code does, to
+C does not cover the configuration (the block then runs its numpy code); where the C cannot be
+built, core runs the numpy code (with a one-line notice when the run asked for ``compiled``). The C computes what the numpy code does, to
 round-off (tests/jung_hsia/compiled/test_engine.py: 1e-12 over whole runs).
 """
 from __future__ import annotations
@@ -12,49 +12,47 @@ from blocks.core.engines import AtTime, implementation
 
 from ..arm import ComputedTorque, PumaPlant, WristPosition
 from ..nn.block import NNPrefilter
-from .engine import compiled_library, nn_job, notice, plant_kernels, torque_kernel, wrist_kernel
+from .engine import compiled_library, nn_job, plant_kernels, torque_kernel, wrist_kernel
 
 __all__ = ["compiled_plant", "compiled_torque", "compiled_wrist", "compiled_nn"]
 
 
-def _library_here() -> bool:
+def _unavailable() -> str | None:
+    """Why the study's C cannot be had here (its build failed), or None."""
     try:
         compiled_library()
     except BuildError as exc:
-        notice(exc)
-        return False
-    return True
+        return str(exc)
+    return None
 
 
 def _models(block):
     return getattr(block, "models", None) or block.model  # per-row models, if any
 
 
-@implementation(PumaPlant, "compiled", prepare=compiled_library)
+@implementation(PumaPlant, "compiled", prepare=_unavailable, unavailable=_unavailable)
 def compiled_plant(block: PumaPlant, ctx):
     """The generated C of the same model: RK4 substeps and the outputs, all rows."""
-    return plant_kernels(ctx, _models(block), block.substeps) if _library_here() else None
+    return plant_kernels(ctx, _models(block), block.substeps)
 
 
-@implementation(ComputedTorque, "compiled", prepare=compiled_library)
+@implementation(ComputedTorque, "compiled", prepare=_unavailable, unavailable=_unavailable)
 def compiled_torque(block: ComputedTorque, ctx):
     """The computed-torque law on the nominal model in C, all rows."""
-    return (torque_kernel(ctx, _models(block), block.kp, block.kd), None) if _library_here() else None
+    return torque_kernel(ctx, _models(block), block.kp, block.kd), None
 
 
-@implementation(WristPosition, "compiled", prepare=compiled_library)
+@implementation(WristPosition, "compiled", prepare=_unavailable, unavailable=_unavailable)
 def compiled_wrist(block: WristPosition, ctx):
     """The wrist-centre forward kinematics in C, all rows."""
-    return (wrist_kernel(ctx), None) if _library_here() else None
+    return wrist_kernel(ctx), None
 
 
-@implementation(NNPrefilter, "compiled", prepare=compiled_library)
+@implementation(NNPrefilter, "compiled", prepare=_unavailable, unavailable=_unavailable)
 def compiled_nn(block: NNPrefilter, ctx):
     """The NN's tick in C, one call for all rows; None for networks larger than the C's
     bounds. With ``freeze_after`` the learning switch depends on t, so the outputs step reads
     the time and hands the switch to the C."""
-    if not _library_here():
-        return None
     job = nn_job(ctx, block)
     if job is None:
         return None

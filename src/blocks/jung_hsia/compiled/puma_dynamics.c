@@ -2,7 +2,7 @@
    blocks.codegen.puma), shared by the FMU (compiled into its one translation unit with
    PUMA_API static) and the compiled engine (its lone rows).  The arithmetic is puma_lanes.h's
    with one lane, the code the engine's batched loops run eight rows at a time, so there is one
-   RK4 step and one forward dynamics in C.  The numbers are generated from blocks.robot's
+   RK4 step and one forward dynamics in C.  The numbers are generated from blocks.jung_hsia.robot's
    model: puma_tables.h (the nominal arm's coefficients and the payload's polynomial basis,
    for the coefficients that can be non-zero) and puma_terms.h (the evaluation). */
 #include <math.h>

@@ -3,7 +3,7 @@
 #include "puma_dynamics.h"
 
 typedef struct {
-    double a1, a2, a3, d1, z_offset, d4;      /* geometry, m (blocks.robot.kinematics) */
+    double a1, a2, a3, d1, z_offset, d4;      /* geometry, m (blocks.jung_hsia.robot.kinematics) */
     long rows;
     const double *q; long q_step;             /* rad (3) */
     double *x; long x_step;                   /* wrist centre, base frame, m (3) */
@@ -21,7 +21,7 @@ PUMA_API void puma_wrist_rows(const PumaWristRows *job);
    gcc -O2 vectorizes (it does not vectorize a loop of a run-time length) */
 #define WRIST_BLOCK 32
 
-/* forward kinematics of the wrist centre, summed as blocks.robot.kinematics.wrist_position */
+/* forward kinematics of the wrist centre, summed as blocks.jung_hsia.robot.kinematics.wrist_position */
 PUMA_API void puma_wrist_rows(const PumaWristRows *job)
 {
     double angle[3 * WRIST_BLOCK], c[3 * WRIST_BLOCK], s[3 * WRIST_BLOCK];

@@ -51,7 +51,7 @@ def run_key(run: Run, diagram, *, code: str | None = None) -> str:
 
     versions = numerical_versions()
     payload = json.dumps({**diagram.key_material(run.overrides), "seed": run.seed,
-                          "engine": engine_that_runs(run.engine),
+                          "engine": engine_that_runs(run.engine, {type(b) for b in diagram.blocks.values()}),
                           "code": code if code is not None else code_fingerprint(),
                           "versions": versions}, sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
