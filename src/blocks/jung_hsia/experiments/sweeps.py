@@ -46,10 +46,13 @@ def _summary(row, message: str) -> dict:
 def scheme_c_diagnostics(diagrams: Path, out: Path, progress=None, log=sys.stdout) -> tuple[dict, dict]:
     """({seed: metrics}, {η: metrics}) of Scheme C on the circle, each a batched run. (Scheme C
     at η = 0.05 is chaotic: a converging seed's E_p moves by a few % between a batched row and a
-    run alone, from round-off in the batched kernels.)"""
-    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("seed", SEEDS_C)], out / "C_seeds", progress, log)
+    run alone, from round-off in the batched kernels.) On the numpy engine, which gives these
+    chaotic numbers on every machine (see :data:`paper.ENGINE`)."""
+    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("seed", SEEDS_C)], out / "C_seeds", progress,
+                           log, engine="numpy")
     seeds = {str(int(r["seed"])): _summary(r, m) for r, m in zip(table, messages)}
-    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("nn.eta", ETAS_C)], out / "C_eta", progress, log)
+    table, messages = _run(diagrams / "scheme_c.yaml", [Axis("nn.eta", ETAS_C)], out / "C_eta", progress,
+                           log, engine="numpy")
     etas = {f"{r['nn.eta']:g}": _summary(r, m) for r, m in zip(table, messages)}
     return seeds, etas
 
