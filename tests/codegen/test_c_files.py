@@ -112,7 +112,7 @@ def test_the_cache_key_follows_every_file_a_library_is_built_from():
         edited = {**sources, name: sources[name] + "\n/* edited */\n"}
         assert build._target("engine", edited, files, cc, flags, ()) != before, name
     assert set(sources) >= {"puma_lanes.h", "puma_trig.h", "puma_friction.h", "puma_solve3.h",
-                            "puma_terms.h", "puma_tables.h"}
+                            "puma_terms.h", "puma_tables.h", "nn_lanes.h"}
 
 
 def test_a_non_editable_install_ships_every_c_file(tmp_path):

@@ -15,7 +15,7 @@ import functools
 import re
 from importlib import resources
 
-__all__ = ["c_file", "c_define", "c_doubles"]
+__all__ = ["c_file", "c_unit", "c_define", "c_doubles"]
 
 
 @functools.lru_cache(maxsize=None)
@@ -24,6 +24,22 @@ def c_file(name: str, package: str = "blocks.codegen") -> str:
     per process: a library is keyed by its sources' text, so an edited file builds anew in
     the next process."""
     return resources.files(package).joinpath(name).read_text(encoding="utf-8")
+
+
+def c_unit(name: str, headers: tuple[str, ...], package: str = "blocks.codegen") -> str:
+    """C file ``name`` of ``package`` as one translation unit: each line ``#include "<h>"`` of
+    a header ``h`` in ``headers`` (files of the same package) replaced by that header's text,
+    so that the text compiles alone, in a folder without the headers (a test that appends a
+    wrapper to it).  ValueError if a header is included nowhere, so a file that stops
+    including it is noticed.  Libraries are built from the real files instead."""
+    text = c_file(name, package)
+    for header in headers:
+        include = re.compile(rf'^#include "{re.escape(header)}"[ \t]*$', re.MULTILINE)
+        if not include.search(text):
+            raise ValueError(f"{name} does not include \"{header}\"")
+        body = c_file(header, package)
+        text = include.sub(lambda _: body.rstrip("\n"), text)
+    return text
 
 
 def c_define(text: str, name: str) -> int:

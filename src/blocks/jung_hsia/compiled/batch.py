@@ -25,7 +25,7 @@ import functools
 from blocks.codegen.csource import c_define, c_file
 from .puma import puma_sources
 
-__all__ = ["engine_sources", "ENGINE_FILES"]
+__all__ = ["engine_sources", "ENGINE_FILES", "ENGINE_HEADERS"]
 
 #: rows evaluated in lockstep: eight, two AVX2 vectors of four where the library is built for
 #: such a CPU (-march=native).  Measured on this shared 2-core AMD EPYC (Zen 3), CPU seconds
@@ -40,15 +40,20 @@ LANES = c_define(c_file("puma_batch.c", __package__), "PUMA_LANES")
 
 #: the files compiled into the engine's library
 ENGINE_FILES = ["puma_dynamics.c", "puma_batch.c", "puma_wrist.c", "nn_batch.c"]
+#: the headers of its own they include (puma_dynamics.c's come with puma_sources): the NN's
+#: outputs, which nn_batch.c includes for one lane and for its lockstep lanes
+ENGINE_HEADERS = ["nn_lanes.h"]
 
 
 def engine_sources() -> dict[str, str]:
-    """All C of the compiled engine: the contract files, ``puma_batch.c``, ``puma_wrist.c``
-    and the NN prefilter's ``nn_batch.c``."""
+    """All C of the compiled engine, ``{file name: text}``: the contract files,
+    ``puma_batch.c``, ``puma_wrist.c`` and the NN prefilter's ``nn_batch.c`` with its
+    ``nn_lanes.h``."""
     return dict(_engine_sources())
 
 
 @functools.lru_cache(maxsize=1)
 def _engine_sources() -> dict[str, str]:
     # read once: the engine asks for them at every kernel it binds
-    return {**puma_sources(), **{name: c_file(name, __package__) for name in ENGINE_FILES[1:]}}
+    return {**puma_sources(),
+            **{name: c_file(name, __package__) for name in ENGINE_FILES[1:] + ENGINE_HEADERS}}

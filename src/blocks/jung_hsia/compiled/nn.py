@@ -32,8 +32,14 @@ Computing a layer's sums side by side (loops interchanged) measured no better an
 Built for AVX (``-march=native`` here), the outputs of the paper's networks go four rows at a
 time (``nn_outputs_lanes``, the plant's lockstep layout: arrays [..][NN_LANES], the lane loop
 outermost around unrolled constant-size loops, each lane's weights read straight from its row),
-the remainder one by one; each lane does ``nn_outputs_row``'s operations in its order, so a
-row's bits do not depend on where it sits, nor on the build (tests/codegen/test_nn_lanes.py).
+the remainder one by one (``nn_outputs_row``).  Both are one source, ``nn_lanes.h``, which
+``nn_batch.c`` includes for one lane and for four, as ``puma_lanes.h`` is for the plant; each
+lane does the one-row code's operations in its order, so a row's bits do not depend on where
+it sits, nor on the build (tests/jung_hsia/compiled/test_nn_lanes.py).  Written once, the
+one-row code took the lanes' form (the input scale 1.0 where there is none, a layer's bias as
+its last weight with an input 1.0): callgrind counts 3 % fewer instructions in ``nn_outputs``
+for one Scheme B row (AVX2) than the hand-written one-row code, 5 % fewer built portably, 1 %
+fewer in lanes at batch 250, and 3 % more for run-time sizes (10 hidden units).
 With SSE2 alone they stay row by row: the lanes' weights come from four rows, two scalar loads
 per two-double vector, which eat what the halved arithmetic saves.  Measured on the shared
 2-core machine, old and new alternating in one run, µs per row and tick (min of 9), on a
@@ -46,12 +52,14 @@ gcc does not vectorize.
 """
 from __future__ import annotations
 
-from blocks.codegen.csource import c_define, c_file
+from blocks.codegen.csource import c_define, c_unit
 
 __all__ = ["NN_C", "MAX_INPUTS", "MAX_HIDDEN"]
 
-#: the C: ``nn_batch.c``, next to this module
-NN_C = c_file("nn_batch.c", __package__)
+#: the C: ``nn_batch.c``, next to this module, as one translation unit (the text of its
+#: ``nn_lanes.h`` where it includes it), which compiles alone; the engine's library is built
+#: from the real files (:func:`blocks.jung_hsia.compiled.batch.engine_sources`)
+NN_C = c_unit("nn_batch.c", ("nn_lanes.h",), __package__)
 #: the largest network the C takes (its NN_MAX_IN and NN_MAX_HIDDEN): it keeps a few per-row
 #: vectors of these sizes on its stack
 MAX_INPUTS, MAX_HIDDEN = c_define(NN_C, "NN_MAX_IN"), c_define(NN_C, "NN_MAX_HIDDEN")

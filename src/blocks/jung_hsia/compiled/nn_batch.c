@@ -1,4 +1,8 @@
-/* nn_batch.c: the NN prefilter's tick for blocks' compiled engine (see blocks.codegen.nn) */
+/* nn_batch.c: the NN prefilter's tick for blocks' compiled engine (see
+   blocks.jung_hsia.compiled.nn).  The outputs are written once, in nn_lanes.h, which this file
+   includes twice: for one lane (nn_outputs_row: one row, of any size) and for NN_LOCKSTEP
+   lanes (nn_outputs_lanes: the paper's networks four rows at a time in AVX builds).  The
+   update, row by row, and what both share (the tanh, the momentum step) are here. */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -39,7 +43,7 @@ PUMA_API void nn_update(const NNRows *job);
 
 /* tanh of the C's own (the hidden layer's activation; libm's is an expm1 call inside a tanh
    call): within 2 ulp of the exact value (1.5 ulp measured), checked against mpmath in
-   tests/codegen/test_tanh_c.py.  |x| < 2^-27: x.  |x| < 0.55: x + x^3 P(x^2), P the
+   tests/jung_hsia/compiled/test_tanh_c.py.  |x| < 2^-27: x.  |x| < 0.55: x + x^3 P(x^2), P the
    Chebyshev fit of degree 11 (mpmath.chebyfit) to (tanh(s) - s) / s^3 over s^2 in
    [0, 0.3025], relative error of tanh below 1e-19.  0.55 <= |x| < 22: 1 - 2 / (e^(2|x|) + 1),
    which is at least 1/2, so the subtraction loses nothing; e^y = 2^k e^r, r = y - k ln 2
@@ -112,258 +116,37 @@ NN_INLINE void nn_tanh_many(double *restrict t, const double *restrict x, const 
    the same numbers, recomputed, so nothing of the size of the weights is written twice. */
 #define NN_STEP(dw, grad, alpha, eta) ((dw) * (alpha) + (grad) * (eta))
 
-NN_INLINE void nn_scaled(double *xs, const double *x, const double *scale, long ni)
-{
-    long i;
-    for (i = 0; i < ni; ++i) xs[i] = scale ? x[i] * scale[i] : x[i];
-}
-
-/* the sizes the engine allows (blocks.codegen.nn reads them from here: MAX_INPUTS,
+/* the sizes the engine allows (blocks.jung_hsia.compiled.nn reads them from here: MAX_INPUTS,
    MAX_HIDDEN); n_out <= 3n = n_in, so an output-sized buffer is an input-sized one */
 #define NN_MAX_IN 64
 #define NN_MAX_HIDDEN 256
 
-/* row r's tick of the outputs: the arithmetic every row gets, also in the lockstep code below */
-NN_INLINE void nn_outputs_row(const NNRows *job, const long r, const long learning, const long n,
-                              const long nh, const long no)
-{
-    const long ni = 3 * n, sigmoid = job->sigmoid, literal = job->literal;
-    long i, j, o;
-    double *x = ROW(job->x, r), *h = ROW(job->h, r), *grad = ROW(job->grad, r);
-    double *g = grad + 1, *delta = grad + 1 + no;
-    const double *W1 = ROW(job->W1, r), *W2 = ROW(job->W2, r);
-    const double *dW1 = ROW(job->dW1, r), *dW2 = ROW(job->dW2, r);
-    const double *scale = job->scale.p ? ROW(job->scale, r) : 0;
-    const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
-    const double *hp = ROW(job->h_prev, r);
-    double y[NN_MAX_IN], xs[NN_MAX_IN], xps[NN_MAX_IN], pre[NN_MAX_HIDDEN];
-    for (i = 0; i < n; ++i) {
-        x[i] = ROW(job->q_d, r)[i];
-        x[n + i] = ROW(job->qd_d, r)[i];
-        x[2 * n + i] = ROW(job->qdd_d, r)[i];
-    }
-    nn_scaled(xs, x, scale, ni);
-    grad[0] = learning ? 1.0 : 0.0;
-    if (learning) {
-        const double *kp = ROW(job->kp, r), *kd = ROW(job->kd, r);
-        const double *e = ROW(job->eps, r), *ed = ROW(job->eps_dot, r);
-        const double *edd = no == 3 * n ? ROW(job->eps_ddot, r) : 0;
-        for (i = 0; i < n; ++i) {  /* output error g (gradients.output_error, diagonal) */
-            double m;
-            if (literal) {
-                m = e[i] / kp[i] + ed[i] / kd[i];
-                if (edd) m += edd[i];
-                g[i] = m * kp[i];
-                g[n + i] = m * kd[i];
-            } else {
-                m = e[i] * kp[i] + ed[i] * kd[i];
-                if (edd) m += edd[i];
-                g[i] = m / kp[i];
-                g[n + i] = m / kd[i];
-            }
-            if (edd) g[2 * n + i] = m;
-        }
-        /* hidden error: back through the previous pass (its inputs, activations, and W2
-           before this step) */
-        nn_scaled(xps, ROW(job->x_prev, r), scale, ni);
-        for (j = 0; j < nh; ++j) {
-            double s = 0.0;
-            for (o = 0; o < no; ++o) s += g[o] * W2[o * (nh + 1) + j];
-            delta[j] = s * (sigmoid ? hp[j] * (1.0 - hp[j]) : 1.0 - hp[j] * hp[j]);
-        }
-    }
-    /* forward pass with the weights after this tick's step */
-    for (j = 0; j < nh; ++j) {
-        const double *w = W1 + j * (ni + 1), *dw = dW1 + j * (ni + 1);
-        double s = 0.0;
-        if (learning) {
-            for (i = 0; i < ni; ++i) s += (w[i] + NN_STEP(dw[i], delta[j] * xps[i], alpha, eta)) * xs[i];
-            s += w[ni] + NN_STEP(dw[ni], delta[j], alpha, eta);
-        } else {
-            for (i = 0; i < ni; ++i) s += w[i] * xs[i];
-            s += w[ni];
-        }
-        pre[j] = sigmoid ? s * 0.5 : s;
-    }
-    nn_tanh_many(h, pre, nh);
-    if (sigmoid)
-        for (j = 0; j < nh; ++j) h[j] = (h[j] + 1.0) * 0.5;
-    for (o = 0; o < no; ++o) {
-        const double *w = W2 + o * (nh + 1), *dw = dW2 + o * (nh + 1);
-        double s = 0.0;
-        if (learning) {
-            for (j = 0; j < nh; ++j) s += (w[j] + NN_STEP(dw[j], g[o] * hp[j], alpha, eta)) * h[j];
-            y[o] = s + (w[nh] + NN_STEP(dw[nh], g[o], alpha, eta));
-        } else {
-            for (j = 0; j < nh; ++j) s += w[j] * h[j];
-            y[o] = s + w[nh];
-        }
-    }
-    for (i = 0; i < n; ++i) {
-        ROW(job->phi_p, r)[i] = y[i];
-        ROW(job->phi_d, r)[i] = y[n + i];
-        if (no == 3 * n) ROW(job->phi_a, r)[i] = y[2 * n + i];
-    }
-}
-
-/* Rows in lockstep: NN_LANES rows at a time, every quantity an array [..][NN_LANES] and the
-   lane loop outermost, with the loops inside it unrolled (the sizes are constants where this
-   is used) so that its body has no loop and no branch: the compiler then does the lanes side
-   by side in vector registers, four per AVX instruction (a row's sums are dependent chains,
-   which one row cannot spread over a vector), and reads each lane's weights straight from
-   its row.  Each lane does exactly nn_outputs_row's operations in its order, so a row gives
-   the same bits in a lane as alone. */
-#define NN_LANES 4
-#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
-#define NN_UNROLL _Pragma("GCC unroll 64")
-#else
-#define NN_UNROLL  /* elsewhere the loops may stay loops: slower, the same bits */
-#endif
-
-/* the input scale of an unscaled network in the lanes: x * 1.0 is x, bit for bit, so the lanes
-   need no switch (and a loop of multiplications vectorizes where gcc leaves a plain strided copy
-   scalar, whose stores the vector loads after it would wait for) */
+/* the input scale of an unscaled network: x * 1.0 is x, bit for bit, so the code needs no
+   switch (and in the lanes a loop of multiplications vectorizes where gcc leaves a plain strided
+   copy scalar, whose stores the vector loads after it would wait for) */
 #define NN_ONES_8 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 static const double nn_ones[NN_MAX_IN] = {NN_ONES_8, NN_ONES_8, NN_ONES_8, NN_ONES_8,
                                           NN_ONES_8, NN_ONES_8, NN_ONES_8, NN_ONES_8};
 /* every one of them a 1.0: a compile error if NN_MAX_IN and the list above part ways */
 typedef char nn_ones_fill_the_table[NN_MAX_IN == 64 ? 1 : -1];
 
-/* nn_outputs_row for rows r0 .. r0 + NN_LANES - 1 (lane l is row r0 + l) */
-NN_INLINE void nn_outputs_lanes(const NNRows *job, const long r0, const long learning,
-                                const long n, const long nh, const long no)
-{
-    const long ni = 3 * n;
-    const Rows sc = job->scale.p ? job->scale : (Rows){(double *)nn_ones, 0};
-    double xs[NN_MAX_IN][NN_LANES], xps[NN_MAX_IN][NN_LANES];
-    double m[NN_MAX_IN][NN_LANES], g[NN_MAX_IN][NN_LANES], y[NN_MAX_IN][NN_LANES];
-    double hp[NN_MAX_HIDDEN][NN_LANES], delta[NN_MAX_HIDDEN][NN_LANES];
-    double pre[NN_MAX_HIDDEN][NN_LANES], h[NN_MAX_HIDDEN][NN_LANES];
-    long i, j, o, l;
-/* element i of lane l's row of a row view */
-#define LANE(rows, i) ((rows).p[(r0 + l) * (rows).step + (i)])
-    /* the lane loops read the rows where they compute and hold only computed values, and the
-       switches stay outside them, so that their bodies have no branch */
-    for (l = 0; l < NN_LANES; ++l)
-        NN_UNROLL for (i = 0; i < n; ++i) {
-            xs[i][l] = LANE(job->q_d, i) * LANE(sc, i);
-            xs[n + i][l] = LANE(job->qd_d, i) * LANE(sc, n + i);
-            xs[2 * n + i][l] = LANE(job->qdd_d, i) * LANE(sc, 2 * n + i);
-        }
-    if (learning) {
-        for (l = 0; l < NN_LANES; ++l)
-            NN_UNROLL for (i = 0; i < ni; ++i) xps[i][l] = LANE(job->x_prev, i) * LANE(sc, i);
-        if (job->literal)
-            for (l = 0; l < NN_LANES; ++l)
-                NN_UNROLL for (i = 0; i < n; ++i)
-                    m[i][l] = LANE(job->eps, i) / LANE(job->kp, i) + LANE(job->eps_dot, i) / LANE(job->kd, i);
-        else
-            for (l = 0; l < NN_LANES; ++l)
-                NN_UNROLL for (i = 0; i < n; ++i)
-                    m[i][l] = LANE(job->eps, i) * LANE(job->kp, i) + LANE(job->eps_dot, i) * LANE(job->kd, i);
-        if (no == 3 * n)
-            for (l = 0; l < NN_LANES; ++l) NN_UNROLL for (i = 0; i < n; ++i) m[i][l] += LANE(job->eps_ddot, i);
-        if (job->literal)
-            for (l = 0; l < NN_LANES; ++l)
-                NN_UNROLL for (i = 0; i < n; ++i) {
-                    g[i][l] = m[i][l] * LANE(job->kp, i);
-                    g[n + i][l] = m[i][l] * LANE(job->kd, i);
-                }
-        else
-            for (l = 0; l < NN_LANES; ++l)
-                NN_UNROLL for (i = 0; i < n; ++i) {
-                    g[i][l] = m[i][l] / LANE(job->kp, i);
-                    g[n + i][l] = m[i][l] / LANE(job->kd, i);
-                }
-        if (no == 3 * n)
-            for (l = 0; l < NN_LANES; ++l) NN_UNROLL for (i = 0; i < n; ++i) g[2 * n + i][l] = m[i][l];
-        for (l = 0; l < NN_LANES; ++l)  /* hidden error */
-            NN_UNROLL for (j = 0; j < nh; ++j) {
-                double s = 0.0;
-                NN_UNROLL for (o = 0; o < no; ++o) s += g[o][l] * LANE(job->W2, o * (nh + 1) + j);
-                delta[j][l] = s;
-            }
-        if (job->sigmoid)
-            for (l = 0; l < NN_LANES; ++l)
-                NN_UNROLL for (j = 0; j < nh; ++j) {
-                    const double v = LANE(job->h_prev, j);
-                    hp[j][l] = v;
-                    delta[j][l] = delta[j][l] * (v * (1.0 - v));
-                }
-        else
-            for (l = 0; l < NN_LANES; ++l)
-                NN_UNROLL for (j = 0; j < nh; ++j) {
-                    const double v = LANE(job->h_prev, j);
-                    hp[j][l] = v;
-                    delta[j][l] = delta[j][l] * (1.0 - v * v);
-                }
-        for (l = 0; l < NN_LANES; ++l) {  /* forward pass with the weights after this tick's step */
-            const double alpha = LANE(job->alpha, 0), eta = LANE(job->eta, 0);
-            NN_UNROLL for (j = 0; j < nh; ++j) {
-                double s = 0.0;
-                NN_UNROLL for (i = 0; i < ni; ++i)
-                    s += (LANE(job->W1, j * (ni + 1) + i)
-                          + NN_STEP(LANE(job->dW1, j * (ni + 1) + i), delta[j][l] * xps[i][l], alpha, eta))
-                         * xs[i][l];
-                pre[j][l] = s + (LANE(job->W1, j * (ni + 1) + ni)
-                                 + NN_STEP(LANE(job->dW1, j * (ni + 1) + ni), delta[j][l], alpha, eta));
-            }
-        }
-    } else {
-        for (l = 0; l < NN_LANES; ++l)
-            NN_UNROLL for (j = 0; j < nh; ++j) {
-                double s = 0.0;
-                NN_UNROLL for (i = 0; i < ni; ++i) s += LANE(job->W1, j * (ni + 1) + i) * xs[i][l];
-                pre[j][l] = s + LANE(job->W1, j * (ni + 1) + ni);
-            }
-    }
-    if (job->sigmoid)
-        for (l = 0; l < NN_LANES; ++l) NN_UNROLL for (j = 0; j < nh; ++j) pre[j][l] = pre[j][l] * 0.5;
-    nn_tanh_many(&h[0][0], &pre[0][0], nh * NN_LANES);  /* elementwise: the same bits */
-    if (job->sigmoid)
-        for (l = 0; l < NN_LANES; ++l) NN_UNROLL for (j = 0; j < nh; ++j) h[j][l] = (h[j][l] + 1.0) * 0.5;
-    if (learning)
-        for (l = 0; l < NN_LANES; ++l) {
-            const double alpha = LANE(job->alpha, 0), eta = LANE(job->eta, 0);
-            NN_UNROLL for (o = 0; o < no; ++o) {
-                double s = 0.0;
-                NN_UNROLL for (j = 0; j < nh; ++j)
-                    s += (LANE(job->W2, o * (nh + 1) + j)
-                          + NN_STEP(LANE(job->dW2, o * (nh + 1) + j), g[o][l] * hp[j][l], alpha, eta))
-                         * h[j][l];
-                y[o][l] = s + (LANE(job->W2, o * (nh + 1) + nh)
-                               + NN_STEP(LANE(job->dW2, o * (nh + 1) + nh), g[o][l], alpha, eta));
-            }
-        }
-    else
-        for (l = 0; l < NN_LANES; ++l)
-            NN_UNROLL for (o = 0; o < no; ++o) {
-                double s = 0.0;
-                NN_UNROLL for (j = 0; j < nh; ++j) s += LANE(job->W2, o * (nh + 1) + j) * h[j][l];
-                y[o][l] = s + LANE(job->W2, o * (nh + 1) + nh);
-            }
-    for (l = 0; l < NN_LANES; ++l) {  /* back to the rows: outputs, and the update's inputs */
-        NN_UNROLL for (i = 0; i < n; ++i) {
-            LANE(job->phi_p, i) = y[i][l];
-            LANE(job->phi_d, i) = y[n + i][l];
-            if (no == 3 * n) LANE(job->phi_a, i) = y[2 * n + i][l];
-            LANE(job->x, i) = LANE(job->q_d, i);
-            LANE(job->x, n + i) = LANE(job->qd_d, i);
-            LANE(job->x, 2 * n + i) = LANE(job->qdd_d, i);
-        }
-        NN_UNROLL for (j = 0; j < nh; ++j) LANE(job->h, j) = h[j][l];
-        LANE(job->grad, 0) = learning ? 1.0 : 0.0;
-        if (learning) {
-            NN_UNROLL for (o = 0; o < no; ++o) LANE(job->grad, 1 + o) = g[o][l];
-            NN_UNROLL for (j = 0; j < nh; ++j) LANE(job->grad, 1 + no + j) = delta[j][l];
-        }
-    }
-#undef LANE
-}
+/* the scale of row r's inputs (x_prev included): the input scale's row, or ones */
+#define NN_SCALE(job) ((job)->scale.p ? (job)->scale : (Rows){(double *)nn_ones, 0})
+
+/* the outputs, written once in nn_lanes.h: nn_outputs_row, one row (r0) of any size, and
+   nn_outputs_lanes, rows r0 .. r0 + NN_LOCKSTEP - 1 in lockstep (sizes constant where it is
+   used), which does each lane's arithmetic as nn_outputs_row does */
+#define NN_LOCKSTEP 4
+#define NN_LANES 1
+#define NN_VARIANT row
+#include "nn_lanes.h"
+#define NN_LANES NN_LOCKSTEP
+#define NN_VARIANT lanes
+#include "nn_lanes.h"
 
 /* Lockstep rows pay where a vector holds four doubles (AVX): with SSE2's two, loading each
-   lane's weights from its own row costs what the halved arithmetic saves (blocks.codegen.nn
-   has the figures).  The bits are the same either way; -DNN_LANES_ON=0 or 1 decides. */
+   lane's weights from its own row costs what the halved arithmetic saves
+   (blocks.jung_hsia.compiled.nn has the figures).  The bits are the same either way; -DNN_LANES_ON=0 or 1 decides. */
 #ifndef NN_LANES_ON
 #if defined(__AVX__)
 #define NN_LANES_ON 1
@@ -375,13 +158,13 @@ NN_INLINE void nn_outputs_lanes(const NNRows *job, const long r0, const long lea
    every bit-identity test) */
 const int nn_lanes_on = NN_LANES_ON;
 
-/* the paper's networks: rows NN_LANES at a time (NN_LANES_ON), the remainder one by one */
+/* the paper's networks: rows NN_LOCKSTEP at a time (NN_LANES_ON), the remainder one by one */
 NN_INLINE void nn_outputs_sized(const NNRows *job, const long learning, const long n,
                                 const long nh, const long no)
 {
-    const long full = NN_LANES_ON ? job->rows - job->rows % NN_LANES : 0;
+    const long full = NN_LANES_ON ? job->rows - job->rows % NN_LOCKSTEP : 0;
     long r;
-    for (r = 0; r < full; r += NN_LANES) nn_outputs_lanes(job, r, learning, n, nh, no);
+    for (r = 0; r < full; r += NN_LOCKSTEP) nn_outputs_lanes(job, r, learning, n, nh, no);
     for (; r < job->rows; ++r) nn_outputs_row(job, r, learning, n, nh, no);
 }
 
@@ -427,6 +210,7 @@ NN_INLINE void nn_commit_layer(double *restrict W, double *restrict dW, const lo
 NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, const long no)
 {
     const long ni = 3 * n;
+    const Rows sc = NN_SCALE(job);
     long r, i, j;
     for (r = 0; r < job->rows; ++r) {
         const double *grad = ROW(job->grad, r), *g = grad + 1, *delta = grad + 1 + no;
@@ -437,7 +221,8 @@ NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, c
         if (grad[0] == 1.0) {
             const double eta = ROW(job->eta, r)[0], alpha = ROW(job->alpha, r)[0];
             double xps[NN_MAX_IN + 1], hps[NN_MAX_HIDDEN + 1];
-            nn_scaled(xps, xp, job->scale.p ? ROW(job->scale, r) : 0, ni);
+            const double *s = ROW(sc, r);
+            for (i = 0; i < ni; ++i) xps[i] = xp[i] * s[i];
             xps[ni] = 1.0;
             for (j = 0; j < nh; ++j) hps[j] = hp[j];
             hps[nh] = 1.0;
