@@ -36,10 +36,13 @@ the remainder one by one (``nn_outputs_row``).  Both are one source, ``nn_lanes.
 ``nn_batch.c`` includes for one lane and for four, as ``puma_lanes.h`` is for the plant; each
 lane does the one-row code's operations in its order, so a row's bits do not depend on where
 it sits, nor on the build (tests/jung_hsia/compiled/test_nn_lanes.py).  Written once, the
-one-row code took the lanes' form (the input scale 1.0 where there is none, a layer's bias as
-its last weight with an input 1.0): callgrind counts 3 % fewer instructions in ``nn_outputs``
-for one Scheme B row (AVX2) than the hand-written one-row code, 5 % fewer built portably, 1 %
-fewer in lanes at batch 250, and 3 % more for run-time sizes (10 hidden units).
+one-row code took the lanes' form (an input scale of ones where there is none, the switches
+hoisted out of the loops).  Against the two hand-written copies it replaced, callgrind counts
+fewer instructions in ``nn_outputs`` (a Scheme B job in a C harness): one row 6 % fewer (4 %
+without learning), 250 rows 1.5 % (AVX2 lanes) and 10 % (SSE2, row by row), run-time sizes
+(10 hidden units) 2.5 %; timed, old and new alternating (min of 15, four rounds), they are
+alike within 1 % or the new is faster (a learning tick at batch 250: 0.283 -> 0.266 µs per row
+with AVX, 0.380 -> 0.349 with SSE2).
 With SSE2 alone they stay row by row: the lanes' weights come from four rows, two scalar loads
 per two-double vector, which eat what the halved arithmetic saves.  Measured on the shared
 2-core machine, old and new alternating in one run, µs per row and tick (min of 9), on a

@@ -16,8 +16,7 @@
    The switches a lane loop would branch on (the gradient form, the activation, whether this
    tick learns) are arguments of always-inline functions that each caller passes as a
    constant, one call per case, so the code is written once and each inlined copy has them
-   folded away.  A layer's bias is its last weight, with an input 1.0 (w * 1.0 is w and
-   err * 1.0 is err, bit for bit), so one loop does the weights and the bias.
+   folded away.
 
    Define NN_LANES and NN_VARIANT (the name suffix: row, lanes) before including it; it
    undefines both.  It needs nn_batch.c's NNRows, NN_INLINE, NN_STEP, NN_SCALE, nn_tanh_many and
@@ -47,27 +46,26 @@
 /* element i of lane l's row of a row view (l and r0 the caller's) */
 #define LANE(rows, i) ((rows).p[(r0 + l) * (rows).step + (i)])
 
-/* the scaled inputs xs of this tick and, when learning, xps of the previous pass, each with
-   the bias's input 1.0 last; the lane loops read the rows where they compute */
+/* this tick's inputs x (into their row, for the update), scaled into xs, and when learning the
+   previous pass's, scaled into xps; the lane loops read the rows where they compute */
 NN_INLINE void NN_LANED(nn_inputs)(const NNRows *job, const long r0, const Rows sc, const long learning,
                                    const long n, double xs[restrict][NN_LANES],
                                    double xps[restrict][NN_LANES])
 {
     const long ni = 3 * n;
     long i, l;
-    for (l = 0; l < NN_LANES; ++l) {
+    for (l = 0; l < NN_LANES; ++l)
         NN_UNROLL for (i = 0; i < n; ++i) {
+            LANE(job->x, i) = LANE(job->q_d, i);
+            LANE(job->x, n + i) = LANE(job->qd_d, i);
+            LANE(job->x, 2 * n + i) = LANE(job->qdd_d, i);
             xs[i][l] = LANE(job->q_d, i) * LANE(sc, i);
             xs[n + i][l] = LANE(job->qd_d, i) * LANE(sc, n + i);
             xs[2 * n + i][l] = LANE(job->qdd_d, i) * LANE(sc, 2 * n + i);
         }
-        xs[ni][l] = 1.0;
-    }
     if (learning)
-        for (l = 0; l < NN_LANES; ++l) {
+        for (l = 0; l < NN_LANES; ++l)
             NN_UNROLL for (i = 0; i < ni; ++i) xps[i][l] = LANE(job->x_prev, i) * LANE(sc, i);
-            xps[ni][l] = 1.0;
-        }
 }
 
 /* the output error g (gradients.output_error, diagonal gains): the plant model's error m
@@ -89,8 +87,7 @@ NN_INLINE void NN_LANED(nn_output_error)(const NNRows *job, const long r0, const
 }
 
 /* the hidden error delta: g back through W2 before this step, times the activation's slope
-   at the previous pass's hidden values, which land in hp (with the bias's input 1.0 last);
-   sigmoid a constant */
+   at the previous pass's hidden values, which land in hp; sigmoid a constant */
 NN_INLINE void NN_LANED(nn_hidden_error)(const NNRows *job, const long r0, const long sigmoid,
                                          const long nh, const long no,
                                          const double g[restrict][NN_LANES],
@@ -98,7 +95,7 @@ NN_INLINE void NN_LANED(nn_hidden_error)(const NNRows *job, const long r0, const
                                          double delta[restrict][NN_LANES])
 {
     long j, o, l;
-    for (l = 0; l < NN_LANES; ++l) {
+    for (l = 0; l < NN_LANES; ++l)
         NN_UNROLL for (j = 0; j < nh; ++j) {
             const double v = LANE(job->h_prev, j);
             double s = 0.0;
@@ -106,13 +103,13 @@ NN_INLINE void NN_LANED(nn_hidden_error)(const NNRows *job, const long r0, const
             hp[j][l] = v;
             delta[j][l] = s * (sigmoid ? v * (1.0 - v) : 1.0 - v * v);
         }
-        hp[nh][l] = 1.0;
-    }
 }
 
-/* one layer's sums: out[o] = sum over i <= n_in of w[o][i] in[i] (the bias last, its input
-   1.0), where stepped (a constant) with each weight after the step of eq. 18 by error err[o]
-   and the previous pass's input in_prev[i], as the update will commit it */
+/* one layer's sums: out[o] = sum over i < n_in of w[o][i] in[i], plus the bias w[o][n_in];
+   where stepped (a constant) each weight after the step of eq. 18 by error err[o] and the
+   previous pass's input in_prev[i] (1 for the bias), as the update will commit it.  (The bias
+   as one more input, 1.0, inside the loop gives the same bits but measured 8 % slower for one
+   row without learning.) */
 NN_INLINE void NN_LANED(nn_layer)(const NNRows *job, const long r0, const Rows W, const Rows dW,
                                   const long stepped, const long n_out, const long n_in,
                                   const double in[restrict][NN_LANES],
@@ -124,14 +121,16 @@ NN_INLINE void NN_LANED(nn_layer)(const NNRows *job, const long r0, const Rows W
     for (l = 0; l < NN_LANES; ++l) {
         const double alpha = LANE(job->alpha, 0), eta = LANE(job->eta, 0);
         NN_UNROLL for (o = 0; o < n_out; ++o) {
+            const long bias = o * (n_in + 1) + n_in;
             double s = 0.0;
-            NN_UNROLL for (i = 0; i <= n_in; ++i) {
+            NN_UNROLL for (i = 0; i < n_in; ++i) {
                 const long k = o * (n_in + 1) + i;
                 const double w = stepped ? LANE(W, k) + NN_STEP(LANE(dW, k), err[o][l] * in_prev[i][l], alpha, eta)
                                          : LANE(W, k);
                 s += w * in[i][l];
             }
-            out[o][l] = s;
+            out[o][l] = s + (stepped ? LANE(W, bias) + NN_STEP(LANE(dW, bias), err[o][l], alpha, eta)
+                                     : LANE(W, bias));
         }
     }
 }
@@ -144,10 +143,10 @@ NN_INLINE void NN_LANED(nn_outputs)(const NNRows *job, const long r0, const long
 {
     const long ni = 3 * n;
     const Rows sc = NN_SCALE(job);
-    double xs[NN_MAX_IN + 1][NN_LANES], xps[NN_MAX_IN + 1][NN_LANES];
+    double xs[NN_MAX_IN][NN_LANES], xps[NN_MAX_IN][NN_LANES];
     double g[NN_MAX_IN][NN_LANES], y[NN_MAX_IN][NN_LANES];
-    double hp[NN_MAX_HIDDEN + 1][NN_LANES], delta[NN_MAX_HIDDEN][NN_LANES];
-    double pre[NN_MAX_HIDDEN][NN_LANES], h[NN_MAX_HIDDEN + 1][NN_LANES];
+    double hp[NN_MAX_HIDDEN][NN_LANES], delta[NN_MAX_HIDDEN][NN_LANES];
+    double pre[NN_MAX_HIDDEN][NN_LANES], h[NN_MAX_HIDDEN][NN_LANES];
     long i, j, o, l;
     NN_LANED(nn_inputs)(job, r0, sc, learning, n, xs, xps);
     if (learning) {
@@ -164,7 +163,6 @@ NN_INLINE void NN_LANED(nn_outputs)(const NNRows *job, const long r0, const long
     nn_tanh_many(&h[0][0], &pre[0][0], nh * NN_LANES);  /* elementwise: the same bits */
     if (job->sigmoid)
         for (l = 0; l < NN_LANES; ++l) NN_UNROLL for (j = 0; j < nh; ++j) h[j][l] = (h[j][l] + 1.0) * 0.5;
-    for (l = 0; l < NN_LANES; ++l) h[nh][l] = 1.0;
     if (learning)
         NN_LANED(nn_layer)(job, r0, job->W2, job->dW2, 1, no, nh, NN_IN(h), NN_IN(g), NN_IN(hp), y);
     else
@@ -174,9 +172,6 @@ NN_INLINE void NN_LANED(nn_outputs)(const NNRows *job, const long r0, const long
             LANE(job->phi_p, i) = y[i][l];
             LANE(job->phi_d, i) = y[n + i][l];
             if (no == 3 * n) LANE(job->phi_a, i) = y[2 * n + i][l];
-            LANE(job->x, i) = LANE(job->q_d, i);
-            LANE(job->x, n + i) = LANE(job->qd_d, i);
-            LANE(job->x, 2 * n + i) = LANE(job->qdd_d, i);
         }
         NN_UNROLL for (j = 0; j < nh; ++j) LANE(job->h, j) = h[j][l];
         LANE(job->grad, 0) = learning ? 1.0 : 0.0;
