@@ -8,8 +8,8 @@
    no loop and no branch: the compiler then does the lanes side by side in vector registers,
    four per AVX instruction (a row's sums are dependent chains, which one row cannot spread
    over a vector), and reads each lane's weights straight from its row.  With one lane the
-   lane loops are no loops and the arrays [..][1] plain vectors: the row code, whose loops the
-   compiler unrolls where the sizes are constants and keeps where they come at run time.
+   lane loops are no loops and the arrays [..][1] plain vectors: the row code, its loops left
+   to the compiler (with constant sizes for the paper's networks, run-time ones otherwise).
    The arithmetic of a lane is the same whatever the lane count, operation for operation, so
    a row gives the same bits in a lane as alone.
 
