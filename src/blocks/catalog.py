@@ -8,6 +8,7 @@ do), and installing it is what enables it. The Jung & Hsia study ships this way
 """
 from __future__ import annotations
 
+import functools
 import importlib
 from importlib import metadata
 
@@ -36,8 +37,15 @@ def plugin_failures() -> dict[str, str]:
     return dict(_failed)
 
 
+@functools.lru_cache(maxsize=1)
+def _entry_points() -> tuple:
+    """The installed plugins' entry points, read once per process: the scan of every installed
+    distribution costs milliseconds, and registry() is asked for at every diagram built."""
+    return tuple(metadata.entry_points(group=PLUGIN_GROUP))
+
+
 def _load_plugins() -> None:
-    for ep in metadata.entry_points(group=PLUGIN_GROUP):
+    for ep in _entry_points():
         if ep.name in _loaded or ep.name in _failed:
             continue
         try:
