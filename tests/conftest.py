@@ -1,17 +1,26 @@
 """Shared fixtures, and the toolkit's tests without the study: ``BLOCKS_WITHOUT_STUDY=1 python3 -m pytest -q``.
 
 The Jung & Hsia study (``blocks.jung_hsia``) is a plugin of the toolkit, which must work without
-it. With ``BLOCKS_WITHOUT_STUDY=1`` the study cannot be imported (as if its folder were deleted:
-its entry point then fails to load, which the toolkit reports and survives), and the tests that
-use it are deselected: those under ``tests/jung_hsia`` and every other test whose code names
-the study, its blocks or its diagrams (the words in ``STUDY_WORDS``). A toolkit test that needs
-the study without naming it fails in that run rather than passing by luck. ``.ci/run`` runs the
+it. A test needs the study, and carries the ``study`` mark, when
+
+- it lives under ``tests/jung_hsia`` (the study's own tests), or
+- it is marked so: ``@pytest.mark.study``, a module's ``pytestmark = pytest.mark.study`` or a
+  parameter's ``pytest.param(..., marks=pytest.mark.study)``, or
+- it uses the ``study`` fixture, directly or through the fixtures it uses (a fixture that needs
+  the study asks for ``study``: tests/fmu/conftest.py's ``plant_fmus``).
+
+Nothing else is guessed. With ``BLOCKS_WITHOUT_STUDY=1`` those tests are deselected and the study
+cannot be imported, in this process nor in the Python processes the tests start
+(tests/without_study/ goes first on their PYTHONPATH), as if its folder were deleted: its entry
+point then fails to load, which the toolkit reports and survives. So a toolkit test that needs
+the study without saying so fails in that run rather than passing by luck, and a toolkit test
+module that imports the study at its top is a collection error there (a module with some
+study tests imports the study inside them). tests/test_study_marks.py checks, in the normal run,
+that the other run collects without error exactly the tests not marked; ``.ci/run`` runs the
 suite both ways.
 """
 from __future__ import annotations
 
-import importlib.abc
-import inspect
 import os
 import subprocess
 import sys
@@ -20,41 +29,24 @@ from pathlib import Path
 import pytest
 
 WITHOUT_STUDY = os.environ.get("BLOCKS_WITHOUT_STUDY") == "1"
-STUDY = "blocks.jung_hsia"
-#: what a test's code says when it uses the study: its package, its block types, its diagrams
-STUDY_WORDS = ("jung_hsia", "PumaPlant", "ComputedTorque", "NNPrefilter", "Trajectory",
-               "WristPosition", "scheme_", "ct_only", "composite_", "reproduce", "PAPER",
-               "plant_fmu", "native_plant_run")
 _HERE = Path(__file__).resolve().parent
-
-
-class _StudyAbsent(importlib.abc.MetaPathFinder):
-    """Refuses ``blocks.jung_hsia`` and its modules, as a deleted folder would."""
-
-    def find_spec(self, name, path=None, target=None):
-        if name == STUDY or name.startswith(STUDY + "."):
-            raise ModuleNotFoundError(f"No module named '{name}' (BLOCKS_WITHOUT_STUDY=1)", name=name)
-        return None
-
+_STUDY_TESTS = _HERE / "jung_hsia"
+_WITHOUT_STUDY_PATH = _HERE / "without_study"  # study_absent.py, and the sitecustomize.py that runs it
 
 if WITHOUT_STUDY:
-    if any(m == STUDY or m.startswith(STUDY + ".") for m in sys.modules):
-        raise RuntimeError("the study was imported before the tests' conftest could keep it out")
-    sys.meta_path.insert(0, _StudyAbsent())
+    sys.path.insert(0, str(_WITHOUT_STUDY_PATH))
+    import study_absent
+
+    study_absent.keep_the_study_out()
+    os.environ["PYTHONPATH"] = os.pathsep.join(
+        [str(_WITHOUT_STUDY_PATH)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
 
 
-def uses_study(item) -> bool:
+def needs_study(item) -> bool:
     """Whether a collected test needs the study (see the module docstring)."""
     path = Path(str(item.fspath)).resolve()
-    if _HERE / "jung_hsia" in path.parents:
-        return True
-    function = getattr(item, "function", None)
-    try:
-        source = inspect.getsource(function) if function is not None else ""
-    except (OSError, TypeError):
-        source = ""
-    params = repr(getattr(getattr(item, "callspec", None), "params", ""))
-    return any(word in source or word in params for word in STUDY_WORDS)
+    return (_STUDY_TESTS in path.parents or item.get_closest_marker("study") is not None
+            or "study" in getattr(item, "fixturenames", ()))
 
 
 def pytest_configure(config):
@@ -64,7 +56,7 @@ def pytest_configure(config):
 def pytest_collection_modifyitems(config, items):
     keep, dropped = [], []
     for item in items:
-        if uses_study(item):
+        if needs_study(item):
             item.add_marker(pytest.mark.study)
             (dropped if WITHOUT_STUDY else keep).append(item)
         else:
@@ -75,18 +67,19 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_ignore_collect(collection_path, config):
-    """Without the study, its test folder is not even imported, nor a test module that imports
-    the study at its top (its tests use it)."""
-    if not WITHOUT_STUDY:
-        return None
-    if collection_path == _HERE / "jung_hsia" or _HERE / "jung_hsia" in collection_path.parents:
+    """Without the study, its own tests are not even imported (they import it at their top)."""
+    if WITHOUT_STUDY and (collection_path == _STUDY_TESTS or _STUDY_TESTS in collection_path.parents):
         return True
-    if collection_path.suffix == ".py" and collection_path.is_file():
-        top = [line for line in collection_path.read_text().splitlines()
-               if line.startswith(("from ", "import "))]
-        if any(STUDY in line for line in top):
-            return True
     return None
+
+
+@pytest.fixture(scope="session")
+def study():
+    """The study's package, ``blocks.jung_hsia``. A fixture that needs the study asks for this
+    one, which marks every test that uses that fixture ``study`` (see the module docstring)."""
+    import blocks.jung_hsia
+
+    return blocks.jung_hsia
 
 
 _PROBE = ("import sys; from blocks.cli import _parser; _parser(['--help']); "

@@ -15,7 +15,6 @@ import pytest
 
 import blocks
 from blocks.codegen import build, native_kernels, runner
-from blocks.jung_hsia.compiled import batch
 from blocks.codegen.build import CFLAGS, compiler
 
 PACKAGE = Path(blocks.__file__).resolve().parent
@@ -28,12 +27,19 @@ C_SOURCES = sorted(p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*")
 #: which `fmpy compile` turns on for an FMU's sources (tests/fmu)
 OBJECT_FLAGS = [f for f in CFLAGS if f not in ("-shared", "-fPIC")] + ["-Wpedantic"]
 
-#: the engine-side libraries: (name, {file: text}, the files compiled)
-LIBRARIES = [("engine", batch.engine_sources(), batch.ENGINE_FILES),
-             ("runner", {"blocks_runner.c": runner._RUNNER_C}, ["blocks_runner.c"]),
-             ("kernels", {"blocks_native_kernels.c": native_kernels._KERNELS_C},
-              ["blocks_native_kernels.c"]),
-             ("probe", {build._IEEE_PROBE_FILE: build._IEEE_PROBE_C}, [build._IEEE_PROBE_FILE])]
+#: the engine-side libraries (the study's engine, the toolkit's others)
+LIBRARIES = [pytest.param("engine", marks=pytest.mark.study), "runner", "kernels", "probe"]
+
+
+def library(name: str) -> tuple[dict[str, str], list[str]]:
+    """The sources ({file: text}) of the engine-side library ``name`` and the files compiled."""
+    if name == "engine":
+        from blocks.jung_hsia.compiled import batch
+
+        return batch.engine_sources(), batch.ENGINE_FILES
+    return {"runner": ({"blocks_runner.c": runner._RUNNER_C}, ["blocks_runner.c"]),
+            "kernels": ({"blocks_native_kernels.c": native_kernels._KERNELS_C}, ["blocks_native_kernels.c"]),
+            "probe": ({build._IEEE_PROBE_FILE: build._IEEE_PROBE_C}, [build._IEEE_PROBE_FILE])}[name]
 
 
 def _cc() -> list[str]:
@@ -53,9 +59,10 @@ def test_the_strict_flags_are_the_build_flags():
     assert {"-std=c99", "-Wall", "-Wextra", "-Werror"} <= set(OBJECT_FLAGS)
 
 
-@pytest.mark.parametrize("name, sources, compile_files", LIBRARIES, ids=[lib[0] for lib in LIBRARIES])
-def test_a_library_s_files_compile_with_every_warning_an_error(tmp_path, name, sources, compile_files):
+@pytest.mark.parametrize("name", LIBRARIES)
+def test_a_library_s_files_compile_with_every_warning_an_error(tmp_path, name):
     cc = _cc()
+    sources, compile_files = library(name)
     for fname, text in sources.items():
         (tmp_path / fname).write_text(text)
         real = PACKAGE / _real(fname)
@@ -67,6 +74,7 @@ def test_a_library_s_files_compile_with_every_warning_an_error(tmp_path, name, s
         assert proc.returncode == 0, f"{fname}:\n{proc.stderr}"
 
 
+@pytest.mark.study  # the study's plant FMU, with an LTI one
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_the_fmus_c_compiles_with_every_warning_an_error_and_ships_as_is(tmp_path, fmi_version):
     """build_fmu compiles with CFLAGS (-Werror): the plant's and an LTI system's sources,
@@ -95,17 +103,19 @@ def test_the_fmus_c_compiles_with_every_warning_an_error_and_ships_as_is(tmp_pat
     assert "lti_data.h" in {n[len("sources/"):] for n in zipfile.ZipFile(lti).namelist()}
 
 
+@pytest.mark.study  # the package's C files include the study's
 def test_every_c_file_of_the_package_is_compiled_by_a_test_here():
     """The tests above reach every .c under src/blocks: a new file must be added to them."""
-    covered = {_real(f) for _, sources, files in LIBRARIES for f in files}
+    covered = {_real(f) for name in ("engine", "runner", "kernels", "probe") for f in library(name)[1]}
     covered |= {"fmu/templates/fmi2.c", "fmu/templates/fmi3.c", "jung_hsia/compiled/plant_model.c",
                 "codegen/lti_model.c", "jung_hsia/compiled/puma_dynamics.c"}
     assert set(C_FILES) == covered
 
 
+@pytest.mark.study  # the study's engine: the library of many files
 def test_the_cache_key_follows_every_file_a_library_is_built_from():
     """Editing any one of the engine's files (a header included) gives another library file."""
-    sources, files = batch.engine_sources(), batch.ENGINE_FILES
+    sources, files = library("engine")
     cc, flags = ["gcc"], CFLAGS
     before = build._target("engine", sources, files, cc, flags, ())
     for name in sources:
@@ -115,6 +125,7 @@ def test_the_cache_key_follows_every_file_a_library_is_built_from():
                             "puma_terms.h", "puma_tables.h"}
 
 
+@pytest.mark.study  # the package's C files include the study's
 def test_a_non_editable_install_ships_every_c_file(tmp_path):
     """setuptools' build_py (what a wheel holds) with pyproject's package data: every .c and
     .h of the package is there, importlib.resources lists them, and the engine's sources read."""

@@ -1,5 +1,8 @@
 """Results say which engine ran (not the one asked for), and the run caches are keyed on it:
-a numpy fallback made without a compiler is never served as a compiled run, nor the reverse."""
+a numpy fallback made without a compiler is never served as a compiled run, nor the reverse.
+The study's diagrams are those with compiled implementations of blocks (a diagram of library
+blocks runs their numpy code, in the native tick runner or not), and the run cache is the
+study's."""
 from __future__ import annotations
 
 import ctypes
@@ -11,13 +14,13 @@ import pytest
 
 from blocks.codegen import build
 from blocks.core import Simulator, SimulationError
-from blocks.jung_hsia.experiments.runs import Run, execute
 from blocks.io import load_diagram
 from blocks.sweep import make_plan, run_plan
 from blocks.sweep.axes import parse_grid_option
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"
 
 
 @pytest.fixture
@@ -38,6 +41,7 @@ def _meta(name, engine, overrides=(), steps=20):
     return sim.run(steps=steps, progress=False).meta
 
 
+@pytest.mark.study
 def test_a_compiled_run_without_a_compiler_says_it_ran_numpy(no_compiler, capsys):
     without, _ = no_compiler
     without()
@@ -47,6 +51,7 @@ def test_a_compiled_run_without_a_compiler_says_it_ran_numpy(no_compiler, capsys
     assert "compiled engine unavailable, using numpy" in capsys.readouterr().err
 
 
+@pytest.mark.study
 def test_a_compiled_run_with_a_compiler_says_so():
     meta = _meta("ct_only", "compiled")
     assert meta["engine"] == meta["engine_requested"] == "compiled"
@@ -55,6 +60,7 @@ def test_a_compiled_run_with_a_compiler_says_so():
     assert (meta["engine"], meta["engine_requested"], meta["tick_loop"]) == ("numpy", "numpy", "python")
 
 
+@pytest.mark.study
 def test_blocks_that_fall_back_alone_are_named():
     from blocks.jung_hsia.compiled.nn import MAX_HIDDEN
 
@@ -65,6 +71,7 @@ def test_blocks_that_fall_back_alone_are_named():
     assert meta["tick_loop"] == "python"
 
 
+@pytest.mark.study
 def test_which_engine_ran_is_read_without_cpython_internals(monkeypatch):
     """A compiled kernel is known by the native form job_call gives it (its documented
     ``native_kernel``), not by ctypes' private ``_CFuncPtr`` class: the same metadata
@@ -83,10 +90,13 @@ def test_which_engine_ran_is_read_without_cpython_internals(monkeypatch):
 
 
 def _cached(tmp_path):
+    from blocks.jung_hsia.experiments.runs import Run, execute
+
     run = Run("ct", DIAGRAMS / "ct_only.yaml", ["duration=0.1"], engine="compiled")
     return execute(run, tmp_path / "runs")
 
 
+@pytest.mark.study
 def test_the_run_cache_does_not_serve_a_numpy_fallback_as_compiled(no_compiler, tmp_path):
     without, with_one = no_compiler
     without()
@@ -102,6 +112,7 @@ def test_the_run_cache_does_not_serve_a_numpy_fallback_as_compiled(no_compiler, 
     assert np.array_equal(again.results["plant.q"], fallback.results["plant.q"])
 
 
+@pytest.mark.study
 def test_sweep_chunks_are_keyed_on_the_engine_that_runs(no_compiler, tmp_path):
     without, with_one = no_compiler
     grid = [parse_grid_option("seed=0:2")]
@@ -125,8 +136,7 @@ def test_sweep_chunks_are_keyed_on_the_engine_that_runs(no_compiler, tmp_path):
 
 
 def test_a_worker_that_runs_another_engine_is_refused(tmp_path):
-    plan = make_plan(DIAGRAMS / "scheme_b.yaml", grid=[parse_grid_option("seed=0:2")],
-                     overrides=["duration=0.05"], engine="compiled")
+    plan = make_plan(LOOP, grid=[parse_grid_option("seed=0:2")], overrides=["duration=0.05"], engine="compiled")
     assert plan.runs_on == "compiled"
     plan.runs_on = "numpy"  # as planned on a machine without a compiler, run on one with one
     with pytest.raises(SimulationError, match="worker runs the compiled engine where this "
@@ -135,6 +145,7 @@ def test_a_worker_that_runs_another_engine_is_refused(tmp_path):
     assert not list((tmp_path / "sweep" / "chunks").glob("*.npz"))
 
 
+@pytest.mark.study
 def test_the_reproduction_keys_its_analyses_on_the_engine_they_run_on(no_compiler):
     from blocks.jung_hsia.experiments.analysis_runs import analysis_key
 

@@ -6,14 +6,16 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from blocks.codegen import build, runner
-from blocks.jung_hsia.compiled import engine
 from blocks.codegen.native_kernels import kernel_library
 from blocks.core import Simulator
 from blocks.io import load_diagram
 
-DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
+ROOT = Path(__file__).resolve().parents[2]
+DIAGRAMS = ROOT / "diagrams"
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"
 THREADS = 4
 
 
@@ -30,11 +32,14 @@ def _on_threads(job):
 
 
 def _first_run():
+    from blocks.jung_hsia.compiled import engine
+
     sim = Simulator(load_diagram(DIAGRAMS / "scheme_b.yaml"), batch=2, engine="compiled")
     libs = (engine.compiled_library(), runner.runner_library(), kernel_library())
     return sim.meta["tick_loop"] == "native", libs, sim.run(steps=60, progress=False)
 
 
+@pytest.mark.study  # with the study's engine: three libraries
 def test_threads_starting_together_build_each_library_once(monkeypatch, tmp_path):
     cache = tmp_path / "empty"
     monkeypatch.setenv("BLOCKS_CACHE", str(cache))  # a new cache key: nothing loaded yet
@@ -68,8 +73,8 @@ def test_threads_without_a_compiler_give_one_notice(monkeypatch, tmp_path, capsy
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(build, "_noticed", set())
-    diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
+    diagram = load_diagram(LOOP)
     sims = _on_threads(lambda: Simulator(diagram, engine="compiled"))
-    assert all(not s.plan.engines.get("plant") == "compiled" for s in sims)  # numpy
+    assert all(s.meta["engine"] == "numpy" and s.meta["tick_loop"] == "python" for s in sims)
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err

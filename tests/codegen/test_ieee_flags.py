@@ -130,7 +130,7 @@ def fast_math_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("fast-math")
 
 
-@pytest.mark.parametrize("case", list(_DIVERGING))
+@pytest.mark.parametrize("case", [pytest.param(case, marks=pytest.mark.study) for case in _DIVERGING])  # paper diagrams
 def test_a_fast_math_cc_stops_a_diverging_run_as_numpy_does_with_the_same_bits(tmp_path, fast_math_cache,
                                                                                 case):
     """CC="gcc -ffast-math": the plant's NaN (tick 4) and the limit of Scheme C (tick 1015, by
@@ -196,7 +196,7 @@ def test_a_refused_fast_math_library_leaves_the_process_ieee(tmp_path):
     cache under a name a later process would load."""
     env = {**_child_env(tmp_path, str(_wrapper_compiler(tmp_path, "-ffast-math"))),
            "REAL": shutil.which(compiler()[0])}
-    proc = subprocess.run([sys.executable, "-c", _REFUSED_CHILD, str(DIAGRAMS / "ct_only.yaml")],
+    proc = subprocess.run([sys.executable, "-c", _REFUSED_CHILD, str(DIAGRAMS / "example_lqr.yaml")],
                           env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     outcome = json.loads(proc.stdout)

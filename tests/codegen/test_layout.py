@@ -11,16 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blocks.jung_hsia.arm import WristPosition
 from blocks.codegen import build, native_kernels, runner
-from blocks.jung_hsia.compiled import engine
 from blocks.codegen.build import BuildError, compiler, host_library
 from blocks.codegen.layout import check_layout
 from blocks.core import Simulator
 from blocks.io import load_diagram
-from blocks.jung_hsia.robot import wrist_position
 
-DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
+ROOT = Path(__file__).resolve().parents[2]
+DIAGRAMS = ROOT / "diagrams"
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"  # runs in the tick runner
 
 pytestmark = pytest.mark.skipif(shutil.which(compiler()[0]) is None, reason="no C compiler")
 
@@ -80,7 +79,10 @@ def test_a_field_the_c_lacks_is_a_compile_error_naming_it(own_cache):
         _job_library(JobWithExtra)
 
 
+@pytest.mark.study  # the study's compiled library, with the toolkit's
 def test_every_mirror_of_the_engines_libraries_matches_its_c():
+    from blocks.jung_hsia.compiled import engine
+
     engine.compiled_library(), runner.runner_library(), native_kernels.kernel_library()
     # the loaders checked it; here again, that the check covers every struct Python fills
     mirrored = {cls for _, structs in engine._mirrors() for _, cls in structs}
@@ -103,13 +105,16 @@ def test_the_runners_struct_out_of_step_falls_back_with_a_notice(monkeypatch, ca
     monkeypatch.setattr(build, "_noticed", set())
     with pytest.raises(BuildError, match="field 'done' of struct Runner is 8 bytes in the C and 4"):
         runner.runner_library()
-    sim = Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"), engine="compiled")
-    assert sim.meta["tick_loop"] != "native" and sim.plan.engines.get("plant") == "compiled"
+    assert Simulator(load_diagram(LOOP), engine="compiled").meta["tick_loop"] != "native"
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled tick runner unavailable" in err and "Runner" in err
 
 
+@pytest.mark.study  # the study's compiled kernels
 def test_a_compiled_kernel_carries_its_native_form():
+    from blocks.jung_hsia.compiled import engine
+    from blocks.jung_hsia.robot import wrist_position
+
     lib = engine.compiled_library()
 
     class Context:
@@ -125,10 +130,14 @@ def test_a_compiled_kernel_carries_its_native_form():
     np.testing.assert_allclose(ctx.x, wrist_position(ctx.q), rtol=0, atol=1e-15)
 
 
+@pytest.mark.study  # the study's compiled kernels
 def test_the_runner_does_not_guess_a_native_form_from_a_partial(monkeypatch):
     """A plain functools.partial(cfunc, ctypes.byref(job)) was taken apart through
     CArgObject._obj; now only a kernel that says what it is (runner.job_call) runs in the
     runner, and a plan with any other callable keeps the Python loop."""
+    from blocks.jung_hsia.arm import WristPosition
+    from blocks.jung_hsia.compiled import engine
+
     lib = engine.compiled_library()
 
     def plain_partial(block, ctx):
@@ -150,7 +159,8 @@ def test_the_runner_does_not_guess_a_native_form_from_a_partial(monkeypatch):
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
-def test_job_call_refuses_a_function_it_cannot_run_natively():
-    lib = engine.compiled_library()
-    with pytest.raises(TypeError, match="puma_lane_models"):
-        runner.job_call(lib.puma_lane_models, engine.PumaModel())
+def test_job_call_refuses_a_function_it_cannot_run_natively(own_cache):
+    lib = _job_library(Job)
+    lib.job_rows.argtypes, lib.job_rows.restype = [ctypes.POINTER(Job)], ctypes.c_long  # returns a long
+    with pytest.raises(TypeError, match="job_rows: a kernel takes a job pointer"):
+        runner.job_call(lib.job_rows, Job())

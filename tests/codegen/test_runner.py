@@ -9,15 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blocks.jung_hsia.arm import CircleTrajectory
 from blocks.codegen import build, runner
 from blocks.core import DiagramBuilder, DivergenceError, Simulator
 from blocks.core.params import PerRow
 from blocks.io import load_diagram
-from blocks.library import (Demux, Differencer, Gain, Integrator, Mux, Saturation, Sum,
+from blocks.library import (Constant, Demux, Differencer, Gain, Integrator, Mux, Saturation, Sum,
                             UnitDelay)
 
-DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
+ROOT = Path(__file__).resolve().parents[2]
+DIAGRAMS = ROOT / "diagrams"
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"  # library blocks only, runs native
 
 
 def _outcome(sim, steps):
@@ -48,6 +49,7 @@ def _assert_identical(a, b):
     np.testing.assert_array_equal(arena_a, arena_b)
 
 
+@pytest.mark.study  # the paper's diagrams
 @pytest.mark.parametrize("name, steps, overrides, batch", [
     ("scheme_b", 1600, [], 1),
     ("ct_only", 1600, [], 1),
@@ -67,6 +69,7 @@ def test_runner_equals_the_python_loop(name, steps, overrides, batch):
         assert len(native[0].meta["diverged_rows"]) == 1 and native[1] is None
 
 
+@pytest.mark.study
 def test_the_paper_case_diverges_at_its_limit_alike():
     # the tick is that of a chaotic run: the Python loop's, not a number written here
     (res, error, k, _), (_, python_error, python_k, _) = _both(
@@ -75,25 +78,42 @@ def test_the_paper_case_diverges_at_its_limit_alike():
     assert (error, k) == (python_error, python_k) and len(res) == k < 1100
 
 
-def _library_diagram(radii, limits=()):
-    """Sum with general signs, UnitDelay, Differencer and one circle per distinct radius (m),
-    at three rates (six phases); ``limits``: (signal, bound) pairs."""
+_SHAPE = np.array([1.0, 0.5, -1.0])  # of the oscillator's three elements
+
+
+def _oscillator(b, v0, x0=None, every=1, omega=4 * np.pi):
+    """Library blocks that oscillate, a source the runner runs natively: x' = v, v' = −ω² x
+    (ω in rad/s, symplectic Euler: osc_v forward, osc_x backward), three elements
+    started at x0·(1, 0.5, −1) and v0·(1, 0.5, −1) per row. Position, velocity and
+    acceleration are osc_x.y, osc_v.y and osc_a.y."""
+    x0 = [0.0] * len(v0) if x0 is None else x0
+    b.add("osc_x", Integrator(method="backward", initial=PerRow([a * _SHAPE for a in x0]), width=3, every=every))
+    b.add("osc_v", Integrator(initial=PerRow([a * _SHAPE for a in v0]), width=3, every=every))
+    b.add("osc_a", Gain(K=-omega ** 2, every=every))
+    for src, dst in (("osc_v.y", "osc_x.u"), ("osc_x.y", "osc_a.u"), ("osc_a.y", "osc_v.u")):
+        b.connect(src, dst)
+
+
+def _library_diagram(v0, x0=None, limits=()):
+    """Sum with general signs, UnitDelay, Differencer and an oscillator per distinct start
+    (``v0``, ``x0``: see _oscillator), at three rates (six phases); ``limits``: (signal,
+    bound) pairs."""
     b = DiagramBuilder(0.01)
-    b.add("traj", CircleTrajectory(radius=PerRow(radii), period=0.5, every=2))
+    _oscillator(b, v0, x0, every=2)
     b.add("s", Sum(signs="-+-"))
     b.add("delay", UnitDelay(every=3))
     b.add("diff", Differencer())
-    for src, dst in (("traj.q_d", "s.u1"), ("traj.qd_d", "s.u2"), ("traj.qdd_d", "s.u3"),
+    for src, dst in (("osc_x.y", "s.u1"), ("osc_v.y", "s.u2"), ("osc_a.y", "s.u3"),
                      ("s.y", "delay.u"), ("delay.y", "diff.u")):
         b.connect(src, dst)
-    b.record("traj.x_d", "s.y", "delay.y", "diff.y")
+    b.record("osc_x.y", "s.y", "delay.y", "diff.y")
     for signal_name, bound in limits:
         b.limit(signal_name, bound)
     return b.build()
 
 
 def test_library_kernels_per_row_paths_and_reset():
-    diagram = _library_diagram([0.15, 0.1, 0.15])
+    diagram = _library_diagram([3.0, 2.0, 3.0])
     native, python = _both(diagram, 120, batch=3)
     _assert_identical(native, python)
     y = native[0]["diff.y"]
@@ -112,8 +132,11 @@ def test_library_kernels_per_row_paths_and_reset():
 def test_rows_frozen_at_different_ticks_by_two_limits(pattern):
     """Two limits freeze row 1 at tick 0 (s.y), row 2 at tick 3 (diff.y) and row 0 at tick 10
     (s.y), so the row copied over the frozen ones changes from 0 to 3 inside a C call; the
-    step patterns cut the calls anywhere and reset in between."""
-    diagram = _library_diagram([0.1, 0.15, 0.103, 0.05], [("diff.y", 2700.0), ("s.y", 28.0)])
+    step patterns cut the calls anywhere and reset in between. Rows 0, 1 and 3 start moving:
+    their |s.y| rises from v0 to 12.75·v0 at tick 12 (row 1's 30 is over 28 at once, row 0's
+    2.4 from tick 10 on), their |diff.y| stays under 636·v0; row 2 starts displaced: its
+    delayed s.y jumps to 157·0.17 at tick 3, a difference of 2667 over one tick."""
+    diagram = _library_diagram([2.4, 30.0, 0.0, 1.0], [0.0, 0.0, 0.17, 0.0], [("diff.y", 2000.0), ("s.y", 28.0)])
 
     def run(native):
         sim = Simulator(diagram, engine="compiled", batch=4)
@@ -150,7 +173,7 @@ class _CountedCalls:
 def test_a_call_is_a_few_thousand_row_ticks(batch):
     """A C call runs at most 1024 ticks and 8192 row-ticks, and not much fewer: 5000 ticks
     at batch 1 take five calls, at batch 40 a few dozen of one length (the last shorter)."""
-    diagram = _library_diagram([0.15, 0.1] * (batch // 2) or [0.15])
+    diagram = _library_diagram([3.0, 2.0] * (batch // 2) or [3.0])
     sim = Simulator(diagram, engine="compiled", batch=batch)
     sim._backend._lib = counted = _CountedCalls(sim._backend._lib)
     sim.run(steps=5000, progress=False)
@@ -168,11 +191,11 @@ def test_a_call_is_a_few_thousand_row_ticks(batch):
 
 def _more_library_diagram(batch, limit=None):
     """Mux, scalar Gains (one per row and one for all), Saturation with per-row bounds, Demux
-    and an Integrator of each method (per-row initial values), on three circles; the bounds
-    clip both ways, and ``limit`` (rad·s) on the forward integral can freeze rows."""
-    radii = [0.15, 0.1, 0.05, 0.12][:batch]
+    and an Integrator of each method (per-row initial values), on an oscillator of another
+    amplitude per row; the bounds clip both ways, and ``limit`` on the forward integral can
+    freeze rows."""
     b = DiagramBuilder(0.01)
-    b.add("traj", CircleTrajectory(radius=PerRow(radii), period=0.5))
+    _oscillator(b, [3.0, 2.0, 1.0, 2.4][:batch])
     b.add("mux", Mux(widths=[3, 3]))
     b.add("k", Gain(K=PerRow([2.0, -3.0, 0.5, 7.0][:batch])))
     b.add("sat", Saturation(lower=PerRow([[-1.5, -2, -0.5, -3, -1, -1], -1.0, -4.0, -2.5][:batch]),
@@ -183,7 +206,7 @@ def _more_library_diagram(batch, limit=None):
     b.add("trap", Integrator(method="trapezoidal", every=2,
                              initial=PerRow([[1, 2, 3, 4], 0.0, -1.0, 5.0][:batch])))
     b.add("g", Gain(K=-2.5))
-    for src, dst in (("traj.q_d", "mux.u1"), ("traj.qd_d", "mux.u2"), ("mux.y", "k.u"),
+    for src, dst in (("osc_v.y", "mux.u1"), ("osc_x.y", "mux.u2"), ("mux.y", "k.u"),
                      ("k.y", "sat.u"), ("sat.y", "demux.u"), ("demux.y1", "fwd.u"),
                      ("demux.y2", "bwd.u"), ("demux.y2", "trap.u"), ("trap.y", "g.u")):
         b.connect(src, dst)
@@ -212,9 +235,9 @@ def test_a_zero_bound_or_a_matrix_gain_keeps_the_python_loop():
     summation order are numpy's own: those diagrams stay on the Python loop."""
     def runner_of(block):
         b = DiagramBuilder(0.01)
-        b.add("traj", CircleTrajectory(radius=0.1, period=0.5))
+        b.add("c", Constant(value=[0.5, -2.0, 1.5]))
         b.add("x", block)
-        b.connect("traj.q_d", "x.u")
+        b.connect("c.y", "x.u")
         return Simulator(b.build(), engine="compiled").meta["tick_loop"] == "native"
 
     assert runner_of(Saturation(lower=-1.0, upper=1.0))
@@ -247,25 +270,24 @@ def test_a_sweep_chunk_with_its_metric_blocks_runs_native():
     from blocks.sweep import make_plan, metrics
     from blocks.sweep.axes import parse_grid_option
 
-    plan = make_plan(DIAGRAMS / "scheme_b.yaml", engine="compiled", chunk_size=3,
-                     grid=[parse_grid_option("nn.eta=0.03,0.06,40")])
+    plan = make_plan(LOOP, engine="compiled", chunk_size=3, grid=[parse_grid_option("k.K=2.0,5.0,300.0")])
     spec, rows, seed = plan.chunk_spec(plan.chunks[0])
     diagram = build_diagram(spec, metrics.registry_with_metrics(catalog.registry()))
-    native, python = _both(diagram, 400, batch=rows, seed=seed)
+    native, python = _both(diagram, 50, batch=rows, seed=seed)
     _assert_identical(native, python)
     assert [d["row"] for d in native[0].meta["diverged_rows"]] == [2]
     sim = Simulator(diagram, engine="compiled", batch=rows, seed=seed)
-    sim.run(steps=400, progress=False)
-    # the window is the run's second half (duration 8 s): nothing summed before 4 s
-    assert np.all(sim.signal("sweep_metric_Ep.total")[:2] == 0.0)
-    sim.step(1200)
-    e = sim.signal("sweep_metric_Ep_diff.y")[:2]
-    np.testing.assert_array_equal(sim.signal("sweep_metric_Ep.last")[:2, 0],
-                                  (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]) + e[:, 2] * e[:, 2])
+    sim.run(steps=50, progress=False)
+    # the window is [1, 2) s: nothing summed before 1 s
+    assert np.all(sim.signal("sweep_metric_E.total")[:2] == 0.0)
+    sim.step(150)
+    e = sim.signal("sweep_metric_E_diff.y")[:2]
+    np.testing.assert_array_equal(sim.signal("sweep_metric_E.last")[:2, 0], e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
     values = metrics.read(sim, plan.metrics)
-    assert np.all(values["Ep"][:2] > 0) and np.all(np.isfinite(values["final_error"][:2]))
+    assert np.all(values["E"][:2] > 0) and np.all(np.isfinite(values["final_error"][:2]))
 
 
+@pytest.mark.study  # the NN's freeze_after
 def test_a_non_native_callable_keeps_the_python_loop():
     # with freeze_after the NN's outputs depend on t and stay a method
     diagram = load_diagram(DIAGRAMS / "scheme_b.yaml", ["nn.freeze_after=0.5"])
@@ -296,7 +318,7 @@ def test_ctrl_c_leaves_clock_and_record_in_step(when, calls_kept):
     """Ctrl-C on the third C call of a long run (a chunk of 1024 ticks each at batch 1), where
     the test decides, not a timer: the run ends with the ticks the C did, and goes on from there as
     if it had not been interrupted."""
-    diagram = load_diagram(DIAGRAMS / "ct_only.yaml")
+    diagram = load_diagram(LOOP)
     sim = Simulator(diagram, engine="compiled")
     sim._backend._lib = ctrl_c = _CtrlCOnCall(sim._backend._lib, 3, when)
     ticks_kept = calls_kept * sim._backend.chunk
@@ -315,6 +337,7 @@ def test_ctrl_c_leaves_clock_and_record_in_step(when, calls_kept):
         np.testing.assert_array_equal(sim.results()[name], reference[name], err_msg=name)
 
 
+@pytest.mark.study  # the plant's compiled kernels run on without the runner
 def test_runner_build_failure_falls_back_with_one_line(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
     monkeypatch.setattr(runner, "_RUNNER_C", "int broken(void) { return }\n")
@@ -344,16 +367,17 @@ def test_a_native_kernel_bug_is_not_swallowed(monkeypatch):
 
     monkeypatch.setattr(Sum, "tick_ops", broken)
     with pytest.raises(ValueError, match="a bug in a native kernel"):
-        Simulator(load_diagram(DIAGRAMS / "ct_only.yaml"), engine="compiled")
+        Simulator(load_diagram(LOOP), engine="compiled")
 
 
 def test_without_a_compiler_the_runner_is_not_used(monkeypatch, tmp_path, capsys):
+    diagram = load_diagram(LOOP)
+    assert Simulator(diagram, engine="compiled").meta["tick_loop"] == "native"  # with a compiler
     monkeypatch.setenv("CC", "false")
     monkeypatch.setenv("BLOCKS_CACHE", str(tmp_path))
     monkeypatch.setattr(build, "_noticed", set())
-    diagram = load_diagram(DIAGRAMS / "scheme_b.yaml")
     sim = Simulator(diagram, engine="compiled")
-    assert sim.meta["tick_loop"] != "native" and not sim.plan.engines.get("plant") == "compiled"
+    assert sim.meta["tick_loop"] != "native" and sim.meta["engine"] == "numpy"
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiled engine unavailable, using numpy" in err
     assert "with 'false' failed: exit status 1, no message" in err  # the compiler said nothing

@@ -77,17 +77,25 @@ def _runs(cls, engine: str, *, force_python_loop: bool = False):
     return reference, other, _drive(reference, inputs), _drive(other, inputs)
 
 
-IMPLEMENTED = _types_with("implementation")
-DESCRIBED = _types_with("ops")
+def _params(found: list[tuple[type, str]], name_engine: bool) -> list:
+    """pytest parameters of (block type, engine) pairs; a type of the study's (a module of
+    blocks.jung_hsia, a plugin) is marked ``study``."""
+    return [pytest.param(cls, engine, id=f"{cls.__name__}-{engine}" if name_engine else cls.__name__,
+                         marks=[pytest.mark.study] if cls.__module__.startswith("blocks.jung_hsia.") else [])
+            for cls, engine in found]
+
+
+IMPLEMENTED = _params(_types_with("implementation"), name_engine=True)
+DESCRIBED = _params(_types_with("ops"), name_engine=False)
 
 
 def test_the_registry_has_blocks_of_both_kinds():
     """The checks below are not vacuous: the toolkit's own blocks describe their ticks."""
-    assert {cls.__name__ for cls, _ in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
+    assert {param.values[0].__name__ for param in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
                                                        "Integrator", "Mux", "Saturation"}
 
 
-@pytest.mark.parametrize("cls, engine", IMPLEMENTED, ids=[f"{c.__name__}-{e}" for c, e in IMPLEMENTED])
+@pytest.mark.parametrize("cls, engine", IMPLEMENTED)
 def test_a_registered_implementation_agrees_with_numpy(cls, engine):
     if engines.engine_that_runs(engine) != engine:
         pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")
@@ -99,7 +107,7 @@ def test_a_registered_implementation_agrees_with_numpy(cls, engine):
         np.testing.assert_allclose(y, x, rtol=1e-10, atol=1e-10, err_msg=f"tick {k}")
 
 
-@pytest.mark.parametrize("cls, engine", DESCRIBED, ids=[c.__name__ for c, _ in DESCRIBED])
+@pytest.mark.parametrize("cls, engine", DESCRIBED)
 def test_the_c_of_a_block_s_tick_ops_is_bit_identical_to_numpy(cls, engine):
     if engines.engine_that_runs(engine) != engine:
         pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")

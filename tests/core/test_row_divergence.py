@@ -1,4 +1,6 @@
 """Batches survive a diverging row: it is frozen and reported, the other rows run on."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -8,6 +10,8 @@ from blocks.core.params import Param, ParamError, PerRow
 from blocks.library import Constant, Gain, Integrator
 
 from test_semantics import BadOutput, T, bad_output_diagram
+
+LOOP = Path(__file__).resolve().parents[1] / "diagrams" / "first_order_loop.yaml"  # k = 300 /s diverges
 
 
 def test_a_diverging_row_is_frozen_and_the_others_run_on(tmp_path):
@@ -91,12 +95,13 @@ def test_per_row_values_are_explicit_and_counted():
         Param(1.0).coerce({"per_row": [1.0, 2.0]})
     with pytest.raises(ParamError, match="per-row value 1"):
         gain.coerce({"per_row": [1.0, "x"]})
-    with pytest.raises(DiagramError, match=r"block 'plant', parameter 'payload_mass'.*2 per-row values "
+    with pytest.raises(DiagramError, match=r"block 'k', parameter 'K'.*2 per-row values "
                                            r"but the batch has 3 rows"):
-        d = blocks.load_diagram("diagrams/ct_only.yaml", ["plant.payload_mass={per_row: [0, 5]}"])
+        d = blocks.load_diagram(LOOP, ["k.K={per_row: [5, 300]}"])
         Simulator(d, batch=3)
 
 
+@pytest.mark.study  # the arm plant's row_groups
 def test_count_messages_have_one_wording_and_say_row_for_one_row():
     """row_values and the blocks' own count checks (Block.row_groups, Step's and Saturation's
     check_row_counts) share count_message: "1 row", not "1 rows"."""
@@ -118,6 +123,7 @@ def test_count_messages_have_one_wording_and_say_row_for_one_row():
         blocks.load_diagram("diagrams/ct_only.yaml", [two, three, "batch=2"])
 
 
+@pytest.mark.study
 def test_row_i_of_a_batch_equals_it_run_alone():
     """Scheme B, one batch row per (η, payload, K_P, seed); row 1 diverges at once and must not
     disturb rows 0 and 2, which equal their configurations run alone."""
@@ -148,9 +154,9 @@ def test_row_i_of_a_batch_equals_it_run_alone():
 def test_cli_names_each_diverged_row_and_keeps_the_batch(tmp_path, capsys):
     from blocks.cli import main
 
-    code = main(["run", "diagrams/scheme_b.yaml", "--set", "duration=0.1", "--set", "batch=2",
-                 "--set", "nn.eta=[0.06, 5]", "--out", str(tmp_path)])
+    code = main(["run", str(LOOP), "--set", "duration=0.1", "--set", "batch=2",
+                 "--set", "k.K={per_row: [5, 300]}", "--out", str(tmp_path)])
     assert code == 1
-    assert "diverged at t = 0.025 s (tick 5): |e_p.y|" in capsys.readouterr().err
+    assert "diverged at t = 0.07 s (tick 7): |e.y|" in capsys.readouterr().err
     res = Results.load(tmp_path / "results.npz")
-    assert len(res) == 20 and res.diverged_rows == [1] and np.all(np.isfinite(res["plant.q"][:, 0]))
+    assert len(res) == 10 and res.diverged_rows == [1] and np.all(np.isfinite(res["y.y"][:, 0]))

@@ -18,8 +18,8 @@ def fmu_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def plant_fmus(fmu_dir):
-    """{2: path, 3: path} of the PumaPlant FMU with the block's default parameters."""
+def plant_fmus(fmu_dir, study):
+    """{2: path, 3: path} of the study's PumaPlant FMU with the block's default parameters."""
     from blocks.jung_hsia.plant_fmu import export_plant_fmu  # the study's: only where it is used
 
     return {v: export_plant_fmu(fmu_dir / f"PumaPlant-fmi{v}.fmu", fmi_version=v) for v in (2, 3)}

@@ -168,6 +168,7 @@ def test_inputs_known_at_t0_are_set_before_initialisation_ends(lti_fmus, tmp_pat
     assert Simulator(diagram_from_text(loop)).contexts["fmu"].inputs_known_at_start == ()
 
 
+@pytest.mark.study  # the study's diagram, and the study's command that builds its FMU
 def test_missing_fmu_names_the_command_that_builds_it(tmp_path):
     missing = tmp_path / "fmu" / "build" / "PumaPlant.fmu"
     with pytest.raises(DiagramError) as err:

@@ -1,12 +1,12 @@
 """The run cache and the sweep chunk keys hold what an FMU block reads: the FMU file's resolved
 path and its sha256, so a rebuilt or replaced FMU at the same path is a cache miss, and one FMU
-reached by a relative and by an absolute path is one key."""
+reached by a relative and by an absolute path is one key. The run cache is the study's
+(blocks.jung_hsia.experiments.runs), the sweep keys the toolkit's."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from blocks.jung_hsia.experiments.runs import Run, execute, run_key
 from blocks.fmu.lti import export_lti_fmu
 from blocks.io import load_diagram
 from blocks.sweep import make_plan
@@ -44,11 +44,16 @@ def project(tmp_path, monkeypatch):
 
 
 def _run(project, path):
+    from blocks.jung_hsia.experiments.runs import Run
+
     overrides = [f"fmu.path={path}"]
     return Run("r", project / "d.yaml", overrides), load_diagram(project / "d.yaml", overrides)
 
 
+@pytest.mark.study
 def test_a_replaced_fmu_at_the_same_path_is_a_run_cache_miss(project):
+    from blocks.jung_hsia.experiments.runs import execute, run_key
+
     cache = project / "runs"
     first = execute(_run(project, "plant.fmu")[0], cache)
     assert not first.cached and first.results["fmu.y"][-1, 0, 0] == 2.0
@@ -60,7 +65,10 @@ def test_a_replaced_fmu_at_the_same_path_is_a_run_cache_miss(project):
     assert not second.cached and second.results["fmu.y"][-1, 0, 0] == 3.0
 
 
+@pytest.mark.study
 def test_one_fmu_by_a_relative_or_an_absolute_path_is_one_run_key(project, tmp_path_factory, monkeypatch):
+    from blocks.jung_hsia.experiments.runs import run_key
+
     relative, absolute = run_key(*_run(project, "plant.fmu")), run_key(*_run(project, project / "plant.fmu"))
     assert relative == absolute
     elsewhere = tmp_path_factory.mktemp("elsewhere")  # the relative path now names another FMU

@@ -16,6 +16,7 @@ import pytest
 from blocks.codegen.build import compiler
 
 ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.study  # the study's plant FMU: its C checks a substep for overflow
 
 _CHILD = r"""
 import json, sys

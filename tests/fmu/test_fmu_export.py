@@ -21,28 +21,31 @@ from blocks.fmu.variables import Variable
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
-ALL = [(kind, v) for kind in ("plant", "lti", "gain") for v in (2, 3)]
+# (kind, FMI version) of every FMU the gates check; the plant is the study's
+ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}", marks=[pytest.mark.study] if kind == "plant" else [])
+       for kind in ("plant", "lti", "gain") for v in (2, 3)]
 
 
-@pytest.fixture(scope="module")
-def fmus(plant_fmus, lti_fmus, gain_fmus):
-    return ({("plant", v): p for v, p in plant_fmus.items()} | {("lti", v): p for v, p in lti_fmus.items()}
-            | {("gain", v): p for v, p in gain_fmus.items()})
+def exported(request, key) -> Path:
+    """The session's FMU of ``key`` (kind, FMI version), from the fixture ``<kind>_fmus``."""
+    kind, version = key
+    return request.getfixturevalue(f"{kind}_fmus")[version]
 
 
 # ---------------------------------------------------------------------- the three gates
-@pytest.mark.parametrize("key", ALL, ids=[f"{k}-fmi{v}" for k, v in ALL])
-def test_fmpy_validation_finds_no_problems(fmus, key):
-    assert validate_fmu(str(fmus[key])) == []
+@pytest.mark.parametrize("key", ALL)
+def test_fmpy_validation_finds_no_problems(request, key):
+    assert validate_fmu(str(exported(request, key))) == []
 
 
-@pytest.mark.parametrize("key", ALL, ids=[f"{k}-fmi{v}" for k, v in ALL])
-def test_fmutool_check_reports_the_fmu_compliant(fmus, key):
+@pytest.mark.parametrize("key", ALL)
+def test_fmutool_check_reports_the_fmu_compliant(request, key):
     import fmu_manipulation_toolbox  # noqa: F401 - a declared test dependency: fail, never skip
 
     proc = subprocess.run([sys.executable, "-c", "import sys; from fmu_manipulation_toolbox.cli.fmutool "
                            "import fmutool; sys.argv[0] = 'fmutool'; sys.exit(fmutool())",
-                           "-input", str(fmus[key]), "-check"], capture_output=True, text=True, timeout=120)
+                           "-input", str(exported(request, key)), "-check"], capture_output=True, text=True,
+                          timeout=120)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     assert f"This FMU seems to be compliant with FMI-{key[1]}.0." in out, out
@@ -300,16 +303,14 @@ def test_export_fmu_command(tmp_path, monkeypatch, capsys):
     for bad in (["lti", "--ss", "1", "2", "3", "--dt", "0.1", "-o", "c.fmu"],         # three matrices
                 ["lti", "--from", "mysystems_fmu_test:nothing", "--dt", "0.1", "-o", "c.fmu"],
                 ["lti", "--from", "mysystems_fmu_test:label", "--dt", "0.1", "-o", "c.fmu"],  # not a system
-                ["lti", "--ss", "[[1, 2]],[[1]],[[1]],[[0]]", "--dt", "0.1", "-o", "c.fmu"],  # A not square
-                ["plant", "--set", "plant.payload_mass=-1", "-o", "c.fmu"],
-                ["plant", "--set", "plant.mass=1", "-o", "c.fmu"],
-                ["plant", "--set", "plant.payload_mass={per_row: [1, 2]}", "-o", "c.fmu"]):  # one FMU, one value
+                ["lti", "--ss", "[[1, 2]],[[1]],[[1]],[[0]]", "--dt", "0.1", "-o", "c.fmu"]):  # A not square
         assert main(["export-fmu", *bad]) == 2, bad
         err = capsys.readouterr().err
         assert err.startswith("blocks: error:") and err.count("\n") == 1, err
     assert not (tmp_path / "c.fmu").exists()
 
 
+@pytest.mark.study  # the study's kind of FMU
 def test_export_plant_from_the_installed_command_default_path_and_set(tmp_path):
     """The `blocks` command in a fresh process (templates found as package data)."""
     proc = subprocess.run([sys.executable, "-m", "blocks", "export-fmu", "plant", "--fmi", "3", "--set",
@@ -337,11 +338,14 @@ def test_fmu_readme_example_runs_and_matches_the_native_plant(plant_fmus, tmp_pa
 
 
 def test_export_does_not_depend_on_the_locale_encoding(tmp_path):
-    """The templates hold UTF-8 (q̇ in comments): read and written as UTF-8 under an ASCII
-    locale too (as on a Windows code page), never with the locale's encoding."""
+    """The templates hold UTF-8 (fmu_core.h's comments): read and written as UTF-8 under an
+    ASCII locale too (as on a Windows code page), never with the locale's encoding."""
+    templates = ROOT / "src" / "blocks" / "fmu" / "templates"
+    assert any(not t.read_bytes().isascii() for t in templates.iterdir())  # else this tests nothing
     env = {**SOURCE_ENV, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
-    proc = subprocess.run([sys.executable, "-m", "blocks", "export-fmu", "plant", "-o", "p.fmu"],
-                          capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+    proc = subprocess.run([sys.executable, "-m", "blocks", "export-fmu", "lti", "--ss", "[[0.5]],[[1.0]],[[2.0]],[[0.0]]",
+                           "--dt", "0.1", "-o", "p.fmu"], capture_output=True, text=True, cwd=tmp_path, env=env,
+                          timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert validate_fmu(str(tmp_path / "p.fmu")) == []
 

@@ -46,7 +46,7 @@ def test_reproduce_finds_the_shipped_diagrams_from_any_folder(tmp_path, monkeypa
     assert find_diagrams() == ROOT / "diagrams"
 
 
-def test_the_plant_kind_is_the_studys_and_parses_its_overrides(capsys):
+def test_the_plant_kind_is_the_studys_and_parses_its_overrides(capsys, tmp_path):
     from blocks.fmu.kinds import export_kinds
     from blocks.jung_hsia.export_kind import PLANT, export_plant, plant_overrides
 
@@ -60,6 +60,11 @@ def test_the_plant_kind_is_the_studys_and_parses_its_overrides(capsys):
     assert parsed(["export-fmu", "plant"])["out"] is None  # the default path is the plant FMU's
     assert main(["export-fmu", "plant", "--set", "plant.payload_mass", "-o", "x.fmu"]) == 2
     assert "--set takes plant.PARAM=VALUE with PARAM one of payload_mass" in capsys.readouterr().err
+    for bad in ("plant.payload_mass=-1", "plant.mass=1", "plant.payload_mass={per_row: [1, 2]}"):  # one FMU, one value
+        assert main(["export-fmu", "plant", "--set", bad, "-o", str(tmp_path / "c.fmu")]) == 2, bad
+        err = capsys.readouterr().err
+        assert err.startswith("blocks: error:") and err.count("\n") == 1, err
+    assert not (tmp_path / "c.fmu").exists()
 
 
 def blocks(*args):
