@@ -278,7 +278,7 @@ def test_a_sweep_chunk_with_its_metric_blocks_runs_native():
     assert [d["row"] for d in native[0].meta["diverged_rows"]] == [2]
     sim = Simulator(diagram, engine="compiled", batch=rows, seed=seed)
     sim.run(steps=50, progress=False)
-    # the window is [1, 2) s: nothing summed before 1 s
+    # the window is the run's second half (duration 2 s): nothing summed before 1 s
     assert np.all(sim.signal("sweep_metric_E.total")[:2] == 0.0)
     sim.step(150)
     e = sim.signal("sweep_metric_E_diff.y")[:2]

@@ -19,8 +19,7 @@ wires:
   - k.y -> y.u
 record: [e.y, y.y]
 limits: {e.y: 100.0}
-sweep:   # what `blocks sweep` measures over the run's second half
+sweep:   # what `blocks sweep` measures, over the run's second half (the default window)
   metrics:
     E: r.y - y.y   # Σ‖r − y‖²
     U: k.y         # Σ‖k·e‖²
-  window: [1.0, 2.0]   # s

@@ -63,6 +63,7 @@ def test_blocks_sweep_of_example_lqr_measures_what_it_declares(tmp_path, capsys)
         np.testing.assert_array_equal(np.asarray(table[name], float), rows[:, j])
 
 
+@pytest.mark.study
 def test_the_paper_diagrams_declare_their_metrics_and_children_inherit_them():
     """scheme_a and ct_only declare E_p, E_v, E_c; every diagram that extends them measures
     the same (the second half of its own run: the composite path's second period)."""

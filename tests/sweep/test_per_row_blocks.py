@@ -1,5 +1,7 @@
-"""Per-row physical quantities in the robot blocks: each row equals its configuration alone."""
+"""Per-row parameters, of the library's blocks and of the study's robot blocks: each row equals
+its configuration alone."""
 import numpy as np
+import pytest
 
 import blocks
 from blocks import Simulator
@@ -7,6 +9,7 @@ from blocks import Simulator
 CT = "diagrams/ct_only.yaml"
 
 
+@pytest.mark.study
 def test_per_row_radius_payload_point_and_friction_equal_single_runs():
     rows = [dict(radius=0.15, point=[0, 0, 0.4318], coulomb=[5, 5, 5], kd=20.0),
             dict(radius=0.10, point=[0.1, 0, 0.3], coulomb=[5, 0, 2], kd=[15.0, 20.0, 25.0]),
@@ -25,6 +28,12 @@ def test_per_row_radius_payload_point_and_friction_equal_single_runs():
     # the rows really differ: another radius, another friction
     assert not np.allclose(batch["traj.x_d"][:, 0], batch["traj.x_d"][:, 1])
     assert not np.allclose(batch["plant.q"][:, 0], batch["plant.q"][:, 2])
+    # where the width is fixed (the plant's three joints) a scalar broadcasts beside vectors,
+    # as the README's friction example writes it
+    d = blocks.load_diagram(CT, ["plant.coulomb={per_row: [5.0, [5, 5, 0], 0.0]}", "batch=3"])
+    coulomb = sorted(tuple(m.coulomb) for _, m in d.blocks["plant"].models)
+    assert coulomb == [(0, 0, 0), (5, 5, 0), (5, 5, 5)]
+    assert len(Simulator(d).run(steps=5)) == 5
 
 
 def test_per_row_gain_and_constant():
@@ -104,8 +113,8 @@ def test_per_row_values_of_the_wrong_length_name_block_parameter_and_line(tmp_pa
 
 def test_per_row_values_that_give_rows_different_widths_are_refused(tmp_path):
     """A per-row item's size sets the port width: a scalar beside a vector would give its row
-    a width that row's values alone do not have. Where the width is fixed (the plant's three
-    joints) a scalar still broadcasts, as the README's friction example writes it."""
+    a width that row's values alone do not have. (Where the width is fixed, a scalar still
+    broadcasts: the study's plant, test_per_row_radius_payload_point_and_friction...)"""
     from blocks.core import DiagramError
     from blocks.io import diagram_from_text
     import pytest
@@ -120,10 +129,6 @@ def test_per_row_values_that_give_rows_different_widths_are_refused(tmp_path):
                                            r"output width"):
         Simulator(diagram_from_text("T: 0.01\nbatch: 2\nblocks:\n"
                                     "  step: {type: Step, params: {before: {per_row: [0, [1, 2]]}}}\n"))
-    d = blocks.load_diagram(CT, ["plant.coulomb={per_row: [5.0, [5, 5, 0], 0.0]}", "batch=3"])
-    coulomb = sorted(tuple(m.coulomb) for _, m in d.blocks["plant"].models)
-    assert coulomb == [(0, 0, 0), (5, 5, 0), (5, 5, 5)]
-    assert len(Simulator(d).run(steps=5)) == 5
 
 
 
@@ -166,6 +171,7 @@ NN_ROWS = {"nn.K_P": [100.0, 80.0, [100, 120, 90]], "nn.K_D": [20.0, [15, 20, 25
            "nn.input_scale": [1.0, 0.5, [1, 1, 1, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1]]}
 
 
+@pytest.mark.study
 def test_per_row_nn_gains_and_input_scale_equal_single_runs():
     """NNPrefilter's K_P, K_D (the J of eq. 17 it assumes) and input scale per row: each row
     equals its configuration alone (numpy engine; tests/codegen checks compiled against it)."""
@@ -179,6 +185,7 @@ def test_per_row_nn_gains_and_input_scale_equal_single_runs():
     assert not np.allclose(batch["nn.phi_p"][:, 0], batch["nn.phi_p"][:, 1])
 
 
+@pytest.mark.study
 def test_sweep_over_the_nn_gains_batches_them_and_equals_single_runs():
     """`blocks sweep --grid nn.K_P=... --grid nn.K_D=...`: the gains are per-row axes, so the
     four configurations run as one batch of four rows, each equal to its lone run."""
@@ -199,6 +206,7 @@ def test_sweep_over_the_nn_gains_batches_them_and_equals_single_runs():
     assert len(set(table["final_error"])) == 4  # the gains do change the run
 
 
+@pytest.mark.study
 def test_per_row_plant_start_state_equals_single_runs():
     from blocks.jung_hsia.arm import PumaPlant
     from blocks.core import build
@@ -218,6 +226,7 @@ def test_per_row_plant_start_state_equals_single_runs():
     np.testing.assert_array_equal(batch[0], q0)
 
 
+@pytest.mark.study
 def test_per_row_joint_trajectories_equal_single_runs():
     from blocks.jung_hsia.arm import JointQuinticTrajectory, JointSineTrajectory
     from blocks.core import build

@@ -7,7 +7,7 @@ from blocks.core.engines import engine_that_runs
 from blocks.sweep import make_plan
 from blocks.sweep.axes import parse_grid_option, parse_values, read_list
 
-B = "diagrams/scheme_b.yaml"
+LOOP = "tests/diagrams/first_order_loop.yaml"  # library blocks only: see the file
 
 
 def test_axis_syntax():
@@ -28,12 +28,12 @@ def test_axis_syntax():
 
 
 def test_per_row_axes_share_batches_and_others_split_them():
-    grid = [parse_grid_option(g) for g in ("nn.gradient=literal,residual", "nn.eta=0.01,0.02,0.03",
-                                           "seed=0:4", "plant.payload_mass=0,10")]
-    plan = make_plan(B, grid=grid, chunk_size=10)
+    grid = [parse_grid_option(g) for g in ("y.method=forward,backward", "k.K=0.01,0.02,0.03",
+                                           "seed=0:4", "r.value=[1.0, 0.0],[0.0, 1.0]")]
+    plan = make_plan(LOOP, grid=grid, chunk_size=10)
     assert len(plan.configs) == 2 * 3 * 4 * 2
-    assert plan.per_row == {"nn.gradient": False, "nn.eta": True, "seed": True, "plant.payload_mass": True}
-    # 24 configurations per gradient form, in batches of at most 10
+    assert plan.per_row == {"y.method": False, "k.K": True, "seed": True, "r.value": True}
+    # 24 configurations per integration rule, in batches of at most 10
     assert [len(c.configs) for c in plan.chunks] == [10, 10, 4, 10, 10, 4]
     for c in plan.chunks:
         assert len({cfg[0] for cfg in c.configs}) == 1
@@ -41,60 +41,60 @@ def test_per_row_axes_share_batches_and_others_split_them():
     assert sorted(p for c in plan.chunks for p in c.positions) == list(range(48))
     spec, rows, seed = plan.chunk_spec(plan.chunks[0])
     assert rows == 10 and seed == [c[2] for c in plan.chunks[0].configs]
-    assert spec.blocks["nn"].params["eta"] == {"per_row": [c[1] for c in plan.chunks[0].configs]}
-    assert spec.blocks["nn"].params["gradient"] == "literal"
+    assert spec.blocks["k"].params["K"] == {"per_row": [c[1] for c in plan.chunks[0].configs]}
+    assert spec.blocks["y"].params["method"] == "forward"
     # keys: a function of the work; the same plan again has the same keys, other work others
-    again = make_plan(B, grid=grid, chunk_size=10)
+    again = make_plan(LOOP, grid=grid, chunk_size=10)
     assert [c.key for c in again.chunks] == [c.key for c in plan.chunks]
     assert len({c.key for c in plan.chunks}) == len(plan.chunks)
-    other = make_plan(B, grid=grid, chunk_size=10, overrides=["ct.K_D=21"])
+    other = make_plan(LOOP, grid=grid, chunk_size=10, overrides=["y.initial=0.5"])
     assert not {c.key for c in other.chunks} & {c.key for c in plan.chunks}
     assert other.diagram_hash != plan.diagram_hash
     # the engine that runs is in the keys: auto's (the default) is numpy's or compiled's
-    keys = {e: {c.key for c in make_plan(B, grid=grid, chunk_size=10, engine=e).chunks}
+    keys = {e: {c.key for c in make_plan(LOOP, grid=grid, chunk_size=10, engine=e).chunks}
             for e in ("numpy", "compiled")}
     assert not keys["numpy"] & keys["compiled"] or engine_that_runs("compiled") == "numpy"
     assert {c.key for c in plan.chunks} == keys[engine_that_runs("auto")]
 
 
 def test_bad_axes_name_the_problem(tmp_path):
-    with pytest.raises(DiagramError, match="block 'nn', parameter 'etaa'"):
-        make_plan(B, grid=[parse_grid_option("nn.etaa=1,2")])
+    with pytest.raises(DiagramError, match="block 'k', parameter 'KK'"):
+        make_plan(LOOP, grid=[parse_grid_option("k.KK=1,2")])
     with pytest.raises(DiagramError, match="unknown block"):
-        make_plan(B, grid=[parse_grid_option("nope.eta=1,2")])
-    with pytest.raises(DiagramError, match="parameter 'eta'.*must be >= 0|learning rate"):
-        make_plan(B, grid=[parse_grid_option("nn.eta=0.1,-1")])
+        make_plan(LOOP, grid=[parse_grid_option("nope.K=1,2")])
+    with pytest.raises(DiagramError, match="block 'k', parameter 'K': per-row gains must all have one shape"):
+        make_plan(LOOP, grid=[parse_grid_option("k.K=0.1,[1.0, 2.0]")])
     with pytest.raises(DiagramError, match="given twice"):
-        make_plan(B, grid=[parse_grid_option("seed=0:2"), parse_grid_option("seed=3:5")])
+        make_plan(LOOP, grid=[parse_grid_option("seed=0:2"), parse_grid_option("seed=3:5")])
     with pytest.raises(DiagramError, match="nothing to sweep"):
-        make_plan(B)
+        make_plan(LOOP)
 
 
 def test_configuration_list_and_sweep_section(tmp_path):
     csv = tmp_path / "configs.csv"
-    csv.write_text("nn.eta,seed,plant.coulomb\n0.01,0,\"[5, 5, 0]\"\n0.02,3,1.5\n")
+    csv.write_text("k.K,seed,r.value\n0.01,0,\"[5, 5]\"\n0.02,3,\"[1.5, 0]\"\n")
     names, configs = read_list(csv)
-    assert names == ["nn.eta", "seed", "plant.coulomb"]
-    assert configs == [(0.01, 0, [5, 5, 0]), (0.02, 3, 1.5)]
-    plan = make_plan(B, configs_csv=csv)
-    assert len(plan.chunks) == 1 and plan.chunk_spec(plan.chunks[0])[0].blocks["plant"].params["coulomb"] == \
-        {"per_row": [[5, 5, 0], 1.5]}
+    assert names == ["k.K", "seed", "r.value"]
+    assert configs == [(0.01, 0, [5, 5]), (0.02, 3, [1.5, 0])]
+    plan = make_plan(LOOP, configs_csv=csv)
+    assert len(plan.chunks) == 1 and plan.chunk_spec(plan.chunks[0])[0].blocks["r"].params["value"] == \
+        {"per_row": [[5, 5], [1.5, 0]]}
     bad = tmp_path / "bad.csv"
-    bad.write_text("nn.eta,seed\n0.01\n")
+    bad.write_text("k.K,seed\n0.01\n")
     with pytest.raises(DiagramError, match="bad.csv:2"):
         read_list(bad)
     child = tmp_path / "swept.yaml"
-    child.write_text(f"extends: {(tmp_path.cwd() / B).resolve()}\n"
-                     "sweep:\n  grid: {nn.eta: 'logspace(-2, -1, 4)', seed: [0, 1]}\n  chunk: 3\n"
-                     "  window: [1.0, 2.0]\n  metrics: {E: e_p.y}\n")
+    child.write_text(f"extends: {(tmp_path.cwd() / LOOP).resolve()}\n"
+                     "sweep:\n  grid: {k.K: 'logspace(-2, -1, 4)', seed: [0, 1]}\n  chunk: 3\n"
+                     "  window: [1.0, 2.0]\n  metrics: {E: e.y}\n")
     plan = make_plan(child)
-    assert plan.names == ["nn.eta", "seed"] and len(plan.configs) == 8
+    assert plan.names == ["k.K", "seed"] and len(plan.configs) == 8
     assert [len(c.configs) for c in plan.chunks] == [3, 3, 2]
     assert (plan.metrics.start, plan.metrics.stop, plan.metrics.names) == (1.0, 2.0, ["E"])
 
 
 def test_default_chunk_is_250_rows():
     """The README's "chunks of --chunk, default 250"."""
-    plan = make_plan(B, grid=[parse_grid_option("nn.eta=linspace(0.01,0.06,300)")])
+    plan = make_plan(LOOP, grid=[parse_grid_option("k.K=linspace(0.01,0.06,300)")])
     assert [len(c.configs) for c in plan.chunks] == [250, 50]
 

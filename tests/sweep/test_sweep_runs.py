@@ -13,18 +13,17 @@ import pytest
 import blocks
 from blocks.cli import main
 from blocks.core import DiagramError
-from blocks.jung_hsia.experiments.metrics import tracking_metrics
 from blocks.sweep import make_plan, run_plan, sweep
 from blocks.sweep.axes import parse_grid_option
 
 REPO = Path(__file__).resolve().parents[2]
-B = str(REPO / "diagrams" / "scheme_b.yaml")
-# eta 3.0 diverges in its first samples; 1 s runs keep the tests short
-GRID = ["nn.eta=0.06,3.0,0.02", "seed=0:2"]
+LOOP = str(REPO / "tests" / "diagrams" / "first_order_loop.yaml")  # library blocks only
+# k = 300 /s diverges at tick 7; 1 s runs (100 ticks) keep the tests short
+GRID = ["k.K=5.0,300.0,2.0", "seed=0:2"]
 SHORT = ["duration=1.0"]
 
 
-def plan(chunk=2, diagram=B, overrides=SHORT):
+def plan(chunk=2, diagram=LOOP, overrides=SHORT):
     return make_plan(diagram, grid=[parse_grid_option(g) for g in GRID], overrides=overrides, chunk_size=chunk)
 
 
@@ -38,29 +37,29 @@ def test_metrics_in_the_run_equal_the_recorded_history(tmp_path):
     p = plan(chunk=6)
     res = run_plan(p, tmp_path / "s", keep_history=True)
     t = res.table
-    assert list(t.dtype.names) == ["nn.eta", "seed", "Ep", "Ev", "Ec", "diverged_at", "terminated_at",
-                                 "final_error"]
+    assert list(t.dtype.names) == ["k.K", "seed", "E", "U", "diverged_at", "terminated_at", "final_error"]
     diverged = ~np.isnan(t["diverged_at"])
-    np.testing.assert_array_equal(diverged, t["nn.eta"] == 3.0)
-    assert np.all(np.isnan(t["Ep"][diverged])) and np.all(t["diverged_at"][diverged] < 0.1)
+    np.testing.assert_array_equal(diverged, t["k.K"] == 300.0)
+    assert np.all(np.isnan(t["E"][diverged])) and np.all(t["diverged_at"][diverged] < 0.1)
     assert all(m.startswith("diverged at t = ") for m, d in zip(res.messages, diverged) if d)
-    # the same numbers from the recorded history, summed independently (samples 100..199)
+    # the same numbers from the recorded history (e.y = r.y − y.y, and k.y = K·e.y), summed
+    # here over the window, the run's second half (samples 50..99)
     (hist_file,) = (tmp_path / "s" / "histories").iterdir()
     hist = blocks.Results.load(hist_file)
-    ref = tracking_metrics(hist, 100, 199)
-    for name in ("Ep", "Ev", "Ec"):
-        np.testing.assert_allclose(t[name][~diverged], np.array(ref[name])[~diverged], rtol=1e-12)
-    e_last = hist["traj.q_d"][-1] - hist["plant.q"][-1]
-    np.testing.assert_allclose(t["final_error"][~diverged], np.linalg.norm(e_last, axis=1)[~diverged],
+    e = hist["e.y"][50:100]
+    np.testing.assert_allclose(t["E"][~diverged], (e ** 2).sum(axis=(0, 2))[~diverged], rtol=1e-12)
+    np.testing.assert_allclose(t["U"][~diverged], (t["k.K"] ** 2 * (e ** 2).sum(axis=(0, 2)))[~diverged],
+                               rtol=1e-12)
+    np.testing.assert_allclose(t["final_error"][~diverged], np.linalg.norm(hist["e.y"][-1], axis=1)[~diverged],
                                rtol=1e-12)
     csv = (tmp_path / "s" / "summary.csv").read_text().splitlines()
-    assert csv[0] == "nn.eta,seed,Ep,Ev,Ec,diverged_at,terminated_at,final_error"
-    assert csv[1].startswith("0.06,0,") and csv[1].split(",")[5] == ""       # converged: empty
-    assert csv[3].startswith("3.0,0,,,,0.0")                                   # diverged
-    assert (tmp_path / "s" / "plots" / "Ep_vs_nn_eta.png").stat().st_size > 1000
-    medians = {eta: np.median(t["Ep"][t["nn.eta"] == eta]) for eta in (0.06, 0.02)}
+    assert csv[0] == "k.K,seed,E,U,diverged_at,terminated_at,final_error"
+    assert csv[1].startswith("5.0,0,") and csv[1].split(",")[4] == ""       # converged: empty
+    assert csv[3].startswith("300.0,0,,,0.07")                                # diverged
+    assert (tmp_path / "s" / "plots" / "E_vs_k_K.png").stat().st_size > 1000
+    medians = {k: np.median(t["E"][t["k.K"] == k]) for k in (5.0, 2.0)}
     best = min(medians, key=medians.get)
-    assert f"Best nn.eta: {best} (median Ep {medians[best]:.4g})" in (tmp_path / "s" / "summary.md").read_text()
+    assert f"Best k.K: {best} (median E {medians[best]:.4g})" in (tmp_path / "s" / "summary.md").read_text()
 
 
 INTERRUPTED = str(Path(__file__).with_name("interrupted_sweep.py"))
@@ -82,7 +81,7 @@ def test_resume_after_sigkill_redoes_no_finished_chunk(tmp_path, when, saved):
     and gives the uninterrupted table."""
     full = run_plan(plan(chunk=1, overrides=["duration=0.5"]), tmp_path / "uninterrupted")
     out = tmp_path / "killed"
-    code, err = interrupted_sweep("KILL", when, [B, *(f"--grid={g}" for g in GRID), "--set",
+    code, err = interrupted_sweep("KILL", when, [LOOP, *(f"--grid={g}" for g in GRID), "--set",
                                                  "duration=0.5", "--chunk", "1", "--out", str(out),
                                                  "--no-progress"])
     assert code == -signal.SIGKILL, err
@@ -98,13 +97,13 @@ def test_resume_after_sigkill_redoes_no_finished_chunk(tmp_path, when, saved):
     assert (out / "summary.csv").read_bytes() == (tmp_path / "uninterrupted" / "summary.csv").read_bytes()
 
 
-# 4 chunks of 25 rows and 12,000 ticks: some 0.7 s of CPU each on the compiled engine
-LONG_GRID = ["nn.eta=logspace(-2.5,-1.5,25)", "seed=0:4"]
-LONG = ["--set", "duration=60.0", "--chunk", "25", "--engine", "compiled"]
+# 4 chunks of 25 rows and 280,000 ticks: some 0.7 s of CPU each on the compiled engine
+LONG_GRID = ["k.K=logspace(-2.5,-1.5,25)", "seed=0:4"]
+LONG = ["--set", "duration=2800.0", "--chunk", "25", "--engine", "compiled"]
 
 
 def long_plan():
-    return make_plan(B, grid=[parse_grid_option(g) for g in LONG_GRID], overrides=["duration=60.0"],
+    return make_plan(LOOP, grid=[parse_grid_option(g) for g in LONG_GRID], overrides=["duration=2800.0"],
                      chunk_size=25, engine="compiled")
 
 
@@ -125,7 +124,7 @@ def test_a_sweep_on_threads_stopped_half_way_resumes_with_only_what_is_missing(t
     full, full_out = long_sweep
     out = tmp_path / "stopped"
     code, err = interrupted_sweep(signal_name, "saved:1",
-                                  [B, *(f"--grid={g}" for g in LONG_GRID), *LONG, "--threads", "2",
+                                  [LOOP, *(f"--grid={g}" for g in LONG_GRID), *LONG, "--threads", "2",
                                    "--out", str(out), "--no-progress"], "--first-ends-first")
     done = {f.name: f.stat().st_mtime_ns for f in (out / "chunks").glob("*.npz")}
     assert len(done) == 1, (code, err)
@@ -151,33 +150,34 @@ def test_local_dask_cluster_gives_the_in_process_table(tmp_path):
 
 
 def test_a_changed_diagram_is_detected_and_not_mixed(tmp_path, capsys):
-    for name in ("scheme_a.yaml", "scheme_b.yaml"):
-        shutil.copy(REPO / "diagrams" / name, tmp_path / name)
-    child = tmp_path / "scheme_b.yaml"
-    args = ["sweep", str(child), "--grid", "nn.eta=0.06,0.02", "--set", "duration=0.5",
+    parent = tmp_path / "loop.yaml"
+    shutil.copy(LOOP, parent)
+    child = tmp_path / "child.yaml"
+    child.write_text("extends: loop.yaml\nblocks:\n  k: {params: {K: 5.0}}\n")
+    args = ["sweep", str(child), "--grid", "k.K=5.0,2.0", "--set", "duration=0.5",
             "--out", str(tmp_path / "s")]
     assert main(args) == 0
     first = (tmp_path / "s" / "summary.csv").read_text()
     assert main(args) == 0 and "0 run, 1 already done" in capsys.readouterr().out
-    child.write_text(child.read_text().replace("eta: 0.06", "eta: 0.05"))
+    child.write_text(child.read_text().replace("K: 5.0", "K: 4.0"))
     assert main(args) == 2
     assert "another version of the diagram" in capsys.readouterr().err
     # the parent of an extends chain counts too
-    child.write_text(child.read_text().replace("eta: 0.05", "eta: 0.06"))
-    parent = tmp_path / "scheme_a.yaml"
-    parent.write_text(parent.read_text().replace("K_D: 20.0}}", "K_D: 21.0}}"))
+    child.write_text(child.read_text().replace("K: 4.0", "K: 5.0"))
+    assert parent.read_text().count("value: [1.0, -0.5]") == 1
+    parent.write_text(parent.read_text().replace("value: [1.0, -0.5]", "value: [1.0, -0.4]"))
     assert main(args) == 2
     assert main(args + ["--restart"]) == 0 and "1 run, 0 already done" in capsys.readouterr().out
     assert (tmp_path / "s" / "summary.csv").read_text() != first
 
 
 def test_python_api_returns_the_table_on_either_engine():
-    grid = {"nn.eta": [0.06], "plant.payload_mass": [0.0, 10.0]}
-    table = sweep(B, grid=grid, overrides=["duration=0.5"])
-    assert list(table["plant.payload_mass"]) == [0.0, 10.0] and np.all(np.isfinite(table["Ep"]))
-    assert table["Ep"][0] != table["Ep"][1]
-    compiled = sweep(B, grid=grid, overrides=["duration=0.5"], engine="compiled")
-    # the engines agree to 1e-12 (tests/codegen/test_engine.py): 2.2e-16 measured here
-    np.testing.assert_allclose(compiled["Ep"], table["Ep"], rtol=1e-12)
+    grid = {"k.K": [5.0], "y.initial": [0.0, 0.5]}
+    table = sweep(LOOP, grid=grid, overrides=["duration=0.5"])
+    assert list(table["y.initial"]) == [0.0, 0.5] and np.all(np.isfinite(table["E"]))
+    assert table["E"][0] != table["E"][1]
+    compiled = sweep(LOOP, grid=grid, overrides=["duration=0.5"], engine="compiled")
+    # the tick runner computes what numpy does, bit for bit (tests/codegen/test_runner.py)
+    np.testing.assert_array_equal(compiled["E"], table["E"])
     with pytest.raises(DiagramError, match="cannot vary per batch row|one value for the whole batch"):
-        blocks.Simulator(blocks.load_diagram(B, ["nn.hidden={per_row: [3, 4]}"]), batch=2)
+        blocks.Simulator(blocks.load_diagram(LOOP, ["y.method={per_row: [forward, backward]}"]), batch=2)

@@ -17,12 +17,12 @@ from blocks.sweep.axes import parse_grid_option
 from blocks.sweep.store import Store
 
 REPO = Path(__file__).resolve().parents[2]
-B = str(REPO / "diagrams" / "scheme_b.yaml")
-GRID = ["nn.eta=0.06,3.0,0.02", "seed=0:2"]  # eta 3.0 diverges in its first samples
+LOOP = str(REPO / "tests" / "diagrams" / "first_order_loop.yaml")
+GRID = ["k.K=5.0,300.0,2.0", "seed=0:2"]  # k = 300 /s diverges at tick 7
 
 
 def plan(chunk=1, engine="numpy", duration=0.5, grid=GRID):
-    return make_plan(B, grid=[parse_grid_option(g) for g in grid], overrides=[f"duration={duration}"],
+    return make_plan(LOOP, grid=[parse_grid_option(g) for g in grid], overrides=[f"duration={duration}"],
                      chunk_size=chunk, engine=engine)
 
 
@@ -151,7 +151,7 @@ def test_threads_are_a_positive_integer_and_not_given_with_dask(tmp_path, capsys
             run_plan(plan(), None, threads=bad)
     with pytest.raises(DiagramError, match="not both"):
         run_plan(plan(), None, threads=2, workers=1)
-    args = ["sweep", B, "--grid", "nn.eta=0.06", "--set", "duration=0.1", "--out", str(tmp_path / "s")]
+    args = ["sweep", LOOP, "--grid", "k.K=5.0", "--set", "duration=0.1", "--out", str(tmp_path / "s")]
     assert main(args + ["--threads", "0"]) == 2
     assert "--threads must be a positive integer, got 0" in capsys.readouterr().err
     assert main(args + ["--threads", "2", "--scheduler", "tcp://localhost:1"]) == 2
@@ -163,7 +163,7 @@ def test_threads_are_a_positive_integer_and_not_given_with_dask(tmp_path, capsys
 
 @pytest.mark.parametrize("engine", ["numpy", "compiled"])
 def test_a_stop_event_ends_a_run_and_an_unset_one_changes_no_number(engine):
-    for path, batch in (("diagrams/example_lqr.yaml", 1), (B, 3)):  # speculating; limits, per-row seeds
+    for path, batch in (("diagrams/example_lqr.yaml", 1), (LOOP, 3)):  # speculating; the tick runner, limits
         diagram = blocks.load_diagram(REPO / path, ["duration=1.0"])
         plain = blocks.Simulator(diagram, batch=batch, engine=engine).run()
         stop = threading.Event()
@@ -185,11 +185,11 @@ def test_an_interrupt_stops_running_chunks_and_runs_no_more(monkeypatch):
     2 and 3, should a thread take one up before the sweep drops them, begin only once it is
     stopping. How soon a stop ends a run, in ticks, is
     test_a_stop_set_during_a_run_ends_it_within_its_check."""
-    p = plan(chunk=10, engine="compiled", duration=60.0, grid=["nn.eta=logspace(-2.5,-1.5,10)", "seed=0:4"])
-    tasks = tasks_of(p, p.chunks)  # 4 chunks of 10 rows, 12,000 ticks each
-    tasks[0] = dataclasses.replace(tasks[0], duration=0.05)  # 10 ticks
-    # 1,200,000 ticks, some 30 s of CPU: if the stop did not end it, the test would say so
-    tasks[1] = dataclasses.replace(tasks[1], duration=6000.0)
+    p = plan(chunk=10, engine="compiled", duration=60.0, grid=["k.K=logspace(-2.5,-1.5,10)", "seed=0:4"])
+    tasks = tasks_of(p, p.chunks)  # 4 chunks of 10 rows, 6,000 ticks each
+    tasks[0] = dataclasses.replace(tasks[0], duration=0.1)  # 10 ticks
+    # 30,000,000 ticks, some 30 s of CPU: if the stop did not end it, the test would say so
+    tasks[1] = dataclasses.replace(tasks[1], duration=300000.0)
     real = execute.run_chunk
     ends, delivered, second_began = {}, [], threading.Event()
 
@@ -219,7 +219,7 @@ def test_an_interrupt_stops_running_chunks_and_runs_no_more(monkeypatch):
     # the chunk whose on_done Ctrl-C cut short is given to it again, so that it is saved
     assert delivered == [0, 0] and ends.pop(0) == "done"
     stopped_at = float(ends.pop(1).split("stopped at t = ")[1].split()[0])
-    assert 0.0 <= stopped_at < 6000.0
+    assert 0.0 <= stopped_at < 300000.0
     assert all(end.endswith("stopped at t = 0 s") for end in ends.values()), ends
 
 
