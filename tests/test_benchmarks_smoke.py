@@ -35,6 +35,7 @@ def positive(*values) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values)
 
 
+@pytest.mark.study  # benchmarks/bench_paper.py times scheme_b
 def test_bench_paper_runs_small_with_both_engines_in_agreement(tmp_path):
     out = run_bench("bench_paper", tmp_path, "--repeat", "1", "--steps", "200")
     assert set(out) == {"compiled_us_per_sample", "numpy_us_per_sample", "speedup",
@@ -54,6 +55,7 @@ def test_bench_paper_runs_small_with_both_engines_in_agreement(tmp_path):
     assert 0.0 <= out["engines_max_scaled_diff"] < 1e-13
 
 
+@pytest.mark.study  # benchmarks/bench_sweep.py times scheme_b
 def test_bench_sweep_runs_small_with_batched_numpy_and_lone_runs_in_agreement(tmp_path):
     out = run_bench("bench_sweep", tmp_path, "--duration", "0.05", "--sample", "2", "--chunk", "500")
     assert set(out) == {"configs", "samples", "chunk", "engine", "batched_s", "one_by_one_s_estimated",

@@ -5,9 +5,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from blocks import Results, Simulator, load_diagram
-from blocks.jung_hsia.experiments.metrics import tracking_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,10 +22,13 @@ def test_closed_loop_example_runs_and_saves(tmp_path):
     assert (tmp_path / "p_control.png").stat().st_size > 1000
 
 
+@pytest.mark.study
 def test_batched_eta_sweep_matches_separate_runs(monkeypatch, capsys):
     """The example's batch of three η, each row against a separate, unbatched run of that η
     (the file's seed, which every batch row uses): equal to round-off, as the README states,
     and its printed E_p and choice of η are those of the separate runs."""
+    from blocks.jung_hsia.experiments.metrics import tracking_metrics
+
     monkeypatch.chdir(ROOT)  # the example opens diagrams/ relative to the repository
     example = runpy.run_path("examples/eta_sweep_batched.py", run_name="__main__")
     printed = capsys.readouterr().out.splitlines()

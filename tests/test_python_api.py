@@ -13,7 +13,8 @@ from blocks.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 DIAGRAMS = sorted((ROOT / "diagrams").glob("*.yaml"))
-LQR = ROOT / "diagrams" / "example_lqr.yaml"
+LQR = ROOT / "diagrams" / "example_lqr.yaml"  # the one shipped diagram of library blocks; the others are the study's
+SHIPPED = [pytest.param(p, id=p.stem, marks=[] if p == LQR else [pytest.mark.study]) for p in DIAGRAMS]
 
 
 def comparable(meta: dict) -> dict:
@@ -44,14 +45,14 @@ def assert_same(a: Results, b: Results) -> None:
 
 
 @pytest.fixture(scope="module")
-def plant_fmu(tmp_path_factory):
+def plant_fmu(tmp_path_factory, study):
     """The plant FMU that diagrams with an FMU block name, built for this module (never committed)."""
     from blocks.jung_hsia.plant_fmu import export_plant_fmu
 
     return export_plant_fmu(tmp_path_factory.mktemp("fmu") / "PumaPlant.fmu", fmi_version=2)
 
 
-@pytest.mark.parametrize("path", DIAGRAMS, ids=[p.stem for p in DIAGRAMS])
+@pytest.mark.parametrize("path", SHIPPED)
 def test_cli_and_python_agree_on_every_shipped_diagram(path, tmp_path, request):
     # the LQR example runs its file's duration; the paper's loops a shortened one (their full
     # runs are what tests/experiments pins)
@@ -63,6 +64,7 @@ def test_cli_and_python_agree_on_every_shipped_diagram(path, tmp_path, request):
     assert len(from_cli) == round((8.0 if path == LQR else 0.2) / from_cli.meta["T"])
 
 
+@pytest.mark.study  # scheme_b: its seed sets the network's initial weights
 def test_the_files_seed_batch_and_duration_are_the_defaults(tmp_path):
     child = tmp_path / "b_seeded.yaml"
     child.write_text(f"extends: {ROOT / 'diagrams' / 'scheme_b.yaml'}\n"

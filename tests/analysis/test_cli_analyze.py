@@ -14,6 +14,7 @@ from blocks.cli import main
 from blocks.core import DiagramError
 
 ROOT = Path(__file__).resolve().parents[2]
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"  # y[n+1] = (1 − T·k)·y[n] + T·k·r
 
 
 def test_analyze_a_generic_diagram(tmp_path, capsys):
@@ -33,6 +34,7 @@ def test_analyze_a_generic_diagram(tmp_path, capsys):
     assert "spectral radius" in capsys.readouterr().out
 
 
+@pytest.mark.study
 def test_sections_of_a_scheme_diagram_without_the_measured_search():
     d = blocks.load_diagram(ROOT / "diagrams/scheme_b.yaml")
     r = analyze(d, measure=False)
@@ -75,6 +77,7 @@ def _without_row(result: dict) -> dict:
     return {k: v for k, v in numbers_only(result).items() if k not in ("row", "per_row")}
 
 
+@pytest.mark.study
 def test_per_row_nn_and_ct_gains_give_each_row_its_own_analysis():
     """K_P of the NN and K_D of computed torque per batch row: one analysis per row, each
     that of the row's configuration alone (its values and its seed)."""
@@ -97,22 +100,22 @@ def test_per_row_nn_and_ct_gains_give_each_row_its_own_analysis():
 
 
 def test_blocks_analyze_writes_one_folder_per_row(tmp_path, capsys):
-    path = str(ROOT / "diagrams/ct_only.yaml")
-    assert main(["analyze", path, "--set", "ct.K_P={per_row: [100, 64]}", "--set",
-                 "ct.K_D={per_row: [20, 16]}", "--set", "batch=2", "--out", str(tmp_path)]) == 0
-    found = [json.loads((tmp_path / f"row{i}" / "analysis.json").read_text())["error_dynamics"]
+    path = str(LOOP)
+    assert main(["analyze", path, "--set", "k.K={per_row: [5, 2]}", "--set", "batch=2",
+                 "--out", str(tmp_path)]) == 0
+    found = [json.loads((tmp_path / f"row{i}" / "analysis.json").read_text())["linearised"]
              for i in range(2)]
-    assert [(e["wn"], e["zeta"]) for e in found] == [(pytest.approx(10.0), pytest.approx(1.0)),
-                                                     (pytest.approx(8.0), pytest.approx(1.0))]
+    # each row's one-step map is its own: eigenvalues 1 − T·k, T = 0.01 s
+    assert [f["spectral_radius"] for f in found] == [pytest.approx(0.95, abs=1e-9), pytest.approx(0.98, abs=1e-9)]
     assert "Batch row 1 of the diagram" in (tmp_path / "row1" / "report.md").read_text()
     out = capsys.readouterr().out
-    assert "row 0 (ct.K_P = 100.0, ct.K_D = 20.0, seed 0):" in out and "ct.K_P = 64.0" in out
+    assert "row 0 (k.K = 5.0, seed 0):" in out and "row 1 (k.K = 2.0, seed 0):" in out
     # as many per-row values as the diagram's batch, or the count is the error
-    assert main(["analyze", path, "--set", "ct.K_P={per_row: [100, 64]}", "--out",
-                 str(tmp_path / "bad")]) == 2
-    assert "'K_P': has 2 per-row values but the batch has 1 row" in capsys.readouterr().err
+    assert main(["analyze", path, "--set", "k.K={per_row: [5, 2]}", "--out", str(tmp_path / "bad")]) == 2
+    assert "'K': has 2 per-row values but the batch has 1 row" in capsys.readouterr().err
 
 
+@pytest.mark.study
 def test_rows_that_differ_only_in_their_seed_are_analysed_one_by_one():
     from blocks.analysis.analyze import has_rows
     from blocks.jung_hsia.analysis.learning import hidden_magnitude
@@ -129,6 +132,7 @@ def test_rows_that_differ_only_in_their_seed_are_analysed_one_by_one():
     assert results[0]["eta_limit"]["rho"] != results[1]["eta_limit"]["rho"]
 
 
+@pytest.mark.study
 def test_eta_zero_gives_a_report_that_says_the_network_does_not_learn(tmp_path):
     """η = 0 used to divide by zero in the report (the edges' distance from the diagram's η)."""
     assert main(["analyze", str(ROOT / "diagrams/scheme_b.yaml"), "--set", "nn.eta=0",
@@ -139,6 +143,7 @@ def test_eta_zero_gives_a_report_that_says_the_network_does_not_learn(tmp_path):
     assert (tmp_path / "eta_limit.png").stat().st_size > 5000
 
 
+@pytest.mark.study
 def test_the_report_places_the_diagrams_eta_against_the_measured_edges(tmp_path):
     from blocks.analysis.report import markdown
 

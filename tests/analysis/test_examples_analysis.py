@@ -17,6 +17,7 @@ def run(script, *args):
 
 
 @pytest.mark.slow
+@pytest.mark.study  # the study's example
 def test_error_dynamics_gains_are_checked_by_blocks_analyze(tmp_path):
     text = run("error_dynamics_gains.py", "20", "0.7", str(tmp_path / "a"))
     assert "K_P = 400 1/s^2, K_D = 28 1/s" in text
@@ -33,6 +34,7 @@ def test_lqr_example_exports_and_matches_the_scheduler():
 
 
 @pytest.mark.slow
+@pytest.mark.study  # the study's example
 def test_payload_robustness_finds_where_computed_torque_alone_fails():
     text = run("payload_robustness.py")
     radius = {float(m): float(r) for m, r in re.findall(r"payload\s+(\S+) kg: max spectral radius (\S+)", text)}

@@ -16,12 +16,15 @@ from blocks.analysis.report import markdown, summary, write
 
 ROOT = Path(__file__).resolve().parents[2]
 LQR = ROOT / "diagrams" / "example_lqr.yaml"
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"  # library blocks, no LTISystem
 PAPER_SECTIONS = ["error_dynamics", "sampled_loop", "arm_loop", "eta_limit"]
 
 
-def test_the_registry_loads_the_installed_plugins_before_it_answers():
+@pytest.mark.study
+def test_the_registry_loads_the_installed_plugins_before_it_answers(own_registry):
     """In a fresh interpreter nothing has imported the study: asking for the sections loads the
-    installed plugins (the study's entry point), whose import registers the paper's sections."""
+    installed plugins (the study's entry point), whose import registers the paper's sections.
+    Their names are the study's, and a section registered beside them leaves them in order."""
     code = ("import sys\n"
             "from blocks.analysis.sections import sections\n"
             "assert 'blocks.jung_hsia' not in sys.modules\n"
@@ -33,6 +36,12 @@ def test_the_registry_loads_the_installed_plugins_before_it_answers():
     names, module = out.stdout.splitlines()
     assert names.split() == PAPER_SECTIONS
     assert module == "blocks.jung_hsia.analysis.sections"
+    with pytest.raises(ValueError, match="'eta_limit' is registered by blocks.jung_hsia.analysis.sections"):
+        own_registry.register_section("eta_limit", applies=_has_lti_plant, compute=lambda d, c: {})
+    own_registry.register_section("plant_order", applies=_has_lti_plant, compute=_plant_order)
+    ct = analyze(blocks.load_diagram(ROOT / "diagrams" / "ct_only.yaml"), at=1.0, measure=False)
+    assert [k for k in ct if k not in registry.RESERVED] == ["error_dynamics", "sampled_loop",
+                                                             "arm_loop", "payload"]
 
 
 @pytest.fixture
@@ -73,18 +82,23 @@ def test_a_registered_section_reaches_the_analysis_the_report_and_the_figures(ow
     files = write(result, tmp_path)
     assert files[-1] == tmp_path / "plant_order.txt" and files[-1].read_text() == "6"
     assert json.loads((tmp_path / "analysis.json").read_text())["plant_order"]["states"] == 6
-    # a diagram it does not apply to is analysed without it, and the paper's sections stay in order
-    ct = analyze(blocks.load_diagram(ROOT / "diagrams" / "ct_only.yaml"), at=1.0, measure=False)
-    assert [k for k in ct if k not in registry.RESERVED] == ["error_dynamics", "sampled_loop",
-                                                             "arm_loop", "payload"]
+    # a diagram it does not apply to is analysed without it (the paper's sections beside it:
+    # test_the_registry_loads_the_installed_plugins_before_it_answers)
+    loop = analyze(blocks.load_diagram(LOOP), at=1.0, measure=False)
+    assert "plant_order" not in loop and "linearised" in loop
 
 
 def test_bad_registrations_and_bad_sections_are_named(own_registry):
     def compute(diagram, context):
         return {"linearised": {}}
 
-    with pytest.raises(ValueError, match="'eta_limit' is registered by blocks.jung_hsia.analysis.sections"):
-        own_registry.register_section("eta_limit", applies=_has_lti_plant, compute=compute)
+    def elsewhere(diagram, context):
+        return {}
+
+    elsewhere.__module__ = "another_package.sections"  # as another plugin registers it
+    own_registry.register_section("mine", applies=lambda diagram: False, compute=elsewhere)
+    with pytest.raises(ValueError, match="'mine' is registered by another_package.sections"):
+        own_registry.register_section("mine", applies=_has_lti_plant, compute=compute)
     with pytest.raises(ValueError, match="'linearised' is a key of every analysis"):
         own_registry.register_section("linearised", applies=_has_lti_plant, compute=compute)
     with pytest.raises(ValueError, match="identifier"):

@@ -35,12 +35,14 @@ def test_example_lqr_export_reproduces_the_run():
 
 
 @pytest.mark.slow
+@pytest.mark.study
 def test_ct_only_export_reproduces_the_robot_run():
     sys, y, recorded = run_vs_export("ct_only.yaml")
     assert sys.nstates == 9 and sys.ninputs == 0
     np.testing.assert_allclose(y, recorded, rtol=0, atol=1e-10)
 
 
+@pytest.mark.study
 def test_initial_state_is_the_trajectory_start():
     d = blocks.load_diagram(DIAGRAMS / "ct_only.yaml")
     x0 = blocks.initial_state(d)
@@ -114,11 +116,14 @@ record: [int.y, dif.y]
 
 
 def test_linear_export_names_a_nonlinear_block():
-    d = blocks.load_diagram(DIAGRAMS / "ct_only.yaml")
-    with pytest.raises(DiagramError, match="block 'traj'.*not a linear block"):
+    d = diagram_from_text("T: 0.01\nblocks:\n  s: {type: Sine}\n"
+                          "  sat: {type: Saturation, params: {lower: -0.5, upper: 0.5}}\n"
+                          "  z: {type: UnitDelay}\nwires:\n  - s.y -> sat.u\n  - sat.y -> z.u\nrecord: [z.y]\n")
+    with pytest.raises(DiagramError, match="block 'sat': Saturation is not a linear block"):
         blocks.to_control(d, linear=True)
 
 
+@pytest.mark.study  # the paper's nonlinear loops
 @pytest.mark.parametrize("name, at", [("ct_only.yaml", 1.0), ("scheme_b.yaml", 0.5)])
 def test_control_linearize_against_central_differences_of_the_scheduler(name, at):
     d = blocks.load_diagram(DIAGRAMS / name)
@@ -144,6 +149,7 @@ def test_find_operating_point_applies_to_the_export():
     np.testing.assert_allclose(op.states, [1, 0, -0.5, 0, 0.25, 0], atol=1e-9)
 
 
+@pytest.mark.study  # the paper's diagrams (and the network's seeded weights)
 def test_initial_state_and_to_control_default_to_the_diagrams_seed():
     d = blocks.load_diagram(DIAGRAMS / "scheme_b.yaml", ["seed=3"])
     sim = blocks.Simulator(d)  # a run of the file: its own seed
@@ -160,6 +166,7 @@ def test_initial_state_and_to_control_default_to_the_diagrams_seed():
     np.testing.assert_allclose(out.outputs, recorded, rtol=0, atol=1e-10)
 
 
+@pytest.mark.study  # the paper's diagrams (and the network's seeded weights)
 def test_the_analysis_entry_points_default_to_the_diagrams_seed():
     d = blocks.load_diagram(DIAGRAMS / "scheme_b.yaml", ["seed=3"])
     assert OneStepMap(d).seed == 3

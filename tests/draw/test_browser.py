@@ -59,6 +59,7 @@ def agreement(a: np.ndarray, b: np.ndarray) -> float:
     return min((a & near(b)).sum() / a.sum(), (b & near(a)).sum() / b.sum())
 
 
+@pytest.mark.study  # the paper's figures 2 and 3
 def test_browser_renders_fig2_as_matplotlib_draws_it(tmp_path):
     exe = browser()
     b, c = (drawing(load_diagram(DIAGRAMS / f"{s}.yaml")) for s in ("scheme_b", "scheme_c"))

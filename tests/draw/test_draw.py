@@ -11,16 +11,20 @@ import pytest
 from blocks.cli import main
 from blocks.draw import drawing
 from blocks.draw.model import Box, Link, Pin, Sheet, from_diagram
-from blocks.io import load_diagram
+from blocks.io import diagram_from_text, load_diagram
 from svgread import NS, overlap, read, segment_enters, texts
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"
 PAPER = [p for p in sorted(DIAGRAMS.glob("*.yaml")) if p.name != "scheme_b_fmu.yaml"]
+# the same, as parameters: every shipped diagram but example_lqr is the study's
+SHIPPED = [pytest.param(p, id=p.stem, marks=[] if p.name == "example_lqr.yaml" else [pytest.mark.study])
+           for p in PAPER]
 
 
 @pytest.fixture(scope="module")
-def plant_fmu(tmp_path_factory):
+def plant_fmu(tmp_path_factory, study):
     """scheme_b_fmu.yaml names a built FMU; build one (never committed)."""
     from blocks.jung_hsia.plant_fmu import export_plant_fmu
 
@@ -58,7 +62,7 @@ def test_draws_every_diagram_with_every_block_port_and_wire(tmp_path, plant_fmu,
                                                              f"{w.dst_block}.{w.dst_port}")
 
 
-@pytest.mark.parametrize("path", PAPER, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", SHIPPED)
 def test_wires_run_port_to_port_and_never_through_a_box(path):
     shown = read(drawing(load_diagram(path)).svg())
     d = load_diagram(path)
@@ -78,10 +82,12 @@ def test_wires_run_port_to_port_and_never_through_a_box(path):
                 assert not segment_enters(p, q, box), (str(w), name)
 
 
+@pytest.mark.study
 def test_scheme_b_reads_like_figure_2():
     """Trajectory, then the error sums and the NN, the Sums adding φ to the desired
     trajectory, the computed-torque law, the plant; q, q̇ (and q̈ for ε̈) fed back from the
-    plant to the controller and the error sums, routed back below the boxes."""
+    plant to the controller and the error sums, routed back below the boxes. The plant's nine
+    states are marked, as in the README's example."""
     d = load_diagram(DIAGRAMS / "scheme_b.yaml")
     shown = read(drawing(d).svg())
     x = {name[len("block-"):]: box[0] for name, box in shown.boxes.items()}
@@ -98,18 +104,22 @@ def test_scheme_b_reads_like_figure_2():
     # each lane is named by its signal
     for net in ("plant.q", "plant.qd", "plant.qdd"):
         assert net in texts(shown.groups[f"net-{net}"])
+    assert "state [9]" in texts(shown.groups["block-plant"])  # the README's example
 
 
 def test_fan_out_has_junction_dots_and_single_wires_none():
-    shown = read(drawing(load_diagram(DIAGRAMS / "scheme_b.yaml")).svg())
-    # traj.q_d feeds nn, e_p and the plant's initial condition: its wires branch
-    assert len(list(shown.groups["net-traj.q_d"].iter(f"{NS}circle"))) >= 2
-    # ct.tau has one wire: no junction anywhere on it
-    assert "net-ct.tau" not in shown.groups or not list(shown.groups["net-ct.tau"].iter(f"{NS}circle"))
+    shown = read(drawing(diagram_from_text(
+        "T: 0.01\nblocks:\n  c: {type: Constant, params: {value: 1.0}}\n  a: {type: Gain, params: {K: 2.0}}\n"
+        "  b: {type: Gain, params: {K: 3.0}}\n  z: {type: UnitDelay}\n  s: {type: Sum, params: {signs: '+++'}}\n"
+        "wires:\n  - c.y -> a.u, b.u, z.u\n  - a.y -> s.u1\n  - b.y -> s.u2\n  - z.y -> s.u3\n")).svg())
+    # c.y feeds a, b and z: its wires branch
+    assert len(list(shown.groups["net-c.y"].iter(f"{NS}circle"))) >= 2
+    # a.y has one wire: no junction anywhere on it
+    assert "net-a.y" not in shown.groups or not list(shown.groups["net-a.y"].iter(f"{NS}circle"))
 
 
 def test_state_and_rate_are_marked():
-    d = load_diagram(DIAGRAMS / "scheme_b.yaml", ["wrist.every=4"])
+    d = load_diagram(LOOP, ["y.every=4"])
     shown = read(drawing(d).svg())
     for name, blk in d.blocks.items():
         g = shown.groups[f"block-{name}"]
@@ -117,11 +127,11 @@ def test_state_and_rate_are_marked():
         size = sum(d.widths[f"{name}.{s}"] for s in blk.states)
         assert ("stateful" in classes) == (size > 0), name
         assert (f"state [{size}]" in texts(g)) == (size > 0), name
-        assert ("multirate" in classes) == (name == "wrist"), name
-    assert "state [9]" in texts(shown.groups["block-plant"])  # the README's example
-    wrist = shown.groups["block-wrist"]
-    assert "every 4, 0.02 s" in texts(wrist)
-    assert wrist.find(f"{NS}rect").get("stroke-dasharray")
+        assert ("multirate" in classes) == (name == "y"), name
+    assert "state [2]" in texts(shown.groups["block-y"])  # the integral of a 2-wide signal
+    integral = shown.groups["block-y"]
+    assert "every 4, 0.04 s" in texts(integral)
+    assert integral.find(f"{NS}rect").get("stroke-dasharray")
 
 
 def test_two_runs_in_fresh_processes_write_the_same_bytes(tmp_path):
@@ -129,7 +139,7 @@ def test_two_runs_in_fresh_processes_write_the_same_bytes(tmp_path):
     for seed in ("1", "2"):
         out = tmp_path / f"b{seed}.svg"
         env = dict(os.environ, PYTHONHASHSEED=seed)
-        proc = subprocess.run([sys.executable, "-m", "blocks", "draw", str(DIAGRAMS / "scheme_b.yaml"),
+        proc = subprocess.run([sys.executable, "-m", "blocks", "draw", str(DIAGRAMS / "example_lqr.yaml"),
                                "-o", str(out)], capture_output=True, text=True, env=env, timeout=120)
         assert proc.returncode == 0, proc.stderr
         files.append(out.read_bytes())
@@ -181,6 +191,7 @@ def test_depth_is_checked_and_accepted():
         from_diagram(d, -1)
 
 
+@pytest.mark.study
 def test_reproduction_figures_1_to_3_are_the_schemes_drawn(tmp_path):
     from blocks.jung_hsia.experiments.figures import block_diagrams
 

@@ -34,11 +34,11 @@ def test_a_diagram_that_does_not_build_is_not_drawn_and_errs_as_check(tmp_path):
     assert "block 'g', port 'nope'" in drawn.stderr and "broken.yaml:7" in drawn.stderr
     assert not (tmp_path / "x.svg").exists()
     # and so is a --set that breaks it
-    bad_set = blocks_cli("draw", str(ROOT / "diagrams" / "scheme_b.yaml"), "--set", "nn.eta=-1",
-                         "-o", str(tmp_path / "y.svg"), cwd=tmp_path)
-    check_set = blocks_cli("check", str(ROOT / "diagrams" / "scheme_b.yaml"), "--set", "nn.eta=-1",
-                           cwd=tmp_path)
+    loop = str(ROOT / "tests" / "diagrams" / "first_order_loop.yaml")
+    bad_set = blocks_cli("draw", loop, "--set", "y.width=0", "-o", str(tmp_path / "y.svg"), cwd=tmp_path)
+    check_set = blocks_cli("check", loop, "--set", "y.width=0", cwd=tmp_path)
     assert bad_set.returncode == 2 and bad_set.stderr == check_set.stderr
+    assert "block 'y', parameter 'width'" in bad_set.stderr and not (tmp_path / "y.svg").exists()
 
 
 @pytest.mark.parametrize("args, text", [

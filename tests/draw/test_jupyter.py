@@ -29,7 +29,13 @@ def test_diagram_shows_its_drawing():
 
 
 def test_results_show_a_table_of_every_signal_and_a_plot():
-    d = blocks.load_diagram(ROOT / "diagrams" / "scheme_b.yaml")
+    from blocks.library import Constant, Integrator
+
+    # eleven recorded signals, ramps of widths 1 to 3 (the plot has something to show)
+    parts = {}
+    for i in range(11):
+        parts[f"rate{i}"], parts[f"s{i}"] = Constant(value=[0.5 * (i + 1)] * (1 + i % 3)), Integrator()
+    d = blocks.build(0.01, parts, [f"rate{i}.y -> s{i}.u" for i in range(11)], record=[f"s{i}.y" for i in range(11)])
     res = blocks.simulate(d, 0.05)
     page = res._repr_html_()
     rows = re.findall(r"<tr><td>([^<]+)</td><td>(\d+)</td><td>(\d+)</td>", page)

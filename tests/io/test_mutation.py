@@ -31,6 +31,20 @@ from blocks.io.spec import _plain
 ROOT = Path(__file__).resolve().parents[2]
 # diagrams with an FMU block need a built FMU (fmu/build/ is not in git): tests/fmu checks them
 DIAGRAMS = sorted(p for p in (ROOT / "diagrams").glob("*.yaml") if "type: FMU" not in p.read_text())
+
+
+def _params(names: list[str]) -> list:
+    """pytest parameters of ``names``: every shipped diagram but example_lqr is the study's, and
+    so is export-fmu's plant kind."""
+    return [pytest.param(n, marks=[] if n in ("example_lqr.yaml", "export-fmu") else [pytest.mark.study])
+            for n in names]
+
+
+def _selected(request, test) -> list[str]:
+    """The names ``test`` is run for in this session (without the study, not the study's):
+    what the worker that serves it checks."""
+    return [item.callspec.params["name"] for item in request.session.items
+            if getattr(item, "function", None) is test]
 STEPS = 3
 MAX_BATCH = 64        # larger batches are shrunk: this test is about errors, not memory
 
@@ -252,7 +266,7 @@ PER_VARIANT = 10.0           # s of CPU (a variant takes milliseconds)
 WORKER_CPU = 600             # s of CPU for all variants (some 19 s)
 
 
-def _worker(out: str, workdir: str) -> None:
+def _worker(out: str, workdir: str, names: list[str]) -> None:
     import json
     import resource
 
@@ -262,14 +276,14 @@ def _worker(out: str, workdir: str) -> None:
         pass
     resource.setrlimit(resource.RLIMIT_CPU, (WORKER_CPU, WORKER_CPU))
     report = {}
-    for source in DIAGRAMS:
+    for source in (p for p in DIAGRAMS if p.name in names):
         n_text, n_tree = COUNTS.get(source.name, OTHER_COUNTS)
         report[source.name] = check_diagram(source, Path(workdir), n_text, n_tree, PER_VARIANT)
     Path(out).write_text(json.dumps(report))
 
 
-def _run_worker(tmp_path_factory, worker: str) -> dict:
-    """Run ``worker(out, workdir)`` of this module once in a subprocess of one BLAS thread (the
+def _run_worker(tmp_path_factory, worker: str, names: list[str]) -> dict:
+    """Run ``worker(out, workdir, names)`` of this module once in a subprocess of one BLAS thread (the
     worker limits memory and CPU time per variant or command itself: a runaway one must fail
     the test, not take the machine down); return the report it wrote."""
     import json
@@ -280,7 +294,7 @@ def _run_worker(tmp_path_factory, worker: str) -> dict:
     tmp = tmp_path_factory.mktemp(worker.strip("_"))
     out = tmp / "report.json"
     code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
-            f"import test_mutation; test_mutation.{worker}({str(out)!r}, {str(tmp)!r})")
+            f"import test_mutation; test_mutation.{worker}({str(out)!r}, {str(tmp)!r}, {names!r})")
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=1800, cwd=tmp, env=env)  # wall time: against a hang only
@@ -289,12 +303,12 @@ def _run_worker(tmp_path_factory, worker: str) -> dict:
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    """All diagrams' variants, run once (see :func:`_run_worker`)."""
-    return _run_worker(tmp_path_factory, "_worker")
+def report(tmp_path_factory, request):
+    """The variants of every diagram the session checks, run once (see :func:`_run_worker`)."""
+    return _run_worker(tmp_path_factory, "_worker", _selected(request, test_corrupted_diagrams_give_only_diagram_errors))
 
 
-@pytest.mark.parametrize("name", [p.name for p in DIAGRAMS])
+@pytest.mark.parametrize("name", _params([p.name for p in DIAGRAMS]))
 def test_corrupted_diagrams_give_only_diagram_errors(report, name):
     r = report[name]
     failures = r["failures"]
@@ -482,15 +496,16 @@ def check_cli(source: Path, workdir: Path, seconds: float) -> dict:
     return command.report(start)
 
 
-def check_fmu_cli(workdir: Path, seconds: float) -> dict:
-    """export-fmu plant and lti with edge values."""
+def check_fmu_cli(workdir: Path, seconds: float, kind: str) -> dict:
+    """export-fmu ``kind`` (lti or plant) with edge values."""
     command, start = _Tally(seconds), time.perf_counter()
-    for i, (kind, args) in enumerate(FMU_VARIANTS):
-        command(kind, ["export-fmu", kind, *args, "--out", str(workdir / f"fmu{i}.fmu")])
+    for i, (variant_kind, args) in enumerate(FMU_VARIANTS):
+        if variant_kind == kind:
+            command(kind, ["export-fmu", kind, *args, "--out", str(workdir / f"fmu{i}.fmu")])
     return command.report(start)
 
 
-def _cli_worker(out: str, workdir: str) -> None:
+def _cli_worker(out: str, workdir: str, names: list[str]) -> None:
     import json
     import resource
 
@@ -502,18 +517,23 @@ def _cli_worker(out: str, workdir: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    report = {source.name: check_cli(source, Path(workdir), CLI_PER_COMMAND) for source in DIAGRAMS}
-    report["export-fmu"] = check_fmu_cli(Path(workdir), CLI_PER_COMMAND)
+    report = {source.name: check_cli(source, Path(workdir), CLI_PER_COMMAND) for source in DIAGRAMS
+              if source.name in names}
+    for name, kind in (("export-fmu", "lti"), ("export-fmu-plant", "plant")):
+        if name in names:
+            report[name] = check_fmu_cli(Path(workdir), CLI_PER_COMMAND, kind)
     Path(out).write_text(json.dumps(report))
 
 
 @pytest.fixture(scope="module")
-def cli_report(tmp_path_factory):
-    """The CLI corpus, run once (see :func:`_run_worker`)."""
-    return _run_worker(tmp_path_factory, "_cli_worker")
+def cli_report(tmp_path_factory, request):
+    """The CLI corpus of the diagrams the session checks, run once (see :func:`_run_worker`)."""
+    return _run_worker(tmp_path_factory, "_cli_worker",
+                       _selected(request, test_every_command_on_mutated_diagrams_exits_0_1_or_2_with_one_line))
 
 
-@pytest.mark.parametrize("name", [p.name for p in DIAGRAMS] + ["export-fmu"])
+# export-fmu: the toolkit's lti kind; export-fmu-plant: the study's plant kind
+@pytest.mark.parametrize("name", _params([p.name for p in DIAGRAMS] + ["export-fmu", "export-fmu-plant"]))
 def test_every_command_on_mutated_diagrams_exits_0_1_or_2_with_one_line(cli_report, name):
     r = cli_report[name]
     assert not r["failures"], f"{len(r['failures'])} commands failed; first:\n" + \

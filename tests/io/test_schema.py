@@ -47,7 +47,8 @@ def test_schema_is_valid_json_schema_and_covers_registry(validator):
     assert json.loads(json.dumps(schema)) == schema          # plain JSON
 
 
-@pytest.mark.parametrize("path", DIAGRAMS, ids=[p.name for p in DIAGRAMS])
+@pytest.mark.parametrize("path", [pytest.param(p, id=p.name, marks=[] if p.name == "example_lqr.yaml" else
+                                               [pytest.mark.study]) for p in DIAGRAMS])  # the others: the study's
 def test_every_shipped_diagram_validates(validator, path):
     data = as_json(path.read_text(), str(path))
     problems = [f"{list(e.absolute_path)}: {e.message}" for e in errors(validator, data)]

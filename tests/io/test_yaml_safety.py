@@ -52,7 +52,22 @@ def test_yaml_1_2_values_reach_parameters_and_overrides():
     assert list(d.blocks["c"].value) == [17.0, 0.001]
     with pytest.raises(DiagramError, match="parameter 'value'"):
         diagram_from_text(text, ["c.value=1:30"])  # a string, not 90
-    with pytest.raises(DiagramError, match="parameter 'train'.*true/false"):
-        from blocks.io import load_diagram
-        from pathlib import Path
-        load_diagram(Path(__file__).resolve().parents[2] / "diagrams" / "scheme_a.yaml", ["nn.train=no"])
+    # YAML 1.2: `no` is a string, not false (a registry with a block of a bool parameter: the
+    # library has none)
+    from blocks import catalog
+    from blocks.core import Block, Param
+    from blocks.core.block import Registry
+    from blocks.io.spec import apply_overrides, build_diagram, parse_text
+
+    class Switch(Block):
+        type_name = "Switch"
+        on = Param(True, kind="bool", doc="whether it is on")
+
+        def setup(self):
+            self.add_output("y", 1, depends_on=())
+
+    registry = Registry({**catalog.registry().types, "Switch": Switch})
+    spec = parse_text("T: 0.01\nblocks:\n  s: {type: Switch, params: {on: false}}\n", "<string>")
+    assert build_diagram(spec, registry).blocks["s"].on is False
+    with pytest.raises(DiagramError, match="parameter 'on'.*true/false"):
+        build_diagram(apply_overrides(spec, ["s.on=no"]), registry)

@@ -7,11 +7,10 @@ import numpy as np
 import pytest
 
 import blocks
-from blocks.jung_hsia.arm import CircleTrajectory
 from blocks.core import DiagramBuilder, DiagramError, Simulator
 from blocks.core.params import PerRow
 from blocks.io import diagram_from_text
-from blocks.library import Constant, Gain, Inport
+from blocks.library import Constant, Gain, Inport, Integrator
 
 T = 0.01
 U = np.array([1.0, 2.0, 3.0])
@@ -78,13 +77,18 @@ def test_yaml_reads_a_list_as_element_wise(tmp_path):
                                        [0.25, 4.0, -0.5, 1.0, 2.0, -3.0]]),
                                [1.0, -2.0, 0.5, 3.0, -1.0, 2.0], PerRow([2.0, -3.0]), -2.5])
 def test_element_wise_and_scalar_gains_run_natively_bit_for_bit(K):
-    """The compiled engine's tick runner (a C product per element) and the Python loop."""
+    """The compiled engine's tick runner (a C product per element) and the Python loop, on
+    ramps of another slope per element and row (whose products round)."""
     b = DiagramBuilder(T)
-    b.add("traj", CircleTrajectory(radius=PerRow([0.15, 0.1]), period=0.5))
+    for name, slope, start in (("a", [[1.0, -0.7, 2.3], [0.2, 1.9, -0.4]], [[0.1, -0.3, 0.0], [0.6, 0.0, -1.1]]),
+                               ("b", [[0.3, 1.1, -2.9], [-3.1, 0.45, 0.8]], [[1.7, 0.2, -0.5], [0.25, -2.0, 0.9]])):
+        b.add(f"slope_{name}", Constant(value=PerRow(slope)))
+        b.add(f"ramp_{name}", Integrator(initial=PerRow(start)))
+        b.connect(f"slope_{name}.y", f"ramp_{name}.u")
     b.add("g", Gain(K=K))
     b.add("mux", blocks.library.Mux(widths=[3, 3]))
-    b.connect("traj.q_d", "mux.u1")
-    b.connect("traj.qd_d", "mux.u2")
+    b.connect("ramp_a.y", "mux.u1")
+    b.connect("ramp_b.y", "mux.u2")
     b.connect("mux.y", "g.u")
     b.record("g.y", "mux.y")
     d = b.build()
