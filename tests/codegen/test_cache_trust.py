@@ -149,7 +149,8 @@ print("ok")
 def test_a_wrong_library_under_the_runners_name_is_rebuilt_not_a_crash(monkeypatch, tmp_path):
     """The issue's case: another library with the expected name. Before, the next process
     loaded it and stopped on AttributeError: undefined symbol runner_ticks."""
-    env = {**os.environ, "BLOCKS_CACHE": str(tmp_path / "cache"), "PYTHONPATH": str(ROOT / "src")}
+    env = {**os.environ, "BLOCKS_CACHE": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
     first = subprocess.run([sys.executable, "-c", _LOAD_RUNNER], env=env, capture_output=True,
                            text=True, timeout=120)
     assert first.returncode == 0 and first.stdout.strip() == "ok", first.stderr

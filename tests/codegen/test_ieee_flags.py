@@ -82,7 +82,8 @@ print(json.dumps({
 
 def _child_env(tmp_path, cc: str) -> dict:
     return {**os.environ, "CC": cc, "BLOCKS_CACHE": str(tmp_path / "cache"),
-            "PYTHONPATH": str(ROOT / "src")}
+            # this checkout's blocks first; the rest kept (without the study: what keeps it out)
+            "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
 
 
 @pytest.mark.parametrize("flags", FAST_MATH)
