@@ -54,8 +54,12 @@ def _types_with(kind: str) -> list[tuple[type, str, dict]]:
     return found
 
 
-def _ids(cases) -> list[str]:
-    return [f"{c.__name__}-{e}-{i}" for i, (c, e, _) in enumerate(cases)]
+def _params(found: list[tuple[type, str, dict]]) -> list:
+    """pytest parameters of (block type, engine, parameters); a type of the study's (a module
+    of blocks.jung_hsia, a plugin) is marked ``study``."""
+    return [pytest.param(cls, engine, params, id=f"{cls.__name__}-{engine}-{i}",
+                         marks=[pytest.mark.study] if cls.__module__.startswith("blocks.jung_hsia.") else [])
+            for i, (cls, engine, params) in enumerate(found)]
 
 
 def _alone(cls, params: dict) -> DiagramBuilder:
@@ -98,17 +102,17 @@ def _runs(cls, engine: str, params: dict):
     return reference, other, _drive(reference, inputs), _drive(other, inputs)
 
 
-IMPLEMENTED = _types_with("implementation")
-DESCRIBED = _types_with("ops")
+IMPLEMENTED = _params(_types_with("implementation"))
+DESCRIBED = _params(_types_with("ops"))
 
 
 def test_the_registry_has_blocks_of_both_kinds():
     """The checks below are not vacuous: the toolkit's own blocks describe their ticks."""
-    assert {cls.__name__ for cls, _, _ in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
+    assert {param.values[0].__name__ for param in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
                                                        "Integrator", "Mux", "Saturation"}
 
 
-@pytest.mark.parametrize("cls, engine, params", IMPLEMENTED, ids=_ids(IMPLEMENTED))
+@pytest.mark.parametrize("cls, engine, params", IMPLEMENTED)
 def test_a_registered_implementation_agrees_with_numpy(cls, engine, params):
     if engines.engine_that_runs(engine) != engine:
         pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")
@@ -120,7 +124,7 @@ def test_a_registered_implementation_agrees_with_numpy(cls, engine, params):
         np.testing.assert_allclose(y, x, rtol=1e-10, atol=1e-10, err_msg=f"tick {k}")
 
 
-@pytest.mark.parametrize("cls, engine, params", DESCRIBED, ids=_ids(DESCRIBED))
+@pytest.mark.parametrize("cls, engine, params", DESCRIBED)
 def test_the_c_of_a_block_s_tick_ops_is_bit_identical_to_numpy(cls, engine, params):
     if engines.engine_that_runs(engine) != engine:
         pytest.skip(f"the {engine} engine is unavailable here (CI has a C compiler)")
