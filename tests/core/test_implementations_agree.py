@@ -36,7 +36,7 @@ CONFIGURATIONS = {
 }
 
 
-def _types_with(kind: str) -> list[tuple[type, str, dict]]:
+def _types_with(kind: str) -> list[tuple[type, str, dict, int]]:
     """(block type, engine, parameters): registered implementations, or blocks describing
     tick_ops, each with its example parameters and the configurations above."""
     registry = catalog.registry()
@@ -49,17 +49,18 @@ def _types_with(kind: str) -> list[tuple[type, str, dict]]:
         else:
             pairs = [(cls, "compiled")] if cls.tick_ops is not Block.tick_ops else []
         for cls, engine in pairs:
-            for params in [{}, *CONFIGURATIONS.get(name, [])]:
-                found.append((cls, engine, {**cls.example_params, **params}))
+            for j, params in enumerate([{}, *CONFIGURATIONS.get(name, [])]):
+                found.append((cls, engine, {**cls.example_params, **params}, j))
     return found
 
 
-def _params(found: list[tuple[type, str, dict]]) -> list:
-    """pytest parameters of (block type, engine, parameters); a type of the study's (a module
-    of blocks.jung_hsia, a plugin) is marked ``study``."""
-    return [pytest.param(cls, engine, params, id=f"{cls.__name__}-{engine}-{i}",
+def _params(found: list[tuple[type, str, dict, int]]) -> list:
+    """pytest parameters of (block type, engine, parameters), named by the type, the engine and
+    the configuration's place among the type's (the same names with or without a plugin); a
+    type of the study's (a module of blocks.jung_hsia, a plugin) is marked ``study``."""
+    return [pytest.param(cls, engine, params, id=f"{cls.__name__}-{engine}-{j}",
                          marks=[pytest.mark.study] if cls.__module__.startswith("blocks.jung_hsia.") else [])
-            for i, (cls, engine, params) in enumerate(found)]
+            for cls, engine, params, j in found]
 
 
 def _alone(cls, params: dict) -> DiagramBuilder:
