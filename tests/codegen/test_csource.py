@@ -11,6 +11,8 @@ from blocks.codegen.build import CFLAGS, compiler
 from blocks.codegen.csource import c_file, c_unit
 
 PACKAGE = "blocks.jung_hsia.compiled"
+# c_unit is the toolkit's, its one user the study's NN C: the tests read that file
+pytestmark = pytest.mark.study
 
 
 def test_the_header_s_text_stands_where_the_file_includes_it():
