@@ -29,11 +29,9 @@ class _Parser(argparse.ArgumentParser):
 
 def engine_option(sp, default: str = "auto") -> None:
     """--engine: which implementation blocks with several use (the Simulator's engine)."""
-    from .core.engines import engine_names
+    from .core.engines import engine_help, engine_names
     sp.add_argument("--engine", choices=engine_names(), default=default,
-                    help=f"auto (compiled where a block has C and a compiler works, numpy "
-                         f"elsewhere), numpy (the reference: the same numbers on every machine) "
-                         f"or compiled (as auto, with a notice where it cannot be); default {default}")
+                    help=f"{engine_help()}; default {default}")
 
 
 def _non_negative(text: str) -> int:

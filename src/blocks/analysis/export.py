@@ -24,9 +24,9 @@ LINEAR_TYPES = frozenset({"Gain", "Sum", "Mux", "Demux", "UnitDelay", "Differenc
 SOURCE_TYPES = frozenset({"Constant", "Step", "Sine", "Inport"})
 # python-control reserves '.' in input and output names for 'subsystem.signal'
 SIGNAL_SEP = ":"
-# The one-step map runs on the compiled engine (numpy, with a one-line notice, where no C
-# compiler can be had): linearisations take thousands of evaluations, and the two engines agree
-# to 1e-12 (tests/codegen), far below the finite-difference steps.
+# The one-step map runs on auto (compiled where a block has C and a compiler works, numpy
+# elsewhere): linearisations take thousands of evaluations, and the engines agree to 1e-12
+# (tests/jung_hsia/compiled), far below the finite-difference steps.
 ANALYSIS_ENGINE = "auto"
 _RESET_EVERY = 4096  # evaluations between simulator resets, so its record never grows far
 

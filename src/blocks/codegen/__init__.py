@@ -49,6 +49,6 @@ def _notice(why: str) -> None:
 
 
 engines.register_engine(engines.Engine(
-    COMPILED, "C kernels where blocks have them, run by a native tick loop where every step has "
-    "one (a C compiler at first use)", unavailable, loop=_native_loop, prepare=_prepare,
+    COMPILED, "as auto, with a one-line notice where the C cannot be had (built with $CC at "
+    "first use; a native tick loop where every step has C)", unavailable, loop=_native_loop, prepare=_prepare,
     notice=_notice))

@@ -24,7 +24,7 @@ from typing import Callable
 from .errors import DiagramError
 
 __all__ = ["NUMPY", "AUTO", "Engine", "AtTime", "register_engine", "engine_names",
-           "check_engine", "implementation", "implementation_for", "offered_engines",
+           "check_engine", "engine_help", "implementation", "implementation_for", "offered_engines",
            "engine_that_runs", "candidate_engines", "prepare_engines", "usable_implementation"]
 
 NUMPY, AUTO = "numpy", "auto"
@@ -32,7 +32,7 @@ NUMPY, AUTO = "numpy", "auto"
 
 @dataclass(frozen=True)
 class Engine:
-    """An engine: ``unavailable()`` says in one line why it cannot run on this machine (None
+    """An engine: ``doc`` one line on what it runs (``--engine``'s help); ``unavailable()`` says in one line why it cannot run on this machine (None
     when it can; called often, so cache it); ``loop(plan, arena, recorder)`` gives a loop
     backend for a plan it can run wholly, or None (:class:`blocks.core.loops.LoopBackend`);
     ``prepare()`` readies what its runs need (a build) before threads start; ``notice(why)``
@@ -62,7 +62,8 @@ class _Implementation:
     unavailable: Callable[[], str | None] | None = None
 
 
-_ENGINES: dict[str, Engine] = {NUMPY: Engine(NUMPY, "every block's own numpy code (the reference)",
+_ENGINES: dict[str, Engine] = {NUMPY: Engine(NUMPY, "every block's own numpy code (the reference: the "
+                                                    "same numbers on every machine)",
                                              lambda: None)}
 _IMPLEMENTATIONS: dict[tuple[type, str], _Implementation] = {}
 _NOTICED: set[str] = set()  # engines whose unavailability was noticed on stderr
@@ -80,6 +81,12 @@ def register_engine(engine: Engine) -> Engine:
 def engine_names() -> tuple[str, ...]:
     """What a run may ask for: ``auto``, ``numpy`` and every registered engine."""
     return (AUTO, *_ENGINES)
+
+
+def engine_help() -> str:
+    """One line per choice of :func:`engine_names`, for a command's help."""
+    lines = [f"{AUTO}: an available engine's implementation where a block has one, numpy elsewhere"]
+    return "; ".join(lines + [f"{name}: {engine.doc}" for name, engine in _ENGINES.items()])
 
 
 def check_engine(name: str) -> str:

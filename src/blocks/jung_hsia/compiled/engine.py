@@ -22,7 +22,7 @@ import numpy as np
 
 from ..robot.dynamics import _coefficients
 from . import batch
-from blocks.codegen.build import BuildError, fallback_notice, host_library
+from blocks.codegen.build import BuildError, host_library  # noqa: F401  (raised by compiled_library)
 from .nn import MAX_HIDDEN as NN_MAX_HIDDEN, MAX_INPUTS as NN_MAX_INPUTS
 from .puma import NCOLS, NPAIRS, coefficient_pattern, duplicate_columns, merged_layout
 from blocks.codegen.runner import job_call
@@ -126,11 +126,6 @@ def compiled_library():
     """The loaded engine library; raises :class:`BuildError` when it cannot be had."""
     return host_library("blocks_engine", batch.engine_sources(), batch.ENGINE_FILES,
                         mirrors=_mirrors(), declare=_declare)
-
-
-def notice(exc: BuildError) -> None:
-    """The engine's one-line fallback notice (once per process)."""
-    fallback_notice("compiled engine", "using numpy", exc)
 
 
 def model_table(models, batch: int) -> tuple:
