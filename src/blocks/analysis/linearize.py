@@ -110,7 +110,7 @@ def central_jacobian(step: OneStepMap, k: int, x: np.ndarray, u: np.ndarray | No
     ``x``: (points, n) states, ``u``: (points, m) inputs (or None); ``step`` must have batch
     = points · 2 · (number of columns). ``columns`` restricts the state columns perturbed (the
     others of the returned (points, n, n) array are left at 0). Step per column:
-    rel_step · max(1, |x_i|). A perturbed state at which the tick diverges (non-finite, or a
+    rel_step · max(1, ``|x_i|``). A perturbed state at which the tick diverges (non-finite, or a
     signal beyond its limit) has no difference quotient: DivergenceError naming the point, the
     state perturbed and the block and signal.
     """

@@ -217,7 +217,7 @@ _TARGET_VALUE_OF = ("--param", "-target-cpu", "-target-feature", "-tune-cpu")
 def host_tuning(cc: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(flags, cpu) for compiler ``cc``: the flags that tune for this machine's CPU
     (``("-march=native",)``, or none where ``cc`` names its own ``-march``) and the target
-    options the compiler expands them to (gcc: ``-march=znver3 -mavx2 ... --param
+    options the compiler expands them to (gcc: ``-march=znver3 -mavx2 … --param
     l1-cache-size=32 ...``; clang: ``-target-cpu``, ``-target-feature``), which identify the
     CPU the code is built for.  ``((), ())`` when the compiler refuses ``-march=native`` or
     does not show what it means (then the portable flags alone are safe on any machine).

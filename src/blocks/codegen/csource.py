@@ -51,8 +51,9 @@ def c_define(text: str, name: str) -> int:
 
 
 def c_doubles(text: str, name: str) -> tuple[float, ...]:
-    """The values of ``static const double <name>[...] = { ... };`` in C text ``text`` (decimal
-    literals, as Python's repr writes them); ValueError if absent."""
+    """The values of the C array ``name`` in C text ``text``: ``static const double
+    <name>[N] = {…};`` (decimal literals, as Python's repr writes them); ValueError if
+    absent."""
     found = re.search(rf"static const double {re.escape(name)}\[\w*\] = \{{([^}}]*)\}};", text)
     if not found:
         raise ValueError(f"no 'static const double {name}[] = {{...}};' in the C text")

@@ -144,7 +144,7 @@ class DiagramBuilder:
             self.recorded.append((s, location))
 
     def limit(self, signal: str, bound: float, *, location: SourceLocation | None = None) -> None:
-        """Stop the run with a DivergenceError when any |element| of ``signal`` exceeds ``bound``."""
+        """Stop the run with a DivergenceError when any element of ``signal``, in absolute value, exceeds ``bound``."""
         self._check_open("set a limit")
         if isinstance(bound, bool) or not isinstance(bound, (int, float)) or not bound > 0:
             raise DiagramError(f"a limit must be a positive number, got {bound!r}",

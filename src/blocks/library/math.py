@@ -32,7 +32,7 @@ def matmul_kernel(a: np.ndarray, b: np.ndarray, out: np.ndarray, batch: int):
 
 
 def ufunc_kernel(ufunc, *arrays: np.ndarray):
-    """A zero-argument kernel ufunc(*inputs, out) on (batch, n) arena views."""
+    """A zero-argument kernel ``ufunc(*inputs, out)`` on (batch, n) arena views."""
     return partial(ufunc, *_rows(*arrays))
 
 
