@@ -29,6 +29,25 @@ CONFIGURATIONS = {
     "Differencer": [{"initial": 0.25}],
     "Saturation": [{"lower": -0.3, "upper": [0.2, 0.4, 0.6]}],
     "Sum": [{"signs": "+-+"}],
+    "Product": [{"ops": "*/"}, {"ops": "/*/"}],
+    "Switch": [{"criterion": ">", "threshold": 0.2}, {"criterion": "!=0"},
+               {"threshold": {"per_row": [-0.5, 0.0, 0.25, 0.5]}}],
+    "DeadZone": [{"lower": [-0.2, -0.1, -0.4], "upper": 0.3},
+                 {"lower": {"per_row": [-0.1, -0.2, -0.3, -0.4]}, "upper": 0.1}],
+    "Quantizer": [{"interval": [0.1, 0.25, 1.0]}, {"interval": {"per_row": [0.1, 0.2, 0.3, 0.4]}}],
+    "RateLimiter": [{"initial": 0.5}, {"rising": [10.0, 20.0, 40.0], "falling": -30.0},
+                    {"rising": {"per_row": [5.0, 10.0, 20.0, 40.0]}}],
+    "Lookup1D": [{"extrapolation": "linear"}, {"interpolation": "flat"},
+                 {"values": {"per_row": [[1, 0, 4], [0, 1, 2], [-1, 2, 0], [3, 3, 3]]}}],
+    "Clock": [{"every": 3}],
+    "Ramp": [{"slope": [1.0, -2.0], "start": 0.05, "offset": 0.5},
+             {"start": {"per_row": [0.0, 0.02, 0.05, 0.5]}}],
+    "Pulse": [{"period": 0.02, "delay": 0.01, "duty": 0.25, "high": [1.0, 2.0], "low": -1.0},
+              {"period": 0.03, "every": 2, "high": {"per_row": [1.0, 2.0, 3.0, 4.0]}}],
+    "SquareWave": [{"period": 0.04, "delay": 0.015, "amplitude": 2.0, "offset": 0.5}],
+    "Table": [{"time": [0.0, 0.05, 0.1], "values": [[0, 1], [1, 3], [2, -1]], "interpolation": "linear"},
+              {"time": [0.0, 0.05, 0.1], "values": {"per_row": [[0, 1, 2], [1, 1, 1], [0, 1, 2], [3, 2, 1]]}}],
+    "TransportDelay": [{"ticks": 4, "initial": [0.5, -0.5, 1.0]}, {"ticks": 2, "every": 3}],
     "NNPrefilter": [{"freeze_after": 0.05}, {"phi": "pd"}, {"gradient": "literal", "activation": "sigmoid"},
                     {"eta": {"per_row": [0.01, 0.02, 0.03, 0.04]}, "input_scale": 0.5}],
     "PumaPlant": [{"q0": [0.1, 0.2, -0.3], "qd0": [0.0, 0.1, 0.0], "payload_mass": {"per_row": [0, 1, 2, 3]}}],
@@ -109,8 +128,10 @@ DESCRIBED = _params(_types_with("ops"))
 
 def test_the_registry_has_blocks_of_both_kinds():
     """The checks below are not vacuous: the toolkit's own blocks describe their ticks."""
-    assert {param.values[0].__name__ for param in DESCRIBED} >= {"Sum", "Gain", "UnitDelay", "Differencer",
-                                                       "Integrator", "Mux", "Saturation"}
+    assert {param.values[0].__name__ for param in DESCRIBED} >= {
+        "Sum", "Gain", "UnitDelay", "Differencer", "Integrator", "Mux", "Saturation", "Product",
+        "Abs", "Switch", "DeadZone", "Quantizer", "RateLimiter", "Lookup1D", "Clock", "Ramp",
+        "Pulse", "SquareWave", "Table", "TransportDelay"}
 
 
 @pytest.mark.parametrize("cls, engine, params", IMPLEMENTED)

@@ -22,7 +22,8 @@ from typing import Sequence
 import numpy as np
 
 __all__ = ["Copy", "SignedSum", "Scale", "Clip", "Difference", "Integrate", "PeriodicTable",
-           "WindowedSquareSum", "Op"]
+           "WindowedSquareSum", "Product", "Abs", "Select", "RateLimit", "Quantize", "HeldTable",
+           "Ramp", "PulseTrain", "Interpolate", "Op"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,4 +118,117 @@ class WindowedSquareSum:
     stop: float | None
 
 
-Op = Copy | SignedSum | Scale | Clip | Difference | Integrate | PeriodicTable | WindowedSquareSum
+@dataclass(frozen=True, eq=False)
+class Product:
+    """y = u1 ∘ u2 ∘ …, left to right, each ∘ a product or a quotient: ``ops`` one '*' or '/'
+    per input; a leading '/' starts from 1/u1 (np.divide(1.0, u1)), a leading '*' from u1."""
+
+    y: np.ndarray
+    inputs: Sequence[np.ndarray]
+    ops: str
+
+
+@dataclass(frozen=True, eq=False)
+class Abs:
+    """y = |u| (np.absolute: the sign bit cleared)."""
+
+    y: np.ndarray
+    u: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Select:
+    """y = on where the control passes, else off (copies): ``criterion`` ">=" (control >=
+    threshold), ">" (control > threshold) or "!=0" (control != 0; NaN passes). ``control`` is
+    (batch, 1) or (batch, width); ``threshold`` broadcasts to it: (1, 1) or (batch, 1)."""
+
+    y: np.ndarray
+    on: np.ndarray
+    control: np.ndarray
+    off: np.ndarray
+    threshold: np.ndarray
+    criterion: str
+
+
+@dataclass(frozen=True, eq=False)
+class RateLimit:
+    """A rate limiter's tick: outputs y = clip(u − previous, lower, upper) + previous where
+    primed, y = u where not (np.clip, then np.add; bounds nonzero, lower < 0 < upper, units of u
+    per tick, broadcasting to y); update previous = y, primed = 1. ``primed`` is (batch, 1)."""
+
+    y: np.ndarray
+    u: np.ndarray
+    previous: np.ndarray
+    primed: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Quantize:
+    """y = interval·rint(u / interval): u/interval, rounded half to even (np.rint), times
+    interval; ``interval`` > 0 broadcasts to y."""
+
+    y: np.ndarray
+    u: np.ndarray
+    interval: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class HeldTable:
+    """At tick k, row min(k // every, len(table) − 1) of ``table`` (its columns the outputs'
+    side by side) into ``outputs`` at ``rows`` (an index array, or None: every row): a table
+    that holds its last row for ever."""
+
+    table: np.ndarray
+    every: int
+    outputs: Sequence[np.ndarray]
+    rows: np.ndarray | None
+
+
+@dataclass(frozen=True, eq=False)
+class Ramp:
+    """At tick k (t = k·T, s): d = t − start, d = d if d > 0 else 0, y = offset + slope·d;
+    ``start`` (s), ``slope`` (units of y per s) and ``offset`` broadcast to y."""
+
+    y: np.ndarray
+    T: float
+    start: np.ndarray
+    slope: np.ndarray
+    offset: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class PulseTrain:
+    """At tick k, with j = k // every the block's own sample: y = high if j ≥ delay and
+    (j − delay) % period < high_ticks, else low (copies; ``period``, ``delay`` and
+    ``high_ticks`` in samples, the levels broadcasting to y)."""
+
+    y: np.ndarray
+    every: int
+    period: int
+    delay: int
+    high_ticks: int
+    high: np.ndarray
+    low: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Interpolate:
+    """y = values[i] + slopes[i]·(u − breakpoints[i]) element-wise, i the segment of u: the
+    number of breakpoints ≤ u less one (np.searchsorted(side="right") − 1; NaN counts as above
+    all), clipped to 0 … n − 2. With ``clip``, u ≤ breakpoints[0] gives values[0] and u ≥
+    breakpoints[-1] gives values[-1]. ``values`` and ``slopes`` are (1, n) and (1, n − 1), or
+    one row per batch row."""
+
+    y: np.ndarray
+    u: np.ndarray
+    breakpoints: np.ndarray
+    values: np.ndarray
+    slopes: np.ndarray
+    clip: bool
+
+
+Op = (Copy | SignedSum | Scale | Clip | Difference | Integrate | PeriodicTable | WindowedSquareSum
+      | Product | Abs | Select | RateLimit | Quantize | HeldTable | Ramp | PulseTrain
+      | Interpolate)

@@ -53,7 +53,7 @@ def param_schema(p: Param) -> dict[str, Any]:
         s["description"] = desc
     if not p.required and p.default is not None:
         d = p.default
-        s["default"] = d.tolist() if hasattr(d, "tolist") else d
+        s["default"] = d.tolist() if hasattr(d, "tolist") else (list(d) if isinstance(d, tuple) else d)
     return s
 
 

@@ -1,10 +1,18 @@
-"""Generic blocks: sources, maths, discrete-time memory and python-control LTI systems.
-Importing this package registers them."""
-from . import discrete, lti, math, sources  # noqa: F401  (registration)
+"""Generic blocks: sources and signals, maths and nonlinearities, discrete-time memory and
+delays, python-control LTI systems and Python callables. Importing this package registers them."""
+from . import arithmetic, delays, discrete, function, lti, math, nonlinear, signals, sources  # noqa: F401  (registration)
+from .arithmetic import Abs, MinMax, Product
+from .delays import TransportDelay
 from .discrete import Differencer, Integrator, UnitDelay
+from .function import Function
 from .lti import LTISystem
 from .math import Demux, Gain, Mux, Saturation, Sum
+from .nonlinear import DeadZone, Lookup1D, Quantizer, RateLimiter, Switch
+from .signals import Clock, Noise, Pulse, Ramp, SquareWave, Table
 from .sources import Constant, Inport, Sine, Step
 
 __all__ = ["Constant", "Inport", "Step", "Sine", "Gain", "Sum", "Mux", "Demux", "Saturation",
-           "UnitDelay", "Differencer", "Integrator", "LTISystem"]
+           "UnitDelay", "Differencer", "Integrator", "LTISystem",
+           "Product", "Abs", "MinMax", "Switch", "DeadZone", "Quantizer", "RateLimiter",
+           "Lookup1D", "Clock", "Ramp", "Pulse", "SquareWave", "Table", "Noise",
+           "TransportDelay", "Function"]
