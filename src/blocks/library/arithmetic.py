@@ -87,7 +87,7 @@ class Abs(Block):
 @register
 class MinMax(Block):
     """The minimum or maximum, as Simulink's MinMax: of several inputs element by element
-    (``inputs: 2`` or more; y as wide as each), or of one input's elements (``inputs: 1``; y
+    (``count: 2`` or more; y as wide as each), or of one input's elements (``count: 1``; y
     one value). Units of the inputs. A NaN anywhere among the compared values gives NaN.
 
     It has no compiled form: numpy's minimum and maximum return either zero for a +0.0 and a
@@ -97,27 +97,27 @@ class MinMax(Block):
     replayable = True  # kernels read and write arena views only
     summary = "element-wise minimum or maximum of inputs, or of one input's elements"
     function = Param("min", kind="choice", choices=("min", "max"), doc="min or max")
-    inputs = Param(2, kind="int", minimum=1,
-                   doc="number of inputs (1: over the elements of one input)")
+    count = Param(2, kind="int", minimum=1,
+                  doc="number of inputs (1: over the elements of one input)")
     width = Param(None, kind="int", optional=True, minimum=1,
                   doc="input width (default: taken from the drivers)")
 
     def setup(self):
-        for i in range(self.inputs):
+        for i in range(self.count):
             self.add_input(f"u{i + 1}", self.width, like="u1" if i else None, doc=f"input {i + 1}")
-        if self.inputs == 1:
+        if self.count == 1:
             self.add_output("y", 1, doc=f"the {self.function} of u1's elements")
         else:
             self.add_output("y", self.width, like="u1", doc=f"element-wise {self.function}")
 
     def init(self, ctx):
-        ctx._ins = [getattr(ctx, f"u{i + 1}") for i in range(self.inputs)]
+        ctx._ins = [getattr(ctx, f"u{i + 1}") for i in range(self.count)]
         _check_same_widths(ctx._ins)
         ctx._pairwise = np.minimum if self.function == "min" else np.maximum
         ctx._reduce = np.min if self.function == "min" else np.max
 
     def outputs(self, t, ctx):
-        if self.inputs == 1:
+        if self.count == 1:
             ctx._reduce(ctx.u1, axis=1, keepdims=True, out=ctx.y)
             return
         ctx._pairwise(ctx._ins[0], ctx._ins[1], out=ctx.y)
@@ -125,6 +125,7 @@ class MinMax(Block):
             ctx._pairwise(ctx.y, u, out=ctx.y)
 
     def kernels(self, ctx):
-        if self.inputs != 2:
+        if self.count != 2:
             return None, None
-        return [partial(ctx._pairwise, ctx.u1, ctx.u2, ctx.y)], None
+        # out by keyword: numpy deprecates a third positional argument of minimum and maximum
+        return [partial(ctx._pairwise, ctx.u1, ctx.u2, out=ctx.y)], None

@@ -61,9 +61,9 @@ class Function(Block):
         for name, out, value in zip(self._names, into, result):
             try:
                 out[...] = np.broadcast_to(np.asarray(value, dtype=float), out.shape)
-            except (ValueError, TypeError) as exc:
+            except (ValueError, TypeError):
                 raise ValueError(f"fn's {name} has shape {np.shape(value)}, expected "
-                                 f"{out.shape} (batch, width) or ({out.shape[1]},): {exc}") from None
+                                 f"{out.shape} (batch, width) or ({out.shape[1]},)") from None
 
     def outputs(self, t, ctx):
         if self.feedthrough:
