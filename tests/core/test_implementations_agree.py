@@ -30,6 +30,7 @@ CONFIGURATIONS = {
     "Saturation": [{"lower": -0.3, "upper": [0.2, 0.4, 0.6]}],
     "Sum": [{"signs": "+-+"}],
     "Product": [{"ops": "*/"}, {"ops": "/*/"}],
+    "MinMax": [{"function": "max"}, {"count": 3}],
     "Switch": [{"criterion": ">", "threshold": 0.2}, {"criterion": "!=0"},
                {"threshold": {"per_row": [-0.5, 0.0, 0.25, 0.5]}}],
     "DeadZone": [{"lower": [-0.2, -0.1, -0.4], "upper": 0.3},
@@ -130,7 +131,7 @@ def test_the_registry_has_blocks_of_both_kinds():
     """The checks below are not vacuous: the toolkit's own blocks describe their ticks."""
     assert {param.values[0].__name__ for param in DESCRIBED} >= {
         "Sum", "Gain", "UnitDelay", "Differencer", "Integrator", "Mux", "Saturation", "Product",
-        "Abs", "Switch", "DeadZone", "Quantizer", "RateLimiter", "Lookup1D", "Clock", "Ramp",
+        "MinMax", "Abs", "Switch", "DeadZone", "Quantizer", "RateLimiter", "Lookup1D", "Clock", "Ramp",
         "Pulse", "SquareWave", "Table", "TransportDelay"}
 
 

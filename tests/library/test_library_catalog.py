@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import jsonschema
 import numpy as np
+import pytest
 
 from blocks import catalog
 from blocks.core import Simulator
@@ -69,3 +70,19 @@ def test_a_diagram_of_the_new_blocks_validates_builds_and_runs():
     # the schema knows the parameters: a misspelt one is refused before the loader sees it
     bad = _plain(load_located(DIAGRAM.replace("interval: 0.25", "intervall: 0.25"), "<bad>"))
     assert not jsonschema.Draft202012Validator(schema).is_valid(bad)
+
+
+def test_without_noise_the_diagram_runs_in_the_native_tick_loop_with_numpy_s_bits():
+    """Every new block but Noise and Function describes its tick; a diagram of them runs its
+    whole loop in C on the compiled engine, bit for bit as numpy does (where a compiler is)."""
+    from blocks.core import engines
+
+    text = DIAGRAM.replace("{type: Noise, params: {psd: 1.0e-4}}", "{type: Ramp, params: {slope: -1.0}}")
+    if engines.engine_that_runs("compiled") != "compiled":
+        pytest.skip("the compiled engine is unavailable here (CI has a C compiler)")
+    numpy_run = Simulator(diagram_from_text(text), engine="numpy").run()
+    compiled_run = Simulator(diagram_from_text(text), engine="compiled").run()
+    assert compiled_run.meta["tick_loop"] == "native"
+    assert len(numpy_run.names) == 15  # every output of the 15 blocks
+    for name in numpy_run.names:
+        np.testing.assert_array_equal(compiled_run[name], numpy_run[name], err_msg=name)

@@ -48,6 +48,41 @@ def test_abs_and_minmax(run_alone):
     np.testing.assert_array_equal(y[:, 0], [max(row) for row in a.tolist()])
 
 
+def native_and_numpy(block, inputs: dict[str, np.ndarray], output="y"):
+    """``block`` driven from Inports tick by tick on both engines: (numpy's outputs, the
+    compiled engine's), each (ticks, width) of row 0, after checking the native tick loop ran."""
+    b = DiagramBuilder(0.01)
+    b.add("x", block)
+    for port, data in inputs.items():
+        b.add(f"in_{port}", Inport(width=data.shape[1]))
+        b.connect(f"in_{port}.y", f"x.{port}")
+    d = b.build()
+    seen = []
+    for engine in ("numpy", "compiled"):
+        sim = Simulator(d, engine=engine)
+        values = []
+        for k in range(len(next(iter(inputs.values())))):
+            for port, data in inputs.items():
+                sim.set_input(f"in_{port}.y", data[k])
+            sim.step(1)
+            values.append(sim.signal(f"x.{output}")[0].copy())
+        if engine == "compiled" and compiled_available():
+            assert sim.meta["tick_loop"] == "native"
+        seen.append(np.array(values))
+    return seen
+
+
+@pytest.mark.parametrize("function", ["min", "max"])
+def test_minmax_of_zeros_of_both_signs_is_numpy_s_on_both_engines(function):
+    """A tie of +0.0 and −0.0 gives the second operand in numpy's loops here; the C of the
+    native tick loop gives the same bits (the agreement test's random inputs never tie)."""
+    zeros = np.array([[0.0, -0.0, 0.0, -0.0, 1.0]])
+    other = np.array([[-0.0, 0.0, 0.0, -0.0, 1.0]])
+    numpy_y, native_y = native_and_numpy(MinMax(function=function), {"u1": zeros, "u2": other})
+    np.testing.assert_array_equal(np.signbit(numpy_y), np.signbit(native_y))
+    np.testing.assert_array_equal(np.signbit(numpy_y[0]), np.signbit(other[0]))
+
+
 @pytest.mark.parametrize("criterion, passes", [(">=", lambda c, th: c >= th),
                                                (">", lambda c, th: c > th),
                                                ("!=0", lambda c, th: c != 0)])
@@ -66,21 +101,8 @@ def test_switch_with_one_control_switches_every_element_on_both_engines():
     """A control of width 1 (which the agreement test's drivers, all of one width, do not
     give): numpy's loop and the native tick loop's C both give np.where's values."""
     on, off, control = signal(10), signal(11), signal(12, width=1)
-    b = DiagramBuilder(0.01)
-    b.add("s", Switch())
-    for port, width in (("u1", 3), ("u2", 1), ("u3", 3)):
-        b.add(f"in_{port}", Inport(width=width))
-        b.connect(f"in_{port}.y", f"s.{port}")
-    d = b.build()
-    for engine in ("numpy", "compiled"):
-        sim = Simulator(d, engine=engine)
-        for k in range(N):
-            for port, data in (("u1", on), ("u2", control), ("u3", off)):
-                sim.set_input(f"in_{port}.y", data[k])
-            sim.step(1)
-            np.testing.assert_array_equal(sim.signal("s.y")[0], np.where(control[k] >= 0, on[k], off[k]))
-        if engine == "compiled" and compiled_available():
-            assert sim.meta["tick_loop"] == "native"
+    for y in native_and_numpy(Switch(), {"u1": on, "u2": control, "u3": off}):
+        np.testing.assert_array_equal(y, np.where(control >= 0, on, off))
 
 
 def test_switch_control_of_another_width_is_an_error(run_alone):

@@ -373,3 +373,23 @@ void native_pulse(const PulseJob *job, long tick)
         memcpy((double *)job->y.p + r * job->y.step, level + r * job->width,
                (size_t)job->width * sizeof(double));
 }
+
+/* y = min (or max, signs[0] > 0) of u0, u1, ..., pairwise left to right, as np.minimum and
+   np.maximum: a NaN operand gives NaN, and of two equal operands (+0.0 and -0.0) the second */
+void native_extremum(const SumJob *job)
+{
+    const int largest = job->signs[0] > 0;
+    long r, c, i;
+    for (r = 0; r < job->rows; ++r) {
+        double *y = (double *)job->y.p + r * job->y.step;
+        const double *u0 = job->u[0].p + r * job->u[0].step;
+        for (c = 0; c < job->width; ++c) y[c] = u0[c];
+        for (i = 1; i < job->n; ++i) {
+            const double *u = job->u[i].p + r * job->u[i].step;
+            for (c = 0; c < job->width; ++c) {
+                const double a = y[c], b = u[c];
+                y[c] = ((largest ? a > b : a < b) || a != a) ? a : b;
+            }
+        }
+    }
+}

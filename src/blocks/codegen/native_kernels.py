@@ -3,7 +3,7 @@
 Blocks describe their ticks as operations (:meth:`Block.tick_ops
 <blocks.core.block.Block.tick_ops>`: Sum, UnitDelay, Differencer, Mux, Demux, Saturation,
 Integrator, a scalar Gain, the periodic trajectory table, the sweep's windowed square sum,
-Product, Abs, Switch, RateLimiter, Quantizer, DeadZone, TransportDelay, Lookup1D, Table, Clock,
+Product, MinMax, Abs, Switch, RateLimiter, Quantizer, DeadZone, TransportDelay, Lookup1D, Table, Clock,
 Ramp and a whole-sample Pulse);
 :func:`native_kernels_of` turns each into its C kernel, which does the same IEEE operations in
 the same order as the block's numpy code, so the runner's results are bit-identical to the
@@ -24,7 +24,7 @@ from .runner import _LONG, JOB, JOB_LONG, JOB_TICK, NativeKernel, UnfitView, c_l
 
 __all__ = ["kernel_library", "sum_kernel", "row_copy_kernel", "table_kernel",
            "difference_kernels", "square_sum_kernel", "saturation_kernel", "scale_kernel",
-           "integrator_kernels", "product_kernel", "abs_kernel", "select_kernel",
+           "integrator_kernels", "product_kernel", "extremum_kernel", "abs_kernel", "select_kernel",
            "rate_limit_kernels", "quantize_kernel", "held_table_kernel", "ramp_kernel", "pulse_kernel",
            "interpolate_kernel", "native_kernels_of"]
 
@@ -125,7 +125,7 @@ _FUNCTIONS = ("native_sum", "native_copy", "native_table", "native_difference",
               "native_integrate_forward", "native_integrate_outputs", "native_integrate_update",
               "native_product", "native_abs", "native_select", "native_rate_limit",
               "native_rate_limit_update", "native_quantize", "native_held_table", "native_ramp",
-              "native_pulse", "native_interpolate")
+              "native_pulse", "native_interpolate", "native_extremum")
 
 
 def _declare(lib: ctypes.CDLL) -> None:
@@ -181,6 +181,12 @@ def product_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], operations: str)
     """y = u1 ∘ u2 ∘ …, left to right, ∘ a product ('*') or a quotient ('/'), as
     :class:`blocks.library.Product` ('*/': u1 / u2; a leading '/' starts from 1/u1)."""
     return _chain_kernel("native_product", y, inputs, [s == "*" for s in operations])
+
+
+def extremum_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], largest: bool) -> NativeKernel:
+    """y = the element-wise minimum (or maximum, ``largest``) of the inputs, pairwise left to
+    right as :class:`blocks.library.MinMax`'s np.minimum / np.maximum."""
+    return _chain_kernel("native_extremum", y, inputs, [largest] * len(inputs))
 
 
 def abs_kernel(y: np.ndarray, u: np.ndarray) -> NativeKernel:
@@ -410,6 +416,8 @@ def native_kernels_of(op, part: str) -> list[NativeKernel]:
         return kernels[part == "update"]
     if isinstance(op, ops.Product):
         return [product_kernel(op.y, op.inputs, op.ops)]
+    if isinstance(op, ops.Extremum):
+        return [extremum_kernel(op.y, op.inputs, op.largest)]
     if isinstance(op, ops.Abs):
         return [abs_kernel(op.y, op.u)]
     if isinstance(op, ops.Select):

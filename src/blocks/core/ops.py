@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["Copy", "SignedSum", "Scale", "Clip", "Difference", "Integrate", "PeriodicTable",
            "WindowedSquareSum", "Product", "Abs", "Select", "RateLimit", "Quantize", "HeldTable",
-           "Ramp", "PulseTrain", "Interpolate", "Op"]
+           "Ramp", "PulseTrain", "Interpolate", "Extremum", "Op"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,6 +129,18 @@ class Product:
 
 
 @dataclass(frozen=True, eq=False)
+class Extremum:
+    """y = the minimum (``largest`` False) or maximum of the inputs element-wise, pairwise left
+    to right as np.minimum / np.maximum: a NaN operand gives NaN, and of two equal operands
+    (+0.0 and −0.0) the second (what numpy's loops give on x86-64, which numpy does not
+    document; tests/library/test_nonlinear_blocks.py checks it where the suite runs)."""
+
+    y: np.ndarray
+    inputs: Sequence[np.ndarray]
+    largest: bool
+
+
+@dataclass(frozen=True, eq=False)
 class Abs:
     """y = |u| (np.absolute: the sign bit cleared)."""
 
@@ -231,4 +243,4 @@ class Interpolate:
 
 Op = (Copy | SignedSum | Scale | Clip | Difference | Integrate | PeriodicTable | WindowedSquareSum
       | Product | Abs | Select | RateLimit | Quantize | HeldTable | Ramp | PulseTrain
-      | Interpolate)
+      | Interpolate | Extremum)

@@ -89,10 +89,9 @@ class MinMax(Block):
     """The minimum or maximum, as Simulink's MinMax: of several inputs element by element
     (``count: 2`` or more; y as wide as each), or of one input's elements (``count: 1``; y
     one value). Units of the inputs. A NaN anywhere among the compared values gives NaN.
-
-    It has no compiled form: numpy's minimum and maximum return either zero for a +0.0 and a
-    −0.0 by the arrays' memory layout (SIMD or scalar loop), which no one C loop can match bit
-    for bit."""
+    The compiled form (several inputs) gives numpy's bits, the second operand of a tie
+    included (min(+0.0, −0.0) is −0.0, min(−0.0, +0.0) is +0.0); one input's reduction stays
+    numpy's, whose order of comparisons is its own."""
 
     replayable = True  # kernels read and write arena views only
     summary = "element-wise minimum or maximum of inputs, or of one input's elements"
@@ -129,3 +128,8 @@ class MinMax(Block):
             return None, None
         # out by keyword: numpy deprecates a third positional argument of minimum and maximum
         return [partial(ctx._pairwise, ctx.u1, ctx.u2, out=ctx.y)], None
+
+    def tick_ops(self, ctx):
+        if self.count == 1:
+            return None, None
+        return [ops.Extremum(ctx.y, ctx._ins, self.function == "max")], None
