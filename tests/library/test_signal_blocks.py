@@ -87,6 +87,12 @@ def test_table_from_a_csv_file_relative_to_the_diagram(tmp_path, monkeypatch):
     monkeypatch.chdir("/")  # the file is found next to the diagram, not in the working folder
     d = load_diagram(str(diagram))
     assert d.blocks["tab"].depends_on_files() == {"file": tmp_path / "data" / "series.csv"}
+    key = d.key_material()
+    (tmp_path / "data" / "series.csv").write_text("0,1,2\n")
+    assert load_diagram(str(diagram)).key_material() != key  # the run cache sees the file's bytes
+    (tmp_path / "data" / "series.csv").write_text(
+        "time,a,b\n" + "\n".join(f"{t},{a},{b}" for t, (a, b) in zip(TIMES, VALUES)) + "\n")
+    assert load_diagram(str(diagram)).key_material() == key
     y = Simulator(d).run()["tab.y"][:, 0]
     np.testing.assert_allclose(y, interp1d(TIMES, VALUES, axis=0, bounds_error=False,
                                            fill_value=(VALUES[0], VALUES[-1]))(ticks(30)),

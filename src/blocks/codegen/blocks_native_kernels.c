@@ -50,9 +50,9 @@ typedef struct {
     long n_out; const View *out; const long *widths;
 } TableJob;
 
-void native_table(const TableJob *job, long tick)
+/* one row of the table into the outputs, for the job's rows */
+static void copy_table_row(const TableJob *job, const double *row)
 {
-    const double *row = job->table + ((tick / job->every) % job->cycle) * job->columns;
     long i, j, o;
     for (i = 0; i < job->rows; ++i) {
         const long r = job->row_index ? job->row_index[i] : i;
@@ -63,6 +63,11 @@ void native_table(const TableJob *job, long tick)
             src += job->widths[o];
         }
     }
+}
+
+void native_table(const TableJob *job, long tick)
+{
+    copy_table_row(job, job->table + ((tick / job->every) % job->cycle) * job->columns);
 }
 
 /* y = ((u - previous) * inv_dt) * primed, as blocks.library.Differencer.outputs; the update
@@ -292,17 +297,7 @@ void native_quantize(const QuantizeJob *job)
 void native_held_table(const TableJob *job, long tick)
 {
     const long j = tick / job->every;
-    const double *row = job->table + (j < job->cycle ? j : job->cycle - 1) * job->columns;
-    long i, k, o;
-    for (i = 0; i < job->rows; ++i) {
-        const long r = job->row_index ? job->row_index[i] : i;
-        const double *src = row;
-        for (o = 0; o < job->n_out; ++o) {
-            double *dst = (double *)job->out[o].p + r * job->out[o].step;
-            for (k = 0; k < job->widths[o]; ++k) dst[k] = src[k];
-            src += job->widths[o];
-        }
-    }
+    copy_table_row(job, job->table + (j < job->cycle ? j : job->cycle - 1) * job->columns);
 }
 
 /* y = offset + slope * max(t - start, 0) at t = tick T; start, slope, offset (rows, width) */
