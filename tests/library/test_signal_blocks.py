@@ -7,7 +7,7 @@ import pytest
 from scipy import signal as scipy_signal
 from scipy.interpolate import interp1d
 
-from blocks.core import DiagramError, Simulator
+from blocks.core import DiagramBuilder, DiagramError, Simulator
 from blocks.io import diagram_from_text, load_diagram
 from blocks.library import Clock, Noise, Pulse, Ramp, SquareWave, Table
 
@@ -161,3 +161,15 @@ def test_noise_from_yaml_is_seeded_by_the_diagram():
     assert not np.array_equal(a, c)
     with pytest.raises(DiagramError, match="parameter 'psd'.*sigma or psd, not both"):
         diagram_from_text("T: 0.01\nblocks:\n  n: {type: Noise, params: {sigma: 1, psd: 1}}\n")
+
+
+def test_a_table_too_long_to_tabulate_samples_each_tick_with_the_same_values(run_alone, monkeypatch):
+    from blocks.library import signals
+
+    tabulated = run_alone(Table(time=TIMES, values=VALUES, interpolation="linear"), n=30)["y"]
+    monkeypatch.setattr(signals, "_MAX_TABULATED", 1)
+    b = DiagramBuilder(T)
+    b.add("tab", Table(time=TIMES, values=VALUES, interpolation="linear"))
+    sim = Simulator(b.build())
+    assert sim.diagram.blocks["tab"].tick_ops(sim.contexts["tab"]) == (None, None)
+    np.testing.assert_array_equal(sim.run(steps=30)["tab.y"], tabulated)

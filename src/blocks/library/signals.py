@@ -259,12 +259,12 @@ class Table(Block):
     def depends_on_files(self):
         return {} if self._path is None else {"file": self._path}
 
-    def _sample(self, series: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """The series at the times ``t`` (s): (len(t), w)."""
+    def _sample(self, series: np.ndarray, t: np.ndarray, dt: float) -> np.ndarray:
+        """The series at the times ``t`` (s) of ticks dt (s) apart: (len(t), w)."""
         if self.interpolation == "linear":
             return np.stack([np.interp(t, self._time, column) for column in series.T], axis=1)
         # the latest sample at or before t, a tick's round-off below a sample time included
-        slack = _TICK_TOLERANCE * (self.sample_time or 1.0)
+        slack = _TICK_TOLERANCE * dt
         i = np.searchsorted(self._time, t + slack, side="right") - 1
         return series[np.maximum(i, 0)]
 
@@ -273,7 +273,7 @@ class Table(Block):
         ctx._groups = []
         for rows, series in self._series:
             fits = ticks * series.shape[1] <= _MAX_TABULATED
-            table = self._sample(series, np.arange(ticks) * ctx.dt) if fits else None
+            table = self._sample(series, np.arange(ticks) * ctx.dt, ctx.dt) if fits else None
             ctx._groups.append((rows, series, table))
 
     def outputs(self, t, ctx):
@@ -281,7 +281,7 @@ class Table(Block):
         for rows, series, table in ctx._groups:
             where = slice(None) if rows is None else rows
             if table is None:
-                ctx.y[where] = self._sample(series, np.array([t]))[0]
+                ctx.y[where] = self._sample(series, np.array([t]), ctx.dt)[0]
             else:
                 ctx.y[where] = table[min(j, len(table) - 1)]
 
