@@ -178,8 +178,8 @@ def sum_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], signs: str) -> Nativ
 
 
 def product_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], operations: str) -> NativeKernel:
-    """y = u1 ∘ u2 ∘ …, left to right, ∘ a product ('*') or a quotient ('/'), as
-    :class:`blocks.library.Product` ('*/': u1 / u2; a leading '/' starts from 1/u1)."""
+    """y = u1 ∘ u2 ∘ …, left to right, ∘ a product (``*``) or a quotient (``/``), as
+    :class:`blocks.library.Product` (``'*/'``: u1 / u2; a leading ``'/'`` starts from 1/u1)."""
     return _chain_kernel("native_product", y, inputs, [s == "*" for s in operations])
 
 
@@ -190,7 +190,7 @@ def extremum_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], largest: bool) 
 
 
 def abs_kernel(y: np.ndarray, u: np.ndarray) -> NativeKernel:
-    """y = |u| for (batch, width) views."""
+    """y = ``|u|`` for (batch, width) views."""
     rows, width = y.shape
     job = _CopyJob(rows=rows, width=width, dst=_view(y, width), src=_view(u, width))
     return _kernel("native_abs", job, keep=(y, u))

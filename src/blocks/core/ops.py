@@ -142,7 +142,7 @@ class Extremum:
 
 @dataclass(frozen=True, eq=False)
 class Abs:
-    """y = |u| (np.absolute: the sign bit cleared)."""
+    """y = ``|u|`` (np.absolute: the sign bit cleared)."""
 
     y: np.ndarray
     u: np.ndarray

@@ -63,7 +63,7 @@ class Product(Block):
 
 @register
 class Abs(Block):
-    """y = |u|, element-wise (units of u)."""
+    """y = ``|u|``, element-wise (units of u)."""
 
     replayable = True  # kernels read and write arena views only
     summary = "absolute value"
