@@ -21,12 +21,14 @@ def load_diagram(path, overrides=None):
     return _load(path, overrides=overrides)
 
 
-def to_control(diagram, seed=None, *, linear=False):
+def to_control(diagram, seed=None, *, linear=None, inputs=None, outputs=None, loop=None, at=0.0):
     """The diagram as a discrete python-control system (dt = T), by default with the diagram's
-    seed (as a run); see :func:`blocks.analysis.export.to_control`."""
+    seed (as a run); between analysis points ``inputs=``/``outputs=`` or the loop transfer at
+    ``loop=`` about the operating point ``at`` (s); see :func:`blocks.analysis.export.to_control`."""
     from .analysis.export import to_control as _to_control
 
-    return _to_control(diagram, seed, linear=linear)
+    return _to_control(diagram, seed, linear=linear, inputs=inputs, outputs=outputs, loop=loop,
+                       at=at)
 
 
 def initial_state(diagram, seed=None):

@@ -101,6 +101,12 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
     an.add_argument("--out", help="output folder (default: results/<diagram name>/analysis)")
     an.add_argument("--at", type=float, default=0.0, metavar="TIME",
                     help="linearise about the state at this time of the run, s (default 0)")
+    an.add_argument("--loop", metavar="SIGNAL",
+                    help="the loop transfer at this signal (block.port), the loop opened there: "
+                         "margins, crossovers, closed-loop poles, Bode and Nyquist plots")
+    an.add_argument("--io", action="append", default=[], metavar="IN:OUT",
+                    help="a closed-loop transfer from a perturbation at signal IN to signal OUT: "
+                         "poles and step response measures (repeatable)")
 
     # export-fmu's kinds come from the plugins too: loading them (and the toolkit's block
     # types first) is left to the one command that needs them
@@ -317,6 +323,14 @@ def cmd_export_fmu(args) -> int:
     return EXIT_OK
 
 
+def _io_pair(text: str) -> tuple[str, str]:
+    """--io IN:OUT as (IN, OUT)."""
+    inp, sep, outp = text.partition(":")
+    if not sep or not inp or not outp or ":" in outp:
+        raise DiagramError(f"--io expects IN:OUT (two signals block.port), got {text!r}")
+    return inp.strip(), outp.strip()
+
+
 def cmd_analyze(args) -> int:
     from .analysis.analyze import analyze, analyze_rows, has_rows
     from .analysis.report import summary, write
@@ -324,15 +338,16 @@ def cmd_analyze(args) -> int:
 
     diagram = load_diagram(args.diagram, args.overrides)
     out = Path(args.out or Path("results") / diagram.name / "analysis")
+    points = {"loop": args.loop, "io": [_io_pair(text) for text in args.io]}
     if not has_rows(diagram):
         out.mkdir(parents=True, exist_ok=True)
-        result = analyze(diagram, at=args.at)
+        result = analyze(diagram, at=args.at, **points)
         write(result, out)
         print("\n".join(summary(result)))
         print(f"wrote {out}/report.md, analysis.json and figures")
         return EXIT_OK
     # per-row parameters or seeds: one analysis of each row's configuration, in its own folder
-    for result in analyze_rows(diagram, at=args.at):
+    for result in analyze_rows(diagram, at=args.at, **points):
         row_out = out / f"row{result['row']}"
         row_out.mkdir(parents=True, exist_ok=True)
         write(result, row_out)

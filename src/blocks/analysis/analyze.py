@@ -15,6 +15,7 @@ import numpy as np
 
 from ..core.diagram import Diagram
 from ..core.settings import seeds_per_row
+from . import points
 from .export import OneStepMap, block_params, diagram_seed, is_flag, rebuilt
 from .linearize import central_jacobian, complex_pairs, linearize, operating_point, spectrum
 from .sections import RESERVED, AnalysisContext, applicable
@@ -73,7 +74,7 @@ def row_diagrams(diagram: Diagram) -> list[tuple[Diagram, int]]:
 
 
 def analyze_rows(diagram: Diagram, *, at: float = 0.0, measure: bool = True,
-                 log=sys.stderr) -> list[dict]:
+                 log=sys.stderr, loop: str | None = None, io=()) -> list[dict]:
     """:func:`analyze` of every batch row's configuration alone (:func:`row_diagrams`), each
     with its row's seed; each result also has ``row`` (its index) and ``per_row`` ('block.param'
     -> that row's value)."""
@@ -81,7 +82,7 @@ def analyze_rows(diagram: Diagram, *, at: float = 0.0, measure: bool = True,
     results = []
     for i, (row, seed) in enumerate(row_diagrams(diagram)):
         print(f"row {i} of {diagram.batch}", file=log, flush=True)
-        result = analyze(row, at=at, seed=seed, measure=measure, log=log)
+        result = analyze(row, at=at, seed=seed, measure=measure, log=log, loop=loop, io=io)
         result["row"] = i
         result["per_row"] = {k: np.asarray(v[i]).tolist() for k, v in values.items()}
         results.append(result)
@@ -89,12 +90,14 @@ def analyze_rows(diagram: Diagram, *, at: float = 0.0, measure: bool = True,
 
 
 def analyze(diagram: Diagram, *, at: float = 0.0, seed: int | None = None, measure: bool = True,
-            log=sys.stderr) -> dict:
+            log=sys.stderr, loop: str | None = None, io=()) -> dict:
     """All sections that apply to ``diagram``, about time ``at`` (s) of its run: ``linearised``
-    (:func:`section_linearised`), then each registered section that applies
-    (:func:`blocks.analysis.sections.applicable`), in registration order. A diagram with
-    per-row parameters is a DiagramError naming the first: :func:`analyze_rows` analyses it row
-    by row."""
+    (:func:`section_linearised`), ``loop`` at the signal ``loop`` (margins, crossovers, closed-loop
+    poles: :func:`blocks.analysis.points.loop_analysis`) and ``io``, one entry per (input,
+    output) pair of signals in ``io`` (:func:`blocks.analysis.points.io_analysis`) where asked,
+    then each registered section that applies (:func:`blocks.analysis.sections.applicable`), in
+    registration order. A diagram with per-row parameters is a DiagramError naming the first:
+    :func:`analyze_rows` analyses it row by row."""
     found = per_row_parameters(diagram)
     if found:
         b, p = found[0]
@@ -104,6 +107,10 @@ def analyze(diagram: Diagram, *, at: float = 0.0, seed: int | None = None, measu
     seed = diagram_seed(diagram, seed)
     result: dict = {"diagram": diagram.name, "T": diagram.T, "seed": seed, "at": float(at)}
     result["linearised"] = section_linearised(diagram, at, seed)
+    if loop is not None:
+        result["loop"] = points.loop_analysis(diagram, loop, at=at, seed=seed)
+    if io:
+        result["io"] = points.io_analysis(diagram, io, at=at, seed=seed)
     for section in applicable(diagram):
         entries = section.compute(diagram, AnalysisContext(float(at), seed, measure, log, result))
         if not isinstance(entries, dict) or section.name not in entries:

@@ -236,9 +236,17 @@ def initial_state(diagram: Diagram, seed: int | None = None) -> np.ndarray:
     return OneStepMap(diagram, seed=seed).initial_state()[0]
 
 
-def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = False):
+def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool | None = None,
+               inputs=None, outputs=None, loop: str | None = None, at=0.0):
     """The diagram as a discrete-time python-control system with dt = T (s); ``seed``
     (default: the diagram's, as a run uses) sets what reset draws.
+
+    With analysis points (:mod:`.points`): ``inputs=[signal, ...], outputs=[signal, ...]``
+    gives the ``StateSpace`` from additive perturbations at the inputs to the outputs, the rest
+    of the loop closed; ``loop=signal`` the loop transfer there with the loop opened, signed so
+    that ``control.feedback(L, 1)`` is the closed loop. Both are exact for linear diagrams and
+    the linearisation about the operating point ``at`` otherwise (the run's state at ``at`` s,
+    default 0, or a state vector); ``linear`` must then be True or left out.
 
     ``linear=False`` (default): a ``control.NonlinearIOSystem`` whose update and output
     functions run one tick of the scheduler: states ``block.state[i]`` (the diagram's state
@@ -259,6 +267,17 @@ def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = Fals
     """
     import control
 
+    if inputs is not None or outputs is not None or loop is not None:
+        from . import points
+
+        if linear is False:
+            raise ValueError("analysis points give a linear system (linear=True); "
+                             "to_control(diagram) is the nonlinear one")
+        if loop is not None:
+            if inputs is not None or outputs is not None:
+                raise ValueError("give loop= or inputs= and outputs=, not both")
+            return points.loop_transfer(diagram, loop, at=at, seed=seed)
+        return points.between(diagram, inputs, outputs, at=at, seed=seed)
     if linear:
         return _exact_ss(diagram, seed)
     step = OneStepMap(diagram, seed=seed)

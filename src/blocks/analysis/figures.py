@@ -52,4 +52,93 @@ def linearised_figures(result: dict, out: Path) -> list[Path]:
                     Path(out) / "eigenvalues.png")]
 
 
-__all__ = ["figure", "unit_circle", "save", "z_plane", "linearised_figures"]
+def bode(loop: dict, title: str, path: Path, *, size=(6.4, 5.2), dpi: int = 110) -> Path:
+    """The loop transfer's Bode plot (|L| in dB and its phase in degrees against ω in rad/s,
+    up to the Nyquist frequency), with the gain and phase margins marked where they exist."""
+    omega, H = loop["_plot"]["omega"], loop["_plot"]["response"]
+    fig, ax = figure(2, 1, size)
+    mag, phase = 20 * np.log10(np.abs(H)), np.degrees(np.unwrap(np.angle(H)))
+    ax[0, 0].semilogx(omega, mag, color="C0")
+    ax[0, 0].axhline(0.0, color="0.6", lw=0.8)
+    ax[0, 0].set_ylabel("|L| (dB)")
+    ax[1, 0].semilogx(omega, phase, color="C0")
+    # the −180° line nearest the phase curve (a discrete loop's phase may wrap past it)
+    ax[1, 0].axhline(-180.0 + 360.0 * np.round((np.median(phase) + 180.0) / 360.0), color="0.6", lw=0.8)
+    ax[1, 0].set_ylabel("phase of L (°)")
+    ax[1, 0].set_xlabel("ω (rad/s)")
+    if loop["wc_phase"] is not None:
+        ax[0, 0].axvline(loop["wc_phase"], color="C2", ls="--", lw=0.8,
+                         label=f"PM {loop['phase_margin']:.3g}° at {loop['wc_phase']:.3g} rad/s")
+        ax[1, 0].axvline(loop["wc_phase"], color="C2", ls="--", lw=0.8)
+    if loop["wc_gain"] is not None:
+        ax[0, 0].axvline(loop["wc_gain"], color="C3", ls=":", lw=0.8,
+                         label=f"GM {loop['gain_margin_db']:.3g} dB at {loop['wc_gain']:.3g} rad/s")
+        ax[1, 0].axvline(loop["wc_gain"], color="C3", ls=":", lw=0.8)
+    for a in ax[:, 0]:
+        a.grid(alpha=0.3, which="both")
+    if loop["wc_phase"] is not None or loop["wc_gain"] is not None:
+        ax[0, 0].legend(loc="lower left", fontsize=8)
+    ax[0, 0].set_title(title)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def nyquist(loop: dict, title: str, path: Path) -> Path:
+    """L(e^{jωT}) for 0 < ω ≤ π/T and its mirror image, with the critical point −1 and the
+    unit circle (its crossing is the gain crossover)."""
+    H = loop["_plot"]["response"]
+    fig, ax = figure()
+    ax = ax[0, 0]
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), color="0.7", lw=0.8, label="|L| = 1")
+    ax.plot(H.real, H.imag, color="C0", label="L(e^{jωT}), ω > 0")
+    ax.plot(H.real, -H.imag, color="C0", ls="--", lw=0.8, label="ω < 0")
+    ax.plot([-1.0], [0.0], "+", color="C3", ms=12, mew=2, label="−1")
+    # the region around −1 is what the margins are about: keep it in view when L is large
+    span = max(2.0, min(np.abs(H).max(), 5.0) * 1.1)
+    ax.set_xlim(-span, span)
+    ax.set_ylim(-span, span)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re L")
+    ax.set_ylabel("Im L")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(title)
+    return save(fig, path)
+
+
+def step_responses(io: list[dict], title: str, path: Path) -> Path:
+    """The step response of every stable --io pair against time (s)."""
+    fig, ax = figure()
+    ax = ax[0, 0]
+    for entry in io:
+        if "_plot" in entry:
+            y = np.asarray(entry["_plot"]["y"]).reshape(-1, len(entry["_plot"]["t"]))
+            for i, row in enumerate(y):
+                ax.step(entry["_plot"]["t"], row, where="post",
+                        label=f"{entry['input']} → {entry['output']}" + (f"[{i}]" if len(y) > 1 else ""))
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("step response")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title)
+    return save(fig, path)
+
+
+def points_figures(result: dict, out: Path) -> list[Path]:
+    """bode.png and nyquist.png of the loop (where its gain is not zero), step.png of the io
+    pairs (where one is stable)."""
+    files = []
+    loop = result.get("loop")
+    if loop is not None and not loop["zero_gain"]:
+        where = f"{result['diagram']}: L at {loop['signal']}, t = {loop['t']:g} s"
+        files += [bode(loop, where, Path(out) / "bode.png"),
+                  nyquist(loop, where, Path(out) / "nyquist.png")]
+    io = result.get("io") or []
+    if any("_plot" in e for e in io):
+        files.append(step_responses(io, f"{result['diagram']}: closed-loop steps", Path(out) / "step.png"))
+    return files
+
+
+__all__ = ["figure", "unit_circle", "save", "z_plane", "linearised_figures", "bode", "nyquist",
+           "step_responses", "points_figures"]

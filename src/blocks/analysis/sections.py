@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, TextIO
 
 #: keys of an analysis that are not sections' (see :func:`blocks.analysis.analyze.analyze`)
-RESERVED = ("diagram", "T", "seed", "at", "linearised", "row", "per_row")
+RESERVED = ("diagram", "T", "seed", "at", "linearised", "loop", "io", "row", "per_row")
 
 
 @dataclass(frozen=True)
