@@ -64,7 +64,7 @@ def resolve(diagram: Diagram, signal: str) -> Point:
         sb, sp = diagram.driver[(block, port)]
         return Point(signal, f"{sb}.{sp}", ((block, port),))
     known = ", ".join(list(blk.output_ports) + list(blk.inputs))
-    raise DiagramError(f"analysis point '{signal}': '{port}' is not a port of {blk.type_label()} "
+    raise DiagramError(f"analysis point '{signal}' is not a port of {blk.type_label()} "
                        f"'{block}' (its ports: {known})", block=block, port=port,
                        location=blk.location)
 
@@ -348,6 +348,89 @@ def saturation_state(diagram: Diagram, op: OperatingPoint, seed=None) -> list[di
     return out
 
 
+def is_zero(sys) -> bool:
+    """Whether a discrete system's transfer is zero: its Markov parameters D, CB, …, CAⁿ⁻¹B
+    all vanish (to 1e-12 of the largest matrix's scale)."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    scale = 1e-12 * max(1.0, *(np.abs(M).max(initial=0.0) for M in (A, B, C, D)))
+    if np.abs(D).max(initial=0.0) > scale:
+        return False
+    AkB = B
+    for _ in range(A.shape[0]):
+        if np.abs(C @ AkB).max(initial=0.0) > scale:
+            return False
+        AkB = A @ AkB
+    return True
+
+
+def _reachable_basis(A: np.ndarray, B: np.ndarray, tol: float) -> np.ndarray:
+    """An orthonormal basis (columns) of the subspace reachable from B's columns through A:
+    Krylov directions kept where their singular value is above ``tol``."""
+    n = A.shape[0]
+    V = np.zeros((n, 0))
+    new = B
+    for _ in range(n):
+        new = new - V @ (V.T @ new)
+        if new.size == 0:
+            break
+        U, sv, _ = np.linalg.svd(new, full_matrices=False)
+        keep = U[:, sv > tol]
+        if keep.shape[1] == 0:
+            break
+        V = np.hstack([V, keep])
+        new = A @ keep
+    return V
+
+
+def minimal(sys, tol: float = 1e-8):
+    """A minimal realisation of a state-space system (its reachable, then observable part,
+    orthogonal projections; ``tol`` relative to the matrices' scale). python-control's own
+    ``minreal`` needs slycot for state space, and its transfer-function form does not cancel
+    the repeated poles at z = 1 of integrators, which make ``stability_margins`` of a loop
+    with modes it does not see (other channels' loops closed) meaningless."""
+    import control
+
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    scale = tol * max(1.0, *(np.abs(M).max(initial=0.0) for M in (A, B, C)))
+    V = _reachable_basis(A, B, scale)
+    A, B, C = V.T @ A @ V, V.T @ B, C @ V
+    U = _reachable_basis(A.T, C.T, scale)
+    return control.ss(U.T @ A @ U, U.T @ B, C @ U, D, sys.dt)
+
+
+def channel_loop(L, i: int):
+    """The loop transfer of element ``i`` of a vector loop L with the other elements' loops
+    closed (loop-at-a-time, as Simulink's and MATLAB's ``loopmargin``): v_i → s_i of
+    ``feedback(L, K)`` with K closing every element but i."""
+    import control
+
+    if L.ninputs == 1:
+        return L
+    others = np.eye(L.ninputs)
+    others[i, i] = 0.0
+    return control.feedback(L, others)[i, i]
+
+
+def margins(L, T: float) -> dict:
+    """``control.stability_margins`` of a SISO loop L (discrete, T s) and its frequency
+    response on :func:`frequency_grid` (under ``_plot``). Keys as :func:`loop_analysis`'s."""
+    import control
+
+    zero = is_zero(L)
+    reduced = minimal(L)
+    # python-control's margins move by ~1e-6 with the realisation (its frd fallback): keep the
+    # loop's own where nothing is removed
+    L = reduced if reduced.nstates < L.nstates else L
+    gm, pm, sm, w_gm, w_pm, w_sm = (float("inf"), float("inf"), 1.0, float("nan"), float("nan"),
+                                    float("nan")) if zero else _quiet(control.stability_margins, L)
+    omega = frequency_grid(T, w_gm, w_pm)
+    H = np.asarray(control.frequency_response(L, omega).complex).reshape(len(omega))
+    return {"gain_margin": _finite(gm), "gain_margin_db": _finite(20 * np.log10(gm)) if gm > 0 else None,
+            "phase_margin": _finite(pm), "wc_gain": _finite(w_gm), "wc_phase": _finite(w_pm),
+            "stability_margin": _finite(sm), "w_stability_margin": _finite(w_sm), "zero_gain": zero,
+            "_plot": {"omega": omega, "response": H}}
+
+
 def loop_analysis(diagram: Diagram, signal: str, *, at=0.0, seed=None) -> dict:
     """The loop at ``signal`` as a control engineer reads it: the loop transfer L
     (:func:`loop_transfer`), its margins and crossovers (``control.stability_margins``), the
@@ -355,27 +438,31 @@ def loop_analysis(diagram: Diagram, signal: str, *, at=0.0, seed=None) -> dict:
     and the nonlinear blocks' state at the operating point. Frequencies in rad/s, the phase
     margin in degrees, the gain margin as a factor (and in dB). ``wc_gain`` is the frequency
     of the gain margin (where the phase crosses −180°), ``wc_phase`` that of the phase margin
-    (where |L| crosses 1), as MATLAB's ``margin`` names them."""
+    (where |L| crosses 1), as MATLAB's ``margin`` names them. A vector signal has margins per
+    element with the other elements' loops closed (``channels``, :func:`channel_loop`); the
+    top-level margins are then the smallest of them (``gain_margin`` the smallest gain margin,
+    ``phase_margin`` the smallest phase margin, each with its frequency)."""
     import control
 
     seed = diagram_seed(diagram, seed)
     L = loop_transfer(diagram, signal, at=at, seed=seed)
     op = operating_state(diagram, at, seed)
-    gm, pm, sm, w_gm, w_pm, w_sm = _quiet(control.stability_margins, L)
-    closed = control.feedback(L, 1)
-    omega = frequency_grid(diagram.T, w_gm, w_pm)
-    response = control.frequency_response(L, omega)
-    H = np.asarray(response.complex).reshape(len(omega)) if L.ninputs == 1 else None
-    zero = bool(np.all(L.D == 0) and (np.all(L.C == 0) or np.all(L.B == 0)))
-    return {"signal": signal, "t": op.t, "n_states": int(L.nstates),
-            "gain_margin": _finite(gm), "gain_margin_db": _finite(20 * np.log10(gm)) if gm > 0 else None,
-            "phase_margin": _finite(pm), "wc_gain": _finite(w_gm), "wc_phase": _finite(w_pm),
-            "stability_margin": _finite(sm), "w_stability_margin": _finite(w_sm),
-            "stable": verdict(closed) == "stable", "verdict": verdict(closed), "zero_gain": zero,
-            "nyquist_frequency": np.pi / diagram.T,
-            "closed_loop_poles": damping(closed),
-            "nonlinear": saturation_state(diagram, op, seed),
-            "_plot": {"omega": omega, "response": H}}
+    closed = control.feedback(L, np.eye(L.ninputs))
+    channels = [margins(channel_loop(L, i), diagram.T) for i in range(L.ninputs)]
+    out = {"signal": signal, "t": op.t, "n_states": int(L.nstates), "width": int(L.ninputs)}
+    gm = min(channels, key=lambda c: np.inf if c["gain_margin"] is None else c["gain_margin"])
+    pm = min(channels, key=lambda c: np.inf if c["phase_margin"] is None else c["phase_margin"])
+    out.update({k: gm[k] for k in ("gain_margin", "gain_margin_db", "wc_gain")})
+    out.update({k: pm[k] for k in ("phase_margin", "wc_phase", "stability_margin",
+                                   "w_stability_margin")})
+    out.update(stable=verdict(closed) == "stable", verdict=verdict(closed),
+               zero_gain=all(c["zero_gain"] for c in channels), nyquist_frequency=np.pi / diagram.T,
+               closed_loop_poles=damping(closed), nonlinear=saturation_state(diagram, op, seed),
+               _plot={"omega": channels[0]["_plot"]["omega"], "response": channels[0]["_plot"]["response"],
+                      "channels": [c.pop("_plot") for c in channels]})
+    if L.ninputs > 1:
+        out["channels"] = channels
+    return out
 
 
 def io_analysis(diagram: Diagram, pairs, *, at=0.0, seed=None) -> list[dict]:
@@ -405,5 +492,5 @@ def io_analysis(diagram: Diagram, pairs, *, at=0.0, seed=None) -> list[dict]:
 
 
 __all__ = ["Point", "resolve", "on_a_loop", "is_linear", "opened", "operating_state", "values_at",
-           "between", "loop_transfer", "damping", "verdict", "saturation_state", "loop_analysis",
+           "between", "loop_transfer", "damping", "verdict", "is_zero", "minimal", "channel_loop", "margins", "saturation_state", "loop_analysis",
            "io_analysis", "frequency_grid"]
