@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -41,3 +42,43 @@ def test_payload_robustness_finds_where_computed_torque_alone_fails():
     assert radius[10.0] < radius[50.0] < 1.0 < radius[100.0]
     assert radius[100.0] == pytest.approx(1.0038, abs=1e-4)     # the README's number
     assert "loses stability at 100 kg" in text
+
+
+def test_dc_motor_example_from_python_matches_the_loop_by_hand(tmp_path):
+    text = run("dc_motor_pi.py", str(tmp_path))
+    gap = float(re.search(r"against C\(z\)P\(z\) by hand: max relative gap (\S+)", text).group(1))
+    assert gap < 1e-9
+    assert "gain margin 34.01 (30.6 dB) at 44.43 rad/s, phase margin 60.58 deg at 5.301 rad/s" in text
+    assert "ref -> speed: settling 0.78 s, overshoot 8.02 %" in text
+    assert "at t = 0.12 s the supply is saturated: loop gain zero" in text
+    for name in ("report.md", "analysis.json", "bode.png", "nyquist.png", "step.png"):
+        assert (tmp_path / name).is_file(), name
+
+
+def test_dc_motor_example_from_the_cli(tmp_path):
+    """The command the YAML's header gives."""
+    out = subprocess.run([sys.executable, "-m", "blocks", "analyze", "examples/dc_motor_pi.yaml",
+                          "--loop", "motor.u", "--io", "ref.y:motor.y", "--io", "ref.y:err.y",
+                          "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "loop at motor.u: gain margin 34.01 at 44.43 rad/s, phase margin 60.58° at 5.301 rad/s; " \
+           "closed loop stable" in out.stdout
+    assert "ref.y -> motor.y: rise 0.25 s, settling 0.78 s, overshoot 8.015 %" in out.stdout
+    assert (tmp_path / "bode.png").is_file()
+
+
+def test_readme_bode_figure_is_what_the_example_draws(tmp_path):
+    """examples/figures/dc_motor_bode.png (shown in the README) regenerated: the same pixels."""
+    import runpy
+
+    from matplotlib.image import imread
+
+    example = runpy.run_path(str(ROOT / "examples" / "dc_motor_pi.py"), run_name="figure")
+    fresh = example["readme_figure"](tmp_path / "bode.png")
+    committed = ROOT / "examples" / "figures" / "dc_motor_bode.png"
+    assert committed.stat().st_size < 60_000
+    a, b = imread(committed), imread(fresh)
+    assert a.shape == b.shape == (320, 448, 4)
+    np.testing.assert_array_equal(a, b)
+    assert a[..., :3].std() > 0.05   # a drawing, not a blank canvas
