@@ -191,12 +191,13 @@ def values_at(diagram: Diagram, op: OperatingPoint, signals, seed: int | None = 
     return out
 
 
-def _jacobian(o: Opened, op: OperatingPoint, v0: np.ndarray, seed, linear: bool):
+def _jacobian(o: Opened, op: OperatingPoint, v0: np.ndarray, seed, linear: bool,
+              states: bool = True, step: float | None = None):
     """[[A, B], [C, D]] of the opened diagram's tick about (op.x, [op.u, v0]) over its non-flag
-    states and its perturbation inputs; also the labels of the states kept."""
-    step0 = OneStepMap(o.diagram, seed=seed)
-    layout = step0.layout
-    keep = np.ones(layout.n_states, dtype=bool)
+    states (none where not ``states``: B and D only) and its perturbation inputs; also the
+    labels of the states kept."""
+    layout = Layout.of(o.diagram)
+    keep = np.full(layout.n_states, bool(states))
     for s, sl in layout.state_slices().items():
         if is_flag(s):
             keep[sl] = False
@@ -205,6 +206,8 @@ def _jacobian(o: Opened, op: OperatingPoint, v0: np.ndarray, seed, linear: bool)
     base = np.concatenate([op.x, op.u, v0])
     # an affine map's differences are exact for any step; unit moves keep round-off relative
     h = np.ones(len(cols)) if linear else REL_STEP * np.maximum(1.0, np.abs(base[cols]))
+    if step is not None:
+        h = np.full(len(cols), float(step))
     batch = 2 * len(cols)
     if batch == 0:
         raise DiagramError("the analysis has no state and no input to differentiate")
@@ -255,6 +258,21 @@ def between(diagram: Diagram, inputs, outputs, *, at=0.0, seed: int | None = Non
     A, B, C, D, states = _jacobian(o, op, v0, seed, is_linear(diagram))
     return control.ss(A, B, C, D, diagram.T, states=states, inputs=_labels(diagram, ins),
                       outputs=_labels(diagram, outs), name=diagram.name)
+
+
+def feedthrough(diagram: Diagram, inputs, outputs, *, at=0.0, seed: int | None = None,
+                step: float | None = None) -> np.ndarray:
+    """D of :func:`between` alone: how the outputs move within the tick of the operating point
+    per unit of perturbation at the inputs (outputs × inputs), e.g. a control law's
+    linearisation; the states are not differentiated, so it costs one batched tick. ``step``
+    (units of the inputs) replaces the central differences' default step: where the outputs
+    are affine in the inputs any step is exact, and a larger one has less round-off."""
+    seed = diagram_seed(diagram, seed)
+    ins, outs = _points(diagram, inputs, "input"), _points(diagram, outputs, "output")
+    op = operating_state(diagram, at, seed)
+    v0 = np.zeros(sum(diagram.widths[p.source] for p in ins))
+    return _jacobian(opened(diagram, ins, outs), op, v0, seed, is_linear(diagram), states=False,
+                     step=step)[3]
 
 
 def loop_transfer(diagram: Diagram, signal: str, *, at=0.0, seed: int | None = None):
@@ -492,5 +510,5 @@ def io_analysis(diagram: Diagram, pairs, *, at=0.0, seed=None) -> list[dict]:
 
 
 __all__ = ["Point", "resolve", "on_a_loop", "is_linear", "opened", "operating_state", "values_at",
-           "between", "loop_transfer", "damping", "verdict", "is_zero", "minimal", "channel_loop", "margins", "saturation_state", "loop_analysis",
+           "between", "feedthrough", "loop_transfer", "damping", "verdict", "is_zero", "minimal", "channel_loop", "margins", "saturation_state", "loop_analysis",
            "io_analysis", "frequency_grid"]

@@ -60,3 +60,46 @@ def test_per_joint_gains():
     e = error_dynamics([100.0, 400.0, 100.0], [20.0, 40.0, 20.0], T)
     assert not e["same_gains"]
     assert [j["wn"] for j in e["joints"]] == pytest.approx([10.0, 20.0, 10.0])
+
+
+@pytest.mark.parametrize("name, at", [("ct_only", 0.0), ("scheme_b", 1.0)])
+def test_eq5_comes_out_of_the_analysis_points_with_the_reports_numbers(name, at):
+    """The ComputedTorque law linearised at analysis points (references -> τ) at the run's
+    operating point gives D̂, D̂K_P, D̂K_D, whence the block's gains and eq. 5's numbers
+    (ω_n = 10, ζ = 1, settling 0.586 s) as the section computes them from the parameters."""
+    from pathlib import Path
+
+    import blocks
+    from blocks.analysis.points import feedthrough
+    from blocks.jung_hsia.analysis.error_dynamics import law_linearisation
+
+    d = blocks.load_diagram(Path(__file__).resolve().parents[3] / "diagrams" / f"{name}.yaml")
+    p = law_linearisation(d, "ct", at=at)
+    np.testing.assert_allclose(p["K_P"], 100.0, rtol=1e-12)
+    np.testing.assert_allclose(p["K_D"], 20.0, rtol=1e-12)
+    assert p["coupling"] < 1e-12
+    analytic = joint_error_dynamics(100.0, 20.0, T)
+    assert p["wn"][0] == pytest.approx(10.0, rel=1e-6) and p["zeta"][0] == pytest.approx(1.0, abs=1e-9)
+    assert p["settling_time"][0] == pytest.approx(analytic["settling_time"], rel=1e-6)
+    assert p["settling_time"][0] == pytest.approx(0.586, abs=5e-4)
+    # the law's mass matrix D̂(q) is the plant model's at the operating point: not the identity
+    D = feedthrough(d, ["ct.qdd_r"], ["ct.tau"], at=at, step=1.0)
+    assert np.abs(D - np.diag(np.diag(D))).max() > 1e-3
+
+
+def test_the_section_reports_eq5_from_the_points():
+    import io
+    from pathlib import Path
+
+    import blocks
+    from blocks.analysis.sections import AnalysisContext
+    from blocks.jung_hsia.analysis.report import error_dynamics_report
+    from blocks.jung_hsia.analysis.sections import section_error_dynamics
+
+    d = blocks.load_diagram(Path(__file__).resolve().parents[3] / "diagrams" / "ct_only.yaml")
+    ctx = AnalysisContext(0.0, 0, False, io.StringIO(), {"linearised": {"t": 0.0}})
+    e = section_error_dynamics(d, ctx)["error_dynamics"]
+    assert e["wn"] == 10.0 and e["from_points"]["wn"][0] == pytest.approx(e["wn"], rel=1e-9)
+    text = "\n".join(error_dynamics_report({"error_dynamics": e}))
+    assert "The same equation from the toolkit's analysis points" in text
+    assert "K_P = 100, 100, 100 1/s²" in text and "ω_n = 10 rad/s, ζ = 1" in text

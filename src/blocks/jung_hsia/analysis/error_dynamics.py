@@ -87,6 +87,30 @@ def error_dynamics(K_P, K_D, T: float) -> dict:
     return out
 
 
+def law_linearisation(diagram, ct: str, *, at=0.0, seed=None) -> dict:
+    """Eq. 5 from the toolkit's analysis points: the ComputedTorque block ``ct`` linearised
+    at the operating point ``at`` (s) of the diagram's run, from its references (q_r, q̇_r,
+    q̈_r) to its torque τ = D̂(q)(q̈_r + K_D(q̇_r − q̇) + K_P(q_r − q)) + Ĥ. So ∂τ/∂q̈_r = D̂(q),
+    ∂τ/∂q_r = D̂K_P and ∂τ/∂q̇_r = D̂K_D, and the law's gains are D̂⁻¹ of the last two: with a
+    perfect model (q̈ = D̂⁻¹(τ − Ĥ)) they make the error dynamics ε̈ + K_D ε̇ + K_P ε = w.
+    Returns the gains' diagonals (1/s², 1/s), the largest off-diagonal element relative to the
+    diagonal (``coupling``: the law decouples the joints when it is round-off) and
+    :func:`joint_error_dynamics` of each joint's gains."""
+    from blocks.analysis.points import feedthrough
+
+    refs = [f"{ct}.q_r", f"{ct}.qd_r", f"{ct}.qdd_r"]
+    # τ is affine in the references: unit moves are exact and keep round-off to ~1e-16 of τ
+    D = feedthrough(diagram, refs, [f"{ct}.tau"], at=at, seed=seed, step=1.0)
+    mass = D[:, 6:9]
+    K_P, K_D = np.linalg.solve(mass, D[:, 0:3]), np.linalg.solve(mass, D[:, 3:6])
+    off = max(np.abs(K - np.diag(np.diag(K))).max() / np.abs(np.diag(K)).min() for K in (K_P, K_D))
+    joints = [joint_error_dynamics(kp, kd, diagram.T) for kp, kd in zip(np.diag(K_P), np.diag(K_D))]
+    return {"t": float(at), "points": refs + [f"{ct}.tau"], "K_P": np.diag(K_P).tolist(),
+            "K_D": np.diag(K_D).tolist(), "coupling": float(off),
+            "wn": [j["wn"] for j in joints], "zeta": [j["zeta"] for j in joints],
+            "settling_time": [j["settling_time"] for j in joints]}
+
+
 def gains_for(wn: float, zeta: float) -> tuple[float, float]:
     """K_P = ω_n² (1/s²), K_D = 2ζω_n (1/s): the gains whose error dynamics have this ω_n
     (rad/s) and ζ."""
@@ -94,4 +118,4 @@ def gains_for(wn: float, zeta: float) -> tuple[float, float]:
 
 
 __all__ = ["error_system", "double_integrator", "sampled_loop_gain", "joint_error_dynamics",
-           "error_dynamics", "gains_for"]
+           "error_dynamics", "gains_for", "law_linearisation"]

@@ -27,9 +27,24 @@ def error_dynamics_report(result: dict) -> list[str]:
             f"| PD loop phase margin | {e['phase_margin_deg']:.4g}° at {e['crossover']:.4g} rad/s |",
             f"| sampled PD loop phase margin | {s['phase_margin_deg']:.4g}° at {s['crossover']:.4g} rad/s |",
             f"| sampled loop poles z | {', '.join(complex_text(p) for p in s['poles_z'])} |", "",
+            _from_points(e),
             "The sampled loop (q̈ = u held, u from the sampled state) is not the ZOH of eq. 5: "
             "its double pole splits and it loses phase margin, by about ω_c·T/2. "
             "Figures: `error_step.png`, `error_bode.png`.", ""]
+
+
+def _from_points(e: dict) -> str:
+    """The sentence on eq. 5 from the law's linearisation at analysis points."""
+    p = e.get("from_points")
+    if p is None:
+        return ""
+    pts = ", ".join(f"`{s}`" for s in p["points"][:3])
+    return (f"The same equation from the toolkit's analysis points: the law linearised at t = "
+            f"{p['t']:g} s from its references ({pts}) to `{p['points'][3]}` gives D̂(q), D̂K_P "
+            f"and D̂K_D, so K_P = {', '.join(f'{k:.9g}' for k in p['K_P'])} 1/s² and K_D = "
+            f"{', '.join(f'{k:.9g}' for k in p['K_D'])} 1/s (joint coupling "
+            f"{p['coupling']:.1g} of the diagonal), whence ω_n = {p['wn'][0]:.6g} rad/s, ζ = "
+            f"{p['zeta'][0]:.6g} and a settling time of {p['settling_time'][0]:.4g} s (joint 1). ")
 
 
 def sampled_loop_report(result: dict) -> list[str]:

@@ -1,7 +1,8 @@
 """The paper's sections of ``blocks analyze``, registered with the toolkit's analysis
 (:mod:`blocks.analysis.sections`) when the study is imported:
 
-2. ``error_dynamics``: eq. 5 from the ComputedTorque block's gains (any computed-torque loop);
+2. ``error_dynamics``: eq. 5 from the ComputedTorque block's gains (any computed-torque loop),
+   and again from the law's linearisation at analysis points (``from_points``);
 3. ``sampled_loop``: the loop with a perfect model against the ZOH of eq. 5, for T, T/2, T/4;
 4. ``arm_loop`` (with ``payload``): the true plant under computed torque along one period of
    the trajectory, and against payload mass (3 and 4 need a trajectory source);
@@ -50,6 +51,10 @@ def section_error_dynamics(diagram: Diagram, context: AnalysisContext) -> dict:
     parts = arm_loop.find_loop(diagram)
     out = error_dynamics.error_dynamics(*_gains(diagram, parts.ct), diagram.T)
     out["block"] = parts.ct
+    # the same eq. 5 from the toolkit's analysis points: the law linearised where the
+    # one-step map is (section 1's time)
+    out["from_points"] = error_dynamics.law_linearisation(
+        diagram, parts.ct, at=context.result["linearised"]["t"], seed=context.seed)
     return {"error_dynamics": out}
 
 
