@@ -54,14 +54,19 @@ def linearised_figures(result: dict, out: Path) -> list[Path]:
 
 def bode(loop: dict, title: str, path: Path, *, size=(6.4, 5.2), dpi: int = 110) -> Path:
     """The loop transfer's Bode plot (|L| in dB and its phase in degrees against ω in rad/s,
-    up to the Nyquist frequency), with the gain and phase margins marked where they exist."""
-    omega, H = loop["_plot"]["omega"], loop["_plot"]["response"]
+    up to the Nyquist frequency; one curve per element of a vector loop, the others closed),
+    with the (smallest) gain and phase margins marked where they exist."""
+    channels = loop["_plot"]["channels"]
     fig, ax = figure(2, 1, size)
-    mag, phase = 20 * np.log10(np.abs(H)), np.degrees(np.unwrap(np.angle(H)))
-    ax[0, 0].semilogx(omega, mag, color="C0")
+    for i, ch in enumerate(channels):
+        H = ch["response"]
+        mag, phase = 20 * np.log10(np.abs(H)), np.degrees(np.unwrap(np.angle(H)))
+        label = f"element {i}" if len(channels) > 1 else None
+        ax[0, 0].semilogx(ch["omega"], mag, color=f"C{i}" if i else "C0", label=label)
+        ax[1, 0].semilogx(ch["omega"], phase, color=f"C{i}" if i else "C0")
+    phase = np.degrees(np.unwrap(np.angle(channels[0]["response"])))
     ax[0, 0].axhline(0.0, color="0.6", lw=0.8)
     ax[0, 0].set_ylabel("|L| (dB)")
-    ax[1, 0].semilogx(omega, phase, color="C0")
     # the −180° line nearest the phase curve (a discrete loop's phase may wrap past it)
     ax[1, 0].axhline(-180.0 + 360.0 * np.round((np.median(phase) + 180.0) / 360.0), color="0.6", lw=0.8)
     ax[1, 0].set_ylabel("phase of L (°)")
@@ -76,7 +81,7 @@ def bode(loop: dict, title: str, path: Path, *, size=(6.4, 5.2), dpi: int = 110)
         ax[1, 0].axvline(loop["wc_gain"], color="C3", ls=":", lw=0.8)
     for a in ax[:, 0]:
         a.grid(alpha=0.3, which="both")
-    if loop["wc_phase"] is not None or loop["wc_gain"] is not None:
+    if loop["wc_phase"] is not None or loop["wc_gain"] is not None or len(channels) > 1:
         ax[0, 0].legend(loc="lower left", fontsize=8)
     ax[0, 0].set_title(title)
     fig.savefig(path, dpi=dpi)
@@ -85,7 +90,7 @@ def bode(loop: dict, title: str, path: Path, *, size=(6.4, 5.2), dpi: int = 110)
 
 def nyquist(loop: dict, title: str, path: Path) -> Path:
     """L(e^{jωT}) for 0 < ω ≤ π/T and its mirror image, with the critical point −1 and the
-    unit circle (its crossing is the gain crossover)."""
+    unit circle (its crossing is the gain crossover); a vector loop's first element."""
     H = loop["_plot"]["response"]
     fig, ax = figure()
     ax = ax[0, 0]

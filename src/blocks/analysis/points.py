@@ -441,7 +441,8 @@ def margins(L, T: float) -> dict:
     L = reduced if reduced.nstates < L.nstates else L
     gm, pm, sm, w_gm, w_pm, w_sm = (float("inf"), float("inf"), 1.0, float("nan"), float("nan"),
                                     float("nan")) if zero else _quiet(control.stability_margins, L)
-    omega = frequency_grid(T, w_gm, w_pm)
+    # python-control solves (zI − A) x = B at every frequency: fewer of them for a big loop
+    omega = frequency_grid(T, w_gm, w_pm, points=400 if L.nstates <= 50 else 120)
     H = np.asarray(control.frequency_response(L, omega).complex).reshape(len(omega))
     return {"gain_margin": _finite(gm), "gain_margin_db": _finite(20 * np.log10(gm)) if gm > 0 else None,
             "phase_margin": _finite(pm), "wc_gain": _finite(w_gm), "wc_phase": _finite(w_pm),
@@ -473,7 +474,9 @@ def loop_analysis(diagram: Diagram, signal: str, *, at=0.0, seed=None) -> dict:
     out.update({k: gm[k] for k in ("gain_margin", "gain_margin_db", "wc_gain")})
     out.update({k: pm[k] for k in ("phase_margin", "wc_phase", "stability_margin",
                                    "w_stability_margin")})
-    out.update(stable=verdict(closed) == "stable", verdict=verdict(closed),
+    poles = np.asarray(control.poles(L))
+    out.update(open_loop_unstable_poles=int(np.sum(np.abs(poles) > 1.0 + 1e-6)),
+               stable=verdict(closed) == "stable", verdict=verdict(closed),
                zero_gain=all(c["zero_gain"] for c in channels), nyquist_frequency=np.pi / diagram.T,
                closed_loop_poles=damping(closed), nonlinear=saturation_state(diagram, op, seed),
                _plot={"omega": channels[0]["_plot"]["omega"], "response": channels[0]["_plot"]["response"],

@@ -84,10 +84,20 @@ def loop_report(result: dict) -> list[str]:
                 f"| gain margin | {_margin(loop['gain_margin'], '', loop['wc_gain'])}"
                 + (f" ({loop['gain_margin_db']:.4g} dB)" if loop["wc_gain"] is not None else "") + " |",
                 f"| phase margin | {_margin(loop['phase_margin'], '°', loop['wc_phase'])} |",
-                f"| stability margin min abs(1 + L) | {_margin(loop['stability_margin'], '', loop['w_stability_margin'])} |",
+                "| stability margin min abs(1 + L) | " + (
+                    f"{loop['stability_margin']:.4g} at {number(loop['w_stability_margin'])} rad/s"
+                    if loop["w_stability_margin"] is not None else "– (python-control finds none)") + " |",
                 "", "The gain margin is read where the phase crosses −180° (phase crossover), "
-                "the phase margin where |L| = 1 (gain crossover). Figures: `bode.png`, "
-                "`nyquist.png`.", ""]
+                "the phase margin where |L| = 1 (gain crossover)"
+                + (f"; a vector signal's are the smallest over its {loop['width']} elements, each "
+                   "with the others' loops closed (analysis.json: `channels`)" if loop["width"] > 1 else "")
+                + ". Figures: `bode.png`, `nyquist.png`.", ""]
+        n = loop["open_loop_unstable_poles"]
+        if n:
+            out += [f"L itself has {n} pole{'s' if n > 1 else ''} outside the unit circle (the "
+                    "open loop is unstable): the closed loop is stable only where the Nyquist "
+                    f"plot encircles −1 {n} time{'s' if n > 1 else ''} counter-clockwise, and a "
+                    "gain margin below 1 is how far the gain may fall before it is not.", ""]
     out += [f"Closed loop: **{loop['verdict']}**. Its poles (`control.damp`; s = ln z / T):", ""]
     out += poles_table(loop["closed_loop_poles"]) + [""]
     return out
