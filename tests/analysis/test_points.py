@@ -138,13 +138,34 @@ def test_a_signal_on_no_loop_is_an_error_naming_it(capsys):
     assert "--io expects IN:OUT" in capsys.readouterr().err
 
 
-def test_multirate_diagrams_are_refused_with_the_reason():
-    text = MOTOR.read_text().replace("kp:    {type: Gain, params: {K: 30.0}}",
-                                     "kp:    {type: Gain, params: {K: 30.0}, every: 2}")
-    d = diagram_from_text(text)
+def slow_controller_text() -> str:
+    """The linear motor loop with its PI at 50 Hz (every: 2) and the motor at 100 Hz."""
+    import re
+
+    return re.sub(r"^(  (err|kp|ki|integ|pi): +\{type: \w+, params: \{[^}]*\})\}",
+                  r"\1, every: 2}", motor_text(saturation=False), flags=re.M)
+
+
+def test_multirate_loop_is_lifted_to_the_slowest_period():
+    """PI at 50 Hz, motor at 100 Hz: over the controller's period the motor sees its voltage
+    held for two ticks, i.e. the ZOH at 0.02 s, and the PI integrates with dt = 0.02 s, so the
+    lifted loop is C(z)·P(z) at T = 0.02 s."""
+    d = diagram_from_text(slow_controller_text())
+    assert d.rate_period == 2 and d.blocks["integ"].every == 2 and d.blocks["motor"].every == 1
+    L = blocks.to_control(d, loop="motor.u")
+    assert L.dt == pytest.approx(0.02)
+    C, P = direct_loop(0.02)
+    z = np.exp(1j * OMEGA / 2 * 0.02)   # below the slow Nyquist frequency
+    np.testing.assert_allclose(np.ravel(L(z)), np.ravel((C * P)(z)), rtol=1e-9)
+    G = blocks.to_control(d, inputs=["ref.y"], outputs=["motor.y"])
+    np.testing.assert_allclose(np.ravel(G(z)), np.ravel(control.feedback(C * P, 1)(z)), rtol=1e-9)
+    # the lifted map starts where every block runs: not at an odd tick
+    with pytest.raises(DiagramError, match="inside a period of the diagram's slowest rate"):
+        blocks.to_control(d, loop="motor.u", at=0.01)
+    # the one-step export without points still refuses, naming the slow block
     with pytest.raises(DiagramError, match="single-rate diagrams only") as exc:
-        blocks.to_control(d, loop="motor.u")
-    assert exc.value.block == "kp" and exc.value.param == "every"
+        blocks.to_control(d)
+    assert exc.value.block == "err" and exc.value.param == "every"
 
 
 @pytest.mark.filterwarnings("ignore:stability_margins")

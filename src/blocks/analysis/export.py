@@ -151,8 +151,15 @@ class OneStepMap:
     """
 
     def __init__(self, diagram: Diagram, *, seed: int | None = None, batch: int = 1,
-                 engine: str = ANALYSIS_ENGINE):
-        _check_exportable(diagram)
+                 engine: str = ANALYSIS_ENGINE, ticks: int | None = None):
+        # ticks: a multirate diagram's map over its whole rate period (lifted, see .points):
+        # at the period's first tick every block runs, so no held output is hidden state there
+        if ticks is None:
+            _check_exportable(diagram)
+        elif ticks % diagram.rate_period:
+            raise ValueError(f"ticks = {ticks} is not a multiple of the rate period "
+                             f"{diagram.rate_period}")
+        self.ticks = ticks or 1
         seed = diagram_seed(diagram, seed)
         self.diagram, self.seed, self.batch = diagram, seed, batch
         self.layout = Layout.of(diagram)
@@ -199,12 +206,16 @@ class OneStepMap:
         self.sim.k = int(k)
         try:
             self.sim.step(1)
+            y = self.read_outputs()  # a lifted map's output is its first tick's
+            if self.ticks > 1 and not self.sim.divergences and self.sim.status != "terminated":
+                self.sim.step(self.ticks - 1)
         except DivergenceError:
             if not self.sim.divergences:  # raised by a block itself (an FMU), not per row
                 raise
+            y = self.read_outputs()
         self.divergences = [dict(d) for d in self.sim.divergences] + [
             _no_value_after_end(d) for d in self.sim.terminations]
-        y, x_next = self.read_outputs(), self.read_state()
+        x_next = self.read_state()
         for d in self.divergences:
             y[d["row"]] = x_next[d["row"]] = np.nan
         return y, x_next

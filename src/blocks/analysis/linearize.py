@@ -36,7 +36,7 @@ class OperatingPoint:
 
 
 def operating_point(diagram: Diagram, at: float = 0.0, *, seed: int | None = None,
-                    duration: float | None = None) -> OperatingPoint:
+                    duration: float | None = None, ticks: int | None = None) -> OperatingPoint:
     """The state the scheduler reaches at time ``at`` (s) of a run with ``seed`` (default: the
     diagram's).
 
@@ -44,7 +44,7 @@ def operating_point(diagram: Diagram, at: float = 0.0, *, seed: int | None = Non
     (0 … ``duration``, the diagram's by default), a run that diverges or that a block ends
     (RunTerminated) before ``at``, or a non-finite state.
     """
-    step = OneStepMap(diagram, seed=seed)
+    step = OneStepMap(diagram, seed=seed, ticks=ticks)  # ticks: a lifted multirate map's
     seed = step.seed
     if step.layout.n_states == 0:
         raise DiagramError("the diagram has no state, so there is no one-step map to linearise")

@@ -87,6 +87,20 @@ def on_a_loop(diagram: Diagram, point: Point) -> bool:
     return False
 
 
+def lifted_ticks(diagram: Diagram) -> int | None:
+    """Ticks of the map the points linearise: None (one tick) for a single-rate diagram, else
+    its rate period (the lcm of the blocks' ``every``): the multirate diagram lifted to its
+    slowest period, inputs held over it and outputs taken at its first tick, where every block
+    runs (so no held output is a hidden state)."""
+    return diagram.rate_period if diagram.rate_period > 1 else None
+
+
+def period(diagram: Diagram) -> float:
+    """The sample time (s) of the systems the points give: T, or T times the rate period of a
+    lifted multirate diagram."""
+    return diagram.T * (lifted_ticks(diagram) or 1)
+
+
 def is_linear(diagram: Diagram) -> bool:
     """Every block linear or a source: the one-step map is affine in (state, perturbations)."""
     return all(blk.type_label() in LINEAR_TYPES | SOURCE_TYPES for blk in diagram.blocks.values())
@@ -155,10 +169,15 @@ def operating_state(diagram: Diagram, at, seed: int | None = None) -> OperatingP
     """The operating point: the run's state at time ``at`` (s, on the sample grid) or, for an
     array, that state vector at t = 0 (ordered as :func:`blocks.initial_state`); the diagram's
     Inports at their values there. ``primed`` flags are set (see the module doc)."""
+    ticks = lifted_ticks(diagram)
     if np.ndim(at) == 0:
-        op = operating_point(diagram, float(at), seed=seed)
+        op = operating_point(diagram, float(at), seed=seed, ticks=ticks)
+        if ticks and op.k % ticks:
+            raise DiagramError(f"--at {float(at):g} s is inside a period of the diagram's slowest "
+                               f"rate ({ticks} ticks, {ticks * diagram.T:g} s): the lifted map "
+                               f"starts at multiples of it")
     else:
-        step = OneStepMap(diagram, seed=seed)
+        step = OneStepMap(diagram, seed=seed, ticks=ticks)
         x = np.asarray(at, dtype=float).ravel()
         if x.size != step.layout.n_states:
             raise DiagramError(f"at= is a state vector of {x.size} values, and the diagram has "
@@ -180,7 +199,7 @@ def values_at(diagram: Diagram, op: OperatingPoint, signals, seed: int | None = 
     if not signals:
         return {}
     o = opened(diagram, [], [], extra=tuple(signals))
-    step = OneStepMap(o.diagram, seed=seed)
+    step = OneStepMap(o.diagram, seed=seed, ticks=lifted_ticks(diagram))
     y, _ = step(op.k, op.x[None], op.u[None] if op.u.size else None)
     step.raise_divergence(lambda row: "the operating point")
     out, pos = {}, 0
@@ -215,7 +234,7 @@ def _jacobian(o: Opened, op: OperatingPoint, v0: np.ndarray, seed, linear: bool,
     idx = np.arange(len(cols))
     P[2 * idx, cols] += h
     P[2 * idx + 1, cols] -= h
-    step = OneStepMap(o.diagram, seed=seed, batch=batch)
+    step = OneStepMap(o.diagram, seed=seed, batch=batch, ticks=lifted_ticks(o.diagram))
     nx = layout.n_states
     Y, Xn = step(op.k, P[:, :nx], P[:, nx:] if layout.n_inputs else None)
     labels = layout.state_labels() + [f"input {i}" for i in range(layout.n_inputs)]
@@ -256,7 +275,7 @@ def between(diagram: Diagram, inputs, outputs, *, at=0.0, seed: int | None = Non
     o = opened(diagram, ins, outs)
     v0 = np.zeros(sum(diagram.widths[p.source] for p in ins))
     A, B, C, D, states = _jacobian(o, op, v0, seed, is_linear(diagram))
-    return control.ss(A, B, C, D, diagram.T, states=states, inputs=_labels(diagram, ins),
+    return control.ss(A, B, C, D, period(diagram), states=states, inputs=_labels(diagram, ins),
                       outputs=_labels(diagram, outs), name=diagram.name)
 
 
@@ -293,7 +312,7 @@ def loop_transfer(diagram: Diagram, signal: str, *, at=0.0, seed: int | None = N
     o = opened(diagram, [], [point], break_at=point)
     A, B, C, D, states = _jacobian(o, op, v0, seed, is_linear(diagram))
     labels = _labels(diagram, [point])
-    return control.ss(A, B, -C, -D, diagram.T, states=states, inputs=labels, outputs=labels,
+    return control.ss(A, B, -C, -D, period(diagram), states=states, inputs=labels, outputs=labels,
                       name=f"{diagram.name}_loop")
 
 
@@ -467,7 +486,7 @@ def loop_analysis(diagram: Diagram, signal: str, *, at=0.0, seed=None) -> dict:
     L = loop_transfer(diagram, signal, at=at, seed=seed)
     op = operating_state(diagram, at, seed)
     closed = control.feedback(L, np.eye(L.ninputs))
-    channels = [margins(channel_loop(L, i), diagram.T) for i in range(L.ninputs)]
+    channels = [margins(channel_loop(L, i), L.dt) for i in range(L.ninputs)]
     out = {"signal": signal, "t": op.t, "n_states": int(L.nstates), "width": int(L.ninputs)}
     gm = min(channels, key=lambda c: np.inf if c["gain_margin"] is None else c["gain_margin"])
     pm = min(channels, key=lambda c: np.inf if c["phase_margin"] is None else c["phase_margin"])
@@ -477,7 +496,7 @@ def loop_analysis(diagram: Diagram, signal: str, *, at=0.0, seed=None) -> dict:
     poles = np.asarray(control.poles(L))
     out.update(open_loop_unstable_poles=int(np.sum(np.abs(poles) > 1.0 + 1e-6)),
                stable=verdict(closed) == "stable", verdict=verdict(closed),
-               zero_gain=all(c["zero_gain"] for c in channels), nyquist_frequency=np.pi / diagram.T,
+               zero_gain=all(c["zero_gain"] for c in channels), nyquist_frequency=np.pi / L.dt,
                closed_loop_poles=damping(closed), nonlinear=saturation_state(diagram, op, seed),
                _plot={"omega": channels[0]["_plot"]["omega"], "response": channels[0]["_plot"]["response"],
                       "channels": [c.pop("_plot") for c in channels]})
@@ -512,6 +531,6 @@ def io_analysis(diagram: Diagram, pairs, *, at=0.0, seed=None) -> list[dict]:
     return out
 
 
-__all__ = ["Point", "resolve", "on_a_loop", "is_linear", "opened", "operating_state", "values_at",
+__all__ = ["Point", "resolve", "on_a_loop", "is_linear", "lifted_ticks", "period", "opened", "operating_state", "values_at",
            "between", "feedthrough", "loop_transfer", "damping", "verdict", "is_zero", "minimal", "channel_loop", "margins", "saturation_state", "loop_analysis",
            "io_analysis", "frequency_grid"]
