@@ -260,3 +260,39 @@ def test_nonlinear_linearisation_agrees_with_python_control_linearize():
     assert np.abs(G.A - np.eye(len(keep))).max() > 0.01   # a real comparison, not of identities
     sat = loop_analysis(d, "motor.u", at=1.0)["nonlinear"][0]
     assert sat["state"] == "linear" and 4.0 < sat["input"][0] < 6.0   # ≈ 5 V holds 0.5 rad/s
+
+
+UNSTABLE_PLANT = """
+name: unstable_plant
+T: 0.01
+duration: 2.0
+blocks:
+  ref:   {type: Step, params: {time: 0.5, before: 0.0, after: 1.0}}
+  err:   {type: Sum, params: {signs: "+-"}}
+  k:     {type: Gain, params: {K: 3.0}}
+  plant: {type: LTISystem, params: {num: [1.0], den: [1.0, -1.0]}}
+wires:
+  - ref.y -> err.u1
+  - plant.y -> err.u2
+  - err.y -> k.u
+  - k.y -> plant.u
+"""
+
+
+@pytest.mark.filterwarnings("ignore:stability_margins")
+def test_an_open_loop_unstable_plant_under_proportional_control(tmp_path):
+    """P = 1/(s − 1) under K = 3: L = 3·ZOH(P) has its pole outside the unit circle; the
+    closed loop is stable and the gain margin is below 1 (a gain reduced by that factor makes
+    it unstable: K must stay above about 1), as python-control gives them for the loop built
+    directly."""
+    d = diagram_from_text(UNSTABLE_PLANT)
+    loop = loop_analysis(d, "k.y")
+    L = 3.0 * control.c2d(control.tf([1.0], [1.0, -1.0]), d.T, method="zoh")
+    gm, pm, _, w_gm, w_pm, _ = control.stability_margins(L)
+    assert loop["open_loop_unstable_poles"] == 1 and loop["stable"]
+    assert [loop["gain_margin"], loop["phase_margin"]] == pytest.approx([gm, pm], rel=1e-6)
+    assert loop["gain_margin"] < 1.0
+    from blocks.analysis.report import loop_report
+
+    text = "\n".join(loop_report({"loop": loop}))
+    assert "L itself has 1 pole outside the unit circle" in text and "encircles −1 1 time" in text
