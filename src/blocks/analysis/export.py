@@ -204,15 +204,17 @@ class OneStepMap:
                 self.sim.set_input(s, u[:, pos:pos + w])
                 pos += w
         self.sim.k = int(k)
+        y = None
         try:
             self.sim.step(1)
             y = self.read_outputs()  # a lifted map's output is its first tick's
-            if self.ticks > 1 and not self.sim.divergences and self.sim.status != "terminated":
+            if self.ticks > 1 and self.sim.status != "terminated":  # diverged rows stay frozen
                 self.sim.step(self.ticks - 1)
         except DivergenceError:
             if not self.sim.divergences:  # raised by a block itself (an FMU), not per row
                 raise
-            y = self.read_outputs()
+            if y is None:
+                y = self.read_outputs()
         self.divergences = [dict(d) for d in self.sim.divergences] + [
             _no_value_after_end(d) for d in self.sim.terminations]
         x_next = self.read_state()
