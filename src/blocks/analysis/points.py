@@ -16,8 +16,10 @@ i.e. the map from the second tick on, and are not states of the result (they are
 that map). A diagram made only of linear blocks gives its exact state-space form (differences
 of unit moves of an affine map); any other is linearised by central differences of the
 scheduler's tick (step 1e-6·max(1, |value|)). Saturations are reported as in their linear
-range or saturated at the operating point (:func:`nonlinear_blocks`). The rebuilt diagram runs
-on the same scheduler, so nothing of a block's maths is re-implemented here.
+range or saturated at the operating point (:func:`saturation_state`). The rebuilt diagram runs
+on the same scheduler (without the diagram's limits: a perturbation is not a divergence), so
+nothing of a block's maths is re-implemented here. A multirate diagram is lifted to its rate
+period (:func:`lifted_ticks`).
 """
 from __future__ import annotations
 
