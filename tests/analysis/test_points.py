@@ -296,3 +296,23 @@ def test_an_open_loop_unstable_plant_under_proportional_control(tmp_path):
 
     text = "\n".join(loop_report({"loop": loop}))
     assert "L itself has 1 pole outside the unit circle" in text and "encircles −1 1 time" in text
+
+
+@pytest.mark.filterwarnings("ignore:stability_margins")
+def test_loop_of_each_batch_row_against_the_analytic_margin(tmp_path):
+    """The generic first-order loop with k per batch row: L = kT/(z − 1) per element (forward
+    integrator), so |L| = 1 at ω = (2/T)·asin(kT/2) and the phase margin is 90° − ωT/2."""
+    loop_yaml = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"
+    assert main(["analyze", str(loop_yaml), "--set", "batch=2", "--set", "k.K={per_row: [5, 50]}",
+                 "--loop", "k.y", "--io", "r.y:y.y", "--out", str(tmp_path)]) == 0
+    T = 0.01
+    for row, k in enumerate((5.0, 50.0)):
+        data = json.loads((tmp_path / f"row{row}" / "analysis.json").read_text())
+        loop = data["loop"]
+        w = 2 / T * np.arcsin(k * T / 2)
+        assert loop["width"] == 2 and loop["wc_phase"] == pytest.approx(w, rel=1e-9)
+        assert loop["phase_margin"] == pytest.approx(90.0 - np.degrees(w * T / 2), rel=1e-9)
+        # closed loop y[n+1] = (1 − kT) y[n] + kT r: poles 1 − kT, and no offset
+        np.testing.assert_allclose([p["z"] for p in loop["closed_loop_poles"]], [[1 - k * T, 0.0]] * 2,
+                                   atol=1e-12)
+        assert np.allclose(data["io"][0]["dc_gain"], np.eye(2), atol=1e-9)
