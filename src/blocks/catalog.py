@@ -5,12 +5,22 @@ YAML never imports modules. Which plugins run is the user's choice of environmen
 contributes block types through the ``blocks.blocks`` entry-point group (as pytest plugins
 do), and installing it is what enables it. The Jung & Hsia study ships this way
 (:mod:`blocks.jung_hsia`, named in ``pyproject.toml``), so the toolkit never imports it.
+
+A module that is importable but declares no entry point is loaded by name only where the user
+says so: ``blocks --plugin MODULE`` (which passes it on to the processes a run starts through
+the ``BLOCKS_PLUGINS`` environment variable, module names separated by commas) or a diagram's
+``plugins:`` list, which names installed modules, never files (:func:`load_module`).
 """
 from __future__ import annotations
 
 import functools
 import importlib
+import importlib.machinery
+import os
+import re
+import sys
 from importlib import metadata
+from pathlib import Path
 
 from .core.block import REGISTRY, Registry
 
@@ -22,6 +32,11 @@ PLUGIN_GROUP = "blocks.blocks"
 
 _loaded: dict[str, str] = {}   # plugin name -> module it loaded
 _failed: dict[str, str] = {}   # plugin name -> one line: why it did not load
+_modules: dict[str, str] = {}  # module loaded by name (--plugin, plugins:) -> how it was named
+
+#: the environment variable naming plugin modules to load (what --plugin sets for child processes)
+PLUGINS_VARIABLE = "BLOCKS_PLUGINS"
+_MODULE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 
 
 def plugins() -> dict[str, str]:
@@ -67,6 +82,51 @@ def failure_line(what: str, ep: metadata.EntryPoint, exc: BaseException, failed_
     return f"{what} '{ep.name}' ({ep.value}) failed to {failed_to}: {type(exc).__name__}: {message}"
 
 
+def load_module(module: str, origin: str, *, installed_only: bool = False,
+                location=None) -> None:
+    """Import plugin ``module`` (a dotted module name, never a path), whose import registers
+    block types; ``origin`` says who named it ("--plugin", "the diagram's plugins:"). A module
+    that is not found or fails to import is a one-line DiagramError naming it.
+
+    ``installed_only`` (a diagram's list): the module must be found on the Python path without
+    the working directory, so a diagram can make Python import only what is installed in the
+    environment the user chose, never a file that came with the diagram."""
+    from .core.errors import DiagramError
+
+    if not isinstance(module, str) or not _MODULE.match(module):
+        raise DiagramError(f"a plugin is a module name (my_blocks, pkg.blocks), never a path; got "
+                           f"{module!r} ({origin})", location=location)
+    if module in _modules:
+        return
+    if installed_only and module.split(".")[0] not in sys.modules:
+        here = Path.cwd().resolve()
+        path = [p for p in sys.path if p and Path(p).resolve() != here]
+        if importlib.machinery.PathFinder.find_spec(module.split(".")[0], path) is None:
+            raise DiagramError(f"plugin '{module}' ({origin}) is not installed: no module of that "
+                               f"name on the Python path (a diagram names installed modules; "
+                               f"install the package, or name it with blocks --plugin)",
+                               location=location)
+    try:
+        importlib.import_module(module)
+    except Exception as exc:  # a broken plugin is one line naming it, never a traceback
+        message = " ".join(str(exc).split())
+        raise DiagramError(f"plugin '{module}' ({origin}) failed to import: "
+                           f"{type(exc).__name__}: {message}", location=location) from None
+    _modules[module] = origin
+
+
+def _load_environment_plugins() -> None:
+    from .core.errors import DiagramError
+
+    for module in filter(None, (m.strip() for m in os.environ.get(PLUGINS_VARIABLE, "").split(","))):
+        if module in _modules or module in _failed:
+            continue
+        try:
+            load_module(module, f"from {PLUGINS_VARIABLE}")
+        except DiagramError as exc:
+            _failed[module] = str(exc)
+
+
 def plugin_of(module: str) -> str | None:
     """The name of the loaded plugin whose package holds ``module`` (a dotted module name, as a
     block class's ``__module__``), or None for the toolkit's own and the user's own code."""
@@ -75,6 +135,9 @@ def plugin_of(module: str) -> str | None:
         package = value.split(":")[0].strip()
         if module == package or module.startswith(package + "."):
             return name
+    for package in _modules:
+        if module == package or module.startswith(package + "."):
+            return package
     return None
 
 
@@ -83,6 +146,7 @@ def registry() -> Registry:
     for name in BLOCK_PACKAGES:
         importlib.import_module(name)
     _load_plugins()
+    _load_environment_plugins()
     return REGISTRY
 
 

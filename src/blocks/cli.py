@@ -51,12 +51,16 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
 
     p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.",
                 formatter_class=argparse.RawDescriptionHelpFormatter)  # one line per plugin failure
+    p.add_argument("--plugin", dest="plugins", action="append", default=[], metavar="MODULE",
+                   help="import this installed module first: its block types join the registry "
+                        "(repeatable; see the README on plugins)")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def overrides(sp):
         sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a setting or parameter: T=0.001, duration=4, seed=3, "
-                             "block.param=value (repeatable)")
+                             "block.param=value, sub/block.param=value, a shared parameter "
+                             "K=value (repeatable)")
 
     r = sub.add_parser("run", help="run a diagram and save its results")
     r.add_argument("diagram", help="diagram file (YAML)")
@@ -172,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     toolkit = {"run": cmd_run, "check": cmd_check, "draw": cmd_draw, "list": cmd_list, "schema": cmd_schema,
                "plot": cmd_plot, "sweep": cmd_sweep, "export-fmu": cmd_export_fmu, "analyze": cmd_analyze}
     try:
+        _load_plugins(args.plugins)
         return toolkit[args.command](args) if args.command in toolkit else args.handler(args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
@@ -187,6 +192,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("blocks: interrupted", file=sys.stderr)
         return 130
+
+
+def _load_plugins(modules: list[str]) -> None:
+    """--plugin MODULE: import each, and name them to the processes this run starts (a sweep's
+    workers) in the environment, where :func:`blocks.catalog.registry` finds them."""
+    from . import catalog
+
+    for module in modules:
+        catalog.load_module(module, "--plugin")
+    if modules:
+        given = [m for m in os.environ.get(catalog.PLUGINS_VARIABLE, "").split(",") if m]
+        os.environ[catalog.PLUGINS_VARIABLE] = ",".join(dict.fromkeys(given + modules))
 
 
 def cmd_run(args) -> int:

@@ -17,10 +17,14 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from .block import Block, stream_key
 from .errors import DiagramError, SourceLocation
+from .flatten import (SEP, Flattening, Subsystem, boundary_ports, check_subsystem_names,
+                      fresh_copy, hierarchy_lines)
 from .settings import check_batch, check_seed, steps_for
 
 MAX_RATE_PERIOD = 4096  # ticks: one call list per phase of the multirate pattern
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: a block's name: identifiers joined by '/', the path of the subsystems it is in (Simulink's)
+_PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 
 
 @dataclass(frozen=True)
@@ -49,11 +53,12 @@ class Unit:
 
 
 def split_signal(text: str, location: SourceLocation | None = None, what: str = "signal") -> tuple[str, str | None]:
-    """'block.port' -> (block, port); 'block' -> (block, None)."""
+    """'block.port' -> (block, port); 'block' -> (block, None). A block inside subsystems is
+    named by its path, 'ctl/nn.y'."""
     if not isinstance(text, str):
         raise DiagramError(f"expected a {what} 'block.port', got {text!r}", location=location)
     parts = text.strip().split(".")
-    if len(parts) > 2 or not all(_NAME.match(p) for p in parts):
+    if len(parts) > 2 or not _PATH.match(parts[0]) or not all(_NAME.match(p) for p in parts[1:]):
         raise DiagramError(f"malformed {what} {text!r}; expected 'block.port'", location=location)
     return parts[0], (parts[1] if len(parts) == 2 else None)
 
@@ -96,6 +101,11 @@ class DiagramBuilder:
         self.wires: list[Wire] = []
         self.recorded: list[tuple[str, SourceLocation | None]] = []
         self.limits: dict[str, tuple[float, SourceLocation | None]] = {}
+        # subsystems whose ports this builder takes out when it builds, and every subsystem
+        # (those of included diagrams too), for the hierarchy `blocks check` prints
+        self._ports: dict[str, Subsystem] = {}
+        self.subsystems: dict[str, Subsystem] = {}
+        self.aliases: dict[str, str] = {}  # 'ctl.y' of an included Diagram -> its flat signal
         self._built: str | None = None  # the name of the diagram built, once built
 
     def _check_open(self, what: str) -> None:
@@ -105,17 +115,26 @@ class DiagramBuilder:
                                f"one diagram (as Drake's), so make a new DiagramBuilder with new "
                                f"blocks")
 
-    def add(self, name: str, block: Block, *, location: SourceLocation | None = None,
-            param_locations: dict[str, SourceLocation] | None = None) -> Block:
-        """Add ``block`` under ``name``; checks its parameters and declares its ports now."""
+    def add(self, name: str, block: "Block | Diagram", *, location: SourceLocation | None = None,
+            param_locations: dict[str, SourceLocation] | None = None) -> "Block | Diagram":
+        """Add ``block`` under ``name``; checks its parameters and declares its ports now.
+
+        ``block`` may be a built :class:`Diagram`: it is added as a subsystem (a copy of its
+        blocks, named ``name/<block>``; its ``Inport`` and ``Outport`` blocks are the ports
+        ``name.<port>``, see :mod:`blocks.core.flatten`). Its record, limits and run settings
+        are its own runs'; it must have this diagram's T."""
         self._check_open("add a block")
-        if not isinstance(name, str) or not _NAME.match(name):
-            raise DiagramError(f"block names must be identifiers, got {name!r}", location=location)
-        if name in self.blocks:
+        if not isinstance(name, str) or not _PATH.match(name):
+            raise DiagramError(f"block names must be identifiers (or paths 'sub/name' of "
+                               f"identifiers), got {name!r}", location=location)
+        if name in self.blocks or name in self.subsystems:
             raise DiagramError("a block of this name already exists", block=name, location=location)
+        if isinstance(block, Diagram):
+            self._add_diagram(name, block, location)
+            return block
         if not isinstance(block, Block):
-            raise DiagramError(f"expected a Block instance, got {type(block).__name__}",
-                               block=name, location=location)
+            raise DiagramError(f"expected a Block instance or a Diagram, got "
+                               f"{type(block).__name__}", block=name, location=location)
         owner = getattr(block, "_owner", None)
         if owner is not None:
             raise DiagramError(f"this {block.type_label()} instance already belongs to "
@@ -126,6 +145,36 @@ class DiagramBuilder:
         block._owner = f"diagram '{self.name}'"
         self.blocks[name] = block
         return block
+
+    def _add_diagram(self, name: str, diagram: "Diagram", location) -> None:
+        if diagram.T != self.T:
+            raise DiagramError(f"this subsystem was built with T = {diagram.T:g} s, the diagram "
+                               f"runs at T = {self.T:g} s; build it with the same T",
+                               block=name, location=location)
+        inports, outports = boundary_ports(diagram.blocks)
+        self.declare_subsystem(Subsystem(name, inports, outports, diagram.source, location))
+        for path, sub in diagram.subsystems.items():
+            self.subsystems[f"{name}{SEP}{path}"] = Subsystem(
+                f"{name}{SEP}{path}", sub.inports, sub.outports, sub.source, sub.location)
+        for alias, signal in diagram.aliases.items():
+            self.aliases[f"{name}{SEP}{alias}"] = f"{name}{SEP}{signal}"
+        for bname, blk in diagram.blocks.items():
+            self.add(f"{name}{SEP}{bname}", fresh_copy(blk), location=blk.location,
+                     param_locations=blk.param_locations)
+        for w in diagram.wires:
+            self.connect(f"{name}{SEP}{w.src_block}.{w.src_port}",
+                         f"{name}{SEP}{w.dst_block}.{w.dst_port}", location=w.location)
+
+    def declare_subsystem(self, subsystem: Subsystem) -> None:
+        """Say that the blocks named ``subsystem.path/<port>`` (added, or to be added) are the
+        subsystem's Inports and Outports, to be taken out when the diagram is built (for
+        :mod:`blocks.io`, which adds a subsystem file's blocks itself)."""
+        self._check_open("add a subsystem")
+        if subsystem.path in self.blocks or subsystem.path in self.subsystems:
+            raise DiagramError("a block of this name already exists", block=subsystem.path,
+                               location=subsystem.location)
+        self._ports[subsystem.path] = subsystem
+        self.subsystems[subsystem.path] = subsystem
 
     def connect(self, src: str, dst: str, *, location: SourceLocation | None = None) -> None:
         """Wire output ``src`` ('block.port') to input ``dst`` ('block.port')."""
@@ -171,6 +220,10 @@ class Diagram:
     recorded input is 'block.input', holding its driver's values, see :meth:`source_of`),
     ``limits`` (output or state -> bound), ``rate_period`` (ticks).
 
+    Subsystems (:mod:`blocks.core.flatten`): ``subsystems`` (path -> Subsystem, every level)
+    and ``aliases`` (a subsystem port, 'ctl.y', -> the flat signal in its place); blocks inside
+    subsystems are named by their paths, 'ctl/nn'.
+
     Run settings, the defaults of :class:`~blocks.core.simulator.Simulator`: ``duration``
     (s, or None), ``seed`` (int or one per batch row), ``batch``. Provenance: ``source``
     (file), ``files`` and ``texts`` (file -> text, parents of ``extends`` first),
@@ -189,8 +242,16 @@ class Diagram:
         self.files = tuple(builder.texts)
         self.overrides = builder.overrides
         self.spec = builder.spec
-        self.blocks = dict(builder.blocks)
-        self.wires: tuple[Wire, ...] = tuple(builder.wires)
+        self.subsystems = MappingProxyType(dict(builder.subsystems))
+        check_subsystem_names(builder._ports, builder.blocks)
+        flat = Flattening(builder._ports, builder.blocks)
+        self.blocks = {n: b for n, b in builder.blocks.items() if n not in flat.port_blocks}
+        self.wires: tuple[Wire, ...] = tuple(Wire(*w) for w in flat.wires(
+            (w.src_block, w.src_port, w.dst_block, w.dst_port, w.location) for w in builder.wires))
+        # an included Diagram's own ports may be driven from this one's: follow them here too
+        included = {alias: "{}.{}".format(*flat.resolve(*signal.rsplit(".", 1)))
+                    for alias, signal in builder.aliases.items()}
+        self.aliases = MappingProxyType({**included, **self._port_aliases(flat)})
         if not self.blocks:
             raise DiagramError("the diagram has no blocks")
         self._check_stream_keys()
@@ -198,6 +259,12 @@ class Diagram:
         self._check_wires()
         self.widths: dict[str, int] = {}
         self._resolve_widths()
+        for check in flat.width_checks():
+            if self.widths[check.signal] != check.width:
+                raise DiagramError(f"width mismatch: '{check.signal}' has width "
+                                   f"{self.widths[check.signal]} but the subsystem port "
+                                   f"'{check.port}' has width {check.width}",
+                                   port=check.port, location=check.location)
         self.order = tuple(self._schedule())
         self.rate_period = self._rate_period()
         self.recorded: tuple[str, ...] = self._resolve_recorded(builder.recorded)
@@ -222,8 +289,22 @@ class Diagram:
     def __delattr__(self, name: str) -> None:
         raise AttributeError(f"a built Diagram is read-only (cannot delete '{name}')")
 
+    @staticmethod
+    def _port_aliases(flat: Flattening) -> dict[str, str]:
+        """Every subsystem port, by both of its names ('ctl.y' and 'ctl/y.u', 'ctl.u' and
+        'ctl/u.y') -> the flat signal in its place."""
+        out = {}
+        for path, sub in flat.subsystems.items():
+            for p in sub.inports:
+                signal = "{}.{}".format(*flat.resolve_input(path, p))
+                out[f"{path}.{p}"] = out[f"{path}{SEP}{p}.y"] = signal
+            for p in sub.outports:
+                signal = "{}.{}".format(*flat.resolve(path, p))
+                out[f"{path}.{p}"] = out[f"{path}{SEP}{p}.u"] = signal
+        return out
+
     # read-only views do not pickle: ship plain dicts (to worker processes) and wrap them again
-    _VIEWS = ("blocks", "driver", "widths", "limits", "texts", "_wire_of")
+    _VIEWS = ("blocks", "driver", "widths", "limits", "texts", "_wire_of", "subsystems", "aliases")
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
@@ -510,6 +591,15 @@ class Diagram:
         its driver's output where ``inputs_by_driver``, else by itself (a recorded input
         keeps the name the user wrote)."""
         bname, pname = split_signal(text, location)
+        if text.strip() in self.aliases:  # a subsystem's port: the flat signal in its place
+            return [self.aliases[text.strip()]]
+        if pname is None and bname in self.subsystems:  # a subsystem alone: all its outputs
+            return list(dict.fromkeys(self.aliases[f"{bname}.{p}"]
+                                      for p in self.subsystems[bname].outports))
+        if pname is not None and bname in self.subsystems:
+            sub = self.subsystems[bname]
+            raise DiagramError(f"subsystem '{bname}' has no port '{pname}' ({sub.ports_text()})",
+                               block=bname, port=pname, location=location)
         if bname not in self.blocks:
             raise DiagramError(f"unknown block in signal '{text}'", block=bname, location=location)
         blk = self.blocks[bname]
@@ -558,6 +648,9 @@ class Diagram:
             f"{b}[{sum(self.widths[f'{b}.{s}'] for s in self.blocks[b].states)}]" for b in stateful)
             or "none"))
         lines.append("recorded: " + ", ".join(self.recorded))
+        if self.subsystems:
+            lines.append("subsystems:")
+            lines.extend(hierarchy_lines(self.subsystems, self.blocks))
         return "\n".join(lines)
 
 def build(T: float, blocks: dict[str, Block], wires: Iterable[str], record: Iterable[str] = (),

@@ -6,11 +6,14 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class SourceLocation:
-    """A place in a diagram file (1-based line and column, as editors show them)."""
+    """A place in a diagram file (1-based line and column, as editors show them). ``within``:
+    for a file read as a subsystem, where it was included, innermost first ("subsystem 'ctl'
+    at scheme_a.yaml:12:3"), so that a message names the chain of files."""
 
     file: str | None = None
     line: int | None = None
     column: int | None = None
+    within: tuple[str, ...] = ()
 
     def __str__(self) -> str:
         parts = [self.file or "<diagram>"]
@@ -18,7 +21,8 @@ class SourceLocation:
             parts.append(str(self.line))
             if self.column is not None:
                 parts.append(str(self.column))
-        return ":".join(parts)
+        chain = f" (in {', in '.join(self.within)})" if self.within else ""
+        return ":".join(parts) + chain
 
 
 class BlocksError(Exception):

@@ -42,8 +42,8 @@ class LocatedList(list):
         return self.item_locations[index] if index < len(self.item_locations) else self.location
 
 
-def _mark(file: str, mark) -> SourceLocation:
-    return SourceLocation(file, mark.line + 1, mark.column + 1)
+def _mark(file: str, mark, within: tuple[str, ...] = ()) -> SourceLocation:
+    return SourceLocation(file, mark.line + 1, mark.column + 1, within)
 
 
 # Plain scalars are typed by the YAML 1.2 core schema (https://yaml.org/spec/1.2.2/#103-core-schema),
@@ -78,7 +78,7 @@ def _construct_float_12(loader, node):
     return float(text)
 
 
-def _make_loader(file: str):
+def _make_loader(file: str, within: tuple[str, ...] = ()):
     class Loader(yaml.SafeLoader):
         pass
 
@@ -93,10 +93,10 @@ def _make_loader(file: str):
     def construct_mapping(loader, node):
         loader.flatten_mapping(node)
         out = LocatedDict()
-        out.location = _mark(file, node.start_mark)
+        out.location = _mark(file, node.start_mark, within)
         for key_node, value_node in node.value:
             key = loader.construct_object(key_node, deep=True)
-            where = _mark(file, key_node.start_mark)
+            where = _mark(file, key_node.start_mark, within)
             try:
                 hash(key)
             except TypeError:
@@ -106,13 +106,13 @@ def _make_loader(file: str):
                                    f"{out.key_locations[key].line})", location=where)
             out[key] = loader.construct_object(value_node, deep=True)
             out.key_locations[key] = where
-            out.value_locations[key] = _mark(file, value_node.start_mark)
+            out.value_locations[key] = _mark(file, value_node.start_mark, within)
         return out
 
     def construct_sequence(loader, node):
         out = LocatedList(loader.construct_object(child, deep=True) for child in node.value)
-        out.location = _mark(file, node.start_mark)
-        out.item_locations = [_mark(file, child.start_mark) for child in node.value]
+        out.location = _mark(file, node.start_mark, within)
+        out.item_locations = [_mark(file, child.start_mark, within) for child in node.value]
         return out
 
     Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
@@ -120,15 +120,16 @@ def _make_loader(file: str):
     return Loader
 
 
-def load_located(text: str, file: str = "<string>"):
-    """Parse YAML text into Located containers; syntax errors become located DiagramErrors."""
+def load_located(text: str, file: str = "<string>", within: tuple[str, ...] = ()):
+    """Parse YAML text into Located containers; syntax errors become located DiagramErrors.
+    ``within``: where the file is included as a subsystem (:class:`SourceLocation`)."""
     try:
-        return yaml.load(text, Loader=_make_loader(file))  # noqa: S506 - SafeLoader subclass
+        return yaml.load(text, Loader=_make_loader(file, within))  # noqa: S506 - SafeLoader subclass
     except DiagramError:
         raise
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        where = _mark(file, mark) if mark is not None else SourceLocation(file)
+        where = _mark(file, mark, within) if mark is not None else SourceLocation(file, within=within)
         problem = exc.problem or exc.context or "invalid YAML"
         if "could not determine a constructor" in str(exc):
             problem = "tags such as '!!python/...' are not allowed in diagram files"
@@ -139,15 +140,15 @@ def load_located(text: str, file: str = "<string>"):
         column = pos - (text.rfind("\n", 0, pos) + 1) + 1
         char = f"#x{exc.character:04x}" if isinstance(exc.character, int) else repr(exc.character)
         raise DiagramError(f"YAML: unacceptable character {char}: {exc.reason}",
-                           location=SourceLocation(file, line, column)) from None
+                           location=SourceLocation(file, line, column, within)) from None
     except yaml.YAMLError as exc:
         message = " ".join(str(exc).split())  # one line, as every DiagramError
-        raise DiagramError(f"YAML: {message}", location=SourceLocation(file)) from None
+        raise DiagramError(f"YAML: {message}", location=SourceLocation(file, within=within)) from None
     except RecursionError:
-        raise DiagramError("YAML nesting too deep", location=SourceLocation(file)) from None
+        raise DiagramError("YAML nesting too deep", location=SourceLocation(file, within=within)) from None
 
 
-def load_located_file(path: str | Path):
+def load_located_file(path: str | Path, within: tuple[str, ...] = ()):
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -155,4 +156,4 @@ def load_located_file(path: str | Path):
         raise DiagramError(f"no such diagram file: {path}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise DiagramError(f"cannot read diagram file {path}: {exc}") from None
-    return load_located(text, str(path)), text
+    return load_located(text, str(path), within), text

@@ -11,12 +11,15 @@ Format (every key but ``T`` and ``blocks`` optional)::
     batch: 1
     blocks:
       ref:  {type: Constant, params: {value: [1.0]}}
-      loop: {type: Gain, params: {K: 2.0}, every: 1}
+      loop: {type: Gain, params: {K: $K}, every: 1}
+      ctl:  {type: Subsystem, params: {diagram: controller.yaml}}   # see blocks.io.subsystems
     wires:
       - ref.y -> loop.u          # several destinations: 'a.y -> b.u, c.u'
     record: [loop.y]             # default: every output
     limits: {loop.y: 100.0}      # stop the run if |signal| exceeds the bound
     remove: [old_block]          # with extends: drop a parent's block and its wires
+    params: {K: 2.0}             # shared parameters, referenced as $K (see blocks.io.subsystems)
+    plugins: [my_blocks]         # installed modules whose import registers block types
     sweep:                       # read by `blocks sweep` only; see blocks.sweep
       grid: {loop.K: "logspace(-1, 1, 20)"}
       metrics: {E: ref.y - loop.y}   # Σ‖ref.y − loop.y‖² over the window
@@ -40,12 +43,15 @@ from ..core.errors import DiagramError, SourceLocation
 from ..core.params import brief_repr
 from ..core.settings import check_batch, check_seed, steps_for
 from .located_yaml import LocatedDict, LocatedList, load_located, load_located_file
+from .plugins import load_plugins, parse_plugins
+from .subsystems import (DIAGRAM_PARAM, SUBSYSTEM, SubsystemSpec, check_subsystem,
+                         include_subsystems, parse_params, resolved_params)
 
-TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "blocks", "wires",
-            "record", "limits", "remove", "sweep")
+TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "params",
+            "plugins", "blocks", "wires", "record", "limits", "remove", "sweep")
 BLOCK_KEYS = ("type", "params", "every", "doc")
 SWEEP_KEYS = ("grid", "metrics", "window", "chunk")
-_PORT = r"[A-Za-z_]\w*\.[A-Za-z_]\w*"
+_PORT = r"[A-Za-z_]\w*(?:/[A-Za-z_]\w*)*\.[A-Za-z_]\w*"
 #: a sweep metric: Σ‖a − b‖² (``a.port - b.port``) or Σ‖a‖² (``a.port``) over the window; the
 #: groups are a and b
 METRIC_PATTERN = rf"^\s*({_PORT})\s*(?:-\s*({_PORT})\s*)?$"
@@ -93,6 +99,10 @@ class DiagramSpec:
     sweep: dict[str, Any] | None = None     # the `sweep:` section (plain values), for blocks.sweep
     # where its entries are: "grid", "metrics", "window", "chunk" and "metrics.NAME" (the expression)
     sweep_locations: dict[str, SourceLocation | None] = field(default_factory=dict)
+    # shared parameters: name -> (value, where given); see blocks.io.subsystems
+    params: dict[str, tuple[Any, SourceLocation | None]] = field(default_factory=dict)
+    plugins: list[tuple[str, SourceLocation | None]] = field(default_factory=list)
+    subsystems: dict[str, SubsystemSpec] = field(default_factory=dict)  # path -> what it is
 
 
 # ---------------------------------------------------------------------- parsing
@@ -161,6 +171,10 @@ def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "")
                                               positive=True)), lim.loc(sig))
     if "sweep" in data:
         spec.sweep, spec.sweep_locations = _parse_sweep(data["sweep"], data.loc("sweep"))
+    if "params" in data:
+        spec.params = parse_params(data["params"], data.loc("params"))
+    if "plugins" in data:
+        spec.plugins = parse_plugins(data["plugins"], data.loc("plugins"))
     extends = None
     if "extends" in data:
         extends = _expect(data["extends"], str, "'extends'", data.loc("extends"))
@@ -322,6 +336,8 @@ def merge_specs(parent: DiagramSpec, child: DiagramSpec, child_data_keys) -> Dia
                                if k.split(".")[0] not in given}
         out.sweep_locations.update(child.sweep_locations)
     out.locations.update(child.locations)
+    out.params.update(child.params)
+    out.plugins += [p for p in child.plugins if p[0] not in {q[0] for q in out.plugins}]
     out.remove = []
     for bname, where in child.remove:
         if bname not in out.blocks:
@@ -356,7 +372,24 @@ def _real_path(path: Path) -> Path:
         return path.absolute()
 
 
-def load_spec(path: str | Path, *, _depth: int = 0, _seen: tuple = ()) -> DiagramSpec:
+def load_spec(path: str | Path, *, within: tuple[str, ...] = (), _subsystem_depth: int = 0,
+              _subsystem_seen: tuple = ()) -> DiagramSpec:
+    """Read a diagram file, following ``extends`` chains, with its subsystems' files included
+    (:func:`blocks.io.subsystems.include_subsystems`; ``within``: where this file is included,
+    for messages)."""
+    spec = _load_spec(path, within=within)
+    spec = include_subsystems(spec, _load_subsystem, depth=_subsystem_depth,
+                              seen=_subsystem_seen + (str(_real_path(Path(path))),))
+    load_plugins(spec.plugins)  # before anything copies the registry (a sweep's metrics)
+    return spec
+
+
+def _load_subsystem(path, within, depth, seen) -> DiagramSpec:
+    return load_spec(path, within=within, _subsystem_depth=depth, _subsystem_seen=seen)
+
+
+def _load_spec(path: str | Path, *, within: tuple[str, ...] = (), _depth: int = 0,
+               _seen: tuple = ()) -> DiagramSpec:
     """Read a diagram file, following ``extends`` chains.
 
     Messages name each file as it was given; ``files`` and the keys of ``texts`` are each
@@ -364,7 +397,7 @@ def load_spec(path: str | Path, *, _depth: int = 0, _seen: tuple = ()) -> Diagra
     with '..', a symlink) has the same texts and hits the same caches. An ``extends`` path is
     relative to the real file (a symlinked diagram extends its target's neighbours)."""
     path = Path(path)
-    data, text = load_located_file(path)
+    data, text = load_located_file(path, within)
     spec, extends = parse_spec(data, str(path), text=text)
     real = _real_path(path)
     spec.files, spec.texts = [str(real)], {str(real): text}
@@ -380,7 +413,7 @@ def load_spec(path: str | Path, *, _depth: int = 0, _seen: tuple = ()) -> Diagra
                            f"(at {extends})", location=data.loc("extends"))
     if not is_file:
         raise DiagramError(f"extends a file that does not exist: {extends}", location=data.loc("extends"))
-    parent = load_spec(parent_path, _depth=_depth + 1, _seen=_seen + (real,))
+    parent = _load_spec(parent_path, within=within, _depth=_depth + 1, _seen=_seen + (real,))
     return merge_specs(parent, spec, set(data))
 
 
@@ -389,8 +422,10 @@ def parse_text(text: str, file: str = "<string>") -> DiagramSpec:
     data = load_located(text, file)
     spec, extends = parse_spec(data, file, name="diagram" if file.startswith("<") else None, text=text)
     if extends is not None:
-        parent = load_spec(Path(extends))
+        parent = _load_spec(Path(extends))
         spec = merge_specs(parent, spec, set(data))
+    spec = include_subsystems(spec, _load_subsystem)
+    load_plugins(spec.plugins)
     return spec
 
 
@@ -412,7 +447,9 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
             value = _plain(load_located(raw, where.file)) if raw.strip() else None
         except (DiagramError, ValueError, RecursionError):
             raise DiagramError(f"cannot read the value {raw!r}", location=where) from None
-        if "." not in key:
+        if "." not in key and key in spec.params:
+            spec.params[key] = (value, where)
+        elif "." not in key:
             if key == "seed":
                 spec.seed = _parse_seed(value, where)
             elif key in ("T", "duration"):
@@ -422,18 +459,28 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
             if key in ("seed", "T", "duration", "batch"):
                 spec.locations[key] = where
             else:
-                raise DiagramError(f"cannot override '{key}': use T, duration, seed, batch or "
-                                   f"block.param", location=where)
+                shared = f", a shared parameter ({', '.join(spec.params)})" if spec.params else ""
+                raise DiagramError(f"cannot override '{key}': use T, duration, seed, batch"
+                                   f"{shared} or block.param", location=where)
         else:
-            bname, param = key.split(".", 1)
-            if bname not in spec.blocks:
-                raise DiagramError(f"override names an unknown block; blocks are: "
-                                   f"{', '.join(spec.blocks)}", block=bname, location=where)
-            blk = spec.blocks[bname]
-            blk.params[param] = value
-            blk.param_locations[param] = where
+            set_block_param(spec, key, value, where, "override")
         spec.overrides.append(text)
     return spec
+
+
+def set_block_param(spec: DiagramSpec, key: str, value, where, what: str) -> None:
+    """Set ``block.param`` (``ctl/nn.eta``; ``ctl.K_P`` for a subsystem's parameter) in the
+    spec; ``what`` names the setter in errors ("override", "sweep axis")."""
+    bname, param = key.split(".", 1)
+    if bname not in spec.blocks:
+        raise DiagramError(f"{what} names an unknown block; blocks are: "
+                           f"{', '.join(spec.blocks)}", block=bname, location=where)
+    blk = spec.blocks[bname]
+    if blk.type == SUBSYSTEM and param == DIAGRAM_PARAM:
+        raise DiagramError(f"a subsystem's file is read with the diagram and cannot be changed "
+                           f"by an {what}; edit the file", block=bname, param=param, location=where)
+    blk.params[param] = value
+    blk.param_locations[param] = where
 
 
 def build_diagram(spec: DiagramSpec, registry: Registry | None = None) -> Diagram:
@@ -442,6 +489,7 @@ def build_diagram(spec: DiagramSpec, registry: Registry | None = None) -> Diagra
     ``registry``: the block types the file may name (default: every shipped type,
     :func:`blocks.catalog.registry`). The Diagram carries the spec's duration, seed, batch,
     texts and overrides."""
+    load_plugins(spec.plugins)  # again: a worker process builds specs it did not read
     if registry is None:
         from .. import catalog
 
@@ -468,6 +516,9 @@ def build_diagram(spec: DiagramSpec, registry: Registry | None = None) -> Diagra
     for bname, bspec in spec.blocks.items():
         if bspec.type is None:
             raise DiagramError("block entry has no 'type'", block=bname, location=bspec.location)
+        if bspec.type == SUBSYSTEM:
+            builder.declare_subsystem(check_subsystem(spec, bname, spec.T).boundary())
+            continue
         if bspec.type not in registry:
             from ..catalog import unknown_type_hint
             raise DiagramError(f"unknown block type '{bspec.type}'{_suggest(bspec.type, registry)}; "
@@ -475,16 +526,17 @@ def build_diagram(spec: DiagramSpec, registry: Registry | None = None) -> Diagra
                                location=bspec.type_location)
         cls = registry.get(bspec.type)
         specs = cls.param_specs()
+        params, param_locations = resolved_params(spec, bname, bspec)
         for pname in bspec.params:
             if pname in specs and specs[pname].kind == "object":
                 raise DiagramError("this parameter takes a Python object and can only be given "
                                    "from Python", block=bname, param=pname,
                                    location=bspec.param_locations.get(pname))
         try:
-            block = cls(**bspec.params)
+            block = cls(**params)
         except TypeError as exc:  # a block class with its own __init__ signature
             raise DiagramError(str(exc), block=bname, location=bspec.location) from None
-        builder.add(bname, block, location=bspec.location, param_locations=bspec.param_locations)
+        builder.add(bname, block, location=bspec.location, param_locations=param_locations)
     for w in spec.wires:
         builder.connect(w.src, w.dst, location=w.location)
     for sig, loc in spec.record:

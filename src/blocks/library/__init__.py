@@ -1,10 +1,11 @@
 """Generic blocks: sources, maths, discrete-time memory and python-control LTI systems.
 Importing this package registers them."""
-from . import discrete, lti, math, sources  # noqa: F401  (registration)
+from . import discrete, lti, math, ports, sources  # noqa: F401  (registration)
 from .discrete import Differencer, Integrator, UnitDelay
 from .lti import LTISystem
 from .math import Demux, Gain, Mux, Saturation, Sum
+from .ports import Outport
 from .sources import Constant, Inport, Sine, Step
 
-__all__ = ["Constant", "Inport", "Step", "Sine", "Gain", "Sum", "Mux", "Demux", "Saturation",
+__all__ = ["Constant", "Inport", "Outport", "Step", "Sine", "Gain", "Sum", "Mux", "Demux", "Saturation",
            "UnitDelay", "Differencer", "Integrator", "LTISystem"]

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..core.errors import DiagramError, DivergenceError
 from ..core.simulator import Simulator
+from ..io.plugins import load_plugins
 from ..io.spec import DiagramSpec, build_diagram
 from . import metrics as _metrics
 
@@ -68,6 +69,7 @@ def run_chunk(task: ChunkTask, stop: threading.Event | None = None) -> ChunkOutc
     from .plan import code_version
 
     start = time.perf_counter()
+    load_plugins(task.spec.plugins)  # before the registry is copied: their types are in it
     diagram = build_diagram(task.spec, _metrics.registry_with_metrics(catalog.registry()))
     sim = Simulator(diagram, batch=task.rows, seed=task.seed, meta={"sweep_chunk": task.key},
                     engine=task.engine)

@@ -22,7 +22,9 @@ from .. import catalog
 from ..core.errors import DiagramError, SourceLocation
 from ..core.results import code_fingerprint, numerical_versions
 from ..core.engines import AUTO, check_engine, engine_that_runs
-from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec
+from ..io.plugins import load_plugins
+from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec, set_block_param
+from ..io.subsystems import SUBSYSTEM
 from . import metrics as _metrics
 from .axes import Axis, product, read_list, axes_from_section
 
@@ -90,11 +92,11 @@ class Plan:
                 seed = [int(v) for v in values]
             elif name == "T":
                 spec.T = float(values[0])
+            elif name in spec.params:  # a shared parameter
+                spec.params[name] = ({"per_row": values} if self.per_row[name] else values[0], where)
             else:
-                block, param = name.split(".", 1)
-                bspec = spec.blocks[block]
-                bspec.params[param] = {"per_row": values} if self.per_row[name] else values[0]
-                bspec.param_locations[param] = where
+                set_block_param(spec, name, {"per_row": values} if self.per_row[name] else values[0],
+                                where, "sweep axis")
         return _metrics.attach(spec, self.metrics, keep_record=keep_history), rows, seed
 
 
@@ -169,13 +171,23 @@ def _per_row(spec: DiagramSpec, name: str) -> bool:
         return True
     if name in TOP_LEVEL:
         return False
+    if name in spec.params:  # a shared parameter: per row where what it sets is
+        return True
     block, dot, param = name.partition(".")
     if not dot:
-        raise DiagramError(f"cannot sweep '{name}': use seed, T or block.param", location=where)
+        raise DiagramError(f"cannot sweep '{name}': use seed, T, a shared parameter or "
+                           f"block.param", location=where)
     if block not in spec.blocks:
         raise DiagramError(f"sweep axis names an unknown block; blocks are: {', '.join(spec.blocks)}",
                            block=block, location=where)
     btype = spec.blocks[block].type
+    if btype == SUBSYSTEM:  # a subsystem's parameter: per row where what it sets is
+        declared = spec.subsystems[block].params
+        if param not in declared:
+            raise DiagramError(f"unknown parameter of this subsystem; known: "
+                               f"{', '.join(declared) or 'none'}", block=block, param=param,
+                               location=where)
+        return True
     reg = catalog.registry()
     specs = reg.get(btype).param_specs() if btype in reg else {}
     if param not in specs:
@@ -219,6 +231,7 @@ def _key_chunks(plan: Plan, first) -> None:
 def _build(plan: Plan, chunk: Chunk):
     """(diagram, rows) of one chunk."""
     spec, rows, _ = plan.chunk_spec(chunk)
+    load_plugins(spec.plugins)  # before the registry is copied: their types are in it
     return build_diagram(spec, _metrics.registry_with_metrics(catalog.registry())), rows
 
 
