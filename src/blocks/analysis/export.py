@@ -16,11 +16,12 @@ import numpy as np
 
 from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError, DivergenceError, SourceLocation
+from ..core.flatten import boundary_ports
 from ..core.simulator import Simulator
 
 # block types whose one-step map is linear in (state, inputs); sources are exogenous signals
 LINEAR_TYPES = frozenset({"Gain", "Sum", "Mux", "Demux", "UnitDelay", "Differencer",
-                          "Integrator", "LTISystem"})
+                          "Integrator", "LTISystem", "Outport"})
 SOURCE_TYPES = frozenset({"Constant", "Step", "Sine", "Inport"})
 # python-control reserves '.' in input and output names for 'subsystem.signal'
 SIGNAL_SEP = ":"
@@ -41,7 +42,7 @@ class Layout:
 
     states: tuple[str, ...]    # 'block.state' signals, concatenated in this order
     inputs: tuple[str, ...]    # 'block.y' of every Inport
-    outputs: tuple[str, ...]   # recorded signals
+    outputs: tuple[str, ...]   # 'block.y' of every Outport, or, without any, recorded signals
     widths: dict
 
     @classmethod
@@ -49,7 +50,9 @@ class Layout:
         states = tuple(f"{b}.{s}" for b, blk in diagram.blocks.items() for s in blk.states)
         inputs = tuple(f"{b}.{next(iter(blk.output_ports))}" for b, blk in diagram.blocks.items()
                        if getattr(blk, "external_input", False))
-        return cls(states, inputs, tuple(diagram.recorded), dict(diagram.widths))
+        # a subsystem's file alone: its Outports are its outputs, as where it is included
+        outports = tuple(f"{b}.y" for b in boundary_ports(diagram.blocks)[1])
+        return cls(states, inputs, outports or tuple(diagram.recorded), dict(diagram.widths))
 
     def size(self, signals) -> int:
         return sum(self.widths[s] for s in signals)
@@ -243,7 +246,8 @@ def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = Fals
     ``linear=False`` (default): a ``control.NonlinearIOSystem`` whose update and output
     functions run one tick of the scheduler: states ``block.state[i]`` (the diagram's state
     vector, see :func:`initial_state`), inputs the ``Inport`` blocks (``block:y[i]``), outputs
-    the recorded signals (``block:port[i]``). So
+    the ``Outport`` blocks (``block:y[i]``: a subsystem's file alone is the subsystem) or,
+    in a diagram without any, the recorded signals (``block:port[i]``). So
     ``control.input_output_response(sys, np.arange(n) * T, u, X0=initial_state(d))``
     reproduces ``n`` ticks of a run, and ``control.linearize`` / ``find_operating_point`` apply.
 

@@ -171,7 +171,8 @@ class Flattening:
         """The widths the Inports and Outports taken out declared, on the signals now in
         their place."""
         checks = []
-        for path, name in sorted(self._inputs | self._outputs):
+        ports = [(s.path, p) for s in self.subsystems.values() for p in s.inports + s.outports]
+        for path, name in ports:  # inputs first: a wrong driver is named before what follows
             blk = self.blocks[f"{path}{SEP}{name}"]
             width = blk.width
             if width is None:
