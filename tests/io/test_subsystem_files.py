@@ -198,3 +198,54 @@ def test_chunk_keys_change_with_a_subsystem_file(files):
     before = keys()
     (files / "lib" / "parts" / "filter.yaml").write_text(FILTER + "# a comment\n")
     assert keys() != before
+
+
+# ---------------------------------------------------------------------- the JSON Schema
+def as_json(text: str):
+    from blocks.io.located_yaml import load_located
+    from blocks.io.spec import _plain
+
+    return _plain(load_located(text))
+
+
+@pytest.fixture(scope="module")
+def validator():
+    import jsonschema
+
+    from blocks import catalog
+    from blocks.io.schema import diagram_schema
+
+    return jsonschema.Draft202012Validator(diagram_schema(catalog.registry()))
+
+
+def test_subsystem_files_validate(validator):
+    for text in (FILTER, MIDDLE, TOP):
+        assert not list(validator.iter_errors(as_json(text))), text
+
+
+def test_plugins_and_paths_validate(validator):
+    data = as_json(TOP)
+    data["plugins"] = ["my_blocks", "pkg.more_blocks"]
+    data["record"].append("m/a/g")
+    data["wires"].append("m/a/g.y -> c.u")  # the schema checks the form, the loader the ports
+    assert not list(validator.iter_errors(data))
+
+
+@pytest.mark.parametrize("edit", [
+    lambda d: d["blocks"]["m"]["params"].pop("diagram"),            # a subsystem needs its file
+    lambda d: d["blocks"]["m"].update(every=2),                      # a subsystem has no rate
+    lambda d: d["params"].update(K="$K"),                            # a default is a value
+    lambda d: d["params"].update({"9K": 1.0}),                       # names are identifiers
+    lambda d: d.update(plugins=["./my_blocks.py"]),                  # never a path
+    lambda d: d["blocks"]["c"]["params"].update(value="$ K"),        # a reference is $NAME
+    lambda d: d["record"].append("m//a.y"),
+])
+def test_broken_forms_are_refused(validator, edit, files):
+    import yaml
+
+    data = as_json(TOP)
+    edit(data)
+    assert list(validator.iter_errors(data))
+    (files / "top.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(DiagramError):
+        load_diagram(files / "top.yaml")

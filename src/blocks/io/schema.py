@@ -6,14 +6,19 @@ from typing import Any
 from ..core.block import Registry
 from ..core.params import Param
 from .spec import METRIC_NAME_PATTERN, METRIC_PATTERN
+from .subsystems import DIAGRAM_PARAM, REF_PATTERN, SUBSYSTEM
 
 _NUMBER = {"type": "number"}
 _VECTOR = {"type": "array", "items": _NUMBER}
 _MATRIX = {"type": "array", "items": _VECTOR}
-_SIGNAL = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)?$"}
+_PATH = r"[A-Za-z_]\w*(?:/[A-Za-z_]\w*)*"   # a block, or a block inside subsystems: ctl/nn
+_END = rf"{_PATH}\.[A-Za-z_]\w*"
+_SIGNAL = {"type": "string", "pattern": rf"^{_PATH}(\.[A-Za-z_][A-Za-z0-9_]*)?$"}
 _WIRE = {"type": "string",
-         "pattern": r"^\s*[A-Za-z_]\w*\.[A-Za-z_]\w*\s*->\s*[A-Za-z_]\w*\.[A-Za-z_]\w*"
-                    r"(\s*,\s*[A-Za-z_]\w*\.[A-Za-z_]\w*)*\s*$"}
+         "pattern": rf"^\s*{_END}\s*->\s*{_END}(\s*,\s*{_END})*\s*$"}
+#: a parameter's value may be a reference to a shared or subsystem parameter ($K_P)
+_REFERENCE = {"type": "string", "pattern": REF_PATTERN,
+              "description": "the value of parameter NAME of this file's params: ($NAME)"}
 
 
 def param_schema(p: Param) -> dict[str, Any]:
@@ -48,6 +53,7 @@ def param_schema(p: Param) -> dict[str, Any]:
              + ([{"type": "array", "items": s, "minItems": 1}] if kind in ("float", "int") else [])}
     if p.optional:
         s = {"anyOf": [s, {"type": "null"}]}
+    s = {"anyOf": [s, _REFERENCE]}
     desc = p.doc + (f" [{p.unit}]" if p.unit else "")
     if desc:
         s["description"] = desc
@@ -79,6 +85,25 @@ def block_schema(type_name: str, cls) -> dict[str, Any]:
 _PARTIAL = "partial_block_entry"
 
 
+def subsystem_schema() -> dict[str, Any]:
+    """A ``type: Subsystem`` entry: its file and the values of the parameters that file
+    declares (which the schema of the including file cannot know)."""
+    return {
+        "type": "object",
+        "description": "a diagram file used as a block (blocks.io.subsystems); its Inports and "
+                       "Outports are its ports",
+        "properties": {"type": {"const": SUBSYSTEM},
+                       "params": {"type": "object",
+                                  "properties": {DIAGRAM_PARAM: {
+                                      "type": "string", "description": "its diagram file, "
+                                      "relative to this file"}},
+                                  "required": [DIAGRAM_PARAM]},
+                       "doc": {"type": "string"}},
+        "required": ["type", "params"],
+        "additionalProperties": False,
+    }
+
+
 def partial_block_schema() -> dict[str, Any]:
     """A block entry without ``type`` (only in a file that ``extends`` another): it updates the
     parameters of the parent's block of that name, whose type the schema cannot know."""
@@ -98,6 +123,7 @@ def diagram_schema(registry: Registry) -> dict[str, Any]:
     types = list(registry)
     defs = {t: block_schema(t, registry.get(t)) for t in types}
     defs[_PARTIAL] = partial_block_schema()
+    defs[SUBSYSTEM] = subsystem_schema()
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "$id": "https://blocks.invalid/diagram.schema.json",
@@ -116,11 +142,20 @@ def diagram_schema(registry: Registry) -> dict[str, Any]:
             "blocks": {"type": "object",
                        "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
                        "additionalProperties": {"oneOf": [{"$ref": f"#/$defs/{t}"}
-                                                          for t in list(types) + [_PARTIAL]]}},
+                                                          for t in list(types) + [_PARTIAL, SUBSYSTEM]]}},
             "wires": {"type": "array", "items": _WIRE},
             "record": {"type": "array", "items": _SIGNAL},
             "limits": {"type": "object", "additionalProperties": {"type": "number", "exclusiveMinimum": 0}},
             "remove": {"type": "array", "items": {"type": "string"}},
+            "params": {"type": "object", "description": "shared parameters (at the top level) or "
+                       "the subsystem's parameters (in a subsystem file): NAME -> default value, "
+                       "referenced by block parameters as $NAME",
+                       "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
+                       "additionalProperties": {"not": _REFERENCE}},
+            "plugins": {"type": "array", "description": "installed modules whose import registers "
+                        "block types (module names, never paths)",
+                        "items": {"type": "string",
+                                  "pattern": r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$"}},
             "sweep": {"type": "object", "description": "axes and metrics for `blocks sweep`",
                       "properties": {
                           "grid": {"type": "object", "description": "axes: NAME (block.param, seed, T) -> "
