@@ -6,7 +6,9 @@ names changed) and by edits of the parsed structure (values replaced, keys remov
 Every variant must load and run a few steps, or raise DiagramError (DivergenceError while
 running) with a one-line message — never anything else.
 
-example_lqr.yaml (core blocks only) gets 500 variants, every other shipped diagram 80. They run
+example_lqr.yaml (core blocks only) gets 500 variants, every other shipped diagram 80, and each
+file of tests/diagrams/subsystems (nested subsystem files with parameters, and a plugin's block
+type named in a ``plugins:`` list) 130 to 250, the whole diagram loaded from its top. They run
 in one subprocess with a cap on its address space and a CPU-time limit per variant, so a variant that
 makes a block allocate or compute without bound fails the test instead of hanging the machine.
 """
@@ -216,15 +218,20 @@ class VariantTimeout(BaseException):  # not Exception: the core must not wrap it
     pass
 
 
-def check_diagram(source: Path, workdir: Path, n_text: int, n_tree: int, seconds: float) -> dict:
-    """Try every distinct variant of ``source``; returns outcome counts and failures."""
+def check_diagram(source: Path, workdir: Path, n_text: int, n_tree: int, seconds: float, *,
+                  root: Path | None = None, entry: str | None = None) -> dict:
+    """Try every distinct variant of ``source``; returns outcome counts and failures. The
+    diagram loaded is ``entry`` of the folder ``root`` (default: ``source`` itself in its
+    folder), so a variant of a subsystem file is tried where it is included."""
     import signal
 
     catalog.registry()
     # a copy of the whole folder, so 'extends' between shipped diagrams still resolves
+    root = root or source.parent
     work = workdir / source.stem
-    shutil.copytree(source.parent, work)
-    target = work / source.name
+    shutil.copytree(root, work)
+    target = work / source.relative_to(root)
+    loaded = work / entry if entry else target
     outcomes = {"ok": 0, "diagram": 0, "diverged": 0}
     failures, seen = [], set()
 
@@ -244,7 +251,7 @@ def check_diagram(source: Path, workdir: Path, n_text: int, n_tree: int, seconds
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    outcomes[try_variant(target)] += 1
+                    outcomes[try_variant(loaded)] += 1
             except (Exception, VariantTimeout) as exc:  # noqa: BLE001 - that is the point
                 failures.append(f"{label}: {type(exc).__name__}: {str(exc)[:500]}\n"
                                 f"--- variant ---\n{text[:1500]}")
@@ -310,17 +317,56 @@ def report(tmp_path_factory, request):
 
 @pytest.mark.parametrize("name", _params([p.name for p in DIAGRAMS]))
 def test_corrupted_diagrams_give_only_diagram_errors(report, name):
-    r = report[name]
+    _check_report(report[name], *COUNTS.get(name, OTHER_COUNTS), name)
+
+
+def _check_report(r: dict, n_text: int, n_tree: int, name: str) -> None:
     failures = r["failures"]
     assert not failures, f"{len(failures)} variants of {name} raised other exceptions; first:\n" + \
         "\n\n".join(failures[:3])
     outcomes, total = r["outcomes"], r["distinct"]
     assert sum(outcomes.values()) == total
     # not vacuous: many distinct variants (small files give fewer), both outcomes frequent
-    n_text, n_tree = COUNTS.get(name, OTHER_COUNTS)
     assert total > 0.6 * (n_text + n_tree), total
     assert outcomes["diagram"] > 0.3 * total, outcomes
     assert outcomes["ok"] + outcomes["diverged"] > 0.05 * total, outcomes
+
+
+# ---------------------------------------------------------------------- subsystems and plugins
+SUBSYSTEMS = ROOT / "tests" / "diagrams" / "subsystems"
+PLUGIN_SRC = ROOT / "examples" / "plugin_package" / "src"  # the example plugin, not installed
+SUBSYSTEM_COUNTS = {"top.yaml": (150, 100), "lib/controller.yaml": (120, 80), "lib/pi.yaml": (80, 50)}
+
+
+def _subsystem_worker(out: str, workdir: str, names: list[str]) -> None:
+    import json
+    import resource
+    import sys
+
+    sys.path.insert(0, str(PLUGIN_SRC))  # installed, as far as plugins: is concerned
+    try:
+        resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+    except (ValueError, OSError):
+        pass
+    resource.setrlimit(resource.RLIMIT_CPU, (WORKER_CPU, WORKER_CPU))
+    report = {name: check_diagram(SUBSYSTEMS / name, Path(workdir), *SUBSYSTEM_COUNTS[name],
+                                  PER_VARIANT, root=SUBSYSTEMS, entry="top.yaml") for name in names}
+    report["unchanged"] = try_variant(SUBSYSTEMS / "top.yaml")
+    Path(out).write_text(json.dumps(report))
+
+
+@pytest.fixture(scope="module")
+def subsystem_report(tmp_path_factory):
+    return _run_worker(tmp_path_factory, "_subsystem_worker", list(SUBSYSTEM_COUNTS))
+
+
+@pytest.mark.parametrize("name", list(SUBSYSTEM_COUNTS))
+def test_corrupted_subsystem_files_and_plugin_lists_give_only_diagram_errors(subsystem_report, name):
+    _check_report(subsystem_report[name], *SUBSYSTEM_COUNTS[name], name)
+
+
+def test_the_subsystem_corpus_runs_as_it_is(subsystem_report):
+    assert subsystem_report["unchanged"] == "ok"
 
 
 def test_shipped_diagrams_exist():
