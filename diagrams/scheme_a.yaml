@@ -4,13 +4,16 @@ description: NN inverse control, Scheme A, on the circle (Table 1)
 T: 0.005            # s
 duration: 8.0       # s: two periods; metrics use the second
 seed: 0
+# the CT law's gains (eq. 3), which the NN's plant Jacobian J assumes (eq. 17): one value for
+# both, so `--set K_P=50` changes the two together
+params: {K_P: 100.0, K_D: 20.0}   # 1/s², 1/s
 blocks:
   traj:  {type: CircleTrajectory, params: {radius: 0.15, period: 4.0}}
   nn:
     type: NNPrefilter
     params: {phi: pda, hidden: 6, activation: tanh, eta: 0.006, alpha: 0.9,
-             gradient: residual, K_P: 100.0, K_D: 20.0}
-  ct:    {type: ComputedTorque, params: {K_P: 100.0, K_D: 20.0}}
+             gradient: residual, K_P: $K_P, K_D: $K_D}
+  ct:    {type: ComputedTorque, params: {K_P: $K_P, K_D: $K_D}}
   plant: {type: PumaPlant, params: {payload_mass: 10.0, coulomb: 5.0, viscous: 8.0, substeps: 5}}
   wrist: {type: WristPosition}
   e_p:   {type: Sum, params: {signs: "+-"}}     # ε = q_d − q

@@ -54,6 +54,9 @@ def test_plugin_option_lists_the_type_with_its_origin(with_plugin):
     assert described.stdout.startswith("ExponentialAverage (plugin blocks_ema)\n")
     # without it, the type is unknown: nothing imports a module no one named
     assert "ExponentialAverage" not in blocks("list", env=with_plugin).stdout
+    # the environment variable --plugin passes on to the processes a command starts
+    listed = blocks("list", env={**with_plugin, "BLOCKS_PLUGINS": "blocks_ema"}).stdout
+    assert "ExponentialAverage" in listed
 
 
 def test_a_diagram_naming_the_type_runs_with_the_option_or_its_plugins_list(with_plugin, tmp_path):
