@@ -249,3 +249,23 @@ def test_broken_forms_are_refused(validator, edit, files):
     (files / "top.yaml").write_text(yaml.safe_dump(data))
     with pytest.raises(DiagramError):
         load_diagram(files / "top.yaml")
+
+
+def test_a_file_cannot_name_a_block_by_a_path(files):
+    (files / "top.yaml").write_text(TOP.replace("blocks:\n", "blocks:\n  m/a/g: {type: Gain, params: {K: 1.0}}\n"))
+    with pytest.raises(DiagramError, match=r"top.yaml:5:3: block names must be identifiers, got "
+                                           r"'m/a/g' \(a path names a block inside a subsystem"):
+        load_diagram(files / "top.yaml")
+
+
+def test_limits_name_subsystem_ports_and_inner_signals(files):
+    from blocks.core import DivergenceError
+
+    for signal in ("m.y", "m/b/g.y"):
+        (files / "top.yaml").write_text(TOP + f"limits: {{{signal}: 15.0}}\n")
+        d = load_diagram(files / "top.yaml")
+        assert d.limits == {"m/b/g.y": 15.0}
+        with pytest.raises(DivergenceError) as err:
+            simulate(d)
+        # m.y = 2·5·c one tick late: 20 > 15 at t = 0.1 s
+        assert err.value.signal == "m/b/g.y" and err.value.time == pytest.approx(0.1)

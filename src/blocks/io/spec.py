@@ -222,6 +222,11 @@ def _parse_block(bname, entry, parent: LocatedDict) -> BlockSpec:
     where = parent.key_loc(bname)
     if not isinstance(bname, str):
         raise DiagramError(f"block names must be strings, got {brief_repr(bname)}", location=where)
+    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", bname):
+        # 'a/b' is the name of block b inside subsystem a, given by a's own file
+        raise DiagramError(f"block names must be identifiers, got {bname!r}"
+                           + (" (a path names a block inside a subsystem; set it there, or "
+                              "with --set)" if "/" in bname else ""), location=where)
     if not isinstance(entry, LocatedDict):
         raise DiagramError(f"a block entry must be a mapping with 'type' and 'params', got "
                            f"{brief_repr(entry)}", block=bname, location=parent.loc(bname))
