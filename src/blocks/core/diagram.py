@@ -17,8 +17,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from .block import Block, stream_key
 from .errors import DiagramError, SourceLocation
-from .flatten import (SEP, Flattening, Subsystem, boundary_ports, check_subsystem_names,
-                      fresh_copy, hierarchy_lines)
+from .flatten import SEP, Flattening, Subsystem, boundary_ports, fresh_copy, hierarchy_lines
 from .settings import check_batch, check_seed, steps_for
 
 MAX_RATE_PERIOD = 4096  # ticks: one call list per phase of the multirate pattern
@@ -243,7 +242,6 @@ class Diagram:
         self.overrides = builder.overrides
         self.spec = builder.spec
         self.subsystems = MappingProxyType(dict(builder.subsystems))
-        check_subsystem_names(builder._ports, builder.blocks)
         flat = Flattening(builder._ports, builder.blocks)
         self.blocks = {n: b for n, b in builder.blocks.items() if n not in flat.port_blocks}
         self.wires: tuple[Wire, ...] = tuple(Wire(*w) for w in flat.wires(

@@ -183,14 +183,6 @@ class Flattening:
         return checks
 
 
-def check_subsystem_names(subsystems: dict[str, Subsystem], blocks) -> None:
-    """A subsystem's name may not also be a block's (``ctl.y`` would name two things)."""
-    for path, sub in subsystems.items():
-        if path in blocks:
-            raise DiagramError("a block and a subsystem have this name", block=path,
-                               location=sub.location)
-
-
 def hierarchy_lines(subsystems: dict[str, Subsystem], blocks) -> list[str]:
     """The tree of subsystems and their blocks, for `blocks check`: one line per subsystem,
     indented by depth, with the file it came from and its ports."""

@@ -218,7 +218,3 @@ def check_subsystem(spec, bname: str, T: float) -> SubsystemSpec:
                            location=sub.T_location or bspec.location)
     return sub
 
-
-def hierarchy(spec) -> list[str]:
-    """The subsystems of a spec, one line each, indented by depth (``blocks check``)."""
-    return [f"{'  ' * (p.count(SEP) + 1)}{p}: {s.shown}" for p, s in sorted(spec.subsystems.items())]
