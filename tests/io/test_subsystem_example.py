@@ -50,3 +50,21 @@ def test_an_error_in_the_controller_names_both_files(tmp_path):
     with pytest.raises(DiagramError, match=r"lib/controller.yaml:\d+:\d+ \(in subsystem 'ctl' at "
                                            r".*loop.yaml:\d+:\d+\): block 'ctl/ki', parameter 'K'"):
         load_diagram(tmp_path / "loop.yaml")
+
+
+def test_a_subsystem_file_read_in_python_with_its_parameters_is_the_same_loop():
+    """The README's form: the controller file loaded with its parameters, added from Python."""
+    import blocks
+    from blocks.core import DiagramBuilder
+    from blocks.library import LTISystem, Step, Sum
+
+    b = DiagramBuilder(0.01, duration=2.0)
+    b.add("ref", Step(time=0.0, after=[1.0]))
+    b.add("err", Sum(signs="+-"))
+    b.add("ctl", blocks.load_diagram(LOOP.parent / "lib" / "controller.yaml", ["T=0.01", "K=3"]))
+    b.add("plant", LTISystem(A=[[0.99]], B=[[0.01]], C=[[1.0]], D=[[0.0]], domain="discrete"))
+    for src, dst in [("ref.y", "err.u1"), ("plant.y", "err.u2"), ("err.y", "ctl.e"), ("ctl.u", "plant.u")]:
+        b.connect(src, dst)
+    b.record("ctl.u")
+    res = simulate(b.build())
+    np.testing.assert_allclose(res["ctl/s.y"][:, 0, 0], by_hand(3.0), rtol=1e-12, atol=1e-14)

@@ -21,6 +21,19 @@ _REFERENCE = {"type": "string", "pattern": REF_PATTERN,
               "description": "the value of parameter NAME of this file's params: ($NAME)"}
 
 
+def _or_reference(s: dict[str, Any]) -> dict[str, Any]:
+    """``s`` or a reference ($NAME). The keywords that apply to one JSON type only (minimum,
+    items) stay where they are; those that would refuse a string (type, enum) move into the
+    alternative."""
+    s = dict(s)
+    if "anyOf" in s:
+        s["anyOf"] = s["anyOf"] + [_REFERENCE]
+    else:
+        own = {k: s.pop(k) for k in ("type", "enum") if k in s}
+        s["anyOf"] = [own, _REFERENCE]
+    return s
+
+
 def param_schema(p: Param) -> dict[str, Any]:
     """Schema of one parameter value."""
     kind = p.kind
@@ -53,7 +66,7 @@ def param_schema(p: Param) -> dict[str, Any]:
              + ([{"type": "array", "items": s, "minItems": 1}] if kind in ("float", "int") else [])}
     if p.optional:
         s = {"anyOf": [s, {"type": "null"}]}
-    s = {"anyOf": [s, _REFERENCE]}
+    s = _or_reference(s)
     desc = p.doc + (f" [{p.unit}]" if p.unit else "")
     if desc:
         s["description"] = desc
