@@ -51,7 +51,9 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
 
     p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.",
                 formatter_class=argparse.RawDescriptionHelpFormatter)  # one line per plugin failure
-    p.add_argument("--plugin", dest="plugins", action="append", default=[], metavar="MODULE",
+    # SUPPRESS: absent unless given, so a command's parsed arguments stay its own
+    p.add_argument("--plugin", dest="plugins", action="append", default=argparse.SUPPRESS,
+                   metavar="MODULE",
                    help="import this installed module first: its block types join the registry "
                         "(repeatable; see the README on plugins)")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -176,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     toolkit = {"run": cmd_run, "check": cmd_check, "draw": cmd_draw, "list": cmd_list, "schema": cmd_schema,
                "plot": cmd_plot, "sweep": cmd_sweep, "export-fmu": cmd_export_fmu, "analyze": cmd_analyze}
     try:
-        _load_plugins(args.plugins)
+        _load_plugins(getattr(args, "plugins", []))
         return toolkit[args.command](args) if args.command in toolkit else args.handler(args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
