@@ -53,7 +53,7 @@ def linearised_figures(result: dict, out: Path) -> list[Path]:
 
 
 def bode(loop: dict, title: str, path: Path, *, size=(6.4, 5.2), dpi: int = 110) -> Path:
-    """The loop transfer's Bode plot (|L| in dB and its phase in degrees against ω in rad/s,
+    """The loop transfer's Bode plot (``|L|`` in dB and its phase in degrees against ω in rad/s,
     up to the Nyquist frequency; one curve per element of a vector loop, the others closed),
     with the (smallest) gain and phase margins marked where they exist."""
     channels = loop["_plot"]["channels"]

@@ -15,7 +15,7 @@ Everything is linearised about an operating point of the diagram's run: its stat
 i.e. the map from the second tick on, and are not states of the result (they are constants of
 that map). A diagram made only of linear blocks gives its exact state-space form (differences
 of unit moves of an affine map); any other is linearised by central differences of the
-scheduler's tick (step 1e-6·max(1, |value|)). Saturations are reported as in their linear
+scheduler's tick (step 1e-6·max(1, ``|value|``)). Saturations are reported as in their linear
 range or saturated at the operating point (:func:`saturation_state`). The rebuilt diagram runs
 on the same scheduler (without the diagram's limits: a perturbation is not a divergence), so
 nothing of a block's maths is re-implemented here. A multirate diagram is lifted to its rate
@@ -478,7 +478,7 @@ def loop_analysis(diagram: Diagram, signal: str, *, at=0.0, seed=None) -> dict:
     and the nonlinear blocks' state at the operating point. Frequencies in rad/s, the phase
     margin in degrees, the gain margin as a factor (and in dB). ``wc_gain`` is the frequency
     of the gain margin (where the phase crosses −180°), ``wc_phase`` that of the phase margin
-    (where |L| crosses 1), as MATLAB's ``margin`` names them. A vector signal has margins per
+    (where ``|L|`` crosses 1), as MATLAB's ``margin`` names them. A vector signal has margins per
     element with the other elements' loops closed (``channels``, :func:`channel_loop`); the
     top-level margins are then the smallest of them (``gain_margin`` the smallest gain margin,
     ``phase_margin`` the smallest phase margin, each with its frequency)."""
