@@ -16,9 +16,11 @@ from __future__ import annotations
 from .arm import (CircleTrajectory, CompositeTrajectory, ComputedTorque, JointQuinticTrajectory,
                   JointSineTrajectory, PumaPlant, WristPosition)
 from .nn.block import NNPrefilter
+from .nn.torque import NNTorqueCompensator
 from . import export_kind  # noqa: F401  (registers `blocks export-fmu plant`)
 from .analysis import sections as _analysis_sections  # noqa: F401  (registers them with blocks analyze)
 from .compiled import implementations  # noqa: F401  (the blocks' compiled implementations)
 
 __all__ = ["PumaPlant", "ComputedTorque", "CircleTrajectory", "CompositeTrajectory",
-           "JointQuinticTrajectory", "JointSineTrajectory", "WristPosition", "NNPrefilter"]
+           "JointQuinticTrajectory", "JointSineTrajectory", "WristPosition", "NNPrefilter",
+           "NNTorqueCompensator"]

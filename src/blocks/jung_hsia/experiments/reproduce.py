@@ -12,11 +12,14 @@ import time
 from pathlib import Path
 
 from blocks.core.errors import DiagramError
-from . import analysis_runs, figures, paper, sweeps
+from . import analysis_runs, fair, figures, paper, sweeps
 from .metrics import tracking_metrics
 from .runs import Outcome, Run, execute
 
 SCHEMES = ("A", "B", "C")
+#: the ablations that say how much of the gain is a learned map of the desired trajectory: the
+#: network's inputs multiplied by 0, so that its outputs come from its biases alone (circle)
+BIAS_ONLY = ("A", "B", "torque")
 
 
 def find_diagrams(folder: str | Path | None = None) -> Path:
@@ -40,7 +43,13 @@ def plan(diagrams: Path, engine: str = paper.ENGINE) -> list[Run]:
         runs.append(Run(f"literal/{s}", diagrams / f"scheme_{low}.yaml", ["nn.gradient=literal"]))
         runs.append(Run(f"frozen/{s}", diagrams / f"scheme_{low}.yaml",
                         [f"nn.freeze_after={paper.CIRCLE_PERIOD}"]))
-    # Scheme C over seeds and η, and the η sweeps: batched, in sweeps.py
+    # the torque-level compensator the paper argues against (ref. [4]), with the same ablations
+    runs.append(Run("circle/torque", diagrams / "scheme_torque.yaml"))
+    runs.append(Run("composite/torque", diagrams / "composite_scheme_torque.yaml"))
+    runs.append(Run("frozen/torque", diagrams / "scheme_torque.yaml", [f"nn.freeze_after={paper.CIRCLE_PERIOD}"]))
+    for s in BIAS_ONLY:
+        runs.append(Run(f"bias_only/{s}", diagrams / f"scheme_{s.lower()}.yaml", ["nn.input_scale=0"]))
+    # Scheme C over seeds and η, the η sweeps and the fair comparison: batched (sweeps.py, fair.py)
     runs.append(Run("eps_ddot/B", diagrams / "scheme_b_eps_ddot_differenced.yaml"))
     # does the literal form fail because of eq. 16 itself or the one-step q̈ loop? (see README)
     runs.append(Run("eps_ddot/B_literal", diagrams / "scheme_b_eps_ddot_differenced.yaml",
@@ -76,7 +85,8 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
         print(f"[{i:2d}/{len(runs)}] {run.name:14s} {state:>8s}  {status}", file=log, flush=True)
 
     metrics: dict = {"circle": {}, "composite": {}, "literal": {}, "frozen_after_cycle_1": {},
-                     "scheme_C_seeds": {}, "scheme_C_eta": {}, "eps_ddot_differenced": {}}
+                     "scheme_C_seeds": {}, "scheme_C_eta": {}, "eps_ddot_differenced": {},
+                     "bias_only": {}}
     for name, o in outcomes.items():
         group, _, label = name.partition("/")
         period = paper.COMPOSITE_PERIOD if group == "composite" else paper.CIRCLE_PERIOD
@@ -91,6 +101,7 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
         best = "none without divergence" if m["best_eta"] is None else f"{m['best_eta']:.3g}"
         print(f"eta sweep {s}: best eta {best}, paper {m['paper_eta']} "
               f"({'near' if m['paper_near_best'] else 'not near'} it)", file=log, flush=True)
+    metrics["fair_comparison"] = fair.fair_comparison(folder, out / "sweeps", progress, log, engine)
     metrics["batched_seconds"] = round(time.perf_counter() - batched_start, 2)
     metrics["seconds"] = round(time.perf_counter() - start, 2)
     metrics["computed_seconds"] = round(sum(o.seconds for o in outcomes.values() if not o.cached), 2)
@@ -161,4 +172,14 @@ def diagnostics(metrics: dict) -> str:
     lit = metrics["eps_ddot_differenced"]["B_literal"]
     lines += [f"| Differencer on q̇, literal form | {_cell(lit, 'Ep')} | {_cell(lit, 'Ev')} | "
               f"{_cell(lit, 'Ec')} |"]
-    return "\n".join(lines) + "\n"
+    lines += ["", "## Learned map or adaptation? Ablations, circle", "",
+              "Bias only: the network's inputs multiplied by 0 (`nn.input_scale=0`), so that its "
+              "outputs come from its biases alone and can follow the error only by learning on-line. "
+              "Frozen: learning off after cycle 1. Each at the diagram's η (the paper's for A and B).", "",
+              "| | full network | bias only | frozen after cycle 1 |", "|---|---|---|---|"]
+    for s in BIAS_ONLY:
+        lines.append(f"| {'Scheme ' + s if s != 'torque' else 'torque compensator'} | "
+                     f"{_cell(metrics['circle'][s], 'Ep')} | {_cell(metrics['bias_only'][s], 'Ep')} | "
+                     f"{_cell(metrics['frozen_after_cycle_1'][s], 'Ep')} |")
+    lines += ["", "E_p over the second cycle (rad²)."]
+    return "\n".join(lines) + "\n" + fair.markdown(metrics["fair_comparison"])

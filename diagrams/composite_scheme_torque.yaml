@@ -1,0 +1,6 @@
+# The torque-level NN compensator on the composite trajectory of Table 2.
+name: composite_scheme_torque
+extends: scheme_torque.yaml
+duration: 32.0      # s: two periods of 16 s; metrics use the second
+blocks:
+  traj: {type: CompositeTrajectory, params: {radius: 0.15, period: 16.0}}
