@@ -7,8 +7,8 @@ extends: ct_only.yaml
 blocks:
   nn:
     type: NNTorqueCompensator
-    params: {hidden: 6, activation: tanh, eta: 0.01, alpha: 0.9, gradient: residual,
-             K_P: 100.0, K_D: 20.0}
+    params: {hidden: 6, activation: tanh, eta: 0.5623413251903491, alpha: 0.9, gradient: residual,
+             K_P: 100.0, K_D: 20.0}   # η = 10^-0.25: the fair comparison's best on the circle
   e_a:   {type: Sum, params: {signs: "+-"}}     # ε̈ = q̈_d − q̈ (q̈ from the plant's output)
   tau:   {type: Sum, params: {signs: "++"}}     # τ = τ_CT + τ_NN
 wires:

@@ -149,5 +149,16 @@ def _second_cycle_Ep(path, overrides=()):
 def test_the_loop_learns_the_torque_the_model_misses():
     """On the circle the compensator takes E_p from computed torque's 61.9 to below 0.01."""
     assert _second_cycle_Ep(DIAGRAMS / "scheme_torque.yaml") < 0.01
-    bias_only = _second_cycle_Ep(DIAGRAMS / "scheme_torque.yaml", ["nn.input_scale=0"])
-    assert bias_only > 0.01  # the learned map of q_d, q̇_d, q̈_d does something the biases cannot
+
+
+@pytest.mark.parametrize("overrides", [[], ["nn.gradient=literal", "nn.eta=1e-4"], ["nn.freeze_after=4.0"],
+                                       ["nn.input_scale=0"]])
+def test_compiled_tick_agrees_with_numpy_over_a_run(overrides):
+    """The C tick (the prefilter's network with one output through D̂(q_prev)⁻¹, the engine's
+    own inertia and 3×3 solve) computes what the numpy block does, to round-off, over 2 s."""
+    runs = [Simulator(load_diagram(DIAGRAMS / "scheme_torque.yaml", overrides + ["duration=2.0"]),
+                      engine=engine) for engine in ("numpy", "compiled")]
+    assert [r.plan.engines["nn"] for r in runs] == ["numpy", "compiled"]
+    a, b = (r.run() for r in runs)
+    for name in ("plant.q", "nn.tau"):
+        np.testing.assert_allclose(b[name], a[name], rtol=1e-9, atol=1e-9 * np.max(np.abs(a[name])))

@@ -77,7 +77,9 @@ _NN_SCRATCH = ("x", "h", "grad")
 
 class _NNRows(ctypes.Structure):
     _fields_ = ([(name, _c_long) for name in ("rows", "n", "n_hidden", "n_out", "sigmoid", "literal")]
-                + [(name, _Rows) for name in _NN_ROWS + _NN_PORTS + _NN_STATES + _NN_SCRATCH])
+                + [(name, _Rows) for name in _NN_ROWS + _NN_PORTS + _NN_STATES + _NN_SCRATCH]
+                # the torque compensator's D̂(q_prev): puma_terms_merged, its merged model, q, q_prev
+                + [("terms", ctypes.c_void_p), ("merged", _p_double), ("q", _Rows), ("q_prev", _Rows)])
 
 
 @functools.lru_cache(maxsize=1)
@@ -255,11 +257,13 @@ class NNJob:
         self._outputs[learning]()
 
 
-def nn_job(ctx, block) -> NNJob | None:
+def nn_job(ctx, block, outputs: tuple[str, ...] = ("phi_p", "phi_d", "phi_a"), model=None) -> NNJob | None:
     """The compiled tick of :class:`blocks.jung_hsia.nn.NNPrefilter` ``block`` for this run's context,
     or None where the C does not cover it (very large networks).  Gains, learning rate,
     momentum and input scale are one value for all rows or one per row (a row step of 0 or
-    the value's width)."""
+    the value's width).  ``outputs`` are the block's output ports in the C's order (φ_p, φ_d,
+    φ_a); ``model`` (an ArmModel) makes it the torque compensator's tick, whose one output's
+    error goes through that model's inertia at the state ``q_prev`` (n_out = n = 3)."""
     s = block.shape
     if s.n_in > NN_MAX_INPUTS or s.n_hidden > NN_MAX_HIDDEN:
         return None
@@ -278,11 +282,19 @@ def nn_job(ctx, block) -> NNJob | None:
         value = np.ascontiguousarray(np.atleast_2d(value))  # (1, width) for all, or (batch, width)
         keep.append(value)
         setattr(job, name, _Rows(value.ctypes.data_as(_p_double), 0 if len(value) == 1 else value.shape[1]))
-    for name in _NN_PORTS + _NN_STATES:
-        view = getattr(ctx, name, None)
+    ports = dict(zip(("phi_p", "phi_d", "phi_a"), outputs))
+    for name in _NN_PORTS + _NN_STATES + ("q", "q_prev"):
+        view = getattr(ctx, ports.get(name, name), None)
         if view is not None:
             ptr, step = _rows(view, view.shape[1], f"{ctx.name}.{name}")
             setattr(job, name, _Rows(ptr, step))
+    if model is not None:
+        table, _ = model_table(model, 1)
+        merged = np.empty(ctypes.sizeof(_merged_model_type()) // 8)  # PumaMergedModel, K first
+        lib.puma_merged_models(table, 1, merged.ctypes.data_as(_p_double))
+        keep.append(merged)
+        job.merged = merged.ctypes.data_as(_p_double)
+        job.terms = ctypes.cast(lib.puma_terms_merged, ctypes.c_void_p).value
     for name, width in (("x", s.n_in), ("h", s.n_hidden)):  # the block's scratch: this pass
         ptr, step = _rows(tick[name], width, f"{ctx.name} scratch {name}")
         setattr(job, name, _Rows(ptr, step))

@@ -12,9 +12,10 @@ from blocks.core.engines import AtTime, implementation
 
 from ..arm import ComputedTorque, PumaPlant, WristPosition
 from ..nn.block import NNPrefilter
+from ..nn.torque import NNTorqueCompensator
 from .engine import compiled_library, nn_job, plant_kernels, torque_kernel, wrist_kernel
 
-__all__ = ["compiled_plant", "compiled_torque", "compiled_wrist", "compiled_nn"]
+__all__ = ["compiled_plant", "compiled_torque", "compiled_wrist", "compiled_nn", "compiled_torque_nn"]
 
 
 def _unavailable() -> str | None:
@@ -53,7 +54,17 @@ def compiled_nn(block: NNPrefilter, ctx):
     """The NN's tick in C, one call for all rows; None for networks larger than the C's
     bounds. With ``freeze_after`` the learning switch depends on t, so the outputs step reads
     the time and hands the switch to the C."""
-    job = nn_job(ctx, block)
+    return _nn_kernels(block, ctx, nn_job(ctx, block))
+
+
+@implementation(NNTorqueCompensator, "compiled", prepare=_unavailable, unavailable=_unavailable)
+def compiled_torque_nn(block: NNTorqueCompensator, ctx):
+    """The torque compensator's tick in C: the prefilter's network with one output, τ, whose
+    error goes through the nominal inertia (the engine's own puma_terms_merged)."""
+    return _nn_kernels(block, ctx, nn_job(ctx, block, outputs=("tau",), model=block.model))
+
+
+def _nn_kernels(block, ctx, job):
     if job is None:
         return None
     if block.freeze_after is None:

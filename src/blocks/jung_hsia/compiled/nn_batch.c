@@ -33,6 +33,14 @@ typedef struct {
     Rows x, h;                      /* scratch: this tick's inputs and hidden activations */
     Rows grad;                      /* scratch (1 + n_out + n_hidden): learned flag, output
                                        error g, hidden error delta, for the update */
+    /* the torque compensator (n_out = n = 3): its output error goes through the nominal
+       inertia D̂ at the q its pass saw, evaluated by terms (puma_terms_merged of the engine's
+       library, handed over as a pointer so that this file compiles alone) on the merged
+       model; q is the input, q_prev the state; all NULL for the prefilter */
+    void (*terms)(const double *K, const double q[3], const double qd[3], double D[9],
+                  double h[3], double g[3]);
+    const double *merged;
+    Rows q, q_prev;
 } NNRows;
 
 PUMA_API void nn_outputs(const NNRows *job, long learning);
@@ -40,6 +48,8 @@ PUMA_API void nn_outputs_unfrozen(const NNRows *job, long train);
 PUMA_API void nn_update(const NNRows *job);
 
 #define ROW(rows, r) ((rows).p + (r) * (rows).step)
+
+#include "puma_solve3.h"
 
 /* tanh of the C's own (the hidden layer's activation; libm's is an expm1 call inside a tanh
    call): within 2 ulp of the exact value (1.5 ulp measured), checked against mpmath in
@@ -175,6 +185,8 @@ PUMA_API void nn_outputs(const NNRows *job, long learning)
         nn_outputs_sized(job, learning, 3, 6, 9);
     else if (job->n == 3 && job->n_hidden == 6 && job->n_out == 6)   /* Scheme C */
         nn_outputs_sized(job, learning, 3, 6, 6);
+    else if (job->n == 3 && job->n_hidden == 6 && job->n_out == 3)   /* torque compensator */
+        nn_outputs_sized(job, learning, 3, 6, 3);
     else  /* run-time sizes: the lanes' loops would stay loops, which do not vectorize */
         for (r = 0; r < job->rows; ++r)
             nn_outputs_row(job, r, learning, job->n, job->n_hidden, job->n_out);
@@ -231,6 +243,7 @@ NN_INLINE void nn_update_sized(const NNRows *job, const long n, const long nh, c
         }
         for (i = 0; i < ni; ++i) xp[i] = x[i];
         for (j = 0; j < nh; ++j) hp[j] = h[j];
+        if (no == n) for (i = 0; i < n; ++i) ROW(job->q_prev, r)[i] = ROW(job->q, r)[i];
         ROW(job->primed, r)[0] = 1.0;
     }
 }
@@ -241,6 +254,8 @@ PUMA_API void nn_update(const NNRows *job)
         nn_update_sized(job, 3, 6, 9);
     else if (job->n == 3 && job->n_hidden == 6 && job->n_out == 6)
         nn_update_sized(job, 3, 6, 6);
+    else if (job->n == 3 && job->n_hidden == 6 && job->n_out == 3)
+        nn_update_sized(job, 3, 6, 3);
     else
         nn_update_sized(job, job->n, job->n_hidden, job->n_out);
 }

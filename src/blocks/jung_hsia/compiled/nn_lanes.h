@@ -69,21 +69,35 @@ NN_INLINE void NN_LANED(nn_inputs)(const NNRows *job, const long r0, const Rows 
 }
 
 /* the output error g (gradients.output_error, diagonal gains): the plant model's error m
-   mapped to the outputs, literal (the paper's form) or residual; literal a constant */
+   mapped to the outputs, literal (the paper's form) or residual; literal a constant.  With
+   n outputs (the torque compensator, n = 3: torque.torque_output_error) g = D̂(q_prev)⁻¹ m */
 NN_INLINE void NN_LANED(nn_output_error)(const NNRows *job, const long r0, const long literal,
                                          const long n, const long no, double g[restrict][NN_LANES])
 {
     long i, l;
-    for (l = 0; l < NN_LANES; ++l)
+    for (l = 0; l < NN_LANES; ++l) {
         NN_UNROLL for (i = 0; i < n; ++i) {
             const double kp = LANE(job->kp, i), kd = LANE(job->kd, i);
             const double e = LANE(job->eps, i), ed = LANE(job->eps_dot, i);
             double m = literal ? e / kp + ed / kd : e * kp + ed * kd;
-            if (no == 3 * n) m += LANE(job->eps_ddot, i);
+            if (no != 2 * n) m += LANE(job->eps_ddot, i);
+            if (no == n) {
+                g[i][l] = m;
+                continue;
+            }
             g[i][l] = literal ? m * kp : m / kp;
             g[n + i][l] = literal ? m * kd : m / kd;
             if (no == 3 * n) g[2 * n + i][l] = m;
         }
+        if (no == n && n == 3) {
+            const double qd_zero[3] = {0.0, 0.0, 0.0};
+            double D[9], h[3], grav[3], m[3], x[3];
+            for (i = 0; i < 3; ++i) m[i] = g[i][l];
+            job->terms(job->merged, &LANE(job->q_prev, 0), qd_zero, D, h, grav);
+            puma_solve3(D, m, x);
+            for (i = 0; i < 3; ++i) g[i][l] = x[i];
+        }
+    }
 }
 
 /* the hidden error delta: g back through W2 before this step, times the activation's slope
@@ -170,7 +184,7 @@ NN_INLINE void NN_LANED(nn_outputs)(const NNRows *job, const long r0, const long
     for (l = 0; l < NN_LANES; ++l) {  /* back to the rows: outputs, and the update's inputs */
         NN_UNROLL for (i = 0; i < n; ++i) {
             LANE(job->phi_p, i) = y[i][l];
-            LANE(job->phi_d, i) = y[n + i][l];
+            if (no >= 2 * n) LANE(job->phi_d, i) = y[n + i][l];
             if (no == 3 * n) LANE(job->phi_a, i) = y[2 * n + i][l];
         }
         NN_UNROLL for (j = 0; j < nh; ++j) LANE(job->h, j) = h[j][l];

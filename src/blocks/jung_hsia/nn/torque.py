@@ -92,6 +92,7 @@ class NNTorqueCompensator(Block):
     """
 
     summary = "NN torque compensator (ref. [4]) with on-line back-propagation"
+    joints = JOINTS  # n, for the compiled tick (which the prefilter's takes as a parameter)
     hidden = Param(6, kind="int", minimum=1, doc="hidden units")
     activation = Param("tanh", kind="choice", choices=ACTIVATIONS, doc="hidden-layer activation")
     eta = Param(0.01, per_row=True, doc="learning rate η (or one per batch row)")
@@ -162,6 +163,14 @@ class NNTorqueCompensator(Block):
         ctx._D1, ctx._D2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
         ctx._g1, ctx._g2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
         ctx._g = np.empty((b, s.n_out))
+
+    def tick_parameters(self, ctx) -> dict:
+        """What the compiled tick reads, as :meth:`NNPrefilter.tick_parameters` gives it:
+        ``kp``, ``kd`` (1/s², 1/s; (n,)), ``eta``, ``alpha`` (a number or (batch,)),
+        ``scale`` (None, (3n,) or (batch, 3n)) and the pass's inputs ``x`` and hidden
+        activations ``h``."""
+        return {"kp": self._kp, "kd": self._kd, "eta": ctx._eta, "alpha": ctx._alpha,
+                "scale": ctx._scale, "x": ctx._x, "h": ctx._h}
 
     def reset(self, ctx):
         for name in ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "q_prev", "primed"):
