@@ -102,6 +102,7 @@ def eta_limit_summary(result: dict) -> list[str]:
     eta = result["eta_limit"]
     return [f"  η edge, {form}: predicted {number(eta[form]['predicted'])}, measured "
             f"{number(eta[form].get('measured'))} (diagram η = {eta['diagram_eta']:g})"
+            + (f", whole loop {number(eta[form]['predicted_whole_loop'])}" if "whole_loop" in eta[form] else "")
             for form in ("residual", "literal")]
 
 
@@ -171,7 +172,49 @@ def _eta_markdown(eta: dict, T: float) -> list[str]:
                 "(the second cycle), stable if it never leaves the diagram's limits; candidates run as "
                 "batch rows (a diverging row is dropped and the others continue). Every candidate and "
                 "its outcome is in analysis.json."]
+    out += _whole_loop_markdown(res, lit)
     out += ["Figure: `eta_limit.png`.", ""]
+    return out
+
+
+def _whole_loop_markdown(res: dict, lit: dict) -> list[str]:
+    """The whole loop's η edge (:mod:`blocks.jung_hsia.analysis.whole_loop`) beside the others."""
+    if "whole_loop" not in res and "whole_loop" not in lit:
+        return []
+    out = ["", "**The η edge from the whole loop.** Every state of the diagram (the plant's q, q̇, q̈, "
+           "every weight of both layers, their momenta, the cached pass) is perturbed at the start of "
+           "the second period, one batch row per state, and the period map x(P) → x(2P) is "
+           "differentiated by forward differences (the product of the one-step Jacobians along the "
+           "orbit). Its eigenvalues at 1 are directions the learning never sees and are left out; "
+           "the edge is the smallest η at which a mode grows by more than "
+           "1.1 per period, or at which the loop has no orbit (its first period leaves the limits). "
+           "The simple model above freezes the hidden layer; this one does not.", "",
+           "| gradient form | whole-loop edge | bracket | decided by | simple model | measured | "
+           "dominant states of the unstable mode | time |", "|---|---|---|---|---|---|---|---|"]
+    for form, f in (("residual", res), ("literal", lit)):
+        w = f.get("whole_loop")
+        if w is None:
+            continue
+        lo, hi = w["bracket"]
+        bracket = f"{number(lo)}, {number(hi)}"
+        top = ", ".join(f"{d['state']} ({d['share']:.2f})" for d in w["dominant"][:3])
+        at = "" if w["dominant_at_eta"] is None else f" at η = {w['dominant_at_eta']:.4g}"
+        slow = w.get("slowest_stable")
+        if not top and slow and slow["dominant"]:  # no growing mode seen: the slowest stable one
+            top = "slowest stable mode: " + ", ".join(f"{d['state']} ({d['share']:.2f})"
+                                                      for d in slow["dominant"][:3])
+            at = f" at η = {slow['eta']:.4g} (radius {slow['radius']:.2g})"
+        top = top or "–"
+        out.append(f"| {form} | {number(f.get('predicted_whole_loop'))} | {bracket} | "
+                   f"{w['decided_by'] or '–'} | {number(f['predicted'])} | {number(f.get('measured'))} | "
+                   f"{top}{at} | {w['seconds']:.1f} s |")
+    out += ["", "The states are the diagram's (plant.x is q, q̇, q̈ of joints 1–3 in that order); a "
+            "share is that state's part of the mode's eigenvector, each state in units of its "
+            "perturbation. The period map is only as good as the loop is smooth: friction's sgn(q̇) "
+            "jumps where a joint's velocity changes sign within a substep. The residual form's "
+            "spectrum is the same for perturbations from 1e-9 to 1e-4; the literal form's is not, "
+            "so its whole-loop figure (its period map grows at every η tried) is no prediction. "
+            "Every η tried and its period-map radius is in analysis.json (eta_limit.<form>.whole_loop)."]
     return out
 
 

@@ -15,10 +15,11 @@ import time
 import numpy as np
 
 from blocks.analysis.linearize import complex_pairs
+from blocks.analysis.report import number
 from blocks.analysis.sections import AnalysisContext, register_section
 from blocks.core.diagram import Diagram
 from blocks.core.params import positive_vector
-from . import arm_loop, error_dynamics, eta_search, figures, learning, report
+from . import arm_loop, error_dynamics, eta_search, figures, learning, report, whole_loop
 
 PAYLOAD_MASSES = np.linspace(0.0, 40.0, 9)   # kg
 PATH_POINTS = 64                              # ≥ 50 survive the friction screen on our paths
@@ -109,6 +110,10 @@ def section_eta_limit(diagram: Diagram, context: AnalysisContext) -> dict:
                  "K_P": setup.K_P.tolist(), "K_D": setup.K_D.tolist()}
     etas = np.geomspace(1e-6, 10.0, 81)
     curves = {}
+    # the whole loop's period map needs a periodic trajectory and a second period in the run
+    period = arm_loop.trajectory_period(diagram, traj)
+    traj_period = int(round(period / diagram.T)) if period and diagram.duration and \
+        diagram.duration >= 2 * period - 1e-9 else None
     for form in learning.FORMS:
         d, r = learning.directions(float(setup.K_P[0]), float(setup.K_D[0]), form, setup.phi)
         V = np.array([setup.K_P[0], setup.K_D[0], 1.0])[: len(d)]
@@ -127,6 +132,13 @@ def section_eta_limit(diagram: Diagram, context: AnalysisContext) -> dict:
                          seconds=round(time.perf_counter() - start, 2))
             print(f"  eta edge ({form}): predicted {entry['predicted']:.4g}, measured "
                   f"{search.edge:.4g} ({search.rounds} batched runs)", file=log, flush=True)
+            if traj_period is not None:
+                whole = whole_loop.predicted_edge(diagram, nn, form, traj_period, entry["predicted"],
+                                                  seed=seed)
+                entry["predicted_whole_loop"] = whole.pop("predicted_whole_loop")
+                entry["whole_loop"] = whole
+                print(f"  eta edge ({form}), whole loop: {number(entry['predicted_whole_loop'])} "
+                      f"({whole['seconds']:.1f} s)", file=log, flush=True)
         out[form] = entry
     out["_plot"] = {"etas": etas, "curves": curves}
     return {"eta_limit": out}

@@ -96,6 +96,23 @@ def finish(job, log=None) -> str:
         lines += ["", "No measured edge (–) for " + ", ".join(unbracketed) + ": no η tried kept "
                   "the run within the diagram's limits to its end, or none diverged (the report's "
                   "section 5 lists every candidate and when it diverged)."]
+    lines += ["", "From the whole loop (every state of the diagram perturbed along the orbit of the second "
+              "period, the period map's spectrum; report section 5):", "",
+              "| diagram | form | whole loop | bracket | decided by | measured | dominant states | time |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name, r in results.items():
+        for form in ("residual", "literal"):
+            e = r["eta_limit"][form]
+            w = e.get("whole_loop")
+            if w is None:
+                continue
+            slow = w.get("slowest_stable") or {}
+            top = (", ".join(d["state"] for d in w["dominant"][:3])
+                   or ("slowest stable mode: " + ", ".join(d["state"] for d in slow.get("dominant", [])[:3])
+                       if slow.get("dominant") else "–"))
+            lines.append(f"| {name} | {form} | {number(e['predicted_whole_loop'])} | "
+                         f"{number(w['bracket'][0])}, {number(w['bracket'][1])} | {w['decided_by'] or '–'} | "
+                         f"{number(e.get('measured'))} | {top} | {w['seconds']:.1f} s |")
     lines += ["", "Reports: analysis/<diagram>/report.md."]
     return "\n".join(lines) + "\n"
 
