@@ -58,6 +58,7 @@ class PeriodMap:
     radius: float                  # max |λ| over the eigenvalues that are not neutral
     dominant: list[tuple[str, float]]  # (state label, share of the unstable mode's eigenvector)
     diverged: bool = False
+    matrix: np.ndarray | None = None   # M[:, i] = ∂x(2P)/∂x_i(P), the states' order of Layout
 
     @property
     def grows(self) -> bool:
@@ -135,12 +136,12 @@ def _spectrum(eta: float, M: np.ndarray, steps: np.ndarray, labels: list[str]) -
     neutral = np.abs(lam - 1.0) <= GROWTH
     active = np.where(~neutral)[0]
     if len(active) == 0:
-        return PeriodMap(eta, lam, 1.0, [])
+        return PeriodMap(eta, lam, 1.0, [], matrix=M)
     j = active[np.argmax(np.abs(lam[active]))]
     v = np.abs(vec[:, j]) / steps        # in units of each state's step, so units do not decide
     share = v / v.sum()
     top = np.argsort(share)[::-1][:6]
-    return PeriodMap(eta, lam, float(np.abs(lam[j])), [(labels[k], float(share[k])) for k in top])
+    return PeriodMap(eta, lam, float(np.abs(lam[j])), [(labels[k], float(share[k])) for k in top], matrix=M)
 
 
 def predicted_edge(diagram, nn: str, form: str, period_ticks: int, guess: float, *,
@@ -172,6 +173,7 @@ def predicted_edge(diagram, nn: str, form: str, period_ticks: int, guess: float,
             refined = True
         else:
             etas = np.geomspace(*window, per_round)
+        etas = [e for e in etas if all(not np.isclose(e, p.eta, rtol=1e-9) for p in tried)]
         tried += period_maps(diagram, nn, etas, form, period_ticks, seed=seed, engine=engine)
         stable = [p.eta for p in tried if not p.grows]
         lo = max(stable) if stable else None

@@ -148,8 +148,9 @@ def markdown(fair: dict) -> str:
             e = fair[path][s]
             p = e.get("at_paper_eta")
             at_paper = "–" if p is None else f"{_num(p['Ep_median'], '.4g')} (η = {p['eta']}{_diverged(p)})"
+            spread = "–" if e["Ep_min"] is None else f"{_num(e['Ep_min'], '.4g')}–{_num(e['Ep_max'], '.4g')}"
             lines.append(f"| {path} | {s} | {_num(e['best_eta'], '.4g')} | {_num(e['Ep_median'], '.4g')} | "
-                         f"{_num(e['Ep_min'], '.4g')}–{_num(e['Ep_max'], '.4g')} | {_num(e['Ev_median'], '.4g')} | "
+                         f"{spread} | {_num(e['Ev_median'], '.4g')} | "
                          f"{_num(e['Ec_median'], '.4g')} | {at_paper} |")
     lines += ["", "The paper's claims, tested:", ""] + claims(fair)
     return "\n".join(lines) + "\n"

@@ -111,7 +111,9 @@ def reproduce(out: Path, *, progress: bool | None = None, diagrams: str | Path |
                                          "Table 1: circular tracking errors, second cycle"))
     (out / "table2.md").write_text(table(metrics["composite"], paper.TABLE2, ("Ep", "Ev", "Ec"),
                                          "Table 2: composite tracking errors, second cycle"))
-    (out / "diagnostics.md").write_text(diagnostics(metrics) + analysis_runs.finish(analysis_job, log))
+    (out / "diagnostics.md").write_text(diagnostics(metrics) + ablations(metrics)
+                                        + fair.markdown(metrics["fair_comparison"])
+                                        + analysis_runs.finish(analysis_job, log))
     (out / "eta_sweep.md").write_text(sweeps.eta_sweep_markdown(metrics["eta_sweep"]))
     sweeps.eta_sweep_figure(eta_tables, out / "fig_eta_sweep.png")
     figures.block_diagrams(folder, out)
@@ -172,7 +174,12 @@ def diagnostics(metrics: dict) -> str:
     lit = metrics["eps_ddot_differenced"]["B_literal"]
     lines += [f"| Differencer on q̇, literal form | {_cell(lit, 'Ep')} | {_cell(lit, 'Ev')} | "
               f"{_cell(lit, 'Ec')} |"]
-    lines += ["", "## Learned map or adaptation? Ablations, circle", "",
+    return "\n".join(lines) + "\n"
+
+
+def ablations(metrics: dict) -> str:
+    """diagnostics.md's section on the bias-only and frozen networks (circle, E_p)."""
+    lines = ["", "## Learned map or adaptation? Ablations, circle", "",
               "Bias only: the network's inputs multiplied by 0 (`nn.input_scale=0`), so that its "
               "outputs come from its biases alone and can follow the error only by learning on-line. "
               "Frozen: learning off after cycle 1. Each at the diagram's η (the paper's for A and B).", "",
@@ -182,4 +189,4 @@ def diagnostics(metrics: dict) -> str:
                      f"{_cell(metrics['circle'][s], 'Ep')} | {_cell(metrics['bias_only'][s], 'Ep')} | "
                      f"{_cell(metrics['frozen_after_cycle_1'][s], 'Ep')} |")
     lines += ["", "E_p over the second cycle (rad²)."]
-    return "\n".join(lines) + "\n" + fair.markdown(metrics["fair_comparison"])
+    return "\n".join(lines) + "\n"
