@@ -27,11 +27,11 @@ from __future__ import annotations
 import numpy as np
 
 from blocks.core import Block, Param, positive_vector, register
-from blocks.core.params import count_message, row_array, row_items
 from ..arm._model import arm_model
 from ..robot import inertia
 from .gradients import FORMS
-from .network import ACTIVATIONS, NetShape, backward, forward, init_weights, momentum_step
+from .network import ACTIVATIONS, NetShape
+from .online import NETWORK_STATES, OnlineNetwork
 
 __all__ = ["torque_output_error", "NNTorqueCompensator"]
 
@@ -78,7 +78,7 @@ def torque_output_error(eps, eps_dot, eps_ddot, K_P, K_D, D_hat, form: str, *, o
 
 
 @register
-class NNTorqueCompensator(Block):
+class NNTorqueCompensator(OnlineNetwork, Block):
     """Two-layer network mapping the desired trajectory (q_d, q̇_d, q̈_d) to joint torques
     τ_NN (N·m) added to the computed-torque output (Ishiguro et al.'s compensator, the paper's
     ref. [4]), trained on-line from the tracking errors (ε, ε̇, ε̈) through the nominal inertia:
@@ -116,14 +116,7 @@ class NNTorqueCompensator(Block):
         self.shape = NetShape(3 * n, self.hidden, n, self.activation)
         self._kp = positive_vector(self, "K_P", n)
         self._kd = positive_vector(self, "K_D", n)
-        if np.any(np.asarray(self.eta) < 0):
-            raise self.param_error("eta", "a learning rate must be >= 0")
-        if np.any(np.asarray(self.alpha) < 0) or np.any(np.asarray(self.alpha) >= 1):
-            raise self.param_error("alpha", "momentum must be in [0, 1)")
-        for v in row_items(self.input_scale):
-            if v is not None and np.size(v) not in (1, 3 * n):
-                raise self.param_error("input_scale", f"needs 1 or {3 * n} values")
-        self._scale = row_array(self, "input_scale")
+        self._check_learning(3 * n)
         self.model = arm_model(self, self.payload_mass)
         for name, unit in (("q_d", "rad"), ("qd_d", "rad/s"), ("qdd_d", "rad/s²")):
             self.add_input(name, n, unit=unit, doc="desired trajectory (network input)")
@@ -131,38 +124,13 @@ class NNTorqueCompensator(Block):
         for name, unit in (("eps", "rad"), ("eps_dot", "rad/s"), ("eps_ddot", "rad/s²")):
             self.add_input(name, n, unit=unit, doc="tracking error, for training")
         self.add_output("tau", n, unit="N·m", doc="compensating torque, added to the CT output")
-        w1 = self.shape.n_hidden * (self.shape.n_in + 1)
-        w2 = self.shape.n_out * (self.shape.n_hidden + 1)
-        self.add_state("W1", w1, doc="hidden-layer weights, bias last (row-major n_hidden × (3n+1))")
-        self.add_state("W2", w2, doc="output-layer weights, bias last (row-major n × (n_hidden+1))")
-        self.add_state("dW1", w1, doc="last weight change of W1 (momentum)")
-        self.add_state("dW2", w2, doc="last weight change of W2 (momentum)")
-        self.add_state("x_prev", 3 * n, doc="inputs of the last forward pass")
-        self.add_state("h_prev", self.hidden, doc="hidden activations of the last forward pass")
+        self._add_network_states("n")
         self.add_state("q_prev", n, doc="joint angles the last forward pass saw (rad)")
         self.add_state("primed", 1, doc="1 once a forward pass exists to train")
 
-    def _per_row(self, ctx, name):
-        v = np.asarray(getattr(self, name), dtype=float)
-        if v.ndim == 1 and v.size != ctx.batch:
-            raise ValueError(f"'{name}' {count_message(v.size, ctx.batch)}")
-        return float(v) if v.ndim == 0 else v
-
     def init(self, ctx):
-        b, s = ctx.batch, self.shape
-        ctx._W1 = ctx.W1.reshape(b, *s.w1_shape)
-        ctx._W2 = ctx.W2.reshape(b, *s.w2_shape)
-        ctx._dW1 = ctx.dW1.reshape(b, *s.w1_shape)
-        ctx._dW2 = ctx.dW2.reshape(b, *s.w2_shape)
-        ctx._eta = self._per_row(ctx, "eta")
-        ctx._alpha = self._per_row(ctx, "alpha")
-        ctx._scale = None if self._scale is None else np.broadcast_to(
-            self._scale, self._scale.shape[:-1] + (s.n_in,)).copy()
-        ctx._x, ctx._h, ctx._y = np.empty((b, s.n_in)), np.empty((b, s.n_hidden)), np.empty((b, s.n_out))
-        ctx._W1n, ctx._W2n = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
-        ctx._D1, ctx._D2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
-        ctx._g1, ctx._g2 = np.empty((b,) + s.w1_shape), np.empty((b,) + s.w2_shape)
-        ctx._g = np.empty((b, s.n_out))
+        self._init_network(ctx)
+        self._network_scratch(ctx)  # the numpy tick's, allocated on either engine (it is small)
 
     def tick_parameters(self, ctx) -> dict:
         """What the compiled tick reads, as :meth:`NNPrefilter.tick_parameters` gives it:
@@ -173,43 +141,19 @@ class NNTorqueCompensator(Block):
                 "scale": ctx._scale, "x": ctx._x, "h": ctx._h}
 
     def reset(self, ctx):
-        for name in ("W1", "W2", "dW1", "dW2", "x_prev", "h_prev", "q_prev", "primed"):
-            getattr(ctx, name)[...] = 0.0
-        W1, W2 = init_weights(self.shape, ctx.rngs)
-        ctx._W1[...] = W1
-        ctx._W2[...] = W2
+        self._reset_network(ctx, NETWORK_STATES + ("q_prev", "primed"))
 
-    def learning(self, t: float, ctx) -> bool:
-        """Whether the tick at time t (s) trains the network: training on, a pass to train
-        (primed) and before ``freeze_after``."""
-        return (self.train and ctx.primed[0, 0] == 1.0
-                and (self.freeze_after is None or t < self.freeze_after - 1e-9 * ctx.T))
+    def _output_error(self, ctx):
+        D_hat = inertia(self.model, ctx.q_prev)
+        torque_output_error(ctx.eps, ctx.eps_dot, ctx.eps_ddot, self._kp, self._kd, D_hat,
+                            self.gradient, out=ctx._g)
 
     def outputs(self, t, ctx):
         n = JOINTS
         ctx._x[:, :n], ctx._x[:, n:2 * n], ctx._x[:, 2 * n:] = ctx.q_d, ctx.qd_d, ctx.qdd_d
-        np.copyto(ctx._W1n, ctx._W1)
-        np.copyto(ctx._W2n, ctx._W2)
-        if self.learning(t, ctx):
-            D_hat = inertia(self.model, ctx.q_prev)
-            torque_output_error(ctx.eps, ctx.eps_dot, ctx.eps_ddot, self._kp, self._kd, D_hat,
-                                self.gradient, out=ctx._g)
-            backward(ctx._W2, ctx.x_prev, ctx.h_prev, ctx._g, self.activation, ctx._scale,
-                     out=(ctx._g1, ctx._g2))
-            momentum_step(ctx._W1n, ctx._dW1, ctx._g1, ctx._eta, ctx._alpha, out=ctx._D1)
-            momentum_step(ctx._W2n, ctx._dW2, ctx._g2, ctx._eta, ctx._alpha, out=ctx._D2)
-        else:
-            np.copyto(ctx._D1, ctx._dW1)
-            np.copyto(ctx._D2, ctx._dW2)
-        forward(ctx._W1n, ctx._W2n, ctx._x, self.activation, ctx._scale, out=(ctx._y, ctx._h))
+        self._network_outputs(t, ctx, lambda: self._output_error(ctx))
         np.copyto(ctx.tau, ctx._y)
 
     def update(self, t, ctx):
-        np.copyto(ctx._W1, ctx._W1n)
-        np.copyto(ctx._W2, ctx._W2n)
-        np.copyto(ctx._dW1, ctx._D1)
-        np.copyto(ctx._dW2, ctx._D2)
-        np.copyto(ctx.x_prev, ctx._x)
-        np.copyto(ctx.h_prev, ctx._h)
+        self._commit_network(ctx)
         np.copyto(ctx.q_prev, ctx.q)
-        ctx.primed[...] = 1.0
