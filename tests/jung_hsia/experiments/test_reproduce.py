@@ -267,9 +267,9 @@ def test_blocks_reproduce_cli(reproduction):
                            "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     progress = [l for l in proc.stdout.splitlines() if l.startswith("[")]
-    runs = [l for l in progress if re.match(r"^\[\s*\d+/16\]", l)]
+    runs = [l for l in progress if re.match(r"^\[\s*\d+/22\]", l)]
     sweeps = [l for l in progress if l.startswith("[sweep]")]
-    assert len(runs) == 16 and len(sweeps) == 5, proc.stdout
+    assert len(runs) == 22 and len(sweeps) == 13, proc.stdout
     assert all("cached" in l for l in progress), proc.stdout
     for name in ("table1.md", "table2.md", "diagnostics.md", "metrics.json",
                  "fig1.svg", "fig2.svg", "fig3.svg", "fig4.png", "fig5.png", "fig6.png"):
