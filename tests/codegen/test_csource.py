@@ -36,7 +36,9 @@ def test_the_unit_compiles_alone(tmp_path):
     cc = compiler()
     if shutil.which(cc[0]) is None:
         pytest.skip(f"no C compiler '{cc[0]}' on PATH")
-    (tmp_path / "unit.c").write_text(c_unit("nn_batch.c", ("nn_lanes.h",), PACKAGE))
+    from blocks.jung_hsia.compiled.nn import NN_HEADERS
+
+    (tmp_path / "unit.c").write_text(c_unit("nn_batch.c", NN_HEADERS, PACKAGE))
     flags = [f for f in CFLAGS if f not in ("-shared", "-fPIC")] + ["-Wpedantic"]
     proc = subprocess.run([*cc, *flags, "-c", "unit.c", "-o", "unit.o"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=300)

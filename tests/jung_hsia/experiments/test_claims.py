@@ -82,7 +82,9 @@ def test_fair_comparison_scheme_c_within_ranges(reproduction):
 @pytest.mark.slow
 def test_the_claims_as_the_readme_states_them(reproduction):
     """Prefilter better than torque compensation: not at any η on either path; B better than A:
-    at the paper's η and at the best η, on both paths."""
+    at the paper's η and at the best η, on both paths. The README's table is the run's (Scheme
+    C's row, chaotic, is checked by the ranges of test_fair_comparison_scheme_c_within_ranges,
+    which hold its README values)."""
     table = reproduction[1]["fair_comparison"]
     for path in fair.FAIR_PATHS:
         t = table[path]
@@ -98,7 +100,11 @@ def test_the_claims_as_the_readme_states_them(reproduction):
     for path in fair.FAIR_PATHS:
         for s in ("A", "B", "torque"):  # C's row is chaotic: its ranges are above
             e = table[path][s]
-            assert f"| {path} | {s} | {e['best_eta']:.3g} | {e['Ep_median']:.4g} |" in readme, (path, s)
+            p = e.get("at_paper_eta")
+            at_paper = "–" if p is None else f"{p['Ep_median']:.4g} (η = {p['eta']:g})"
+            assert (f"| {path} | {s} | {e['best_eta']:.3g} | {e['Ep_median']:.4g} | {e['Ep_min']:.4g}–"
+                    f"{e['Ep_max']:.4g} | {e['Ev_median']:.4g} | {e['Ec_median']:.4g} | {at_paper} |") in readme, (path, s)
+        assert f"| {path} | C ‡ |" in readme, path  # its numbers: the ranges above
 
 
 @pytest.mark.slow

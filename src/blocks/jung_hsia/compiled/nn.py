@@ -57,12 +57,14 @@ from __future__ import annotations
 
 from blocks.codegen.csource import c_define, c_unit
 
-__all__ = ["NN_C", "MAX_INPUTS", "MAX_HIDDEN"]
+__all__ = ["NN_C", "NN_HEADERS", "MAX_INPUTS", "MAX_HIDDEN"]
 
 #: the C: ``nn_batch.c``, next to this module, as one translation unit (the text of its
-#: ``nn_lanes.h`` where it includes it), which compiles alone; the engine's library is built
+#: ``nn_lanes.h`` and ``puma_solve3.h`` (the torque compensator's 3×3 solve) where it includes
+#: them, ``NN_HEADERS``), which compiles alone; the engine's library is built
 #: from the real files (:func:`blocks.jung_hsia.compiled.batch.engine_sources`)
-NN_C = c_unit("nn_batch.c", ("nn_lanes.h", "puma_solve3.h"), __package__)
+NN_HEADERS = ("nn_lanes.h", "puma_solve3.h")
+NN_C = c_unit("nn_batch.c", NN_HEADERS, __package__)
 #: the largest network the C takes (its NN_MAX_IN and NN_MAX_HIDDEN): it keeps a few per-row
 #: vectors of these sizes on its stack
 MAX_INPUTS, MAX_HIDDEN = c_define(NN_C, "NN_MAX_IN"), c_define(NN_C, "NN_MAX_HIDDEN")
