@@ -152,3 +152,14 @@ def test_ik_rejects_unreachable_points(point, reason):
         inverse_kinematics(np.array(point))
     with pytest.raises(ValueError, match=reason):
         inverse_kinematics(np.array([wrist_position(Q0), point]))
+
+
+@pytest.mark.parametrize("point", [[1e300, 0.0, 0.0], [1e300, 1e300, 1e300], [np.nan, 0.3, 0.5]])
+def test_inverse_kinematics_of_huge_or_nan_points_is_out_of_reach_without_warnings(point):
+    """A circle of radius 1e300 (a mutated diagram): one clear error, no numpy overflow warning."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match="out of reach|unreachable"):
+            inverse_kinematics(np.array(point))

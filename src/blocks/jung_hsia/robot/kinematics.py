@@ -107,7 +107,12 @@ def inverse_kinematics(x, model: ArmModel | None = None) -> np.ndarray:
     a1, a2, a3, d1, z_off, d4 = _geometry(model)
     px, py, pz = x[..., 0], x[..., 1], x[..., 2]
 
-    horizontal_sq = px**2 + py**2 - z_off**2
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"inverse_kinematics: {np.count_nonzero(~np.all(np.isfinite(x), axis=-1))} "
+                         f"point(s) are not finite; unreachable")
+    # points far beyond reach (a radius of 1e300) overflow here; they are out of reach below
+    with np.errstate(over="ignore", invalid="ignore"):
+        horizontal_sq = px**2 + py**2 - z_off**2
     if np.any(horizontal_sq < 0):
         raise ValueError(
             f"inverse_kinematics: {np.count_nonzero(horizontal_sq < 0)} point(s) lie within the "
@@ -119,8 +124,9 @@ def inverse_kinematics(x, model: ArmModel | None = None) -> np.ndarray:
     forearm = np.hypot(a3, d4)
     beta = np.arctan2(d4, a3)  # angle of the forearm vector (a3, d4) in link 3's plane
     rx, ry = arm_x - a1, pz - d1
-    cos_elbow = (rx**2 + ry**2 - a2**2 - forearm**2) / (2.0 * a2 * forearm)
-    bad = np.abs(cos_elbow) > 1.0 + 1e-12
+    with np.errstate(over="ignore", invalid="ignore"):
+        cos_elbow = (rx**2 + ry**2 - a2**2 - forearm**2) / (2.0 * a2 * forearm)
+    bad = ~(np.abs(cos_elbow) <= 1.0 + 1e-12)  # NaN (inf − inf) is out of reach too
     if np.any(bad):
         raise ValueError(
             f"inverse_kinematics: {np.count_nonzero(bad)} point(s) out of reach: the distance "
