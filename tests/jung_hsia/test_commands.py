@@ -77,7 +77,7 @@ def test_blocks_list_and_export_fmu_name_the_study_as_the_origin_of_its_types_an
     assert listed.returncode == 0 and listed.stderr == "", listed.stderr
     lines = {ln.split()[0]: ln for ln in listed.stdout.splitlines()}
     study = {"PumaPlant", "ComputedTorque", "CircleTrajectory", "CompositeTrajectory", "JointQuinticTrajectory",
-             "JointSineTrajectory", "WristPosition", "NNPrefilter"}
+             "JointSineTrajectory", "WristPosition", "NNPrefilter", "NNTorqueCompensator"}
     assert {name for name, ln in lines.items() if ln.endswith(" (plugin jung_hsia)")} == study
     helped = blocks("export-fmu", "--help")
     assert ("    plant      the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu) (plugin jung_hsia)"
