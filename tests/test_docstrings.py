@@ -8,11 +8,13 @@ import importlib
 import inspect
 import io
 import pkgutil
+import warnings
 
 import docutils.core
 import docutils.utils
 from docutils.parsers.rst import Directive, directives, roles
 from docutils.parsers.rst.directives.body import CodeBlock
+from numpydoc.docscrape_sphinx import SphinxDocString
 
 import pytest
 
@@ -76,6 +78,11 @@ def _own_doc(obj) -> str | None:
 
 
 def _problems(text: str) -> str:
+    """What docutils says of ``text`` as the documentation build reads it: numpydoc sections
+    (Parameters, Returns) turned into reST first, as the numpydoc extension does."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numpydoc's own complaints are not reST errors
+        text = str(SphinxDocString(text))
     stream = io.StringIO()
     docutils.core.publish_doctree(text, settings_overrides={
         "warning_stream": stream, "report_level": docutils.utils.Reporter.WARNING_LEVEL,

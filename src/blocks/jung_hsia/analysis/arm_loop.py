@@ -8,7 +8,7 @@ an output of the update only (nothing reads it), so it adds three eigenvalues at
 
 Coulomb friction 5·sgn(q̇) is piecewise constant: its derivative is 0 wherever q̇ ≠ 0, and that
 is what central differences with a step of 1e-6 rad/s see. At a tick where a joint's velocity
-comes within |q̈|·T of zero, it may change sign inside the sample and the one-step map has a
+comes within ``|q̈|``·T of zero, it may change sign inside the sample and the one-step map has a
 jump there; such points are flagged ``non_smooth`` and left out of the spectral radius.
 """
 from __future__ import annotations

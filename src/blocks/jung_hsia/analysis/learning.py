@@ -91,7 +91,7 @@ def joint_model(K_P: float, K_D: float, T: float, eta: float, alpha: float, rho:
 
 
 def spectral_radius(setup: LearningSetup, eta: float, form: str) -> float:
-    """Largest |pole| over the joints of the learning-loop model at learning rate η."""
+    """Largest ``|pole|`` over the joints of the learning-loop model at learning rate η."""
     import control
 
     joints = set(zip(setup.K_P.tolist(), setup.K_D.tolist()))  # equal gains: one model

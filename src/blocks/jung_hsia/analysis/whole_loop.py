@@ -8,7 +8,7 @@ What is computed, for a diagram, a learning rate η and a gradient form:
    at that η (the weights have learned the trajectory; the second period is what Tables 1–2
    measure);
 2. the period map x(P) → x(2P), differentiated by forward differences: one batch row per
-   state, each started at x(P) + h_i e_i (h_i = 1e-6·(1 + |x_i(P)|)), and one row at x(P),
+   state, each started at x(P) + h_i e_i (h_i = 1e-6·(1 + ``|x_i(P)|``)), and one row at x(P),
    run together through the second period. The columns (x_i(2P) − x(2P))/h_i form M, the
    product of the loop's one-step Jacobians along the orbit (the monodromy), computed by
    the real loop (both engines: the compiled one by default) rather than multiplied out;

@@ -1,6 +1,6 @@
 """Where the own sine and cosine's polynomial coefficients come from (``puma._TRIG``).
 
-On the reduced interval |r| <= π/4, with z = r²,
+On the reduced interval ``|r| <= π/4``, with z = r²,
 
     sin r ≈ r + r·z·S(z),    cos r ≈ 1 − z/2 + z²·C(z),
 
@@ -33,7 +33,7 @@ def _horner(p, x):
 
 def remez(f, weight, a: float, b: float, degree: int, grid: int = 3000, iterations: int = 30):
     """Coefficients p[0..degree] (lowest first, mpmath numbers) of the polynomial minimising
-    max |weight(x)·(p(x) − f(x))| over [a, b], and that maximum: the Remez exchange on a
+    max ``|weight(x)·(p(x) − f(x))|`` over [a, b], and that maximum: the Remez exchange on a
     grid of ``grid`` Chebyshev-spaced points (f and weight: callables of an mpf)."""
     import mpmath as mp
 
@@ -70,7 +70,7 @@ def remez(f, weight, a: float, b: float, degree: int, grid: int = 3000, iteratio
 
 def sincos_coefficients() -> tuple[list[float], list[float], float, float]:
     """(S, C, sin error, cos error): S and C lowest first, rounded to double, and the largest
-    relative error of r + r z S(z) and 1 − z/2 + z² C(z) on |r| <= HALF_QUADRANT before that
+    relative error of r + r z S(z) and 1 − z/2 + z² C(z) on ``|r| <= HALF_QUADRANT`` before that
     rounding."""
     import mpmath as mp
 

@@ -98,7 +98,7 @@ def inverse_kinematics(x, model: ArmModel | None = None) -> np.ndarray:
 
     Raises:
         ValueError: if a point is out of reach (farther than a2 + sqrt(a3^2 + d4^2) from the
-            shoulder, closer than |a2 - sqrt(a3^2 + d4^2)|, or within d2 + d3 of the joint-1
+            shoulder, closer than ``|a2 - sqrt(a3^2 + d4^2)|``, or within d2 + d3 of the joint-1
             axis).
     """
     x = np.asarray(x, dtype=float)

@@ -107,22 +107,36 @@ class ArmModel:
     All array fields are stored as read-only float arrays.  Equality is identity (the fields
     are arrays); use :meth:`with_changes` to derive a modified model.
 
-    Attributes:
-        d: DH link offsets d_i, shape (3,), m.
-        a: DH link lengths a_i, shape (3,), m.
-        alpha: DH link twists alpha_i, shape (3,), rad.  Must be (pi/2, 0, -pi/2): the closed
-            form assumes a vertical joint 1 and parallel joints 2 and 3.
-        mass: link masses, shape (3,), kg.
-        com: centre of mass of link i in DH frame i (row i), shape (3, 3), m.
-        inertia: inertia tensor of link i about its centre of mass in frame-i axes,
-            shape (3, 3, 3), kg m^2.
-        motor_inertia: reflected motor inertia G^2 Jm added to D's diagonal, shape (3,), kg m^2.
-        gravity: gravitational acceleration along -z0, m/s^2.
-        payload_mass: point mass rigidly attached to link 3, kg.
-        payload_point: where the payload sits, in DH frame 3, shape (3,), m.
-        coulomb: Coulomb friction level per joint, shape (3,), N m.
-        viscous: viscous friction coefficient per joint, shape (3,), N m s/rad.
-        wrist_offset: distance d4 from frame 3's origin along z3 to the wrist centre, m.
+    Attributes
+    ----------
+    d
+        DH link offsets d_i, shape (3,), m.
+    a
+        DH link lengths a_i, shape (3,), m.
+    alpha
+        DH link twists alpha_i, shape (3,), rad.  Must be (pi/2, 0, -pi/2): the closed form
+        assumes a vertical joint 1 and parallel joints 2 and 3.
+    mass
+        link masses, shape (3,), kg.
+    com
+        centre of mass of link i in DH frame i (row i), shape (3, 3), m.
+    inertia
+        inertia tensor of link i about its centre of mass in frame-i axes, shape (3, 3, 3),
+        kg m^2.
+    motor_inertia
+        reflected motor inertia G^2 Jm added to D's diagonal, shape (3,), kg m^2.
+    gravity
+        gravitational acceleration along -z0, m/s^2.
+    payload_mass
+        point mass rigidly attached to link 3, kg.
+    payload_point
+        where the payload sits, in DH frame 3, shape (3,), m.
+    coulomb
+        Coulomb friction level per joint, shape (3,), N m.
+    viscous
+        viscous friction coefficient per joint, shape (3,), N m s/rad.
+    wrist_offset
+        distance d4 from frame 3's origin along z3 to the wrist centre, m.
     """
 
     d: np.ndarray
