@@ -11,6 +11,24 @@ to x[k+1]. A block only ever reads its own state and its inputs, so advancing st
 is the same as advancing them simultaneously.
 
 Every signal is a float64 array of shape (batch, width).
+
+Hybrid diagrams (continuous states, see :mod:`blocks.core.continuous`): a block may declare
+continuous states (:meth:`Block.add_continuous_state`) and a :meth:`Block.derivatives` that
+writes their time derivative; the core integrates every continuous state of the diagram
+together, as one ODE, between tick k and k + 1, after the discrete updates of tick k. Which
+outputs are re-evaluated inside that integration ("live") and which are held:
+
+- live: the outputs of a block with continuous states, and the outputs of a block *without
+  discrete state* and with ``every: 1`` that read (through their feedthrough inputs) a live
+  output, or whose class says they depend on time (:attr:`Block.time_varying`: Sine, Step);
+- held (zero-order hold): every other output, i.e. outputs of blocks with discrete state or
+  ``every`` > 1 and outputs computed from held signals only; they keep the value computed at
+  tick k over [t_k, t_k+1).
+
+A block with continuous states may also carry discrete states; over (t_k, t_k+1] its
+discrete state is x[k+1] (the updates of tick k have run). Zero-crossing events
+(:meth:`Block.add_event_indicators`, :meth:`Block.event_indicators`, :meth:`Block.on_event`)
+and time events (:meth:`Block.next_time_event`) stop the integration where they occur.
 """
 from __future__ import annotations
 
@@ -68,6 +86,8 @@ class StateSpec:
     initial: Any = 0.0
     like: str | None = None
     doc: str = ""
+    continuous: bool = False  # integrated by the diagram's solver (Block.derivatives)
+    unit: str = ""
 
 
 def stream_key(block_name: str) -> int:
@@ -208,6 +228,10 @@ class Block:
     #: parameters a block of this type can be built with when some are required (``blocks list``
     #: shows its ports with them; tests build every registered type with them)
     example_params: ClassVar[dict] = {}
+    #: True if the block's outputs depend on time itself (a source such as Sine or Step): in a
+    #: hybrid diagram, such a block without discrete state is re-evaluated inside the
+    #: integration, at the solver's times, instead of being held from the last tick.
+    time_varying: ClassVar[bool] = False
 
     every = Param(1, kind="int", minimum=1,
                   doc="run at every n-th base sample (multirate); outputs are held in between")
@@ -222,6 +246,7 @@ class Block:
         self.inputs: dict[str, InputPort] = {}
         self.output_ports: dict[str, OutputPort] = {}
         self.states: dict[str, StateSpec] = {}
+        self.event_indicator_count = 0
         self._given_params = dict(params)
         self.diagram_batch: int | None = None  # the diagram's batch (see _configure)
 
@@ -273,6 +298,7 @@ class Block:
         self._param_values = values
         self.sample_time = None if sample_time is None else sample_time * values["every"]
         self.inputs, self.output_ports, self.states = {}, {}, {}
+        self.event_indicator_count = 0
         try:
             self.setup()
         except (ParamError, _PortNameError) as exc:
@@ -394,6 +420,37 @@ class Block:
             raise ValueError(f"{type(self).__name__}.{name}: give a width or an input it is 'like'")
         self.states[name] = StateSpec(name, _check_width(width), initial, like, doc)
 
+    def add_continuous_state(self, name: str, width: int | None = None, *, initial: Any = 0.0,
+                             like: str | None = None, doc: str = "", unit: str = "") -> None:
+        """Declare a continuous state vector, integrated by the diagram's solver between ticks
+        from what :meth:`derivatives` writes. Like :meth:`add_state`: ``ctx.<name>`` is its
+        (batch, width) view (the value at the time being evaluated), ``initial`` its value at
+        t = 0 (scalar, (width,) or (batch, width); or set in :meth:`reset`); ``unit`` the
+        state's unit (its derivative's is unit/s)."""
+        self._check_new_name(name)
+        if width is None and like is None:
+            raise ValueError(f"{type(self).__name__}.{name}: give a width or an input it is 'like'")
+        self.states[name] = StateSpec(name, _check_width(width), initial, like, doc,
+                                      continuous=True, unit=unit)
+
+    def add_event_indicators(self, n: int) -> None:
+        """Declare ``n`` zero-crossing event indicators (:meth:`event_indicators`): the solver
+        stops where one changes sign in a batch row and calls :meth:`on_event` there."""
+        if isinstance(n, bool) or int(n) != n or n < 0:
+            raise ValueError(f"{type(self).__name__}: the number of event indicators must be a "
+                             f"non-negative integer, got {n!r}")
+        self.event_indicator_count = int(n)
+
+    @property
+    def continuous_states(self) -> dict[str, StateSpec]:
+        """The continuous states, by name (declared with :meth:`add_continuous_state`)."""
+        return {k: s for k, s in self.states.items() if s.continuous}
+
+    @property
+    def discrete_states(self) -> dict[str, StateSpec]:
+        """The discrete states, by name (declared with :meth:`add_state`)."""
+        return {k: s for k, s in self.states.items() if not s.continuous}
+
     # ------------------------------------------------------------------ run time
     def init(self, ctx: Context) -> None:
         """Once per compiled run, after buffers exist: allocate scratch on ``ctx``."""
@@ -458,6 +515,28 @@ class Block:
 
     def update(self, t: float, ctx: Context) -> None:
         """Advance every state from x[k] to x[k+1], in place in the ``ctx`` views."""
+
+    def derivatives(self, t: float, ctx: Context, dx) -> None:
+        """Write the time derivative of every continuous state at time t (s) into
+        ``dx.<state>`` ((batch, width) views, units of the state per s), from ``ctx.<state>``,
+        the inputs and t. Must be pure (no change to any state); called wherever the solver
+        needs it, after the live outputs upstream of this block are computed at t."""
+
+    def event_indicators(self, t: float, ctx: Context, out: np.ndarray) -> None:
+        """Write the ``n`` event indicators (:meth:`add_event_indicators`) at time t (s) into
+        ``out`` ((batch, n)); an event occurs where one changes sign. Pure, as
+        :meth:`derivatives`."""
+
+    def on_event(self, t: float, ctx: Context, rows: np.ndarray) -> None:
+        """Handle an event at time t (s): a zero crossing of this block's indicators in the
+        batch ``rows`` (an index array), or a time event (:meth:`next_time_event`; then every
+        row). May change the continuous states of those rows in place (a bounce, an FMU's
+        event update); the integration restarts from them."""
+
+    def next_time_event(self, t: float, ctx: Context) -> float | None:
+        """The earliest time > t (s) at which the integration must stop and call
+        :meth:`on_event` with every row, or None (default: none)."""
+        return None
 
     def depends_on_files(self) -> dict[str, Path]:
         """The files this block reads, by the parameter that names each: parameter -> the

@@ -18,6 +18,7 @@ from typing import Any, Iterable, Mapping, Sequence
 from .block import Block, stream_key
 from .errors import DiagramError, SourceLocation
 from .settings import check_batch, check_seed, steps_for
+from .solver import check_solver
 
 MAX_RATE_PERIOD = 4096  # ticks: one call list per phase of the multirate pattern
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -70,10 +71,12 @@ class DiagramBuilder:
                  duration: float | None = None, seed: int | Sequence[int] = 0,
                  batch: int | None = None,
                  texts: Mapping[str, str] | None = None, overrides: Iterable[str] = (),
-                 spec: Any = None):
+                 spec: Any = None, solver: Any = None):
         """``T``: base sample time (s). ``duration`` (s), ``seed`` and ``batch`` are the run
         settings :class:`~blocks.core.simulator.Simulator` uses when not told otherwise
-        (``batch`` defaults to the number of seeds given, else 1).
+        (``batch`` defaults to the number of seeds given, else 1). ``solver`` integrates the
+        continuous states, if any (:func:`~blocks.core.solver.check_solver`: a Solver, a
+        method name or a mapping of its settings; default RK45 at rtol 1e-8, atol 1e-10).
         ``texts`` (file -> text), ``overrides`` and ``spec`` record where a diagram read from
         files came from (set by :mod:`blocks.io`)."""
         if not isinstance(T, (int, float)) or isinstance(T, bool) or not 0 < T < float("inf"):
@@ -89,6 +92,7 @@ class DiagramBuilder:
             steps_for(duration, self.T)
             duration = float(duration)
         self.duration = duration
+        self.solver = check_solver(solver)
         self.texts = dict(texts or {})
         self.overrides = tuple(overrides)
         self.spec = spec
@@ -172,7 +176,8 @@ class Diagram:
     ``limits`` (output or state -> bound), ``rate_period`` (ticks).
 
     Run settings, the defaults of :class:`~blocks.core.simulator.Simulator`: ``duration``
-    (s, or None), ``seed`` (int or one per batch row), ``batch``. Provenance: ``source``
+    (s, or None), ``seed`` (int or one per batch row), ``batch``, ``solver`` (the
+    :class:`~blocks.core.solver.Solver` of its continuous states). Provenance: ``source``
     (file), ``files`` and ``texts`` (file -> text, parents of ``extends`` first),
     ``overrides`` (the ``key=value`` texts applied), ``spec`` (the parsed file, or None).
     """
@@ -183,6 +188,7 @@ class Diagram:
         self.name = builder.name
         self.source = builder.source
         self.duration = builder.duration
+        self.solver = builder.solver
         self.seed = tuple(builder.seed) if isinstance(builder.seed, list) else builder.seed
         self.batch = builder.batch
         self.texts = MappingProxyType(dict(builder.texts))

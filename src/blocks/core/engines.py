@@ -25,7 +25,8 @@ from .errors import DiagramError
 
 __all__ = ["NUMPY", "AUTO", "Engine", "AtTime", "register_engine", "engine_names",
            "check_engine", "engine_help", "implementation", "implementation_for", "offered_engines",
-           "engine_that_runs", "candidate_engines", "prepare_engines", "usable_implementation"]
+           "engine_that_runs", "candidate_engines", "prepare_engines", "usable_implementation",
+           "check_integrates"]
 
 NUMPY, AUTO = "numpy", "auto"
 
@@ -45,6 +46,9 @@ class Engine:
     loop: Callable | None = None
     prepare: Callable[[], None] | None = None
     notice: Callable[[str], None] | None = None
+    #: whether its runs integrate continuous states (hybrid diagrams); a run asking for an
+    #: engine that does not by name is refused (auto runs such diagrams on numpy's loop)
+    continuous: bool = False
 
 
 @dataclass(frozen=True)
@@ -215,6 +219,17 @@ def prepare_engines(block_types, requested: str) -> None:
                 prepare()
             except Exception:  # the run meets the same failure and falls back, with its notice
                 pass
+
+
+def check_integrates(requested: str, blocks) -> None:
+    """A DiagramError if a run asking for engine ``requested`` by name cannot integrate the
+    continuous states of ``blocks`` (names); ``auto`` and ``numpy`` always can."""
+    if requested in (AUTO, NUMPY) or _ENGINES[requested].continuous:
+        return
+    raise DiagramError(f"the {requested} engine cannot integrate continuous states (blocks "
+                       f"{', '.join(blocks)} have them); run with engine 'auto' (the {requested} "
+                       f"implementations where they exist, numpy's loop with the integrator) or "
+                       f"'numpy'", block=blocks[0])
 
 
 def loop_of(name: str) -> Callable | None:

@@ -25,6 +25,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .continuous import IntegrationError
 from .errors import DivergenceError, RunTerminated, SimulationError
 from .plan import ExecutionPlan
 from .recorder import Recorder
@@ -190,11 +191,18 @@ class CheckedLoop:
             self.k = k0 + (i - i0)
             # every callable in the plan is its own object, made for one block
             owner = self._owner.get(id(f), "?") if f is not None else "?"
+            when = k * T
             self.status = "failed"
-            self.message = (f"block '{owner}' failed at t = {k * T:.6g} s: {type(exc).__name__}: "
-                            f"{exc}{self._read_only_hint(owner, exc)}")
+            if isinstance(exc, IntegrationError):  # inside the integration: its own place
+                owner, when = exc.block or owner, exc.time
+                self.message = (f"{'the solver' if exc.block is None else f'block {owner!r}'} "
+                                f"failed at t = {when:.9g} s while integrating the continuous "
+                                f"states: {exc}")
+            else:
+                self.message = (f"block '{owner}' failed at t = {when:.6g} s: "
+                                f"{type(exc).__name__}: {exc}{self._read_only_hint(owner, exc)}")
             err = SimulationError(self.message)
-            err.block, err.time = owner, k * T
+            err.block, err.time = owner, when
             err.results = self.results()
             raise err from exc
         self._recorder.n = i

@@ -12,7 +12,10 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Callable, Mapping
 
-__all__ = ["Step", "Limit", "ExecutionPlan"]
+__all__ = ["Step", "Limit", "ExecutionPlan", "INTEGRATE"]
+
+#: the name the integration step of a hybrid plan goes by (no block can have it)
+INTEGRATE = "(solver)"
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,7 +53,10 @@ class ExecutionPlan:
     k's (outputs, updates); ``recorded_width`` the arena's first columns, which each tick
     records; ``blocks`` and ``contexts`` by block name; ``engines`` the engine each block with
     alternative implementations runs (numpy or another); ``replayable`` whether ticks may run
-    speculatively (every block replayable, every step a kernel, no limits)."""
+    speculatively (every block replayable, every step a kernel, no limits); ``continuous``
+    whether the diagram has continuous states, integrated from t_k to t_k+1 by the last update
+    step of every phase (block ``INTEGRATE``, part "integrate": a loop without an integrator
+    of its own cannot run such a plan)."""
 
     T: float
     batch: int
@@ -62,6 +68,7 @@ class ExecutionPlan:
     contexts: Mapping
     engines: Mapping[str, str]
     replayable: bool
+    continuous: bool = False  # continuous states: the last update step integrates them
 
     def __post_init__(self):
         for name in ("blocks", "contexts", "engines"):

@@ -18,7 +18,8 @@ from .contract import Clock, at_clock, check_contract, check_init_wrote_nothing,
 from .errors import DiagramError
 from .initialization import initialization_order, inputs_known_at_start
 from .loops import SpeculativeLoop
-from .plan import ExecutionPlan, Limit, Step
+from .continuous import ContinuousPart, has_continuous_states, live_units
+from .plan import INTEGRATE, ExecutionPlan, Limit, Step
 from .recorder import Recorder
 
 #: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
@@ -157,13 +158,18 @@ class Planning:
                 if not phase % d.blocks[u.block].every:
                     outs += unit_steps(u)
             for bname, blk in d.blocks.items():
-                if blk.states and not phase % blk.every and overrides(blk, "update"):
+                if blk.discrete_states and not phase % blk.every and overrides(blk, "update"):
                     upds += steps(bname, "update", blk.update)
             phases.append((tuple(outs), tuple(upds)))
+        continuous = has_continuous_states(d)
+        if continuous:
+            phases = self._with_integration(phases, unit_steps)
         init_plan = [(bname, [s for u in units for s in unit_steps(u)])
                      for bname, units in initialization_order(d)]
         self._init_plan = [(bname, [s.call for s in found]) for bname, found in init_plan]
         self._owner = {id(s.call): s.block for key in made for s in made[key]}
+        if continuous:
+            self._owner[id(phases[0][1][-1].call)] = INTEGRATE
         for bname, _ in self._init_plan:
             self.contexts[bname].inputs_known_at_start = inputs_known_at_start(d, bname)
         self._limits = [(sig, self.view(sig), bound) for sig, bound in d.limits.items()]
@@ -174,14 +180,33 @@ class Planning:
             limits=tuple(Limit(sig, *self.offsets[sig], float(bound)) for sig, bound in d.limits.items()),
             blocks=d.blocks, contexts=self.contexts, engines=chosen,
             replayable=not any(s.timed for s in all_steps) and not self._limits
-            and all(blk.replayable for blk in d.blocks.values()))
+            and all(blk.replayable for blk in d.blocks.values()), continuous=continuous)
         self._phases = [([s.call for s in outs], [s.call for s in upds]) for outs, upds in phases]
         self._choose_loop()
+
+    def _with_integration(self, phases, unit_steps) -> list:
+        """``phases`` with the integration of the continuous states from t_k to t_k+1 as the
+        last update of every phase (see :mod:`blocks.core.continuous`)."""
+        d = self.diagram
+        live = [(s.block, s.call) for u in live_units(d) for s in unit_steps(u)]
+        self._continuous = ContinuousPart(d, self.contexts, self.arena, self.offsets, self._clock,
+                                         live, self.solver)
+        part, clock, T = self._continuous, self._clock, self.T
+
+        def integrate() -> None:
+            k = round(clock.t / T)
+            part.advance(k * T, (k + 1) * T)
+
+        step = Step(INTEGRATE, "integrate", "", 0, integrate, False, True)
+        return [(outs, upds + (step,)) for outs, upds in phases]
 
     def _choose_loop(self) -> None:
         """The loop backend: the first engine in use whose loop takes the plan, else core's
         speculative loop for a replayable plan, else none (the checked loop runs it all)."""
         self._backend, loop = None, "python"
+        if self.plan.continuous:
+            engines.check_integrates(self.engine, [b for b, blk in self.diagram.blocks.items()
+                                                   if blk.continuous_states])
         for name in engines.candidate_engines(self.engine, notice=False):
             factory = engines.loop_of(name)
             backend = factory(self.plan, self.arena, self._recorder) if factory else None

@@ -36,6 +36,7 @@ from .errors import DiagramError, RunStopped, RunTerminated, SimulationError
 from .progress import Progress
 from .results import Results
 from .settings import check_batch, seeds_per_row, steps_for
+from .solver import check_solver
 
 #: a run given a ``stop`` event looks at it every this many row-ticks (at least every tick, at
 #: most every 256): 15-40 ms of the compiled robot at any batch, the tick runner's own call
@@ -68,11 +69,14 @@ class Simulator(Planning, CheckedLoop, RowFreezing):
 
     def __init__(self, diagram: Diagram, *, batch: int | None = None,
                  seed: int | Sequence[int] | None = None, meta: dict[str, Any] | None = None,
-                 engine: str = engines.AUTO):
+                 engine: str = engines.AUTO, solver=None):
         """``batch`` and ``seed`` default to the diagram's (``diagram.batch``, ``diagram.seed``;
         a list of seeds alone sets the batch to its length). ``meta`` is added to the
-        metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`)."""
+        metadata of every Results, after the diagram's own (:meth:`Diagram.metadata`).
+        ``solver`` (a :class:`~blocks.core.solver.Solver`, a method name or a mapping of its
+        settings) integrates the continuous states; default: the diagram's."""
         self.engine = engines.check_engine(engine)
+        self.solver = diagram.solver if solver is None else check_solver(solver)
         if batch is None:
             batch = len(seed) if seed is not None and np.ndim(seed) == 1 else diagram.batch
         self.diagram = diagram
@@ -84,6 +88,8 @@ class Simulator(Planning, CheckedLoop, RowFreezing):
                                    f"the batch is {self.batch}; give seed= as well")
         self.T = diagram.T
         self.meta = {**diagram.metadata(), **dict(meta or {}), "engine": engine}
+        if any(blk.continuous_states for blk in diagram.blocks.values()):
+            self.meta["solver"] = self.solver.as_dict()
         self.seeds = seeds_per_row(seed, self.batch)
         self._layout()
         self._bind()
@@ -287,9 +293,9 @@ class Simulator(Planning, CheckedLoop, RowFreezing):
 
 def simulate(diagram: Diagram, duration: float | None = None, *, steps: int | None = None,
              batch: int | None = None, seed: int | Sequence[int] | None = None,
-             progress: bool | None = None, engine: str = engines.AUTO) -> Results:
+             progress: bool | None = None, engine: str = engines.AUTO, solver=None) -> Results:
     """One-call run: ``simulate(diagram)`` runs the diagram's duration, batch and seed (as
-    ``blocks run`` does); each may be given to override it; ``engine`` as for
+    ``blocks run`` does); each may be given to override it; ``engine`` and ``solver`` as for
     :class:`Simulator`. Returns :class:`Results`."""
-    return Simulator(diagram, batch=batch, seed=seed, engine=engine).run(duration, steps=steps,
-                                                                       progress=progress)
+    return Simulator(diagram, batch=batch, seed=seed, engine=engine,
+                     solver=solver).run(duration, steps=steps, progress=progress)

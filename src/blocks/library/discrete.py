@@ -1,4 +1,5 @@
-"""Blocks with memory: unit delay, differencer (eq. 19 of Jung & Hsia), integrator."""
+"""Blocks with memory: unit delay, differencer (eq. 19 of Jung & Hsia), integrator (discrete
+rules, or a continuous state integrated by the diagram's solver)."""
 from __future__ import annotations
 
 import numpy as np
@@ -87,6 +88,11 @@ class Integrator(Block):
     backward:    y[k] = y[k−1] + dt·u[k]                (first order)
     trapezoidal: y[k] = y[k−1] + dt/2·(u[k−1] + u[k])   (second order)
 
+    continuous:  y(t) = initial + ∫₀ᵗ u dτ, a continuous state integrated by the diagram's
+                 solver between ticks (no feedthrough; u is whatever the diagram makes of it
+                 in between: held if it comes from a discrete block, live if from a
+                 continuous one or a time source, see :mod:`blocks.core.continuous`)
+
     ``initial`` is the *output* at t = 0, as Simulink's Discrete-Time Integrator with
     "Initial condition setting: Output"; Simulink's default ("State") instead gives
     y[0] = initial + dt·u[0] (backward) or initial + dt/2·u[0] (trapezoidal), a constant
@@ -94,13 +100,19 @@ class Integrator(Block):
     """
 
     summary = "discrete-time integrator"
-    method = Param("forward", kind="choice", choices=("forward", "backward", "trapezoidal"),
-                   doc="integration rule")
+    method = Param("forward", kind="choice",
+                   choices=("forward", "backward", "trapezoidal", "continuous"),
+                   doc="integration rule (continuous: integrated by the diagram's solver)")
     initial = Param(0.0, kind="array", ndim=(0, 1), per_row=True, doc="output at t = 0 (units of u·s)")
     width = Param(None, kind="int", optional=True, minimum=1, doc="width (default: from the driver)")
 
     def setup(self):
         self.add_input("u", self.width, doc="integrand")
+        if self.method == "continuous":
+            self.add_output("y", self.width, like="u", depends_on=(), doc="integral")
+            self.add_continuous_state("x", self.width, like="u",
+                                      initial=row_array(self, "initial"), doc="integral so far")
+            return
         deps = () if self.method == "forward" else ("u",)
         self.add_output("y", self.width, like="u", depends_on=deps, doc="integral")
         # forward: x = y[k]; backward: x = y[k−1]; trapezoidal: x = y[k−1] + dt/2·u[k−1]
@@ -110,7 +122,8 @@ class Integrator(Block):
             self.add_state("primed", 1, doc="0 at t = 0 (y = initial), 1 from the next tick on")
 
     def init(self, ctx):
-        ctx._gain = {"forward": 0.0, "backward": ctx.dt, "trapezoidal": 0.5 * ctx.dt}[self.method]
+        ctx._gain = {"forward": 0.0, "backward": ctx.dt, "trapezoidal": 0.5 * ctx.dt,
+                     "continuous": 0.0}[self.method]
 
     def outputs(self, t, ctx):
         if ctx._gain:
@@ -118,6 +131,9 @@ class Integrator(Block):
             np.add(ctx.y, ctx.x, out=ctx.y)  # not +=: no Context.__setattr__ per tick
         else:
             np.copyto(ctx.y, ctx.x)
+
+    def derivatives(self, t, ctx, dx):
+        np.copyto(dx.x, ctx.u)
 
     def update(self, t, ctx):
         if self.method == "forward":
@@ -129,6 +145,8 @@ class Integrator(Block):
         ctx.primed[...] = 1.0
 
     def tick_ops(self, ctx):
+        if self.method == "continuous":  # integrated by the solver, not per tick
+            return None, None
         op = ops.Integrate(self.method, ctx.y, ctx.u, ctx.x, getattr(ctx, "primed", None), ctx.dt,
                            ctx._gain)
         return [op], [op]

@@ -54,6 +54,7 @@ class Step(Block):
     at or after ``time`` (with ``every: n``, the first multiple of n·T)."""
 
     summary = "step at a given time"
+    time_varying = True  # hybrid diagrams: re-evaluated inside the integration
     time = Param(0.0, unit="s", per_row=True, doc="step time")
     before = Param(0.0, kind="array", ndim=(0, 1), per_row=True, doc="value before the step")
     after = Param(1.0, kind="array", ndim=(0, 1), per_row=True, doc="value from the step on")
@@ -82,6 +83,7 @@ class Sine(Block):
     """y = offset + amplitude·sin(2π·frequency·t + phase), element-wise."""
 
     summary = "sine wave"
+    time_varying = True  # hybrid diagrams: re-evaluated inside the integration
     amplitude = Param(1.0, kind="array", ndim=(0, 1), per_row=True, doc="amplitude")
     frequency = Param(1.0, kind="array", ndim=(0, 1), unit="Hz", per_row=True, doc="frequency")
     phase = Param(0.0, kind="array", ndim=(0, 1), unit="rad", per_row=True, doc="phase at t = 0")
