@@ -60,3 +60,12 @@ def test_batched_eta_sweep_matches_separate_runs(monkeypatch, capsys):
     # the paper's η is Scheme B's headline E_p, pinned there to rtol 1e-6 (other machines' numpy
     # may differ in the last bits): tests/experiments/test_headline_numbers.py
     np.testing.assert_allclose(lone_ep[etas.index(0.06)], 0.006252845611022085, rtol=1e-6)  # PINNED circle/B
+
+
+def test_sampled_data_example_equals_the_exact_zoh_solution(capsys):
+    """The hybrid example: the continuous plant under the discrete controller equals, at every
+    tick, the loop run with python-control's exact ZOH discretisation of the plant."""
+    example = runpy.run_path(str(ROOT / "examples" / "sampled_data.py"))
+    diff = example["main"]()
+    assert diff < 1e-9
+    assert "max |run - exact ZOH|" in capsys.readouterr().out

@@ -5,6 +5,7 @@ from typing import Any
 
 from ..core.block import Registry
 from ..core.params import Param
+from ..core.solver import METHODS
 from .spec import METRIC_NAME_PATTERN, METRIC_PATTERN
 
 _NUMBER = {"type": "number"}
@@ -14,6 +15,17 @@ _SIGNAL = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-
 _WIRE = {"type": "string",
          "pattern": r"^\s*[A-Za-z_]\w*\.[A-Za-z_]\w*\s*->\s*[A-Za-z_]\w*\.[A-Za-z_]\w*"
                     r"(\s*,\s*[A-Za-z_]\w*\.[A-Za-z_]\w*)*\s*$"}
+
+
+#: ``solver:``, the integration of continuous states (blocks.core.solver)
+_SOLVER = {"description": "solver of the continuous states: a method name or its settings",
+           "anyOf": [{"enum": list(METHODS)},
+                     {"type": "object", "additionalProperties": False,
+                      "properties": {"method": {"enum": list(METHODS)},
+                                     "rtol": {"type": "number", "exclusiveMinimum": 0},
+                                     "atol": {"type": "number", "exclusiveMinimum": 0},
+                                     "max_step": {"type": "number", "exclusiveMinimum": 0},
+                                     "substeps": {"type": "integer", "minimum": 1}}}]}
 
 
 def param_schema(p: Param) -> dict[str, Any]:
@@ -113,6 +125,7 @@ def diagram_schema(registry: Registry) -> dict[str, Any]:
                                {"type": "array", "items": {"type": "integer", "minimum": 0},
                                 "minItems": 1}]},
             "batch": {"type": "integer", "minimum": 1},
+            "solver": _SOLVER,
             "blocks": {"type": "object",
                        "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
                        "additionalProperties": {"oneOf": [{"$ref": f"#/$defs/{t}"}

@@ -39,10 +39,11 @@ from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError, SourceLocation
 from ..core.params import brief_repr
 from ..core.settings import check_batch, check_seed, steps_for
+from ..core.solver import Solver, check_solver, with_setting
 from .located_yaml import LocatedDict, LocatedList, load_located, load_located_file
 
-TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "blocks", "wires",
-            "record", "limits", "remove", "sweep")
+TOP_KEYS = ("name", "description", "extends", "T", "duration", "seed", "batch", "solver", "blocks",
+            "wires", "record", "limits", "remove", "sweep")
 BLOCK_KEYS = ("type", "params", "every", "doc")
 SWEEP_KEYS = ("grid", "metrics", "window", "chunk")
 _PORT = r"[A-Za-z_]\w*\.[A-Za-z_]\w*"
@@ -80,6 +81,7 @@ class DiagramSpec:
     duration: float | None = None
     seed: Any = 0
     batch: int = 1
+    solver: Solver = field(default_factory=Solver)  # of the continuous states (blocks.core.solver)
     description: str = ""
     blocks: dict[str, BlockSpec] = field(default_factory=dict)
     wires: list[WireSpec] = field(default_factory=list)
@@ -143,6 +145,8 @@ def parse_spec(data: Any, file: str, *, name: str | None = None, text: str = "")
         spec.batch = _number(data["batch"], "'batch'", data.loc("batch"), positive=True, integer=True)
     if "seed" in data:
         spec.seed = _parse_seed(data["seed"], data.loc("seed"))
+    if "solver" in data:
+        spec.solver = check_solver(_plain(data["solver"]), location=data.loc("solver"))
     if "blocks" in data:
         blocks = _expect(data["blocks"], dict, "'blocks'", data.loc("blocks"))
         for bname, entry in blocks.items():
@@ -312,7 +316,7 @@ def merge_specs(parent: DiagramSpec, child: DiagramSpec, child_data_keys) -> Dia
     out.name = child.name
     out.files = parent.files + child.files
     out.texts = {**parent.texts, **child.texts}
-    for key in ("T", "duration", "seed", "batch", "description"):
+    for key in ("T", "duration", "seed", "batch", "solver", "description"):
         if key in child_data_keys:
             setattr(out, key, getattr(child, key))
     if child.sweep is not None:  # key by key: a child that gives a grid keeps its parent's metrics
@@ -395,8 +399,8 @@ def parse_text(text: str, file: str = "<string>") -> DiagramSpec:
 
 
 def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSpec:
-    """Apply ``key=value`` overrides: ``T``, ``duration``, ``seed``, ``batch`` or
-    ``block.param`` (also ``block.every``); values are read as YAML (``1e-3``, ``[1, 2]``)."""
+    """Apply ``key=value`` overrides: ``T``, ``duration``, ``seed``, ``batch``,
+    ``solver.<setting>`` (``solver.method=DOP853``) or ``block.param`` (also ``block.every``); values are read as YAML (``1e-3``, ``[1, 2]``)."""
     if not overrides:
         return spec
     spec = copy.deepcopy(spec)
@@ -424,6 +428,9 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
             else:
                 raise DiagramError(f"cannot override '{key}': use T, duration, seed, batch or "
                                    f"block.param", location=where)
+        elif key.startswith("solver.") and "solver" not in spec.blocks:
+            spec.solver = with_setting(spec.solver, key.split(".", 1)[1], value, location=where)
+            spec.locations["solver"] = where
         else:
             bname, param = key.split(".", 1)
             if bname not in spec.blocks:
@@ -463,7 +470,7 @@ def build_diagram(spec: DiagramSpec, registry: Registry | None = None) -> Diagra
         else len(spec.seed)
     check_seed(spec.seed, check_batch(batch, location=batch_loc), location=seed_loc)
     builder = DiagramBuilder(spec.T, name=spec.name, source=spec.files[-1] if spec.files else None,
-                             duration=spec.duration, seed=spec.seed, batch=batch,
+                             duration=spec.duration, seed=spec.seed, batch=batch, solver=spec.solver,
                              texts=spec.texts, overrides=spec.overrides, spec=spec)
     for bname, bspec in spec.blocks.items():
         if bspec.type is None:

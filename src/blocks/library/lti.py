@@ -34,6 +34,10 @@ class LTISystem(Block):
     tustin/bilinear, backward_diff: x[0] = (I − αTA) x0 − αT B u[0]; foh: x[0] = x0 − M u[0]
     with M from its matrix exponential). With ``matched`` (SISO only) there is no such map and
     x0 must be 0. For a system given as discrete, x0 is its own state.
+
+    ``method: continuous`` keeps a continuous system continuous: ẋ = A x + B u, y = C x + D u,
+    with x a continuous state (x(0) = x0) integrated by the diagram's solver between ticks,
+    and y re-evaluated wherever the solver needs it (feedthrough exactly when D is nonzero).
     """
 
     replayable = True  # kernels read and write arena views and scratch only
@@ -47,7 +51,9 @@ class LTISystem(Block):
     den = Param(None, kind="array", ndim=(0, 1), optional=True, doc="denominator coefficients (SISO)")
     domain = Param("continuous", kind="choice", choices=("continuous", "discrete"),
                    doc="for A,B,C,D or num/den given in YAML: continuous (s) or discrete (z) at T")
-    method = Param("zoh", kind="choice", choices=C2D_METHODS, doc="control.c2d method")
+    method = Param("zoh", kind="choice", choices=C2D_METHODS + ("continuous",),
+                   doc="control.c2d method, or continuous: ẋ = Ax + Bu integrated by the "
+                       "diagram's solver (no c2d)")
     x0 = Param(0.0, kind="array", ndim=(0, 1), per_row=True,
                doc="initial state of the system as given (continuous: mapped by the method)")
 
@@ -59,7 +65,14 @@ class LTISystem(Block):
             raise self.param_error("sys" if self.sys is not None else "num", str(exc)) from None
         n_in, n_out, n_x = self._source.ninputs, self._source.noutputs, self._source.nstates
         self.add_input("u", n_in, doc="input")
-        if self.sample_time is None:  # configured outside a diagram: assume the worst
+        self.continuous = self.method == "continuous"
+        if self.continuous and not self._source.isctime(strict=True):
+            raise self.param_error("method", "'continuous' needs a continuous-time system "
+                                   "(dt = 0); this one is discrete")
+        if self.continuous:
+            self._sysd = None
+            feedthrough = bool(np.any(self._source.D != 0))
+        elif self.sample_time is None:  # configured outside a diagram: assume the worst
             self._sysd = None
             feedthrough = True
         else:
@@ -76,7 +89,10 @@ class LTISystem(Block):
         x0 = row_array(self, "x0")
         self._x0 = np.broadcast_to(x0, x0.shape[:-1] + (n_x,)).copy()  # (n_x,) or (batch, n_x)
         self._state_map = self._initial_state_map() if self._sysd is not None else None
-        self.add_state("x", n_x, initial=0.0, doc="state of the discretised system")
+        if self.continuous:
+            self.add_continuous_state("x", n_x, initial=0.0, doc="state of the continuous system")
+        else:
+            self.add_state("x", n_x, initial=0.0, doc="state of the discretised system")
 
     # ------------------------------------------------------------------ the system
     def _system(self):
@@ -176,7 +192,8 @@ class LTISystem(Block):
         return self._state_map is not None and bool(np.any(self._state_map[1] != 0))
 
     def init(self, ctx):
-        sysd = self._sysd if self._sysd is not None else self.discrete(ctx.dt)
+        sysd = self._source if self.continuous else \
+            self._sysd if self._sysd is not None else self.discrete(ctx.dt)
         ctx.system = sysd
         ctx._AT = np.ascontiguousarray(sysd.A.T)
         ctx._BT = np.ascontiguousarray(sysd.B.T)
@@ -207,6 +224,11 @@ class LTISystem(Block):
             ctx._dot(ctx.u, ctx._DT, out=ctx._du)
             np.add(ctx.y, ctx._du, out=ctx.y)  # not +=: no Context.__setattr__ per tick
 
+    def derivatives(self, t, ctx, dx):
+        ctx._dot(ctx.x, ctx._AT, out=ctx._ax)
+        ctx._dot(ctx.u, ctx._BT, out=ctx._bu)
+        np.add(ctx._ax, ctx._bu, out=dx.x)
+
     def update(self, t, ctx):
         ctx._dot(ctx.x, ctx._AT, out=ctx._ax)
         ctx._dot(ctx.u, ctx._BT, out=ctx._bu)
@@ -220,6 +242,8 @@ class LTISystem(Block):
             outputs = [copy_kernel(y, x)]  # full-state output: y = x
         else:
             outputs = [matmul_kernel(x, ctx._CT, y, ctx.batch)]
+        if self.continuous:
+            return outputs, None
         update = [matmul_kernel(x, ctx._AT, ctx._ax, ctx.batch),
                   matmul_kernel(u, ctx._BT, ctx._bu, ctx.batch), ufunc_kernel(np.add, ctx._ax, ctx._bu, x)]
         return outputs, update
