@@ -21,12 +21,13 @@ def load_diagram(path, overrides=None):
     return _load(path, overrides=overrides)
 
 
-def to_control(diagram, seed=None, *, linear=False):
+def to_control(diagram, seed=None, *, linear=False, continuous=False):
     """The diagram as a discrete python-control system (dt = T), by default with the diagram's
-    seed (as a run); see :func:`blocks.analysis.export.to_control`."""
+    seed (as a run); ``continuous=True``: a purely continuous diagram as a continuous nlsys;
+    see :func:`blocks.analysis.export.to_control`."""
     from .analysis.export import to_control as _to_control
 
-    return _to_control(diagram, seed, linear=linear)
+    return _to_control(diagram, seed, linear=linear, continuous=continuous)
 
 
 def initial_state(diagram, seed=None):

@@ -236,9 +236,13 @@ def initial_state(diagram: Diagram, seed: int | None = None) -> np.ndarray:
     return OneStepMap(diagram, seed=seed).initial_state()[0]
 
 
-def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = False):
+def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = False,
+               continuous: bool = False):
     """The diagram as a discrete-time python-control system with dt = T (s); ``seed``
-    (default: the diagram's, as a run uses) sets what reset draws.
+    (default: the diagram's, as a run uses) sets what reset draws. A hybrid diagram's is its
+    sampled system (one tick includes the integration to the next); ``continuous=True``
+    exports a purely continuous diagram as a continuous ``nlsys`` instead
+    (:func:`blocks.analysis.continuous_export.to_continuous_control`).
 
     ``linear=False`` (default): a ``control.NonlinearIOSystem`` whose update and output
     functions run one tick of the scheduler: states ``block.state[i]`` (the diagram's state
@@ -259,6 +263,10 @@ def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = Fals
     """
     import control
 
+    if continuous:
+        from .continuous_export import to_continuous_control
+
+        return to_continuous_control(diagram, seed)
     if linear:
         return _exact_ss(diagram, seed)
     step = OneStepMap(diagram, seed=seed)
@@ -347,7 +355,8 @@ def rebuilt(diagram: Diagram, replace: dict | None = None, *, limits: bool = Tru
                              duration=diagram.duration,
                              seed=diagram.seed if seed is None else seed,
                              batch=diagram.batch if batch is None else batch,
-                             texts=diagram.texts, overrides=diagram.overrides, spec=diagram.spec)
+                             texts=diagram.texts, overrides=diagram.overrides, spec=diagram.spec,
+                             solver=diagram.solver)
     for b, blk in diagram.blocks.items():
         new = replace.get(b) or type(blk)(**block_params(blk))  # a block belongs to one diagram
         builder.add(b, new, location=blk.location, param_locations=blk.param_locations)

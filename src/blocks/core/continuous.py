@@ -99,6 +99,10 @@ class ContinuousPart:
     def __init__(self, diagram: Diagram, contexts, arena: np.ndarray, offsets, clock: Clock,
                  live_calls: Sequence[tuple[str, Callable[[], None]]], solver: Solver):
         self.diagram, self.contexts, self.arena, self.clock = diagram, contexts, arena, clock
+        # the live outputs hold the tick's values again after the interval (signal() shows
+        # the last tick's outputs, as in a discrete run)
+        live = [offsets[f"{u.block}.{p}"] for u in live_units(diagram) for p in u.ports]
+        self._live_columns = np.array([c for a, b in live for c in range(a, b)], dtype=np.intp)
         self.solver = solver
         self.live_calls = list(live_calls)
         self.batch = arena.shape[0]
@@ -181,6 +185,7 @@ class ContinuousPart:
         """Integrate the arena's continuous states from t0 to t1 (s), handling the events in
         between; the clock is back at t0 afterwards."""
         X = np.array(self.arena[:, self._cols])
+        tick_outputs = self.arena[:, self._live_columns]
         self._dead[...] = False
         t, events = t0, 0
         while t1 - t > _EVENT_TOLERANCE * max(1.0, abs(t1)):
@@ -213,6 +218,7 @@ class ContinuousPart:
         if self._dead.any():  # rows whose derivative went non-finite: the tick check freezes them
             X[self._dead] = np.nan
         self.arena[:, self._cols] = X
+        self.arena[:, self._live_columns] = tick_outputs
         self.clock.t = t0
 
     def _handle_crossing(self, t: float, X: np.ndarray, crossed: np.ndarray) -> np.ndarray:
