@@ -13,7 +13,7 @@ from blocks import initial_state, to_control
 from blocks.core import DiagramBuilder, DiagramError, Simulator
 from blocks.library import Gain, LTISystem, Sum, UnitDelay, Constant
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "library"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import mrac  # noqa: E402
 
 TIGHT = {"rtol": 1e-11, "atol": 1e-13}

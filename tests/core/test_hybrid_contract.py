@@ -269,3 +269,27 @@ def test_a_failing_derivative_names_block_and_time():
     from blocks.core import SimulationError
     with pytest.raises(SimulationError, match=r"block 'b' failed at t = 0\.25 s while integrating.*boom"):
         Simulator(single(Failing()), solver="rk4").run(1.0)
+
+
+def test_an_adaptive_solver_runs_on_across_ticks_until_someone_writes_the_states():
+    """Where nothing held feeds the continuous part, one solve spans the ticks (values at the
+    ticks from its interpolant); a state written between steps (an analysis, a user) restarts
+    it from the new value."""
+    sim = Simulator(single(Oscillator()), solver={"method": "RK45", "rtol": 1e-10, "atol": 1e-12})
+    assert sim._continuous.carries
+    res = sim.run(2.0)
+    np.testing.assert_allclose(res["b.y"][:, 0, 0], np.cos(2.0 * res.t), atol=1e-8)
+    sim.view("b.p")[...] = 0.5
+    sim.view("b.v")[...] = 0.0
+    sim.step(10)
+    assert sim.signal("b.p")[0, 0] == pytest.approx(0.5 * np.cos(2.0 * 1.0), abs=1e-8)
+    sim.reset()
+    again = sim.run(2.0)
+    np.testing.assert_array_equal(again["b.y"], res["b.y"])
+    held = DiagramBuilder(0.1)
+    held.add("d", UnitDelay())
+    held.add("i", Integrator(method="continuous"))
+    held.add("s", Sine())
+    held.connect("s.y", "d.u")
+    held.connect("d.y", "i.u")
+    assert not Simulator(held.build())._continuous.carries  # a held input changes at ticks

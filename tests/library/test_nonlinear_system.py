@@ -1,6 +1,9 @@
 """NonlinearSystem (any control.nlsys as a block) against python-control and scipy: the MRAC
 example against python-control's own interconnect, a pendulum under a discrete PD law against
 an interval-by-interval solve_ivp, discrete systems, per-row parameters, errors."""
+import sys
+from pathlib import Path
+
 import control as ct
 import numpy as np
 import pytest
@@ -9,7 +12,8 @@ from scipy.integrate import solve_ivp
 from blocks.core import DiagramBuilder, DiagramError, Simulator
 from blocks.library import Constant, Gain, NonlinearSystem, Sum
 
-import mrac
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+import mrac  # noqa: E402
 
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}
 

@@ -138,6 +138,31 @@ class ContinuousPart:
                        if overrides(blk, "next_time_event")]
         self._dead = np.zeros(self.batch, dtype=bool)
         self.evaluations = 0  # right-hand side evaluations since the Simulator was built
+        # an adaptive solver may run on across ticks (one solve, values at the ticks from its
+        # interpolant) where nothing the integration reads changes at a tick: every input of
+        # the continuous part comes from the continuous part itself or from a block that only
+        # sets its outputs at reset (Constant), and no block has events
+        self.carries = (solver.adaptive and not self._indicators and not self._timed
+                        and self._reads_nothing_held(diagram, live_units(diagram)))
+        self._carried = None  # (solver object, time, states) where the last interval ended
+        self._ticks_ahead: dict = {}  # tick time -> states there, inside the last solver step
+
+    @staticmethod
+    def _reads_nothing_held(diagram: Diagram, live: list[Unit]) -> bool:
+        live_blocks = {u.block for u in live}
+        for u in live:
+            blk = diagram.blocks[u.block]
+            reads = set(blk.inputs) if blk.continuous_states else \
+                {i for p in u.ports for i in blk.output_ports[p].depends_on}
+            for name in reads:
+                src, _ = diagram.driver[(u.block, name)]
+                driver = diagram.blocks[src]
+                if src in live_blocks:
+                    continue
+                if driver.external_input or driver.states or overrides(driver, "outputs") \
+                        or any(p.compute for p in driver.output_ports.values()):
+                    return False
+        return True
 
     # ------------------------------------------------------------------ evaluation
     def _set(self, t: float, X: np.ndarray) -> None:
@@ -186,6 +211,9 @@ class ContinuousPart:
         between; the clock is back at t0 afterwards."""
         X = np.array(self.arena[:, self._cols])
         tick_outputs = self.arena[:, self._live_columns]
+        if self.carries and self._carry(t0, t1, X, tick_outputs):
+            return
+        self._carried = None
         self._dead[...] = False
         t, events = t0, 0
         while t1 - t > _EVENT_TOLERANCE * max(1.0, abs(t1)):
@@ -220,6 +248,52 @@ class ContinuousPart:
         self.arena[:, self._cols] = X
         self.arena[:, self._live_columns] = tick_outputs
         self.clock.t = t0
+
+    def _carry(self, t0: float, t1: float, X: np.ndarray, tick_outputs) -> bool:
+        """Integrate to t1 with the solver left running by the last interval, if it ended at
+        t0 with the states now in the arena (nothing wrote them since: no reset, no frozen
+        row, no analysis setting them), else a new one; the states at t1 from its
+        interpolant. False (nothing done) where the solver fails: the caller integrates the
+        interval on its own, finding the rows that fail."""
+        carried = self._carried
+        if carried is None or carried[1] != t0 or carried[2] != X.tobytes() or self._dead.any():
+            ode = self._solver_from(t0, X, np.inf)
+            self._ticks_ahead = {}
+        else:
+            ode = carried[0]
+        X1 = self._ticks_ahead.pop(t1, None)
+        if X1 is None:
+            try:
+                while ode.t < t1:
+                    message = ode.step()
+                    if ode.status == "failed":
+                        raise IntegrationError(message or "failed", block=None, time=ode.t)
+            except IntegrationError as exc:
+                if exc.block is not None:
+                    raise
+                self._carried = None
+                self.arena[:, self._cols] = X
+                return False
+            X1 = self._states_at_ticks(ode, t1, X.shape)
+        if self._dead.any():  # a row's derivative went non-finite: the tick check freezes it
+            X1[self._dead] = np.nan
+        self._carried = (ode, t1, X1.tobytes())
+        self.arena[:, self._cols] = X1
+        self.arena[:, self._live_columns] = tick_outputs
+        self.clock.t = t0
+        return True
+
+    def _states_at_ticks(self, ode, t1: float, shape) -> np.ndarray:
+        """The states at t1 and, kept for the next intervals, at every later tick inside the
+        solver's last step: one interpolant call for all of them (as solve_ivp's t_eval)."""
+        if ode.t == t1:
+            return ode.y.reshape(shape).copy()
+        T = self.diagram.T
+        k1 = round(t1 / T)
+        ticks = [k * T for k in range(k1, k1 + max(1, int((ode.t - t1) / T) + 1)) if k * T <= ode.t]
+        values = ode.dense_output()(np.array(ticks))  # (n, len(ticks))
+        self._ticks_ahead = {tk: values[:, j].reshape(shape) for j, tk in enumerate(ticks[1:], 1)}
+        return values[:, 0].reshape(shape).copy()
 
     def _handle_crossing(self, t: float, X: np.ndarray, crossed: np.ndarray) -> np.ndarray:
         self._set(t, X)
@@ -306,24 +380,29 @@ class ContinuousPart:
         return t_end, X, None
 
     # ------------------------------------------------------------------ adaptive
-    def _adaptive_segment(self, t: float, t_end: float, X: np.ndarray):
+    def _solver_from(self, t: float, X: np.ndarray, t_bound: float):
+        """A scipy OdeSolver of the method chosen, from states X at t towards t_bound."""
         from scipy import integrate
 
-        s = self.solver
-        shape = X.shape
+        s, shape, dead = self.solver, X.shape, self._dead
+        derivative = self.derivative
 
         def fun(_t, y):
-            dx = self.derivative(_t, y.reshape(shape))
-            bad = ~np.isfinite(dx).all(axis=1)
-            if bad.any():  # a row going non-finite: stop integrating it, the tick check reports it
-                self._dead |= bad
-            if self._dead.any():
-                dx[self._dead] = 0.0
+            dx = derivative(_t, y.reshape(shape))
+            if not np.isfinite(dx).all():  # a row going non-finite: stop integrating it
+                np.logical_or(dead, ~np.isfinite(dx).all(axis=1), out=dead)
+            if dead.any():
+                dx[dead] = 0.0
             return dx.ravel().copy()
 
-        options = dict(rtol=s.rtol, atol=s.atol)
-        options["max_step"] = s.max_step if s.max_step is not None else np.inf
-        ode = getattr(integrate, s.method)(fun, t, X.ravel(), t_end, **options)
+        max_step = s.max_step if s.max_step is not None else np.inf
+        return getattr(integrate, s.method)(fun, t, X.ravel(), t_bound, rtol=s.rtol, atol=s.atol,
+                                            max_step=max_step)
+
+    def _adaptive_segment(self, t: float, t_end: float, X: np.ndarray):
+        s = self.solver
+        shape = X.shape
+        ode = self._solver_from(t, X, t_end)
         g = self.indicators(t, X) if self.n_indicators else None
         while ode.status == "running":
             t_prev = ode.t

@@ -114,7 +114,7 @@ class NonlinearSystem(Block):
     def _output(self, t, ctx):
         out = self.sys.outfcn
         for r, params in enumerate(ctx._row_params):
-            ctx.y[r] = ctx.x[r] if out is None else np.reshape(out(t, ctx.x[r], ctx.u[r], params), -1)
+            ctx.y[r] = ctx.x[r] if out is None else _vector(out(t, ctx.x[r], ctx.u[r], params))
 
     def outputs(self, t, ctx):
         if self._rate == 1 or ctx.phase[0, 0] == 0.0:
@@ -123,14 +123,20 @@ class NonlinearSystem(Block):
     def derivatives(self, t, ctx, dx):
         f = self.sys.updfcn
         for r, params in enumerate(ctx._row_params):
-            dx.x[r] = np.reshape(f(t, ctx.x[r], ctx.u[r], params), -1)
+            dx.x[r] = _vector(f(t, ctx.x[r], ctx.u[r], params))
 
     def update(self, t, ctx):
         if self._rate > 1 and ctx.phase[0, 0] != 0.0:
             ctx.phase[...] = (ctx.phase + 1.0) % self._rate
             return
         f = self.sys.updfcn
-        new = [np.reshape(f(t, ctx.x[r], ctx.u[r], p), -1) for r, p in enumerate(ctx._row_params)]
+        new = [_vector(f(t, ctx.x[r], ctx.u[r], p)) for r, p in enumerate(ctx._row_params)]
         ctx.x[...] = new
         if self._rate > 1:
             ctx.phase[...] = 1.0 % self._rate
+
+
+def _vector(value) -> np.ndarray:
+    """What a python-control system function returns (a list, a 1-D or a column array) as a
+    1-D float array."""
+    return np.asarray(value, dtype=float).reshape(-1)

@@ -1,6 +1,9 @@
 """python-control's MRAC example (a first-order plant, a reference model and the MIT-rule
 adaptive law as an nlsys), as python-control objects and as the same objects in a blocks
-diagram; shared by the tests and benchmarks/bench_hybrid.py."""
+diagram, all continuous; shared by the tests and benchmarks/bench_hybrid.py.
+
+    python examples/mrac.py     # prints the run's agreement with input_output_response
+"""
 import control as ct
 import numpy as np
 
@@ -59,3 +62,15 @@ def diagram(T, solver, *, reference="constant", params=None, batch=1):
         b.connect(src, dst)
     b.record("plant.y", "model.y", "control.y", "control.x")
     return b.build()
+
+
+if __name__ == "__main__":
+    from blocks.core import Simulator
+
+    T, n, tight = 0.1, 200, {"rtol": 1e-10, "atol": 1e-12}
+    t = np.arange(n) * T
+    ref = ct.input_output_response(closed_loop(), t, np.ones_like(t), solve_ivp_method="RK45",
+                                   solve_ivp_kwargs=tight)
+    res = Simulator(diagram(T, {"method": "RK45", **tight})).run(steps=n)
+    diff = np.abs(res.row("plant.y")[:, 0] - ref.outputs[0]).max()
+    print(f"MRAC over {n * T:g} s: max |blocks - input_output_response| of x = {diff:.2e}")
