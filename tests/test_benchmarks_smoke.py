@@ -5,7 +5,7 @@ times is what the code achieves.
 
 No time is asserted: speed targets are for the benchmarks' own output on a full-size run, with
 ratios against a baseline measured in the same run, not for unit tests on a shared machine.
-bench_dynamics (no JSON, no size) and bench_fmu (no size; it builds two FMUs) are not run here.
+bench_hybrid runs here too. bench_dynamics (no JSON, no size) and bench_fmu (no size; it builds two FMUs) are not run here.
 """
 from __future__ import annotations
 
@@ -103,3 +103,19 @@ def test_bench_scheduler_runs_small_with_the_numpy_loop_in_agreement(tmp_path):
     # the scheduler and the hand-written loop give the same numbers: 3.1e-16 measured (outputs
     # of order 1; the script itself refuses more than 1e-12)
     assert 0.0 <= out["max_abs_diff_vs_numpy_loop"] < 1e-14
+
+
+def test_bench_hybrid_runs_small_with_its_runs_in_agreement(tmp_path):
+    out = run_bench("bench_hybrid", tmp_path, "--repeat", "1", "--duration", "5", "--rows", "20",
+                    "--lone-sample", "3")
+    for key in ("blocks_s", "python_control_s", "solve_ivp_s", "rk4_batch_s", "rk4_one_by_one_s"):
+        assert positive(out[key]), key
+    assert out["speedup_vs_python_control"] == pytest.approx(
+        out["python_control_s"] / out["blocks_s"], rel=1e-9)
+    assert out["ratio_vs_solve_ivp"] == pytest.approx(out["blocks_s"] / out["solve_ivp_s"], rel=1e-9)
+    assert out["rk4_batch_speedup"] == pytest.approx(out["rk4_one_by_one_s"] / out["rk4_batch_s"],
+                                                     rel=1e-9)
+    # the same loop at the same tolerances: the runs agree far below the signals' scale (~1)
+    assert out["max_abs_diff_vs_python_control"] < 1e-6
+    assert out["max_abs_diff_vs_solve_ivp"] < 1e-6
+    assert out["rk4_batch_vs_lone_max_abs_diff"] < 1e-12
