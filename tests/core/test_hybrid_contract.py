@@ -293,3 +293,31 @@ def test_an_adaptive_solver_runs_on_across_ticks_until_someone_writes_the_states
     held.connect("s.y", "d.u")
     held.connect("d.y", "i.u")
     assert not Simulator(held.build())._continuous.carries  # a held input changes at ticks
+
+
+def test_chattering_events_are_refused_after_1000_in_an_interval():
+    class Chattering(Resetting):
+        """q' = 1 from q = −0.05; each crossing of q = 0 puts q back to −1e-6: it crosses again
+        1e-6 s later, without end."""
+
+        def setup(self):
+            super().setup()
+            self.add_event_indicators(1)
+
+        def reset(self, ctx):
+            ctx.x[...] = -0.05
+
+        def next_time_event(self, t, ctx):
+            return None
+
+        def event_indicators(self, t, ctx, out):
+            np.copyto(out, ctx.x)
+
+        def on_event(self, t, ctx, rows):
+            ctx.x[rows] = -1e-6
+
+    from blocks.core import SimulationError
+    from blocks.core.continuous import _EVENT_TOLERANCE
+    assert _EVENT_TOLERANCE == 1e-13  # the README's bisection tolerance
+    with pytest.raises(SimulationError, match="more than 1000 events between t = 0 s and 0.1 s"):
+        Simulator(single(Chattering()), solver="rk4").run(0.2)

@@ -84,3 +84,21 @@ def test_continuous_method_needs_a_continuous_system():
     b = DiagramBuilder(0.1)
     with pytest.raises(DiagramError, match="parameter 'method'.*needs a continuous-time system"):
         b.add("p", LTISystem(num=[1.0], den=[1.0, -0.5], domain="discrete", method="continuous"))
+
+
+def test_a_feedthrough_ring_through_a_continuous_lti_is_an_algebraic_loop():
+    from blocks.library import Gain
+    b = DiagramBuilder(0.1)
+    b.add("p", LTISystem(A=[[-1.0]], B=[[1.0]], C=[[1.0]], D=[[0.5]], method="continuous"))
+    b.add("k", Gain(K=-1.0))
+    b.connect("p.y", "k.u")
+    b.connect("k.y", "p.u")
+    with pytest.raises(DiagramError, match="algebraic loop.*p.y -> k.u -> k.y -> p.u -> p.y"):
+        b.build()
+    b = DiagramBuilder(0.1)  # without D the state's output reads no input: no loop
+    b.add("p", LTISystem(A=[[-1.0]], B=[[1.0]], C=[[1.0]], method="continuous", x0=[1.0]))
+    b.add("k", Gain(K=-1.0))
+    b.connect("p.y", "k.u")
+    b.connect("k.y", "p.u")
+    res = Simulator(b.build()).run(1.0)
+    np.testing.assert_allclose(res.row("p.y")[:, 0], np.exp(-2.0 * res.t), atol=1e-8)
