@@ -68,7 +68,7 @@ def test_the_paper_diagrams_declare_their_metrics_and_children_inherit_them():
     """scheme_a and ct_only declare E_p, E_v, E_c; every diagram that extends them measures
     the same (the second half of its own run: the composite path's second period)."""
     for path in sorted((ROOT / "diagrams").glob("*.yaml")):
-        if path.name == "example_lqr.yaml":
+        if path.name in ("example_lqr.yaml", "sampled_data.yaml"):  # examples, not the paper's
             continue
         spec = load_spec(path)
         assert spec.sweep["metrics"] == PAPER, path.name
