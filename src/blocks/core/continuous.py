@@ -386,14 +386,18 @@ class ContinuousPart:
 
         s, shape, dead = self.solver, X.shape, self._dead
         derivative = self.derivative
+        flat = self._dx.reshape(-1)
+        zeros = np.zeros(flat.size)
+        stopped = [bool(dead.any())]  # whether a row is stopped (saves a reduction per call)
 
         def fun(_t, y):
             dx = derivative(_t, y.reshape(shape))
-            if not np.isfinite(dx).all():  # a row going non-finite: stop integrating it
+            if flat.dot(zeros) != 0.0:  # NaN: a row going non-finite, stop integrating it
                 np.logical_or(dead, ~np.isfinite(dx).all(axis=1), out=dead)
-            if dead.any():
+                stopped[0] = True
+            if stopped[0]:
                 dx[dead] = 0.0
-            return dx.ravel().copy()
+            return flat.copy()
 
         max_step = s.max_step if s.max_step is not None else np.inf
         return getattr(integrate, s.method)(fun, t, X.ravel(), t_bound, rtol=s.rtol, atol=s.atol,

@@ -113,6 +113,10 @@ class NonlinearSystem(Block):
 
     def _output(self, t, ctx):
         out = self.sys.outfcn
+        if ctx.batch == 1:  # the common case without the loop's frame
+            ctx.y[0] = ctx.x[0] if out is None else _vector(out(t, ctx.x[0], ctx.u[0],
+                                                                ctx._row_params[0]))
+            return
         for r, params in enumerate(ctx._row_params):
             ctx.y[r] = ctx.x[r] if out is None else _vector(out(t, ctx.x[r], ctx.u[r], params))
 
