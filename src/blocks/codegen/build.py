@@ -51,6 +51,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 from .csource import c_file
@@ -59,7 +60,7 @@ from .once import cached_once
 
 __all__ = ["BuildError", "cache_dir", "compiler", "compiler_identity", "compiler_message",
            "build_library", "load_library", "library_suffix", "host_tuning", "host_library",
-           "fallback_notice", "CFLAGS", "IEEE_FLAGS"]
+           "fallback_notice", "CFLAGS", "IEEE_FLAGS", "LibrarySource", "library_of_symbol"]
 
 #: IEEE 754 semantics whatever ``$CC`` holds: they come after the user's words, and the last
 #: word wins.  -ffast-math (or -ffinite-math-only alone) lets the compiler take every value as
@@ -518,6 +519,34 @@ def host_library(name: str, sources: dict[str, str], compile_files: list[str], *
     return found
 
 
+@dataclass(frozen=True, eq=False)
+class LibrarySource:
+    """A loaded library's C as :func:`host_library` built it: ``sources`` ({file: text}, the
+    layout tables not appended), the translation units ``compile_files``, the handle ``lib``,
+    and ``struct_names`` (ctypes class -> the C name of the struct it mirrors). What the C
+    exporter (:mod:`blocks.codegen.export_c`) copies of a native kernel's library."""
+
+    name: str
+    sources: dict
+    compile_files: tuple
+    lib: ctypes.CDLL
+    struct_names: dict
+
+
+#: every library host_library loaded in this process, in the order they loaded
+_LOADED: list[LibrarySource] = []
+
+
+def library_of_symbol(symbol: str, address: int) -> LibrarySource | None:
+    """The loaded library whose C function ``symbol`` is at ``address``, or None (a function
+    of a library not loaded through :func:`host_library`)."""
+    for found in list(_LOADED):
+        fn = getattr(found.lib, symbol, None) if symbol else None
+        if fn is not None and ctypes.cast(fn, ctypes.c_void_p).value == address:
+            return found
+    return None
+
+
 @cached_once  # threads that start at once (a sweep's chunks) build and load it once, not each
 def _host_library(name: str, sources: tuple, compile_files: tuple, mirrors: tuple, declare,
                   setting: tuple):
@@ -528,6 +557,8 @@ def _host_library(name: str, sources: tuple, compile_files: tuple, mirrors: tupl
         check_layout(lib, mirrors)
         if declare is not None:
             declare(lib)
+        _LOADED.append(LibrarySource(name, dict(sources), tuple(compile_files), lib,
+                                     {cls: c_name for _, structs in mirrors for c_name, cls in structs}))
         return lib
     except BuildError as exc:
         return exc

@@ -111,9 +111,17 @@ def _view(a: np.ndarray, width: int) -> _View:
     return _View(a.ctypes.data, a.strides[0] // 8)
 
 
+def _constant(values, dtype=np.float64) -> np.ndarray:
+    """A C-contiguous read-only copy of ``values``, which a kernel only reads: the C exporter
+    makes such arrays constant data (:class:`~blocks.codegen.runner.NativeKernel`)."""
+    out = np.array(values, dtype=dtype, order="C")
+    out.flags.writeable = False
+    return out
+
+
 def _kernel(name: str, job, kind: int = JOB, keep=(), extra: int = 0) -> NativeKernel:
     return NativeKernel(_address(kernel_library(), name), ctypes.addressof(job), kind, extra,
-                        keep=(job, keep))
+                        keep=(job, keep), function=name)
 
 
 def sum_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], signs: str) -> NativeKernel:
@@ -121,7 +129,7 @@ def sum_kernel(y: np.ndarray, inputs: Sequence[np.ndarray], signs: str) -> Nativ
     :class:`blocks.library.Sum`'s ('+-': u1 − u2)."""
     rows, width = y.shape
     views = (_View * len(inputs))(*(_view(u, width) for u in inputs))
-    sign_values = np.array([1 if s == "+" else -1 for s in signs], dtype=_LONG)
+    sign_values = _constant([1 if s == "+" else -1 for s in signs], _LONG)
     job = _SumJob(rows=rows, width=width, n=len(inputs), y=_view(y, width),
                   u=ctypes.addressof(views), signs=sign_values.ctypes.data)
     return _kernel("native_sum", job, keep=(views, sign_values, y, inputs))
@@ -139,12 +147,12 @@ def table_kernel(table: np.ndarray, every: int, outputs: Sequence[np.ndarray],
     """A tick-reading kernel copying row (k // every) % len(table) of ``table`` (its columns
     the outputs' side by side) into ``outputs`` ((batch, width) views) at ``rows`` (an index
     array, or None: every row), as a periodic trajectory source looks its samples up."""
-    table = np.ascontiguousarray(table, dtype=np.float64)
-    widths = np.array([o.shape[1] for o in outputs], dtype=_LONG)
+    table = _constant(table)
+    widths = _constant([o.shape[1] for o in outputs], _LONG)
     if table.ndim != 2 or table.shape[1] != widths.sum():
         raise ValueError(f"the table has shape {table.shape}, the outputs {widths.sum()} columns")
     views = (_View * len(outputs))(*(_view(o, int(w)) for o, w in zip(outputs, widths)))
-    index = None if rows is None else np.ascontiguousarray(rows, dtype=_LONG)
+    index = None if rows is None else _constant(rows, _LONG)
     job = _TableJob(table=table.ctypes.data, cycle=len(table), columns=table.shape[1],
                     every=every, rows=outputs[0].shape[0] if index is None else len(index),
                     row_index=None if index is None else index.ctypes.data,
@@ -181,8 +189,7 @@ def saturation_kernel(y: np.ndarray, u: np.ndarray, lower, upper) -> NativeKerne
     be zero (ValueError): where u and a bound are zeros of opposite signs numpy's clip returns
     either zero by the arrays' layout, so only nonzero bounds fix every bit."""
     rows, width = y.shape
-    lo, hi = (np.ascontiguousarray(np.broadcast_to(b, (rows, width)), dtype=np.float64)
-              for b in (lower, upper))
+    lo, hi = (_constant(np.broadcast_to(b, (rows, width))) for b in (lower, upper))
     if np.any(lo == 0.0) or np.any(hi == 0.0):
         raise ValueError("a zero bound: numpy's clip gives a zero result either sign")
     job = _ClipJob(rows=rows, width=width, y=_view(y, width), u=_view(u, width),
@@ -195,7 +202,7 @@ def scale_kernel(y: np.ndarray, u: np.ndarray, k) -> NativeKernel:
     them: one number, one per row ((batch, 1)), one per element ((width,)) or both
     ((batch, width))."""
     rows, width = y.shape
-    k = np.ascontiguousarray(np.atleast_2d(np.asarray(k, dtype=np.float64)))
+    k = _constant(np.atleast_2d(np.asarray(k, dtype=np.float64)))
     if k.ndim != 2 or k.shape[0] not in (1, rows) or k.shape[1] not in (1, width):
         raise ValueError(f"expected a gain that broadcasts to ({rows}, {width}), got {k.shape}")
     job = _ScaleJob(rows=rows, width=width, y=_view(y, width), u=_view(u, width),

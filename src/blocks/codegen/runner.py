@@ -80,13 +80,24 @@ class NativeKernel:
     """A C function the tick runner calls: ``f(job)``, ``f(job, extra)`` (kind
     :data:`JOB_LONG`) or ``f(job, tick)`` (kind :data:`JOB_TICK`: a kernel that reads the time
     gets the tick k, t = k·T). ``address`` and ``job`` are addresses; ``keep`` holds whatever
-    they point into, for as long as the kernel lives."""
+    they point into, for as long as the kernel lives.
+
+    The C exporter (:mod:`blocks.codegen.export_c`) turns a kernel into C through this
+    contract: ``function`` is the C name of the function at ``address``, in a library loaded
+    by :func:`blocks.codegen.build.host_library` (which knows its sources and the C names of
+    the ctypes structs it mirrors); the job is the ctypes struct at ``job``, found in
+    ``keep``; each pointer the job (and what it points to) holds must point into the arena or
+    into a numpy array or ctypes object reachable from ``keep`` (through tuples, lists, dicts
+    and a ctypes object's attributes). A numpy array the C only reads may be made read-only
+    (``flags.writeable = False``): the program then holds it as constant data rather than
+    as part of its state."""
 
     address: int
     job: int
     kind: int = JOB
     extra: int = 0
     keep: Any = field(default=None, repr=False)
+    function: str = ""
 
 
 def c_library(name: str, source: str, structs=(), declare=None) -> ctypes.CDLL:
@@ -124,7 +135,7 @@ def job_call(fn, job: ctypes.Structure, *extra: int) -> functools.partial:
     call = functools.partial(fn, ctypes.byref(job), *extra)
     call.native_kernel = NativeKernel(ctypes.cast(fn, _c_void_p).value, ctypes.addressof(job),
                                       JOB_LONG if extra else JOB, int(extra[0]) if extra else 0,
-                                      keep=job)
+                                      keep=job, function=fn.__name__)
     return call
 
 
@@ -196,9 +207,12 @@ class TickRunner:
         return k1, k1
 
 
-def _natives_of(plan) -> list[tuple[list, list]] | None:
+def _natives_of(plan, missing: list | None = None,
+                origin: dict | None = None) -> list[tuple[list, list]] | None:
     """The plan's phases with every step replaced by its native kernels, or None if one has
-    none."""
+    none. With ``missing`` (a list), every step without one is appended to it (and the
+    phases are None if any was); with ``origin`` (a dict), ``origin[id(kernel)]`` is the
+    step each kernel stands for."""
     from .native_kernels import native_kernels_of
 
     described: dict[str, tuple] = {}
@@ -232,11 +246,16 @@ def _natives_of(plan) -> list[tuple[list, list]] | None:
             for step in steps:
                 found = native(step)
                 if found is None:
-                    return None
+                    if missing is None:
+                        return None
+                    missing.append(step)
+                    continue
+                if origin is not None:
+                    origin.update((id(k), step) for k in found)
                 mapped += found
             lists.append(mapped)
         phases.append(tuple(lists))
-    return phases
+    return None if missing else phases
 
 
 def native_loop(plan, arena: np.ndarray, recorder) -> TickRunner | None:

@@ -177,6 +177,9 @@ def _model_fields(lib, job, models, rows: int) -> list:
     if done != groups:  # the C counts its groups from the same rows and lanes: a mismatch is a bug
         raise RuntimeError(f"puma_lane_models filled {done} lockstep groups, expected {groups}")
     job.lanes = tables.ctypes.data_as(_p_double)
+    for table_ in (merged, index, tables):  # read only by the kernels: constant data to the C exporter
+        if table_ is not None:
+            table_.flags.writeable = False
     return [merged, index, tables]
 
 
@@ -213,13 +216,14 @@ def torque_kernel(ctx, models, kp: np.ndarray, kd: np.ndarray) -> list:
     """The outputs kernel of :class:`blocks.jung_hsia.arm.ComputedTorque`; ``models`` as for
     :func:`model_table`, ``kp``, ``kd`` diagonal gains (1/s², 1/s), (3,) or (batch, 3)."""
     lib = compiled_library()
-    kp, kd = (np.ascontiguousarray(g, dtype=float)
+    kp, kd = (np.array(g, dtype=float, order="C")
               for g in np.broadcast_arrays(np.asarray(kp, float), np.asarray(kd, float)))
     if kp.shape not in ((3,), (ctx.batch, 3)):
         raise ValueError(f"gains must have shape (3,) or ({ctx.batch}, 3), got {kp.shape}, {kd.shape}")
     job = _TorqueRows(rows=ctx.batch, kp=kp.ctypes.data_as(_p_double),
                       kd=kd.ctypes.data_as(_p_double), gain_step=0 if kp.ndim == 1 else 3)
     keep = _model_fields(lib, job, models, ctx.batch)
+    kp.flags.writeable = kd.flags.writeable = False
     _bind_views(job, ctx, ("q_r", "qd_r", "qdd_r", "q", "qd", "tau"), 3)
     job._keep = (keep, kp, kd, ctx)
     return [job_call(lib.puma_torque_rows, job)]
@@ -275,7 +279,8 @@ def nn_job(ctx, block) -> NNJob | None:
         value = np.asarray(value, dtype=float)
         if name in ("eta", "alpha"):  # a number, or (batch,) one per row
             value = value.reshape(-1, 1)
-        value = np.ascontiguousarray(np.atleast_2d(value))  # (1, width) for all, or (batch, width)
+        value = np.array(np.atleast_2d(value), order="C")  # (1, width) for all, or (batch, width)
+        value.flags.writeable = False  # read only by the C: constant data to the C exporter
         keep.append(value)
         setattr(job, name, _Rows(value.ctypes.data_as(_p_double), 0 if len(value) == 1 else value.shape[1]))
     for name in _NN_PORTS + _NN_STATES:
@@ -286,6 +291,7 @@ def nn_job(ctx, block) -> NNJob | None:
     for name, width in (("x", s.n_in), ("h", s.n_hidden)):  # the block's scratch: this pass
         ptr, step = _rows(tick[name], width, f"{ctx.name} scratch {name}")
         setattr(job, name, _Rows(ptr, step))
+        keep.append(tick[name])  # what the job points into, for the C exporter
     # the update's inputs, per row: whether the outputs learned, g (n_out), delta (n_hidden)
     grad = np.zeros((ctx.batch, 1 + s.n_out + s.n_hidden))
     keep.append(grad)

@@ -1,0 +1,681 @@
+"""A compiled diagram as a self-contained C program (libc and libm only): `blocks export-c`.
+
+The program runs exactly the ticks the compiled engine's native tick runner runs
+(:mod:`blocks.codegen.runner`), for one configuration: the same C kernels, in the same order,
+on the same arena. It is made from what a run of the compiled engine already holds, through
+the contract of :class:`~blocks.codegen.runner.NativeKernel`: each kernel names its C
+function, whose library knows its sources and the C names of its job structs
+(:func:`blocks.codegen.build.library_of_symbol`); its job is a ctypes struct whose pointers
+point into the arena (they become offsets into the program's ``signals``), into read-only
+numpy arrays (``static const`` data), into writable ones (arrays of the program's state) or
+into other ctypes objects (more jobs). Every value is the one the Simulator holds after its
+reset and initialisation at t = 0 (an NN's weights drawn from the seed, a plant's state set
+from its initial-condition inputs), baked into ``<name>_init``.
+
+The generated ``<name>.c`` declares the job structs again from their ctypes mirrors (the
+layout the engine's kernels already read, checked against their C when the engine loads) and
+calls the kernels' functions through ``const void *`` job pointers, as the tick runner does;
+the kernels' own files are copied next to it, each its own translation unit, unchanged.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..core.errors import DiagramError
+from .build import library_of_symbol
+from .runner import JOB, JOB_TICK, NativeKernel, _natives_of
+
+__all__ = ["CPort", "CProgram", "c_program", "export_c", "C_FLAGS"]
+
+#: the flags the program is written for (a test builds it with them)
+C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+_SCALARS = {"d": "double", "f": "float", "l": "long", "L": "unsigned long", "i": "int",
+            "I": "unsigned int", "h": "short", "H": "unsigned short", "b": "signed char",
+            "B": "unsigned char", "q": "long long", "Q": "unsigned long long", "c": "char"}
+
+
+@dataclass(frozen=True)
+class CPort:
+    """A signal the program reads or writes: ``name`` (``plant.q``, or an Inport's block
+    name), its first column in ``signals``, width, unit ('' when the block gives none) and
+    description."""
+
+    name: str
+    offset: int
+    width: int
+    unit: str = ""
+    doc: str = ""
+
+
+@dataclass
+class CProgram:
+    """The C of one diagram: ``files`` ({file name: text}: ``<name>.h``, ``<name>.c`` and the
+    kernels' own sources), ``units`` (the ``.c`` files to compile, ``<name>.c`` first),
+    ``name`` (the C prefix), ``T`` (s), ``steps`` (the diagram's run), ``inputs`` and
+    ``outputs`` (:class:`CPort`), ``width`` (doubles in ``signals``), ``signals`` (every
+    signal and state: name -> (first column, width)) and ``start`` (``signals`` at t = 0)."""
+
+    name: str
+    files: dict[str, str]
+    units: tuple[str, ...]
+    T: float
+    steps: int
+    inputs: tuple[CPort, ...]
+    outputs: tuple[CPort, ...]
+    width: int
+    signals: dict[str, tuple[int, int]] = field(default_factory=dict)
+    start: np.ndarray | None = None
+
+    def write(self, folder: str | Path) -> list[Path]:
+        """Write every file into ``folder`` (made if missing); returns their paths."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for name, text in self.files.items():
+            path = folder / name
+            path.write_text(text, encoding="utf-8")
+            paths.append(path)
+        return paths
+
+
+def _identifier(text: str) -> str:
+    name = re.sub(r"\W", "_", text)
+    return name if name and not name[0].isdigit() else "_" + name
+
+
+def _c_double(x: float) -> str:
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
+    text = repr(float(x))
+    return text if any(c in text for c in ".en") else text + ".0"
+
+
+def _literal(value, c_type: str) -> str:
+    return _c_double(float(value)) if c_type in ("double", "float") else str(int(value))
+
+
+def _numbers(values, c_type: str, per_line: int = 6, indent: str = "    ") -> str:
+    items = [_literal(v, c_type) for v in values]
+    return (",\n" + indent).join(", ".join(items[i:i + per_line])
+                                 for i in range(0, len(items), per_line))
+
+
+def _dtype_c(dtype: np.dtype) -> str | None:
+    """The C type of a numpy array's elements, or None."""
+    if dtype == np.float64:
+        return "double"
+    if dtype.kind in "iu":
+        for c_type, ct in (("long", ctypes.c_long), ("int", ctypes.c_int),
+                           ("long long", ctypes.c_longlong), ("short", ctypes.c_short),
+                           ("signed char", ctypes.c_byte)):
+            if ctypes.sizeof(ct) == dtype.itemsize:
+                return ("unsigned " + c_type.replace("signed ", "")) if dtype.kind == "u" else c_type
+    return None
+
+
+@dataclass(eq=False)
+class _Region:
+    """Memory a job points into: the arena, a numpy array's buffer or a ctypes object."""
+
+    start: int
+    size: int
+    obj: object
+    kind: str  # "arena", "constant", "state", "ctypes"
+    name: str = ""
+    c_type: str = ""  # element type of numpy regions
+
+
+def _owner(a: np.ndarray) -> np.ndarray:
+    while isinstance(a.base, np.ndarray):
+        a = a.base
+    return a
+
+
+def _reachable(obj, found: list, seen: set) -> None:
+    """The numpy arrays and ctypes objects reachable from ``obj`` (see NativeKernel)."""
+    if id(obj) in seen or obj is None:
+        return
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        found.append(_owner(obj))
+    elif isinstance(obj, (ctypes.Structure, ctypes.Array, ctypes.Union)):
+        found.append(obj)
+        for value in getattr(obj, "__dict__", {}).values():
+            _reachable(value, found, seen)
+        objects = getattr(obj, "_objects", None)
+        if isinstance(obj, ctypes.Array) or isinstance(objects, dict):
+            for value in (objects.values() if isinstance(objects, dict) else ()):
+                _reachable(value, found, seen)
+    elif isinstance(obj, (tuple, list, set, frozenset)):
+        for value in obj:
+            _reachable(value, found, seen)
+    elif isinstance(obj, dict):
+        for value in obj.values():
+            _reachable(value, found, seen)
+
+
+class _Writer:
+    """Names the regions, declares the struct types and writes the statements that fill them."""
+
+    def __init__(self, prefix: str, arena: np.ndarray, struct_names: dict):
+        self.prefix = prefix
+        self.arena = _Region(arena.ctypes.data, arena.nbytes, arena, "arena", "signals", "double")
+        self.regions: list[_Region] = []
+        self.struct_names = struct_names  # ctypes class -> C name
+        self.typedefs: list[str] = []
+        self._declared: set = set()
+        self.jobs: list[_Region] = []      # ctypes regions, in the order they were named
+        self.data: list[_Region] = []      # numpy regions, in the order they were named
+        self.bind: list[str] = []          # statements of <prefix>_bind
+        self.tables: list[str] = []        # static const data
+        self._names: set[str] = {"signals", "tick", "jobs", "diverged"}
+
+    # ---------------------------------------------------------------- types
+    def type_name(self, ctype) -> str:
+        if isinstance(ctype, type) and issubclass(ctype, ctypes.Structure):
+            self.declare(ctype)
+            return self.struct_names.get(ctype) or _identifier(ctype.__name__.lstrip("_"))
+        if ctype is ctypes.c_void_p or ctype is ctypes.c_char_p:
+            return "void *"
+        if isinstance(ctype, type) and issubclass(ctype, ctypes._Pointer):
+            return self.type_name(ctype._type_) + " *"
+        code = getattr(ctype, "_type_", None)
+        if isinstance(code, str) and code in _SCALARS:
+            return _SCALARS[code]
+        raise DiagramError(f"export-c: a job field of ctypes type {ctype!r} has no C form")
+
+    def declaration(self, ctype, name: str) -> str:
+        dims = []
+        while isinstance(ctype, type) and issubclass(ctype, ctypes.Array):
+            dims.append(ctype._length_)
+            ctype = ctype._type_
+        base = self.type_name(ctype)
+        return f"{base}{'' if base.endswith('*') else ' '}{name}" + "".join(f"[{d}]" for d in dims)
+
+    def declare(self, struct) -> None:
+        if struct in self._declared:
+            return
+        self._declared.add(struct)
+        fields = [f"    {self.declaration(f[1], f[0])};" for f in struct._fields_]
+        name = self.struct_names.get(struct) or _identifier(struct.__name__.lstrip("_"))
+        self.typedefs.append("typedef struct {\n" + "\n".join(fields) + f"\n}} {name};")
+
+    # ---------------------------------------------------------------- regions
+    def add_regions(self, objects) -> None:
+        known = {(r.start, r.size) for r in self.regions}
+        for obj in objects:
+            if isinstance(obj, np.ndarray):
+                start, size = obj.ctypes.data, obj.nbytes
+                kind = "state" if obj.flags.writeable else "constant"
+            else:
+                start, size, kind = ctypes.addressof(obj), ctypes.sizeof(obj), "ctypes"
+            if start == self.arena.start or (start, size) in known or size == 0:
+                continue
+            known.add((start, size))
+            self.regions.append(_Region(start, size, obj, kind))
+
+    def region_at(self, address: int) -> _Region | None:
+        a = self.arena
+        if a.start <= address < a.start + a.size:
+            return a
+        inside = [r for r in self.regions if r.start <= address < r.start + r.size]
+        inside.sort(key=lambda r: (r.kind != "ctypes", r.size))  # typed objects first
+        return inside[0] if inside else None
+
+    def _name(self, region: _Region, hint: str) -> None:
+        base = _identifier(hint)
+        name, n = base, 2
+        while name in self._names:
+            name, n = f"{base}_{n}", n + 1
+        self._names.add(name)
+        region.name = name
+        if region.kind == "ctypes":
+            self.jobs.append(region)
+            self.fill(region.obj, type(region.obj), f"m->jobs.{name}", name)
+        else:
+            obj = region.obj
+            if not obj.flags.c_contiguous:
+                raise DiagramError(f"export-c: {hint}: a job points into an array that is not "
+                                   f"contiguous")
+            region.c_type = _dtype_c(obj.dtype) or ""
+            if not region.c_type:
+                raise DiagramError(f"export-c: {hint}: a job points into an array of {obj.dtype}, "
+                                   f"which has no C type here")
+            self.data.append(region)
+
+    def pointer(self, address: int | None, where: str) -> str:
+        """The C expression of a pointer the job field ``where`` holds."""
+        if not address:
+            return "NULL"
+        region = self.region_at(address)
+        if region is None:
+            raise DiagramError(f"export-c: the job field {where} points outside the arena and "
+                               f"every array its kernel keeps (see blocks.codegen.runner."
+                               f"NativeKernel)")
+        if not region.name:  # named after the field that points to it (a view's .p dropped)
+            path = re.sub(r"\.p$", "", where.replace("m->jobs.", ""))
+            self._name(region, re.sub(r"[.\[]", "_", path).replace("]", ""))
+        offset = address - region.start
+        if region.kind == "ctypes":
+            obj = region.obj
+            if isinstance(obj, ctypes.Array):
+                item = ctypes.sizeof(obj._type_)
+                if offset % item == 0:
+                    return f"&m->jobs.{region.name}[{offset // item}]"
+            elif offset == 0:
+                return f"&m->jobs.{region.name}"
+            return f"(void *)((char *)&m->jobs.{region.name} + {offset})"
+        item = region.obj.itemsize if region.kind != "arena" else 8
+        base = {"arena": "m->signals", "state": f"m->{region.name}",
+                "constant": region.name}[region.kind]
+        index = f" + {offset // item}" if offset // item else ""
+        if offset % item:
+            return f"(void *)((const char *){base} + {offset})"
+        return f"(void *)({base}{index})"
+
+    def fill(self, value, ctype, lvalue: str, hint: str) -> None:
+        """Statements of <prefix>_bind setting ``lvalue`` (of ctypes type ``ctype``) to
+        ``value``."""
+        if isinstance(ctype, type) and issubclass(ctype, ctypes.Structure):
+            self.declare(ctype)
+            for f in ctype._fields_:
+                self.fill(getattr(value, f[0]), f[1], f"{lvalue}.{f[0]}", f"{hint}_{f[0]}")
+            return
+        if isinstance(ctype, type) and issubclass(ctype, ctypes.Array):
+            inner = ctype
+            while isinstance(inner, type) and issubclass(inner, ctypes.Array):
+                inner = inner._type_
+            code = getattr(inner, "_type_", None)
+            if isinstance(code, str) and code in _SCALARS:  # numbers: a table, copied
+                values = np.ctypeslib.as_array(value).ravel()
+                c_type = _SCALARS[code]
+                if not np.any(values):
+                    return  # <prefix>_init clears the struct
+                table = self._table_name(hint)
+                self.tables.append(f"static const {c_type} {table}[{values.size}] = {{\n    "
+                                   f"{_numbers(values, c_type)}\n}};")
+                self.bind.append(f"memcpy({lvalue}, {table}, sizeof {lvalue});")
+                return
+            for i in range(ctype._length_):
+                self.fill(value[i], ctype._type_, f"{lvalue}[{i}]", f"{hint}_{i}")
+            return
+        if ctype is ctypes.c_void_p or (isinstance(ctype, type) and issubclass(ctype, ctypes._Pointer)):
+            address = value if isinstance(value, int) or value is None else \
+                ctypes.cast(value, ctypes.c_void_p).value
+            self.bind.append(f"{lvalue} = {self.pointer(address, lvalue)};")
+            return
+        c_type = self.type_name(ctype)
+        if value or math.copysign(1.0, float(value)) < 0:  # init clears the rest (not -0.0)
+            self.bind.append(f"{lvalue} = {_literal(value, c_type)};")
+
+    def _table_name(self, hint: str) -> str:
+        base = _identifier(hint)
+        name, n = base, 2
+        while name in self._names:
+            name, n = f"{base}_{n}", n + 1
+        self._names.add(name)
+        return name
+
+
+def _job_of(kernel: NativeKernel):
+    """The ctypes struct at the kernel's job address, found in what it keeps."""
+    found: list = []
+    _reachable(kernel.keep, found, set())
+    for obj in found:
+        if isinstance(obj, ctypes.Structure) and ctypes.addressof(obj) == kernel.job:
+            return obj, found
+    raise DiagramError(f"export-c: the kernel {kernel.function or hex(kernel.address)} keeps no "
+                       f"ctypes struct at its job's address (see blocks.codegen.runner.NativeKernel)")
+
+
+def _missing_message(plan, missing) -> str:
+    blocks = list(dict.fromkeys(step.block for step in missing))
+    named = ", ".join(f"{b} ({plan.blocks[b].type_label()})" if hasattr(plan.blocks[b], "type_label")
+                      else b for b in blocks)
+    return (f"export-c: no C form for block{'s' if len(blocks) > 1 else ''} {named}: the compiled "
+            f"engine has no native kernel for {'them' if len(blocks) > 1 else 'it'}")
+
+
+def _port_unit(diagram, signal: str) -> tuple[str, str]:
+    bname, port = signal.split(".", 1)
+    blk = diagram.blocks[bname]
+    spec = blk.output_ports.get(port)
+    return (spec.unit, spec.doc) if spec is not None else ("", "")
+
+
+def c_program(diagram, name: str | None = None, *, seed=None) -> CProgram:
+    """The C program of ``diagram`` (a built :class:`~blocks.core.diagram.Diagram`), one
+    configuration with ``seed`` (default the diagram's). DiagramError (one line) for a diagram
+    with a block the compiled engine has no native kernel for (naming every such block), or
+    when the compiled engine's C cannot be built here."""
+    from ..core.simulator import Simulator
+    from .build import BuildError
+
+    prefix = _identifier(name or diagram.name or "diagram")
+    try:
+        sim = Simulator(diagram, batch=1, seed=seed, engine="compiled")
+        plan = sim.plan
+        missing: list = []
+        origin: dict = {}
+        phases = _natives_of(plan, missing, origin)
+    except BuildError as exc:
+        raise DiagramError(f"export-c: the compiled engine's C cannot be built here: {exc}") from None
+    if phases is None:
+        raise DiagramError(_missing_message(plan, missing))
+    libraries, struct_names = [], {}
+    kernels = [k for outs, upds in phases for k in (*outs, *upds)]
+    for kernel in kernels:
+        lib = library_of_symbol(kernel.function, kernel.address)
+        if lib is None:
+            step = origin[id(kernel)]
+            raise DiagramError(f"export-c: the C kernel of block {step.block} "
+                               f"({kernel.function or 'unnamed'}) is not in a library loaded by "
+                               f"blocks.codegen.build.host_library, so its source is unknown")
+        if lib not in libraries:
+            libraries.append(lib)
+            struct_names.update(lib.struct_names)
+    writer = _Writer(prefix, sim.arena, struct_names)
+    calls: dict[int, str] = {}
+    prototypes: dict[str, str] = {}
+    for kernel in kernels:
+        if id(kernel) in calls:
+            continue
+        job, found = _job_of(kernel)
+        writer.add_regions(found)
+        step = origin[id(kernel)]
+        region = writer.region_at(kernel.job)
+        if not region.name:  # named after its block
+            writer._name(region, step.block)
+        job_ptr = writer.pointer(kernel.job, step.block)
+        args = "const void *job" + ("" if kernel.kind == JOB else
+                                    ", long tick" if kernel.kind == JOB_TICK else ", long extra")
+        prototypes[kernel.function] = f"void {kernel.function}({args});"
+        extra = "" if kernel.kind == JOB else (", m->tick" if kernel.kind == JOB_TICK
+                                               else f", {kernel.extra}")
+        calls[id(kernel)] = f"{kernel.function}({job_ptr}{extra});  /* {step.block} {step.part} */"
+    return _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries)
+
+
+def _signal_table(diagram, sim) -> dict[str, tuple[int, int]]:
+    """Every output and state of the arena: name -> (first column, width), by column."""
+    table = {}
+    for bname, blk in diagram.blocks.items():
+        for port in (*blk.output_ports, *blk.states):
+            a, b = sim.offsets[f"{bname}.{port}"]
+            table[f"{bname}.{port}"] = (a, b - a)
+    return dict(sorted(table.items(), key=lambda item: item[1][0]))
+
+
+def _macro(prefix: str, signal: str) -> str:
+    return f"{prefix.upper()}_{_identifier(signal).upper()}"
+
+
+def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries) -> CProgram:
+    signals = _signal_table(diagram, sim)
+    start = sim.arena[0].copy()
+    inputs = tuple(CPort(b, *signals[f"{b}.{next(iter(blk.output_ports))}"],
+                         *_port_unit(diagram, f"{b}.{next(iter(blk.output_ports))}"))
+                   for b, blk in diagram.blocks.items() if getattr(blk, "external_input", False))
+    outputs = tuple(CPort(s, *signals[diagram.source_of(s)], *_port_unit(diagram, diagram.source_of(s)))
+                    for s in diagram.recorded)
+    width = sim.arena.shape[1]
+    header = _header(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries)
+    body = _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width)
+    files = {f"{prefix}.h": header, f"{prefix}.c": body}
+    units = [f"{prefix}.c"]
+    for lib in libraries:
+        for fname, text in lib.sources.items():
+            if fname in files and files[fname] != text:
+                raise DiagramError(f"export-c: two libraries have a file {fname} that differ")
+            files[fname] = text
+        units += [f for f in lib.compile_files if f not in units]
+    steps = int(round(diagram.duration / diagram.T)) if getattr(diagram, "duration", None) else 0
+    return CProgram(prefix, files, tuple(units), float(plan.T), steps, inputs, outputs, width,
+                    signals, start)
+
+
+def _port_lines(prefix: str, ports, what: str) -> list[str]:
+    """The documentation lines of inputs or outputs, for the header's comment."""
+    lines = []
+    for p in ports:
+        unit = f", {p.unit}" if p.unit else ""
+        doc = f": {p.doc}" if p.doc else ""
+        lines.append(f"   {_macro(prefix, p.name)} = {p.offset}: {what} {p.name}, "
+                     f"{p.width} value{'s' if p.width > 1 else ''}{unit}{doc}")
+    return lines
+
+
+def _parameter_lines(diagram) -> list[str]:
+    """One comment line per block: its type and the parameters the diagram gives it."""
+    lines = []
+    for bname, blk in diagram.blocks.items():
+        params = getattr(blk, "_param_values", None) or {}
+        given = []
+        for key, value in params.items():
+            spec = getattr(type(blk), key, None)
+            unit = getattr(spec, "unit", "") if spec is not None else ""
+            text = np.array2string(np.asarray(value), separator=", ", threshold=12) \
+                if not isinstance(value, str) else repr(value)
+            given.append(f"{key} = {' '.join(text.split())}{' ' + unit if unit else ''}")
+        label = blk.type_label() if hasattr(blk, "type_label") else type(blk).__name__
+        lines.append(f"   {bname}: {label}" + (f"; {'; '.join(given)}" if given else ""))
+    return lines
+
+
+def _header(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries) -> str:
+    guard = f"{prefix.upper()}_H"
+    units = " ".join([f"{prefix}.c"] + [f for lib in libraries for f in lib.compile_files])
+    job_fields = "\n".join(f"    {writer.declaration(type(r.obj), r.name)};" for r in writer.jobs)
+    data_fields = "\n".join(f"    {r.c_type} {r.name}[{r.obj.size}];  /* scratch and state of "
+                            f"a kernel */" for r in writer.data if r.kind == "state")
+    signal_lines = [f"#define {_macro(prefix, s)} {a}  /* {s}: {w} value{'s' if w > 1 else ''} */"
+                    for s, (a, w) in signals.items()]
+    limits = [f"   {lim.signal}: |value| <= {lim.bound:g}" for lim in plan.limits]
+    about = getattr(getattr(diagram, "spec", None), "description", "") or ""
+    return f"""/* {prefix}.h: the diagram '{diagram.name}' as a C program, generated by blocks (do not edit).{chr(10) + '   ' + about if about else ''}
+
+   One tick k (t = k T, T = {_c_double(plan.T)} s) as `blocks run` computes it with the compiled
+   engine: the outputs of every block from the state and the inputs, a check that every signal and
+   state is finite (and within its limit), then the updates, x[k] -> x[k+1]. Standard C99, libc and
+   libm only:
+
+       cc -std=c99 -O2 -ffp-contract=off your_main.c {units} -lm
+
+   (-ffp-contract=off as blocks builds its kernels: no fused multiply-adds, the engine's bits.)
+   Every value lives in one {prefix}_model (no allocation, no globals but constant tables):
+   m.signals holds every signal and state at the columns below; m.tick is k.
+
+       {prefix}_model m;
+       {prefix}_init(&m);                        the state at t = 0, and the outputs of tick 0
+       m.signals[{prefix.upper()}_<INPUT>] = ...;              set the inputs of tick k
+       {prefix}_outputs(&m)                      outputs of tick k again, after new inputs
+       {prefix}_step(&m)                         updates of tick k, then the outputs of k + 1
+                                                 (nonzero: they diverged, see m.diverged)
+
+   Inputs (the diagram's Inport blocks; held until set again), by their column in signals:
+{chr(10).join(_port_lines(prefix, inputs, 'input')) or '   (none)'}
+   Outputs (the diagram's recorded signals), by their column in signals:
+{chr(10).join(_port_lines(prefix, outputs, 'output')) or '   (none)'}
+   Limits (beyond them a tick diverges, as in blocks):
+{chr(10).join(limits) or '   (none)'}
+   Blocks and their parameters (fixed in this program; their units as 'blocks list TYPE' gives):
+{chr(10).join(_parameter_lines(diagram))}
+*/
+#ifndef {guard}
+#define {guard}
+
+#define {prefix.upper()}_T {_c_double(plan.T)}  /* s: the sample time */
+#define {prefix.upper()}_WIDTH {width}  /* doubles in signals */
+#define {prefix.upper()}_STEPS {int(round(diagram.duration / plan.T)) if getattr(diagram, 'duration', None) else 0}  /* ticks of the diagram's run */
+
+/* every signal and state: its first column in signals */
+{chr(10).join(signal_lines)}
+
+{chr(10).join(writer.typedefs)}
+
+/* the kernels' jobs: what each C function of a block is called with (pointers into the model;
+   {prefix}_bind sets them) */
+typedef struct {{
+{job_fields or '    char none;'}
+}} {prefix}_jobs;
+
+typedef struct {{
+    long tick;                    /* k: the tick whose outputs come next, t = k T */
+    double signals[{width}];          /* every signal and state */
+{data_fields}
+    long diverged;                /* the first column found non-finite or beyond its limit, or -1 */
+    {prefix}_jobs jobs;
+}} {prefix}_model;
+
+/* the state at t = 0 and the outputs of tick 0; returns 0, or 1 if they diverge */
+int {prefix}_init({prefix}_model *m);
+/* point the jobs into *m again, after the model was copied (memcpy, a saved state) */
+void {prefix}_bind({prefix}_model *m);
+/* the outputs of tick m->tick from its state and inputs; returns 0, or 1 if a signal or state is
+   non-finite or beyond its limit (m->diverged is its column, {prefix}_signal_at names it) */
+int {prefix}_outputs({prefix}_model *m);
+/* the updates of tick m->tick, which must follow its outputs; m->tick + 1 after */
+void {prefix}_update({prefix}_model *m);
+/* one tick: the updates of tick m->tick (whose outputs are in signals), then the outputs of the
+   next with the inputs as they are; returns 0, or 1 if those diverge (as {prefix}_outputs) */
+int {prefix}_step({prefix}_model *m);
+/* nothing to free: the model holds no resources; clears it */
+void {prefix}_terminate({prefix}_model *m);
+/* the name of the signal or state at a column of signals ("" beyond them) */
+const char *{prefix}_signal_at(long column);
+
+#endif /* {guard} */
+"""
+
+
+def _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width) -> str:
+    n_phases = len(phases)
+
+    def run(kernels) -> str:
+        return "\n".join(f"    {calls[id(k)]}" for k in kernels) or "    (void)m;"
+
+    funcs = []
+    for i, (outs, upds) in enumerate(phases):
+        funcs.append(f"static void outputs_{i}({prefix}_model *m)\n{{\n{run(outs)}\n}}\n\n"
+                     f"static void update_{i}({prefix}_model *m)\n{{\n{run(upds)}\n}}")
+    dispatch = lambda part: (f"    {part}_0(m);" if n_phases == 1 else
+                             f"    switch (m->tick % {n_phases}) {{\n" + "\n".join(
+                                 f"    case {i}: {part}_{i}(m); break;" for i in range(n_phases))
+                             + "\n    }")
+    start_rows = []
+    for s, (a, w) in signals.items():
+        start_rows.append(f"    /* {s} */ " + _numbers(start[a:a + w], "double", 6, "    "))
+    names = ", ".join(f'"{s}"' for s in signals)
+    columns = ", ".join(str(a) for a, _ in signals.values())
+    limit_checks = "\n".join(
+        f"    for (c = {lim.start}; c < {lim.stop}; ++c)  /* {lim.signal} */\n"
+        f"        if (fabs(m->signals[c]) > {_c_double(lim.bound)}) {{ m->diverged = c; return 1; }}"
+        for lim in plan.limits)
+    data_tables = []
+    data_init = []
+    for r in writer.data:
+        values = np.asarray(r.obj).ravel()
+        if r.kind == "constant":
+            data_tables.append(f"static const {r.c_type} {r.name}[{values.size}] = {{\n    "
+                               f"{_numbers(values, r.c_type)}\n}};")
+        elif np.any(values):
+            data_tables.append(f"static const {r.c_type} {r.name}_start[{values.size}] = {{\n    "
+                               f"{_numbers(values, r.c_type)}\n}};")
+            data_init.append(f"    memcpy(m->{r.name}, {r.name}_start, sizeof m->{r.name});")
+    bind = "\n".join(f"    {line}" for line in writer.bind)
+    return f"""/* {prefix}.c: the ticks of the diagram, generated by blocks (do not edit; see {prefix}.h) */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "{prefix}.h"
+
+/* the kernels (their own files, unchanged), called with their jobs as the engine calls them */
+{chr(10).join(prototypes.values())}
+
+/* every signal and state at t = 0, after the blocks' reset and initialisation */
+static const double signals_start[{width}] = {{
+{(","+chr(10)).join(start_rows)}
+}};
+
+/* the kernels' constant data and the start of their state */
+{chr(10).join(data_tables + writer.tables)}
+
+static const char *const signal_names[] = {{{names}}};
+static const long signal_columns[] = {{{columns}}};
+
+const char *{prefix}_signal_at(long column)
+{{
+    long i, found = -1;
+    for (i = 0; i < (long)(sizeof signal_columns / sizeof signal_columns[0]); ++i)
+        if (signal_columns[i] <= column) found = i;
+    return column >= 0 && column < {width} && found >= 0 ? signal_names[found] : "";
+}}
+
+void {prefix}_bind({prefix}_model *m)
+{{
+{bind or '    (void)m;'}
+}}
+
+{chr(10).join(funcs)}
+
+/* 1 where a value is not finite or a limited signal is beyond its bound (m->diverged: where) */
+static int diverged({prefix}_model *m)
+{{
+    long c;
+    for (c = 0; c < {width}; ++c)
+        if (!isfinite(m->signals[c])) {{ m->diverged = c; return 1; }}
+{limit_checks}
+    m->diverged = -1;
+    return 0;
+}}
+
+int {prefix}_outputs({prefix}_model *m)
+{{
+{dispatch('outputs')}
+    return diverged(m);
+}}
+
+void {prefix}_update({prefix}_model *m)
+{{
+{dispatch('update')}
+    m->tick += 1;
+}}
+
+int {prefix}_step({prefix}_model *m)
+{{
+    {prefix}_update(m);
+    return {prefix}_outputs(m);
+}}
+
+int {prefix}_init({prefix}_model *m)
+{{
+    memset(m, 0, sizeof *m);
+    memcpy(m->signals, signals_start, sizeof m->signals);
+{chr(10).join(data_init)}
+    m->diverged = -1;
+    {prefix}_bind(m);
+    return {prefix}_outputs(m);
+}}
+
+void {prefix}_terminate({prefix}_model *m)
+{{
+    memset(m, 0, sizeof *m);
+    m->diverged = -1;
+}}
+"""
+
+
+def export_c(diagram, folder: str | Path, name: str | None = None, *, seed=None) -> CProgram:
+    """Write the C program of ``diagram`` (see :func:`c_program`) into ``folder``."""
+    program = c_program(diagram, name, seed=seed)
+    program.write(folder)
+    return program

@@ -1,0 +1,144 @@
+"""`blocks export-c`: a compiled diagram as a standalone C program (libc and libm only), built
+with -std=c99 -pedantic and every warning an error, run from a small C main and compared with
+the Python run of the same diagram (the compiled engine's)."""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import blocks
+from blocks.codegen.build import compiler
+from blocks.codegen.export_c import C_FLAGS, c_program, export_c
+from blocks.core import DiagramError, DivergenceError, Simulator
+
+ROOT = Path(__file__).resolve().parents[2]
+LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"  # library blocks only
+
+
+def _main(program) -> str:
+    """A C main printing every output at every tick (the diverging tick's too, as blocks
+    records it), then how the run ended."""
+    p = program.name
+    prints = "\n".join(
+        f'        for (c = 0; c < {o.width}; ++c) printf(" %.17g", m.signals[{o.offset} + c]);'
+        for o in program.outputs)
+    return f"""#include <stdio.h>
+#include "{p}.h"
+
+int main(int argc, char **argv)
+{{
+    static {p}_model m;
+    long k, c, steps = 0;
+    int bad = {p}_init(&m);
+    if (argc > 1) sscanf(argv[1], "%ld", &steps);
+    for (k = 0; k < steps; ++k) {{
+        printf("%ld", m.tick);
+{prints}
+        printf("\\n");
+        if (bad || k + 1 == steps) break;
+        bad = {p}_step(&m);
+    }}
+    if (bad) printf("diverged %ld %s\\n", m.tick, {p}_signal_at(m.diverged));
+    {p}_terminate(&m);
+    return 0;
+}}
+"""
+
+
+def build_and_run(program, folder: Path, steps: int) -> tuple[np.ndarray, str | None]:
+    """Compile ``program`` with the test's main (C_FLAGS: pedantic C99, warnings are errors) and
+    run it for ``steps`` ticks: (ticks × every output value, the divergence line or None)."""
+    program.write(folder)
+    (folder / "main.c").write_text(_main(program))
+    exe = folder / "run"
+    cmd = [*compiler(), *C_FLAGS, "-O2", "-ffp-contract=off", "-o", str(exe), "main.c",
+           *program.units, "-lm"]
+    proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[:3000]
+    out = subprocess.run([str(exe), str(steps)], capture_output=True, text=True, check=True).stdout
+    lines = out.splitlines()
+    ended = lines.pop() if lines and lines[-1].startswith("diverged") else None
+    rows = [[float(v) for v in line.split()] for line in lines]
+    assert all(row[0] == k for k, row in enumerate(rows))  # the ticks in order
+    return np.array([row[1:] for row in rows]), ended
+
+
+def _python(diagram, steps: int) -> tuple[np.ndarray, str | None]:
+    """The same outputs from the compiled engine's run, and its divergence message or None."""
+    sim = Simulator(diagram, engine="compiled")
+    try:
+        res, error = sim.run(steps=steps, progress=False), None
+    except DivergenceError as exc:
+        res, error = exc.results, str(exc)
+    names = [s for s in diagram.recorded]
+    return np.hstack([res[n][:, 0, :] for n in names]), error
+
+
+def test_toolkit_loop_equals_the_python_run_bit_for_bit(tmp_path):
+    diagram = blocks.load_diagram(LOOP)
+    program = c_program(diagram)
+    assert program.units[0] == "first_order_loop.c" and "blocks_native_kernels.c" in program.units
+    steps = program.steps
+    assert steps == 200
+    c_values, ended = build_and_run(program, tmp_path, steps)
+    python, error = _python(diagram, steps)
+    assert ended is None and error is None
+    assert c_values.shape == python.shape == (200, 4)
+    np.testing.assert_array_equal(c_values, python)
+
+
+def test_divergence_stops_at_the_same_tick_naming_the_signal(tmp_path):
+    diagram = blocks.load_diagram(LOOP, overrides=["k.K=300.0"])
+    c_values, ended = build_and_run(c_program(diagram), tmp_path, 50)
+    python, error = _python(diagram, 50)
+    assert error is not None and "e.y" in error
+    assert len(c_values) == len(python) == 8  # e.y leaves its limit at tick 7
+    np.testing.assert_array_equal(c_values, python)
+    assert ended == "diverged 7 e.y"
+
+
+def test_constants_are_static_data_and_the_header_documents_the_ports(tmp_path):
+    program = c_program(blocks.load_diagram(LOOP))
+    body, header = program.files["first_order_loop.c"], program.files["first_order_loop.h"]
+    assert "static const long e_signs[2] = {\n    1, -1\n};" in body  # Sum's signs, read only
+    assert "static const double k_k[1]" in body                    # the gain
+    assert "FIRST_ORDER_LOOP_E_Y = 0: output e.y, 2 values" in header
+    assert "#define FIRST_ORDER_LOOP_Y_X 8" in header              # a state's column
+    assert "e.y: |value| <= 100" in header                          # the limit
+    assert "k: Gain; K = 5." in header                              # a parameter
+
+
+def test_a_block_without_c_is_one_error_naming_every_such_block():
+    diagram = blocks.load_diagram(ROOT / "diagrams" / "example_lqr.yaml")  # Step, LTISystem
+    with pytest.raises(DiagramError) as err:
+        c_program(diagram)
+    message = str(err.value)
+    assert "\n" not in message
+    assert "ref (Step)" in message and "plant (LTISystem)" in message
+    assert "err" not in message.replace("error", "")  # the Sum has C
+
+
+def test_export_c_writes_every_file(tmp_path):
+    program = export_c(blocks.load_diagram(LOOP), tmp_path / "out")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(program.files)
+
+
+@pytest.mark.study
+def test_scheme_b_equals_the_python_run(tmp_path):
+    diagram = blocks.load_diagram(ROOT / "diagrams" / "scheme_b.yaml")
+    program = c_program(diagram)
+    assert {"puma_batch.c", "nn_batch.c", "puma_dynamics.c"} <= set(program.units)
+    steps = program.steps  # the whole run: 8 s at 5 ms
+    c_values, ended = build_and_run(program, tmp_path, steps)
+    python, error = _python(diagram, steps)
+    assert ended is None and error is None and c_values.shape == python.shape
+    np.testing.assert_allclose(c_values, python, rtol=0, atol=1e-12)
+    # the NN's weights, drawn from the seed, are the state the program starts from
+    start = program.start
+    a, w = program.signals["nn.W1"]
+    sim = Simulator(diagram, engine="compiled")
+    np.testing.assert_array_equal(start[a:a + w], sim.view("nn.W1")[0])
+    assert np.any(start[a:a + w] != 0)
