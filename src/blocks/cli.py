@@ -102,6 +102,11 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
     an.add_argument("--at", type=float, default=0.0, metavar="TIME",
                     help="linearise about the state at this time of the run, s (default 0)")
 
+    xc = sub.add_parser("export-c", help="write a diagram's ticks as a standalone C99 program")
+    xc.add_argument("diagram", help="diagram file (YAML)")
+    overrides(xc)
+    xc.add_argument("-o", "--out", required=True, help="output folder (required)")
+    xc.add_argument("--name", help="the C prefix (default: the diagram's name)")
     # export-fmu's kinds come from the plugins too: loading them (and the toolkit's block
     # types first) is left to the one command that needs them
     _export_fmu_parser(sub, with_kinds=argv[:1] == ["export-fmu"])
@@ -170,7 +175,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     toolkit = {"run": cmd_run, "check": cmd_check, "draw": cmd_draw, "list": cmd_list, "schema": cmd_schema,
-               "plot": cmd_plot, "sweep": cmd_sweep, "export-fmu": cmd_export_fmu, "analyze": cmd_analyze}
+               "plot": cmd_plot, "sweep": cmd_sweep, "export-fmu": cmd_export_fmu,
+               "export-c": cmd_export_c, "analyze": cmd_analyze}
     try:
         return toolkit[args.command](args) if args.command in toolkit else args.handler(args)
     except DiagramError as exc:
@@ -308,6 +314,16 @@ def cmd_plot(args) -> int:
                                                           "_".join(s.replace(".", "-") for s in args.signals) + ".png")
     res.plot(args.signals, out, batch=args.batch)
     print(f"wrote {out}")
+    return EXIT_OK
+
+
+def cmd_export_c(args) -> int:
+    from .codegen.export_c import export_c
+    from .io import load_diagram
+
+    program = export_c(load_diagram(args.diagram, args.overrides), args.out, args.name)
+    print(f"wrote {len(program.files)} files to {args.out}: {program.name}.h documents the "
+          f"program; cc -std=c99 -O2 -ffp-contract=off main.c {' '.join(program.units)} -lm")
     return EXIT_OK
 
 

@@ -142,3 +142,15 @@ def test_scheme_b_equals_the_python_run(tmp_path):
     sim = Simulator(diagram, engine="compiled")
     np.testing.assert_array_equal(start[a:a + w], sim.view("nn.W1")[0])
     assert np.any(start[a:a + w] != 0)
+
+
+def test_cli_writes_the_program_and_turns_errors_into_one_line(tmp_path, capsys):
+    from blocks.cli import main
+
+    assert main(["export-c", str(LOOP), "-o", str(tmp_path / "c")]) == 0
+    assert (tmp_path / "c" / "first_order_loop.h").exists()
+    assert main(["export-c", str(ROOT / "diagrams" / "example_lqr.yaml"), "-o",
+                 str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("blocks: error: export-c: no C form for blocks ref (Step)")
+    assert "\n" not in err
