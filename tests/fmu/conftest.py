@@ -2,6 +2,8 @@
 plant they are compared with."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,33 @@ def native_plant_run(taus, dt=0.005, **params):
             block.update(0.0, ctx)
             out.append(ctx.x[0].copy())
     return np.array(out)
+
+
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"  # the toolkit tests' diagrams
+
+
+def _diagram_fmus(fmu_dir, path, name, overrides=()):
+    import blocks
+    from blocks.fmu.diagram import export_diagram_fmu
+
+    diagram = blocks.load_diagram(path, overrides=list(overrides))
+    return {v: export_diagram_fmu(diagram, fmu_dir / f"{name}-fmi{v}.fmu", fmi_version=v)
+            for v in (2, 3)}
+
+
+@pytest.fixture(scope="session")
+def loop_fmus(fmu_dir):
+    """{2: path, 3: path}: tests/diagrams/first_order_loop.yaml as an FMU (no inputs)."""
+    return _diagram_fmus(fmu_dir, DIAGRAMS / "first_order_loop.yaml", "first_order_loop")
+
+
+@pytest.fixture(scope="session")
+def inport_fmus(fmu_dir):
+    """{2: path, 3: path}: tests/diagrams/inport_loop.yaml as an FMU (input r, outputs e.y, y.y)."""
+    return _diagram_fmus(fmu_dir, DIAGRAMS / "inport_loop.yaml", "inport_loop")
+
+
+@pytest.fixture(scope="session")
+def closed_loop_fmus(fmu_dir, study):
+    """{2: path, 3: path}: the whole Scheme B loop (diagrams/scheme_b.yaml) as an FMU."""
+    return _diagram_fmus(fmu_dir, DIAGRAMS.parent.parent / "diagrams" / "scheme_b.yaml", "scheme_b")

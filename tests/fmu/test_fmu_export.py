@@ -22,8 +22,9 @@ from blocks.fmu.variables import Variable
 ROOT = Path(__file__).resolve().parents[2]
 SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
 # (kind, FMI version) of every FMU the gates check; the plant is the study's
-ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}", marks=[pytest.mark.study] if kind == "plant" else [])
-       for kind in ("plant", "lti", "gain") for v in (2, 3)]
+ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}",
+                    marks=[pytest.mark.study] if kind in ("plant", "closed_loop") else [])
+       for kind in ("plant", "lti", "gain", "loop", "inport", "closed_loop") for v in (2, 3)]
 
 
 def exported(request, key) -> Path:

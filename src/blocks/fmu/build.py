@@ -36,8 +36,10 @@ def platform_folder(fmi_version: int) -> str:
     return {"linux": "linux", "darwin": "darwin", "windows": "win"}[system] + bits
 
 
-def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
-    """$CC (default gcc) with codegen.build.CFLAGS on sources/<main_source> -> ``output``: the
+def compile_library(source_dir: Path, main_source: str, output: Path,
+                    units: tuple[str, ...] = ()) -> None:
+    """$CC (default gcc) with codegen.build.CFLAGS on sources/<main_source> (and the further
+    translation units ``units`` of the same folder) -> ``output``: the
     compiler and flags of the compiled engine, so one setting serves both, except that an FMU
     is shipped to other machines: ``-march=native`` (and ``-mtune``/``-mcpu=native``) in $CC,
     which suits the engine's libraries, is left out here (a named target such as
@@ -56,7 +58,8 @@ def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
                             "(install gcc, or set CC to a C99 compiler)")
     output.parent.mkdir(parents=True, exist_ok=True)
     cmd = [path, *cc[1:], *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
-           "-o", str(output), str(source_dir / main_source), "-lm"]
+           "-o", str(output), str(source_dir / main_source),
+           *(str(source_dir / unit) for unit in units), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     except (OSError, subprocess.TimeoutExpired) as exc:

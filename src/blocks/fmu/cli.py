@@ -50,3 +50,26 @@ def export_lti(args) -> Path:
 LTI = register_export_kind(ExportKind(
     "lti", "a discrete (or discretised) state-space system as an FMU", add_lti_options, export_lti,
     out_required=True))
+
+
+def add_diagram_options(parser) -> None:
+    """The diagram file, ``--set`` overrides and ``--name``."""
+    parser.add_argument("diagram", help="diagram file (YAML): every block must have C (blocks export-c)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a setting or parameter, as for blocks run (repeatable)")
+    parser.add_argument("--name", help="model identifier (default: the diagram's name)")
+
+
+def export_diagram(args) -> Path:
+    """Build the FMU of the diagram the parsed options name (``diagram``, ``overrides``,
+    ``name``, ``fmi``, ``out``); returns its path."""
+    from ..io import load_diagram
+    from .diagram import export_diagram_fmu
+
+    return export_diagram_fmu(load_diagram(args.diagram, args.overrides), args.out,
+                              fmi_version=args.fmi, name=args.name)
+
+
+DIAGRAM = register_export_kind(ExportKind(
+    "diagram", "a diagram's compiled ticks (its Inports in, its recorded signals out) as an FMU",
+    add_diagram_options, export_diagram, out_required=True))

@@ -32,6 +32,9 @@ class FMUModel:
         ``model.c`` and every file it includes (name -> text).
     step_size, stop_time
         The default experiment, s.
+    units
+        Further C files of ``sources`` compiled with the wrapper, each its own translation
+        unit (a diagram's kernels); the wrapper includes ``model.c``.
     variable_step
         Whether any step size > 0 works (canHandleVariableCommunicationStepSize); if not,
         only whole multiples of ``step_size``.
@@ -47,6 +50,7 @@ class FMUModel:
     step_size: float
     stop_time: float
     variable_step: bool = True
+    units: tuple[str, ...] = ()
     author: str | None = None
     version: str | None = None
     license: str | None = None
@@ -105,18 +109,19 @@ def build_fmu(model: FMUModel, path: str | Path, fmi_version: int = 2) -> Path:
     sources[main] = template(main)
     if fmi_version == 2:
         description = fmi2_model_description(layout, model.identifier, token, model.description,
-                                             model.stop_time, model.step_size, [main],
+                                             model.stop_time, model.step_size, [main, *model.units],
                                              model.variable_step, provenance(model))
     else:
         description = fmi3_model_description(layout, model.identifier, token, model.description,
                                              model.stop_time, model.step_size, model.variable_step,
                                              provenance(model))
-        sources["buildDescription.xml"] = fmi3_build_description(model.identifier, [main])
+        sources["buildDescription.xml"] = fmi3_build_description(model.identifier,
+                                                                 [main, *model.units])
     with tempfile.TemporaryDirectory(prefix="blocks-fmu-") as tmp:
         src = Path(tmp) / "sources"
         src.mkdir()
         for name, text in sources.items():
             (src / name).write_text(text, encoding="utf-8")
         binary = Path(tmp) / "bin" / (model.identifier + library_suffix())
-        compile_library(src, main, binary)
+        compile_library(src, main, binary, tuple(model.units))
         return write_fmu(Path(path), description, binary, platform_folder(fmi_version), sources)

@@ -9,6 +9,7 @@ in ``n[]``, each variable in consecutive slots.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 CAUSALITIES = ("parameter", "input", "output")
@@ -100,10 +101,13 @@ class Layout:
 
     def __post_init__(self):
         slots, counts = {}, {"Float64": 0, "Int32": 0}
-        names = set()
+        names, macros = set(), {}
         for v in self.variables:
             if v.name in names:
                 raise ValueError(f"variable {v.name!r} is declared twice")
+            if macros.setdefault(slot_macro(v.name), v.name) != v.name:
+                raise ValueError(f"variables {macros[slot_macro(v.name)]!r} and {v.name!r} have "
+                                 f"the same C name {slot_macro(v.name)}")
             names.add(v.name)
             slots[v.name] = counts[v.type]
             counts[v.type] += v.size
@@ -120,6 +124,12 @@ class Layout:
 
     def variable(self, name: str) -> Variable:
         return next(v for v in self.variables if v.name == name)
+
+
+def slot_macro(name: str) -> str:
+    """The C macro of a variable's first slot: ``SLOT_<name>``, a character a C identifier
+    cannot hold an underscore (``plant.q``: ``SLOT_plant_q``)."""
+    return "SLOT_" + re.sub(r"\W", "_", name)
 
 
 def _c_double(x: float) -> str:
@@ -146,7 +156,7 @@ def config_header(layout: Layout, identifier: str, token: str) -> str:
              f"#define N_FLOAT {layout.n_float}\n",
              f"#define N_INT {layout.n_int}\n"]
     for v in layout.variables:
-        lines.append(f"#define SLOT_{v.name} {layout.slots[v.name]} /* {v.type}[{v.size}] */\n")
+        lines.append(f"#define {slot_macro(v.name)} {layout.slots[v.name]} /* {v.type}[{v.size}] */\n")
         start = v.start or (0,) * v.size
         lo = -math.inf if v.minimum is None else v.minimum
         hi = math.inf if v.maximum is None else v.maximum

@@ -1,0 +1,173 @@
+"""A compiled diagram as a co-simulation FMU: its C program (:mod:`blocks.codegen.export_c`)
+in the FMU layer every blocks FMU shares (templates/fmu_core.h, fmi2.c, fmi3.c).
+
+The FMU's inputs are the diagram's Inport blocks, its outputs the recorded signals, each named
+after its signal (``plant.q``: an array in FMI 3, ``plant.q[1]``… in FMI 2) with its unit where
+the block gives one FMI knows. One communication step of n·T runs n ticks; any other step size
+is an Error. Outputs at a communication point are those of that tick, from the inputs set for
+it (the FMU computes them again when an input changes). A tick whose signals are not finite or
+leave their limit ends the step with Discard, naming the signal. The FMU state is the whole
+program's model (every signal, state and scratch array), so get/set/serialize restore a run
+exactly.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..codegen.export_c import CProgram, c_program
+from .export import FMUModel, build_fmu
+from .variables import UNITS, Variable, slot_macro
+
+__all__ = ["diagram_model", "export_diagram_fmu", "fmu_unit"]
+
+#: how blocks' port units are written, as FMI unit names (variables.UNITS)
+_UNIT_SPELLINGS = {"rad/s²": "rad/s2", "rad/s^2": "rad/s2", "N·m": "N.m", "N m": "N.m",
+                   "N·m·s/rad": "N.m.s/rad", "": "1", "-": "1"}
+
+
+def fmu_unit(unit: str) -> str | None:
+    """The FMI unit of a port's ``unit`` text, or None where FMI's table has none (the
+    variable is then dimensionless, its unit in its description)."""
+    name = _UNIT_SPELLINGS.get(unit.strip(), unit.strip())
+    return name if name in UNITS else None
+
+
+def _variable(port, causality: str, start=(), depends_on=()) -> Variable:
+    unit = fmu_unit(port.unit)
+    about = port.doc + (f" ({port.unit})" if unit is None and port.unit else "")
+    return Variable(port.name, causality, size=port.width, unit=unit or "1", start=start,
+                    description=about, depends_on=depends_on)
+
+
+def _model_c(program: CProgram) -> str:
+    """model.c: the program's model as the FMU layer's ModelState and functions."""
+    p = program.name
+    copy_in = "\n".join(f"    memcpy(m->signals + {port.offset}, f + {slot_macro(port.name)}, "
+                        f"{port.width} * sizeof(double));" for port in program.inputs)
+    differ = " ||\n           ".join(
+        f"memcmp(m->signals + {port.offset}, f + {slot_macro(port.name)}, {port.width} * "
+        f"sizeof(double)) != 0" for port in program.inputs) or "0"
+    copy_out = "\n".join(f"    memcpy(f + {slot_macro(port.name)}, m->signals + {port.offset}, "
+                         f"{port.width} * sizeof(double));" for port in program.outputs)
+    T = f"{p.upper()}_T"
+    return f"""/* model.c of the FMU of the diagram '{p}' (blocks.fmu.diagram; the interface is
+   templates/fmu_core.h): the diagram's C program ({p}.h), one tick per T = {program.T!r} s. */
+#include "{p}.h"
+
+/* the whole program's model: every signal, state and scratch array (its jobs' pointers are
+   set again by {p}_bind before each use, so a copied state works) */
+typedef struct {{
+    {p}_model m;
+}} ModelState;
+
+/* the FMU's inputs into the Inport blocks' signals */
+static void inputs_in({p}_model *m, const double f[])
+{{
+    (void)m; (void)f;
+{copy_in}
+}}
+
+static int inputs_changed(const {p}_model *m, const double f[])
+{{
+    (void)m; (void)f;
+    return {differ};
+}}
+
+static void outputs_out(const {p}_model *m, double f[])
+{{
+{copy_out}
+}}
+
+static void diverged_why(const {p}_model *m, char *why, size_t len)
+{{
+    snprintf(why, len, "the signal %s is not finite or beyond its limit at t = %.17g s",
+             {p}_signal_at(m->diverged), (double)m->tick * {T});
+}}
+
+static int model_start(ModelState *s, double f[], const int n[], char *why, size_t len)
+{{
+    (void)n;
+    {p}_init(&s->m);
+    inputs_in(&s->m, f);
+    if ({p}_outputs(&s->m)) {{
+        diverged_why(&s->m, why, len);
+        return 1;
+    }}
+    return 0;
+}}
+
+/* the outputs of this tick, again from the inputs where they changed */
+static void model_outputs(ModelState *s, double f[])
+{{
+    {p}_bind(&s->m);
+    if (inputs_changed(&s->m, f)) {{
+        inputs_in(&s->m, f);
+        {p}_outputs(&s->m);
+    }}
+    outputs_out(&s->m, f);
+}}
+
+static int model_step(ModelState *s, double f[], const int n[], double h, double *reached,
+                      char *why, size_t len)
+{{
+    double samples = floor(h / {T} + 0.5);
+    long k, count;
+    (void)n;
+    if (samples < 1.0 || samples > 1e9 || fabs(samples * {T} - h) > 1e-9 * h) {{
+        snprintf(why, len, "step size %.17g s is not a whole number of samples of %.17g s (1 to "
+                 "1e9 of them)", h, {T});
+        return STEP_REFUSED;
+    }}
+    count = (long)samples;
+    {p}_bind(&s->m);
+    *reached = 0.0;
+    if (inputs_changed(&s->m, f)) {{
+        inputs_in(&s->m, f);
+        if ({p}_outputs(&s->m)) {{
+            diverged_why(&s->m, why, len);
+            return STEP_PARTIAL;
+        }}
+    }}
+    for (k = 0; k < count; ++k) {{
+        if ({p}_step(&s->m)) {{
+            *reached = (double)(k + 1) * {T};
+            diverged_why(&s->m, why, len);
+            return STEP_PARTIAL;
+        }}
+    }}
+    *reached = h;
+    return STEP_DONE;
+}}
+"""
+
+
+def diagram_model(diagram, name: str | None = None, *, seed=None,
+                  stop_time: float | None = None) -> FMUModel:
+    """FMUModel of ``diagram`` (built) with ``seed`` (default the diagram's): identifier
+    ``name`` (default the diagram's name), inputs its Inports, outputs its recorded signals,
+    step T (whole multiples only), stop time the diagram's duration (or 100 T)."""
+    program = c_program(diagram, name, seed=seed)
+    inputs = tuple(_variable(port, "input", tuple(float(v) for v in
+                                                  program.start[port.offset:port.offset + port.width]))
+                   for port in program.inputs)
+    seen, outputs = {v.name for v in inputs}, []
+    for port in program.outputs:
+        if port.name not in seen:
+            seen.add(port.name)
+            outputs.append(_variable(port, "output", depends_on=tuple(v.name for v in inputs)))
+    sources = dict(program.files)
+    sources["model.c"] = _model_c(program)
+    about = (getattr(getattr(diagram, "spec", None), "description", "") or
+             f"the diagram {diagram.name}")
+    return FMUModel(identifier=program.name, description=f"{about} (blocks diagram {diagram.name}, "
+                    f"T = {program.T:g} s)", variables=inputs + tuple(outputs), sources=sources,
+                    step_size=program.T,
+                    stop_time=stop_time or (program.steps * program.T if program.steps else
+                                            100 * program.T),
+                    variable_step=False, units=program.units)
+
+
+def export_diagram_fmu(diagram, path: str | Path, *, fmi_version: int = 2, name: str | None = None,
+                       seed=None) -> Path:
+    """Build the co-simulation FMU of ``diagram`` at ``path`` (FMI ``fmi_version``, 2 or 3)."""
+    return build_fmu(diagram_model(diagram, name, seed=seed), path, fmi_version)

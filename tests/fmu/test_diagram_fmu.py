@@ -1,0 +1,201 @@
+"""`blocks export-fmu diagram`: a compiled diagram's C program as a co-simulation FMU, against
+the native run of the same diagram (the gates, fmpy validation and fmutool -check, are in
+test_fmu_export.py's ALL)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import DIAGRAMS
+from fmpy import read_model_description, simulate_fmu
+from fmu_raw_calls import DISCARD, ERROR, OK, Instance2, Instance3, RawFMU
+
+import blocks
+from blocks.core import DiagramBuilder, DivergenceError, Simulator
+from blocks.fmu.diagram import export_diagram_fmu, fmu_unit
+
+ROOT = Path(__file__).resolve().parents[2]
+LOOP, INPORT = DIAGRAMS / "first_order_loop.yaml", DIAGRAMS / "inport_loop.yaml"
+INSTANCE = {2: Instance2, 3: Instance3}
+
+
+def _native(diagram, steps=None):
+    sim = Simulator(diagram, engine="compiled")
+    return sim.run(steps=steps, progress=False)
+
+
+def _fmpy(path, diagram, n):
+    """fmpy's run of the FMU over n ticks, at step T, outputs at every tick (t = 0 too)."""
+    return simulate_fmu(str(path), stop_time=(n - 1) * diagram.T, step_size=diagram.T,
+                        output_interval=diagram.T)
+
+
+def _column(result, name, i, version):
+    return result[f"{name}[{i + 1}]"] if version == 2 else result[name][:, i]
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_a_loop_of_library_blocks_equals_its_native_run_bit_for_bit(loop_fmus, version):
+    diagram = blocks.load_diagram(LOOP)
+    native = _native(diagram)
+    result = _fmpy(loop_fmus[version], diagram, len(native.t))
+    assert len(result) == len(native.t) == 200
+    for name in ("e.y", "y.y"):
+        for i in range(2):
+            np.testing.assert_array_equal(_column(result, name, i, version), native[name][:, 0, i])
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_variables_are_named_after_their_signals(loop_fmus, inport_fmus, version):
+    names = [v.name for v in read_model_description(str(inport_fmus[version])).modelVariables]
+    if version == 2:
+        assert names == ["r[1]", "r[2]", "e.y[1]", "e.y[2]", "y.y[1]", "y.y[2]"]
+    else:
+        assert names == ["time", "r", "e.y", "y.y"]
+    md = read_model_description(str(inport_fmus[version]))
+    r = next(v for v in md.modelVariables if v.name in ("r", "r[1]"))
+    assert r.causality == "input" and float(r.start if version == 2 else r.start.split()[0]) == 0.5
+    assert md.coSimulation.canHandleVariableCommunicationStepSize in (False, None)
+    assert md.defaultExperiment.stepSize == "0.01"
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_inputs_drive_the_diagram_as_set_input_does(inport_fmus, version, tmp_path):
+    diagram = blocks.load_diagram(INPORT)
+    reference = np.array([[np.sin(0.3 * k), 0.2 * k] for k in range(60)])
+    sim = Simulator(diagram, engine="compiled")
+    for k in range(60):
+        sim.set_input("r", reference[k])
+        sim.step()
+    native = sim.results()
+    fmu = INSTANCE[version](RawFMU(inport_fmus[version], tmp_path / "x"))
+    fmu.initialise()
+    got = []
+    for k in range(60):
+        assert fmu.set("r", reference[k]) == OK
+        status, y = fmu.get("y.y")
+        status_e, e = fmu.get("e.y")
+        assert status == status_e == OK
+        got.append(e + y)  # outputs of tick k, from r[k]: e = r - y feeds through
+        assert fmu.step(k * diagram.T, diagram.T) == OK, fmu.log
+    np.testing.assert_array_equal(np.array(got), np.hstack([native["e.y"][:, 0], native["y.y"][:, 0]]))
+    fmu.free()
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_a_step_of_whole_samples_runs_them_and_another_is_an_error(loop_fmus, version, tmp_path):
+    diagram = blocks.load_diagram(LOOP)
+    native = _native(diagram)
+    fmu = INSTANCE[version](RawFMU(loop_fmus[version], tmp_path / "x"))
+    fmu.initialise()
+    assert fmu.step(0.0, 0.05) == OK  # five ticks in one step
+    np.testing.assert_array_equal(fmu.get("y.y")[1], native["y.y"][5, 0])
+    assert fmu.step(0.05, 0.015) == ERROR
+    assert any("not a whole number of samples" in m for m in fmu.messages())
+    fmu.free()
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_divergence_is_a_discard_naming_the_signal(version, tmp_path):
+    diagram = blocks.load_diagram(LOOP, overrides=["k.K=300.0"])
+    with pytest.raises(DivergenceError):
+        _native(diagram)  # e.y leaves its limit at tick 7
+    path = export_diagram_fmu(diagram, tmp_path / "d.fmu", fmi_version=version)
+    fmu = INSTANCE[version](RawFMU(path, tmp_path / "x"))
+    fmu.initialise()
+    assert fmu.step(0.0, 0.1) == DISCARD
+    assert any("the signal e.y is not finite or beyond its limit at t = 0.07" in m
+               for m in fmu.messages()), fmu.log
+    assert fmu.last_successful_time()[1] == pytest.approx(0.07)
+    fmu.free()
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_the_fmu_state_restores_the_run(inport_fmus, version, tmp_path):
+    fmu = INSTANCE[version](RawFMU(inport_fmus[version], tmp_path / "x"))
+    fmu.initialise()
+    T = 0.01
+    for k in range(5):
+        fmu.set("r", [1.0 + k, -k])
+        assert fmu.step(k * T, T) == OK
+    saved = fmu.get_state()
+    blob = fmu.serialize(saved)
+
+    def rest():
+        out = []
+        for k in range(5, 10):
+            fmu.set("r", [0.5 * k, 1.0])
+            assert fmu.step(k * T, T) == OK
+            out.append(fmu.get("y.y")[1] + fmu.get("e.y")[1])
+        return out
+
+    first = rest()
+    assert fmu.set_state(saved) == OK
+    assert rest() == first
+    status, restored = fmu.deserialize(blob)
+    assert status == OK and fmu.set_state(restored) == OK
+    assert rest() == first
+    fmu.free()
+
+
+def test_units_known_to_fmi_are_kept():
+    assert fmu_unit("rad") == "rad" and fmu_unit("rad/s²") == "rad/s2" and fmu_unit("N·m") == "N.m"
+    assert fmu_unit("") == "1" and fmu_unit("furlong") is None
+
+
+def test_the_command_builds_the_fmu(tmp_path, capsys):
+    from blocks.cli import main
+
+    out = tmp_path / "loop.fmu"
+    assert main(["export-fmu", "diagram", str(LOOP), "--fmi", "3", "-o", str(out)]) == 0
+    assert read_model_description(str(out)).fmiVersion == "3.0"
+    assert main(["export-fmu", "diagram", str(ROOT / "diagrams" / "example_lqr.yaml"), "-o",
+                 str(tmp_path / "x.fmu")]) == 2
+    assert "no C form for blocks ref (Step)" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ the whole Scheme B loop
+@pytest.mark.study
+@pytest.mark.parametrize("version", (2, 3))
+def test_the_closed_loop_fmu_equals_the_native_run(closed_loop_fmus, version):
+    diagram = blocks.load_diagram(ROOT / "diagrams" / "scheme_b.yaml")
+    native = _native(diagram)
+    result = _fmpy(closed_loop_fmus[version], diagram, len(native.t))
+    assert len(result) == len(native.t) == 1600
+    for name in ("plant.q", "plant.qd", "ct.tau", "nn.phi_p", "wrist.x"):
+        got = np.column_stack([_column(result, name, i, version) for i in range(3)])
+        np.testing.assert_allclose(got, native[name][:, 0], rtol=0, atol=1e-12)
+
+
+@pytest.mark.study
+def test_the_closed_loop_fmu_in_an_fmu_block_equals_the_native_run(closed_loop_fmus):
+    from blocks.fmu.block import FMU
+
+    scheme_b = blocks.load_diagram(ROOT / "diagrams" / "scheme_b.yaml")
+    native = _native(scheme_b)
+    b = DiagramBuilder(T=scheme_b.T)
+    b.add("loop", FMU(path=str(closed_loop_fmus[2])))
+    b.record("loop.plant_q", "loop.ct_tau")
+    ran = Simulator(b.build()).run(steps=len(native.t), progress=False)
+    np.testing.assert_allclose(ran["loop.plant_q"][:, 0], native["plant.q"][:, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ran["loop.ct_tau"][:, 0], native["ct.tau"][:, 0], rtol=0, atol=1e-12)
+
+
+@pytest.mark.study
+def test_the_nn_weights_are_in_the_fmu_state(closed_loop_fmus, tmp_path):
+    """A saved state taken mid-run, restored after the NN learned on, gives the same run again:
+    the weights (and every other state) are in it."""
+    fmu = Instance2(RawFMU(closed_loop_fmus[2], tmp_path / "x"))
+    fmu.initialise()
+    T = 0.005
+    assert fmu.step(0.0, 200 * T) == OK
+    saved = fmu.serialize(fmu.get_state())
+    assert fmu.step(200 * T, 200 * T) == OK
+    first = fmu.get("ct.tau")[1]
+    status, state = fmu.deserialize(saved)
+    assert status == OK and fmu.set_state(state) == OK
+    assert fmu.get("ct.tau")[1] != first  # back at tick 200
+    assert fmu.step(200 * T, 200 * T) == OK
+    assert fmu.get("ct.tau")[1] == first
+    fmu.free()
