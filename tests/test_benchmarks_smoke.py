@@ -5,7 +5,8 @@ times is what the code achieves.
 
 No time is asserted: speed targets are for the benchmarks' own output on a full-size run, with
 ratios against a baseline measured in the same run, not for unit tests on a shared machine.
-bench_dynamics (no JSON, no size) and bench_fmu (no size; it builds two FMUs) are not run here.
+bench_dynamics (no JSON, no size) and bench_fmu's plant part (no size; it builds two FMUs) are not
+run here; its closed-loop part runs small.
 """
 from __future__ import annotations
 
@@ -103,3 +104,17 @@ def test_bench_scheduler_runs_small_with_the_numpy_loop_in_agreement(tmp_path):
     # the scheduler and the hand-written loop give the same numbers: 3.1e-16 measured (outputs
     # of order 1; the script itself refuses more than 1e-12)
     assert 0.0 <= out["max_abs_diff_vs_numpy_loop"] < 1e-14
+
+
+@pytest.mark.study  # benchmarks/bench_fmu.py's closed loop is scheme_b
+def test_bench_fmu_closed_loop_runs_small_and_the_program_agrees_with_the_engine(tmp_path):
+    out = run_bench("bench_fmu", tmp_path, "--part", "closed-loop", "--steps", "50", "--repeat", "1")
+    loop = out["closed_loop"]
+    figures = loop["us_per_sample"]
+    assert set(figures) == {"compiled engine", "C program alone", "FMU doStep from C",
+                            "FMU doStep from fmpy"}
+    assert positive(*figures.values()) and loop["samples"] == 50
+    for name, us in figures.items():
+        assert loop["ratio_to_engine"][name] == pytest.approx(us / figures["compiled engine"], rel=1e-9)
+    assert loop["goals"] == {"C program alone": 1.2, "FMU doStep from C": 1.5}
+    assert loop["program_minus_engine_q"] == 0.0  # the same kernels on the same arena

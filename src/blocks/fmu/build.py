@@ -36,6 +36,14 @@ def platform_folder(fmi_version: int) -> str:
     return {"linux": "linux", "darwin": "darwin", "windows": "win"}[system] + bits
 
 
+#: flags of the FMU's compile beyond CFLAGS: an FMU's global functions are never interposed by
+#: another library (the importer calls only its fmi* functions), so gcc may inline across them
+#: as in a program; without it the Scheme B loop's FMU (its kernels' functions call each other)
+#: took 12.3 µs per doStep against 5.4 for the same C as a program (-fPIC -shared alone: 13.0;
+#: with this flag 5.6), measured on the shared 2-core machine
+FMU_FLAGS = ("-fno-semantic-interposition",)
+
+
 def compile_library(source_dir: Path, main_source: str, output: Path,
                     units: tuple[str, ...] = ()) -> None:
     """$CC (default gcc) with codegen.build.CFLAGS on sources/<main_source> (and the further
@@ -57,7 +65,7 @@ def compile_library(source_dir: Path, main_source: str, output: Path,
         raise FMUBuildError(f"cannot build the FMU: the C compiler {name!r} was not found on PATH "
                             "(install gcc, or set CC to a C99 compiler)")
     output.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [path, *cc[1:], *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
+    cmd = [path, *cc[1:], *CFLAGS, *FMU_FLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
            "-o", str(output), str(source_dir / main_source),
            *(str(source_dir / unit) for unit in units), "-lm"]
     try:
