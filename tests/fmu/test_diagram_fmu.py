@@ -199,3 +199,31 @@ def test_the_nn_weights_are_in_the_fmu_state(closed_loop_fmus, tmp_path):
     assert fmu.step(200 * T, 200 * T) == OK
     assert fmu.get("ct.tau")[1] == first
     fmu.free()
+
+
+@pytest.mark.study
+def test_the_readme_example_runs_as_written_and_ends_where_the_native_run_does(tmp_path):
+    """README, 'A diagram as C or as an FMU': its three commands, from a folder of their own
+    (the diagram's path made absolute), and the last line's q against the native run."""
+    import os
+    import re
+    import subprocess
+    import sys
+
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("### A diagram as C or as an FMU"):]
+    block = section[section.index("```bash\n") + 8:]
+    lines = [line for line in block[:block.index("```")].splitlines() if line.strip()]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
+    outputs = []
+    for line in lines:
+        command = re.sub(r"\s+#.*$", "", line).replace("diagrams/", f"{ROOT}/diagrams/")
+        command = command.replace("blocks ", f"{sys.executable} -m blocks ", 1) \
+            if command.startswith("blocks ") else command.replace("python3 ", f"{sys.executable} ", 1)
+        proc = subprocess.run(command, shell=True, cwd=tmp_path, env=env, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        outputs.append(proc.stdout)
+    assert (tmp_path / "scheme_b_c" / "scheme_b.h").exists() and (tmp_path / "scheme_b.fmu").exists()
+    q = np.array([float(v) for v in outputs[-1].strip().strip("[]").split()])
+    native = _native(blocks.load_diagram(ROOT / "diagrams" / "scheme_b.yaml"))
+    np.testing.assert_allclose(q, native["plant.q"][-1, 0], rtol=0, atol=1e-8)  # 8 decimals printed
