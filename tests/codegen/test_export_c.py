@@ -90,6 +90,16 @@ def test_toolkit_loop_equals_the_python_run_bit_for_bit(tmp_path):
     np.testing.assert_array_equal(c_values, python)
 
 
+def test_a_multirate_loop_switches_phases_as_the_python_run(tmp_path):
+    diagram = blocks.load_diagram(LOOP, overrides=["y.every=2", "k.every=3"])  # a cycle of 6 ticks
+    program = c_program(diagram)
+    assert "switch (m->tick % 6)" in program.files["first_order_loop.c"]
+    c_values, ended = build_and_run(program, tmp_path, 200)
+    python, error = _python(diagram, 200)
+    assert ended is None and error is None
+    np.testing.assert_array_equal(c_values, python)
+
+
 def test_divergence_stops_at_the_same_tick_naming_the_signal(tmp_path):
     diagram = blocks.load_diagram(LOOP, overrides=["k.K=300.0"])
     c_values, ended = build_and_run(c_program(diagram), tmp_path, 50)
@@ -154,3 +164,13 @@ def test_cli_writes_the_program_and_turns_errors_into_one_line(tmp_path, capsys)
     err = capsys.readouterr().err.strip()
     assert err.startswith("blocks: error: export-c: no C form for blocks ref (Step)")
     assert "\n" not in err
+
+
+def test_an_inport_is_an_input_its_header_names(tmp_path):
+    program = c_program(blocks.load_diagram(ROOT / "tests" / "diagrams" / "inport_loop.yaml"))
+    (port,) = program.inputs
+    assert (port.name, port.width) == ("r", 2)
+    header = program.files["inport_loop.h"]
+    assert f"INPORT_LOOP_R = {port.offset}: input r, 2 values" in header
+    assert f"#define INPORT_LOOP_R {port.offset}" in header
+    np.testing.assert_array_equal(program.start[port.offset:port.offset + 2], [0.5, 0.0])
