@@ -174,3 +174,23 @@ def test_an_inport_is_an_input_its_header_names(tmp_path):
     assert f"INPORT_LOOP_R = {port.offset}: input r, 2 values" in header
     assert f"#define INPORT_LOOP_R {port.offset}" in header
     np.testing.assert_array_equal(program.start[port.offset:port.offset + 2], [0.5, 0.0])
+
+
+def test_blocks_named_as_c_keywords_get_identifiers_of_their_own(tmp_path):
+    from blocks.core import DiagramBuilder
+    from blocks.library import Constant, Gain, Integrator, Sum
+
+    b = DiagramBuilder(T=0.01)
+    b.add("int", Constant(value=[1.0, 2.0]))
+    b.add("for", Sum(signs="+-"))
+    b.add("m", Gain(K=3.0))
+    b.add("signals", Integrator(width=2))
+    for wire in ("int.y -> for.u1", "signals.y -> for.u2", "for.y -> m.u", "m.y -> signals.u"):
+        b.connect(*wire.split(" -> "))
+    b.record("signals.y")
+    diagram = b.build()
+    program = c_program(diagram, "keywords")
+    assert "m->jobs.for_." in program.files["keywords.c"]
+    c_values, ended = build_and_run(program, tmp_path, 30)
+    python, _ = _python(diagram, 30)
+    np.testing.assert_array_equal(c_values, python)

@@ -85,9 +85,18 @@ class CProgram:
         return paths
 
 
+_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Bool _Complex _Imaginary NULL m".split())
+
+
 def _identifier(text: str) -> str:
+    """A C identifier for ``text`` (a block or field name): other characters become '_', and a
+    keyword (or the model's own ``m``) gets a trailing '_'."""
     name = re.sub(r"\W", "_", text)
-    return name if name and not name[0].isdigit() else "_" + name
+    name = name if name and not name[0].isdigit() else "_" + name
+    return name + "_" if name in _KEYWORDS else name
 
 
 def _c_double(x: float) -> str:
@@ -177,7 +186,9 @@ class _Writer:
         self.data: list[_Region] = []      # numpy regions, in the order they were named
         self.bind: list[str] = []          # statements of <prefix>_bind
         self.tables: list[str] = []        # static const data
-        self._names: set[str] = {"signals", "tick", "jobs", "diverged"}
+        # the model's members and the program's own file-scope names
+        self._names: set[str] = {"signals", "tick", "jobs", "diverged", "signals_start",
+                                 "signal_names", "signal_columns", "c"}
 
     # ---------------------------------------------------------------- types
     def type_name(self, ctype) -> str:
@@ -575,12 +586,12 @@ def _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width
 
     funcs = []
     for i, (outs, upds) in enumerate(phases):
-        funcs.append(f"static void outputs_{i}({prefix}_model *m)\n{{\n{run(outs)}\n}}\n\n"
-                     f"static void update_{i}({prefix}_model *m)\n{{\n{run(upds)}\n}}")
-    dispatch = lambda part: (f"    {part}_0(m);" if n_phases == 1 else
+        funcs.append(f"static void {prefix}_outputs_phase{i}({prefix}_model *m)\n{{\n{run(outs)}\n}}\n\n"
+                     f"static void {prefix}_update_phase{i}({prefix}_model *m)\n{{\n{run(upds)}\n}}")
+    dispatch = lambda part: (f"    {prefix}_{part}_phase0(m);" if n_phases == 1 else
                              f"    switch (m->tick % {n_phases}) {{\n" + "\n".join(
-                                 f"    case {i}: {part}_{i}(m); break;" for i in range(n_phases))
-                             + "\n    }")
+                                 f"    case {i}: {prefix}_{part}_phase{i}(m); break;"
+                                 for i in range(n_phases)) + "\n    }")
     start_rows = []
     for s, (a, w) in signals.items():
         start_rows.append(f"    /* {s} */ " + _numbers(start[a:a + w], "double", 6, "    "))
@@ -638,7 +649,7 @@ void {prefix}_bind({prefix}_model *m)
 {chr(10).join(funcs)}
 
 /* 1 where a value is not finite or a limited signal is beyond its bound (m->diverged: where) */
-static int diverged({prefix}_model *m)
+static int {prefix}_diverged({prefix}_model *m)
 {{
     long c;
     for (c = 0; c < {width}; ++c)
@@ -651,7 +662,7 @@ static int diverged({prefix}_model *m)
 int {prefix}_outputs({prefix}_model *m)
 {{
 {dispatch('outputs')}
-    return diverged(m);
+    return {prefix}_diverged(m);
 }}
 
 void {prefix}_update({prefix}_model *m)
