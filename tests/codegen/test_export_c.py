@@ -194,3 +194,107 @@ def test_blocks_named_as_c_keywords_get_identifiers_of_their_own(tmp_path):
     c_values, ended = build_and_run(program, tmp_path, 30)
     python, _ = _python(diagram, 30)
     np.testing.assert_array_equal(c_values, python)
+
+
+def _described_configurations():
+    """(name, block type, parameters) of every toolkit block type that describes its tick with
+    operations, with its example parameters and the other configurations the agreement test
+    drives (tests/core/test_implementations_agree.py), but those with one value per row."""
+    import importlib.util
+
+    from blocks import catalog
+    from blocks.core import Block
+
+    spec = importlib.util.spec_from_file_location(
+        "implementations_agree", ROOT / "tests" / "core" / "test_implementations_agree.py")
+    agree = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(agree)
+    CONFIGURATIONS = agree.CONFIGURATIONS
+
+    registry = catalog.registry()
+    found = []
+    for name in registry:
+        cls = registry.get(name)
+        if cls.tick_ops is Block.tick_ops or cls.__module__.startswith("blocks.jung_hsia."):
+            continue
+        for j, params in enumerate([{}, *CONFIGURATIONS.get(name, [])]):
+            if "per_row" not in repr(params):
+                found.append((f"{name}_{j}", cls, {**cls.example_params, **params}))
+    return found
+
+
+def test_every_block_with_operations_exports_and_runs_as_numpy_bit_for_bit(tmp_path):
+    """All of them in one diagram, each block driven by Inports of random values every tick;
+    the program's outputs and states after each tick against the Python run's."""
+    from blocks.codegen.runner import _natives_of
+    from blocks.core import DiagramBuilder
+    from blocks.library import Inport
+
+    b = DiagramBuilder(0.005)
+    included, inputs = [], []
+    for name, cls, params in _described_configurations():
+        alone = DiagramBuilder(0.005)
+        blk = alone.add("x", cls(**params))
+        for port, spec in blk.inputs.items():
+            alone.add(f"in_{port}", Inport(width=spec.width or 3))
+            alone.connect(f"in_{port}.y", f"x.{port}")
+        if _natives_of(Simulator(alone.build(), batch=1, engine="compiled").plan) is None:
+            continue  # a configuration its operations do not cover
+        blk = b.add(name, cls(**params))
+        for port, spec in blk.inputs.items():
+            b.add(f"{name}_in_{port}", Inport(width=spec.width or 3))
+            b.connect(f"{name}_in_{port}.y", f"{name}.{port}")
+            inputs.append(f"{name}_in_{port}")
+        included.append(name)
+    assert {n.rsplit("_", 1)[0] for n in included} >= {
+        "Sum", "Gain", "UnitDelay", "Differencer", "Integrator", "Mux", "Saturation", "Product",
+        "MinMax", "Abs", "Switch", "DeadZone", "Quantizer", "RateLimiter", "Lookup1D", "Clock",
+        "Ramp", "Pulse", "SquareWave", "Table", "TransportDelay"}
+    diagram = b.build()
+    program = c_program(diagram, "every_block")
+    sim = Simulator(diagram, engine="compiled")
+    watched = [s for n in included for s in (*(f"{n}.{p}" for p in diagram.blocks[n].output_ports),
+                                             *(f"{n}.{x}" for x in diagram.blocks[n].states))]
+    rng = np.random.default_rng(3)
+    ticks = 40
+    values = {i: 0.5 * rng.standard_normal((ticks, sim.view(f"{i}.y").shape[1])) for i in inputs}
+    python = []
+    for k in range(ticks):
+        for i in inputs:
+            sim.set_input(i, values[i][k])
+        sim.step()
+        python.append(np.concatenate([sim.signal(s)[0] for s in watched]))
+    ports = {p.name: p for p in program.inputs}
+    tables = "\n".join(f"static const double in_{i}[{ticks}][{values[i].shape[1]}] = {{"
+                       + ", ".join("{" + ", ".join(repr(float(v)) for v in row) + "}"
+                                   for row in values[i]) + "};" for i in inputs)
+    sets = "\n".join(f"        memcpy(m.signals + {ports[i].offset}, in_{i}[k], sizeof in_{i}[k]);"
+                     for i in inputs)
+    prints = "\n".join(f'        for (c = 0; c < {program.signals[s][1]}; ++c) printf(" %.17g", '
+                       f'm.signals[{program.signals[s][0]} + c]);' for s in watched)
+    (tmp_path / "main.c").write_text(f"""#include <stdio.h>
+#include <string.h>
+#include "every_block.h"
+{tables}
+int main(void)
+{{
+    static every_block_model m;
+    long k, c;
+    every_block_init(&m);
+    for (k = 0; k < {ticks}; ++k) {{
+{sets}
+        every_block_outputs(&m);
+        every_block_update(&m);
+{prints}
+        printf("\\n");
+    }}
+    return 0;
+}}
+""")
+    program.write(tmp_path)
+    cmd = [*compiler(), *C_FLAGS, "-O2", "-ffp-contract=off", "-o", "run", "main.c", *program.units, "-lm"]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[:3000]
+    out = subprocess.run([str(tmp_path / "run")], capture_output=True, text=True, check=True).stdout
+    got = np.array([[float(v) for v in line.split()] for line in out.splitlines()])
+    np.testing.assert_array_equal(got, np.array(python))
