@@ -51,8 +51,8 @@ def test_the_plant_kind_is_the_studys_and_parses_its_overrides(capsys, tmp_path)
     from blocks.jung_hsia.export_kind import PLANT, export_plant, plant_overrides
 
     kinds = export_kinds()
-    assert list(kinds) == ["lti", "plant"] and kinds["plant"] is PLANT
-    assert (PLANT.plugin, kinds["lti"].plugin) == ("jung_hsia", None)
+    assert list(kinds) == ["diagram", "lti", "plant"] and kinds["plant"] is PLANT
+    assert (PLANT.plugin, kinds["lti"].plugin, kinds["diagram"].plugin) == ("jung_hsia", None, None)
     assert plant_overrides(["plant.payload_mass=5", "q0=[0, 1, 2]"]) == {"payload_mass": 5, "q0": [0, 1, 2]}
     args = parsed(["export-fmu", "plant", "--set", "plant.substeps=2", "--fmi", "3", "-o", "p.fmu"])
     assert args["export_kind"].export is export_plant
