@@ -80,8 +80,8 @@ def test_blocks_list_and_export_fmu_name_the_study_as_the_origin_of_its_types_an
              "JointSineTrajectory", "WristPosition", "NNPrefilter"}
     assert {name for name, ln in lines.items() if ln.endswith(" (plugin jung_hsia)")} == study
     helped = blocks("export-fmu", "--help")
-    assert ("    plant      the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu) (plugin jung_hsia)"
-            in helped.stdout.splitlines()), helped.stdout
+    assert ("plant the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu) (plugin jung_hsia)"
+            in [" ".join(ln.split()) for ln in helped.stdout.splitlines()]), helped.stdout  # any column
 
 
 def test_blocks_help_imports_the_command_not_the_experiments_or_the_plant_fmu(modules_blocks_help_imports):
