@@ -51,12 +51,18 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
 
     p = _Parser(prog="blocks", description="Discrete-time block diagrams: run, check, inspect.",
                 formatter_class=argparse.RawDescriptionHelpFormatter)  # one line per plugin failure
+    # SUPPRESS: absent unless given, so a command's parsed arguments stay its own
+    p.add_argument("--plugin", dest="plugins", action="append", default=argparse.SUPPRESS,
+                   metavar="MODULE",
+                   help="import this installed module first: its block types join the registry "
+                        "(repeatable; see the README on plugins)")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def overrides(sp):
         sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a setting or parameter: T=0.001, duration=4, seed=3, "
-                             "block.param=value (repeatable)")
+                             "block.param=value, sub/block.param=value, a shared parameter "
+                             "K=value (repeatable)")
 
     r = sub.add_parser("run", help="run a diagram and save its results")
     r.add_argument("diagram", help="diagram file (YAML)")
@@ -101,6 +107,12 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
     an.add_argument("--out", help="output folder (default: results/<diagram name>/analysis)")
     an.add_argument("--at", type=float, default=0.0, metavar="TIME",
                     help="linearise about the state at this time of the run, s (default 0)")
+    an.add_argument("--loop", metavar="SIGNAL",
+                    help="the loop transfer at this signal (block.port), the loop opened there: "
+                         "margins, crossovers, closed-loop poles, Bode and Nyquist plots")
+    an.add_argument("--io", action="append", default=[], metavar="IN:OUT",
+                    help="a closed-loop transfer from a perturbation at signal IN to signal OUT: "
+                         "poles and step response measures (repeatable)")
 
     xc = sub.add_parser("export-c", help="write a diagram's ticks as a standalone C99 program")
     xc.add_argument("diagram", help="diagram file (YAML)")
@@ -178,6 +190,7 @@ def main(argv: list[str] | None = None) -> int:
                "plot": cmd_plot, "sweep": cmd_sweep, "export-fmu": cmd_export_fmu,
                "export-c": cmd_export_c, "analyze": cmd_analyze}
     try:
+        _load_plugins(getattr(args, "plugins", []))
         return toolkit[args.command](args) if args.command in toolkit else args.handler(args)
     except DiagramError as exc:
         print(f"blocks: error: {exc}", file=sys.stderr)
@@ -193,6 +206,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("blocks: interrupted", file=sys.stderr)
         return 130
+
+
+def _load_plugins(modules: list[str]) -> None:
+    """--plugin MODULE: import each, and name them to the processes this run starts (a sweep's
+    workers) in the environment, where :func:`blocks.catalog.registry` finds them."""
+    from . import catalog
+
+    for module in modules:
+        catalog.load_module(module, "--plugin")
+    if modules:
+        given = [m for m in os.environ.get(catalog.PLUGINS_VARIABLE, "").split(",") if m]
+        os.environ[catalog.PLUGINS_VARIABLE] = ",".join(dict.fromkeys(given + modules))
 
 
 def cmd_run(args) -> int:
@@ -333,6 +358,14 @@ def cmd_export_fmu(args) -> int:
     return EXIT_OK
 
 
+def _io_pair(text: str) -> tuple[str, str]:
+    """--io IN:OUT as (IN, OUT)."""
+    inp, sep, outp = text.partition(":")
+    if not sep or not inp or not outp or ":" in outp:
+        raise DiagramError(f"--io expects IN:OUT (two signals block.port), got {text!r}")
+    return inp.strip(), outp.strip()
+
+
 def cmd_analyze(args) -> int:
     from .analysis.analyze import analyze, analyze_rows, has_rows
     from .analysis.report import summary, write
@@ -340,15 +373,16 @@ def cmd_analyze(args) -> int:
 
     diagram = load_diagram(args.diagram, args.overrides)
     out = Path(args.out or Path("results") / diagram.name / "analysis")
+    points = {"loop": args.loop, "io": [_io_pair(text) for text in args.io]}
     if not has_rows(diagram):
         out.mkdir(parents=True, exist_ok=True)
-        result = analyze(diagram, at=args.at)
+        result = analyze(diagram, at=args.at, **points)
         write(result, out)
         print("\n".join(summary(result)))
         print(f"wrote {out}/report.md, analysis.json and figures")
         return EXIT_OK
     # per-row parameters or seeds: one analysis of each row's configuration, in its own folder
-    for result in analyze_rows(diagram, at=args.at):
+    for result in analyze_rows(diagram, at=args.at, **points):
         row_out = out / f"row{result['row']}"
         row_out.mkdir(parents=True, exist_ok=True)
         write(result, row_out)

@@ -16,11 +16,12 @@ import numpy as np
 
 from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError, DivergenceError, SourceLocation
+from ..core.flatten import boundary_ports
 from ..core.simulator import Simulator
 
 # block types whose one-step map is linear in (state, inputs); sources are exogenous signals
 LINEAR_TYPES = frozenset({"Gain", "Sum", "Mux", "Demux", "UnitDelay", "Differencer",
-                          "Integrator", "LTISystem"})
+                          "Integrator", "LTISystem", "Outport"})
 SOURCE_TYPES = frozenset({"Constant", "Step", "Sine", "Inport"})
 # python-control reserves '.' in input and output names for 'subsystem.signal'
 SIGNAL_SEP = ":"
@@ -41,7 +42,7 @@ class Layout:
 
     states: tuple[str, ...]    # 'block.state' signals, concatenated in this order
     inputs: tuple[str, ...]    # 'block.y' of every Inport
-    outputs: tuple[str, ...]   # recorded signals
+    outputs: tuple[str, ...]   # 'block.y' of every Outport, or, without any, recorded signals
     widths: dict
 
     @classmethod
@@ -49,7 +50,9 @@ class Layout:
         states = tuple(f"{b}.{s}" for b, blk in diagram.blocks.items() for s in blk.states)
         inputs = tuple(f"{b}.{next(iter(blk.output_ports))}" for b, blk in diagram.blocks.items()
                        if getattr(blk, "external_input", False))
-        return cls(states, inputs, tuple(diagram.recorded), dict(diagram.widths))
+        # a subsystem's file alone: its Outports are its outputs, as where it is included
+        outports = tuple(f"{b}.y" for b in boundary_ports(diagram.blocks)[1])
+        return cls(states, inputs, outports or tuple(diagram.recorded), dict(diagram.widths))
 
     def size(self, signals) -> int:
         return sum(self.widths[s] for s in signals)
@@ -151,8 +154,15 @@ class OneStepMap:
     """
 
     def __init__(self, diagram: Diagram, *, seed: int | None = None, batch: int = 1,
-                 engine: str = ANALYSIS_ENGINE):
-        _check_exportable(diagram)
+                 engine: str = ANALYSIS_ENGINE, ticks: int | None = None):
+        # ticks: a multirate diagram's map over its whole rate period (lifted, see .points):
+        # at the period's first tick every block runs, so no held output is hidden state there
+        if ticks is None:
+            _check_exportable(diagram)
+        elif ticks % diagram.rate_period:
+            raise ValueError(f"ticks = {ticks} is not a multiple of the rate period "
+                             f"{diagram.rate_period}")
+        self.ticks = ticks or 1
         seed = diagram_seed(diagram, seed)
         self.diagram, self.seed, self.batch = diagram, seed, batch
         self.layout = Layout.of(diagram)
@@ -197,14 +207,20 @@ class OneStepMap:
                 self.sim.set_input(s, u[:, pos:pos + w])
                 pos += w
         self.sim.k = int(k)
+        y = None
         try:
             self.sim.step(1)
+            y = self.read_outputs()  # a lifted map's output is its first tick's
+            if self.ticks > 1 and self.sim.status != "terminated":  # diverged rows stay frozen
+                self.sim.step(self.ticks - 1)
         except DivergenceError:
             if not self.sim.divergences:  # raised by a block itself (an FMU), not per row
                 raise
+            if y is None:
+                y = self.read_outputs()
         self.divergences = [dict(d) for d in self.sim.divergences] + [
             _no_value_after_end(d) for d in self.sim.terminations]
-        y, x_next = self.read_outputs(), self.read_state()
+        x_next = self.read_state()
         for d in self.divergences:
             y[d["row"]] = x_next[d["row"]] = np.nan
         return y, x_next
@@ -236,14 +252,23 @@ def initial_state(diagram: Diagram, seed: int | None = None) -> np.ndarray:
     return OneStepMap(diagram, seed=seed).initial_state()[0]
 
 
-def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = False):
+def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool | None = None,
+               inputs=None, outputs=None, loop: str | None = None, at=0.0):
     """The diagram as a discrete-time python-control system with dt = T (s); ``seed``
     (default: the diagram's, as a run uses) sets what reset draws.
+
+    With analysis points (:mod:`.points`): ``inputs=[signal, ...], outputs=[signal, ...]``
+    gives the ``StateSpace`` from additive perturbations at the inputs to the outputs, the rest
+    of the loop closed; ``loop=signal`` the loop transfer there with the loop opened, signed so
+    that ``control.feedback(L, 1)`` is the closed loop. Both are exact for linear diagrams and
+    the linearisation about the operating point ``at`` otherwise (the run's state at ``at`` s,
+    default 0, or a state vector); ``linear`` must then be True or left out.
 
     ``linear=False`` (default): a ``control.NonlinearIOSystem`` whose update and output
     functions run one tick of the scheduler: states ``block.state[i]`` (the diagram's state
     vector, see :func:`initial_state`), inputs the ``Inport`` blocks (``block:y[i]``), outputs
-    the recorded signals (``block:port[i]``). So
+    the ``Outport`` blocks (``block:y[i]``: a subsystem's file alone is the subsystem) or,
+    in a diagram without any, the recorded signals (``block:port[i]``). So
     ``control.input_output_response(sys, np.arange(n) * T, u, X0=initial_state(d))``
     reproduces ``n`` ticks of a run, and ``control.linearize`` / ``find_operating_point`` apply.
 
@@ -259,6 +284,17 @@ def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool = Fals
     """
     import control
 
+    if inputs is not None or outputs is not None or loop is not None:
+        from . import points
+
+        if linear is False:
+            raise ValueError("analysis points give a linear system (linear=True); "
+                             "to_control(diagram) is the nonlinear one")
+        if loop is not None:
+            if inputs is not None or outputs is not None:
+                raise ValueError("give loop= or inputs= and outputs=, not both")
+            return points.loop_transfer(diagram, loop, at=at, seed=seed)
+        return points.between(diagram, inputs, outputs, at=at, seed=seed)
     if linear:
         return _exact_ss(diagram, seed)
     step = OneStepMap(diagram, seed=seed)
