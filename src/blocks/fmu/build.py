@@ -36,8 +36,18 @@ def platform_folder(fmi_version: int) -> str:
     return {"linux": "linux", "darwin": "darwin", "windows": "win"}[system] + bits
 
 
-def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
-    """$CC (default gcc) with codegen.build.CFLAGS on sources/<main_source> -> ``output``: the
+#: flags of the FMU's compile beyond CFLAGS: an FMU's global functions are never interposed by
+#: another library (the importer calls only its fmi* functions), so gcc may inline across them
+#: as in a program; without it the Scheme B loop's FMU (its kernels' functions call each other)
+#: took 12.3 µs per doStep against 5.4 for the same C as a program (-fPIC -shared alone: 13.0;
+#: with this flag 5.6), measured on the shared 2-core machine
+FMU_FLAGS = ("-fno-semantic-interposition",)
+
+
+def compile_library(source_dir: Path, main_source: str, output: Path,
+                    units: tuple[str, ...] = ()) -> None:
+    """$CC (default gcc) with codegen.build.CFLAGS on sources/<main_source> (and the further
+    translation units ``units`` of the same folder) -> ``output``: the
     compiler and flags of the compiled engine, so one setting serves both, except that an FMU
     is shipped to other machines: ``-march=native`` (and ``-mtune``/``-mcpu=native``) in $CC,
     which suits the engine's libraries, is left out here (a named target such as
@@ -55,8 +65,9 @@ def compile_library(source_dir: Path, main_source: str, output: Path) -> None:
         raise FMUBuildError(f"cannot build the FMU: the C compiler {name!r} was not found on PATH "
                             "(install gcc, or set CC to a C99 compiler)")
     output.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [path, *cc[1:], *CFLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
-           "-o", str(output), str(source_dir / main_source), "-lm"]
+    cmd = [path, *cc[1:], *CFLAGS, *FMU_FLAGS, "-I", str(source_dir), "-I", str(fmi_headers()),
+           "-o", str(output), str(source_dir / main_source),
+           *(str(source_dir / unit) for unit in units), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     except (OSError, subprocess.TimeoutExpired) as exc:
