@@ -68,3 +68,11 @@ def native_plant_run(taus, dt=0.005, **params):
             block.update(0.0, ctx)
             out.append(ctx.x[0].copy())
     return np.array(out)
+
+
+@pytest.fixture(scope="session")
+def me_fmus(fmu_dir):
+    """(model, FMI version) -> the model-exchange test FMUs (me_fmus.py), built once."""
+    from me_fmus import build_me_fmus
+
+    return build_me_fmus(fmu_dir)

@@ -21,14 +21,19 @@ from blocks.fmu.variables import Variable
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
-# (kind, FMI version) of every FMU the gates check; the plant is the study's
+# (kind, FMI version) of every FMU the gates check; the plant is the study's; the
+# model-exchange test models of me_fmus.py too
+ME_KINDS = ("ball", "dahlquist", "vdp", "reset")
 ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}", marks=[pytest.mark.study] if kind == "plant" else [])
-       for kind in ("plant", "lti", "gain") for v in (2, 3)]
+       for kind in ("plant", "lti", "gain") + ME_KINDS for v in (2, 3)]
 
 
 def exported(request, key) -> Path:
-    """The session's FMU of ``key`` (kind, FMI version), from the fixture ``<kind>_fmus``."""
+    """The session's FMU of ``key`` (kind, FMI version), from the fixture ``<kind>_fmus``
+    (model exchange: ``me_fmus``)."""
     kind, version = key
+    if kind in ME_KINDS:
+        return request.getfixturevalue("me_fmus")[key]
     return request.getfixturevalue(f"{kind}_fmus")[version]
 
 

@@ -1,8 +1,11 @@
-"""Build a co-simulation FMU (FMI 2.0 or 3.0) from a model's variables and its C step code.
+"""Build an FMU (FMI 2.0 or 3.0; co-simulation, model exchange or both) from a model's
+variables and its C code.
 
 The model supplies ``model.c`` (its state struct and start/outputs/step functions, see
-templates/fmu_core.h) and any sources it includes; this module adds the generated config.h,
-the FMI wrapper (templates/fmi2.c or fmi3.c), the model description, compiles and zips.
+templates/fmu_core.h; for model exchange also its evaluate/event functions, see
+templates/fmu_me.h) and any sources it includes; this module adds the generated config.h, the
+FMI wrapper (templates/fmi2.c or fmi3.c, one for every model), the model description,
+compiles and zips.
 """
 from __future__ import annotations
 
@@ -17,9 +20,9 @@ from .build import compile_library, library_suffix, platform_folder
 from .model_description import (Provenance, fmi2_model_description, fmi3_build_description,
                                 fmi3_model_description, generation_time)
 from .package import write_fmu
-from .variables import Layout, Variable, config_header
+from .variables import Exchange, Layout, Variable, config_header
 
-TEMPLATES = ("fmu_core.h", "fmi2.c", "fmi3.c")
+TEMPLATES = ("fmu_core.h", "fmu_me.h", "fmi2.c", "fmi3.c")
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,12 @@ class FMUModel:
     author, version, license
         For the model description; None: the blocks package's (its version and licence; its
         author if the package metadata names one).
+    exchange
+        The model-exchange interface (continuous states, derivatives, event indicators), or
+        None for a co-simulation FMU only.
+    co_simulation
+        Whether the FMU has the co-simulation interface (model.c's model_step); False makes a
+        model-exchange-only FMU.
     """
 
     identifier: str
@@ -50,12 +59,18 @@ class FMUModel:
     author: str | None = None
     version: str | None = None
     license: str | None = None
+    exchange: Exchange | None = None
+    co_simulation: bool = True
 
     def __post_init__(self):
         if not self.identifier.isidentifier():
             raise ValueError(f"model identifier {self.identifier!r} is not a C identifier")
         if "model.c" not in self.sources:
             raise ValueError("the model's sources need a model.c")
+        if not self.co_simulation and self.exchange is None:
+            raise ValueError("an FMU needs an interface: co-simulation, model exchange or both")
+        if self.exchange is not None:
+            self.exchange.check(tuple(self.variables))
 
 
 def template(name: str) -> str:
@@ -67,6 +82,8 @@ def _token(model: FMUModel, fmi_version: int) -> str:
     """A GUID / instantiation token fixed by the model's content: same sources, same token."""
     digest = hashlib.sha256()
     digest.update(f"{model.identifier}|{fmi_version}|{model.variables!r}".encode())
+    if model.exchange is not None or not model.co_simulation:  # a co-simulation FMU's stays as it was
+        digest.update(f"|{model.exchange!r}|{model.co_simulation}".encode())
     for name, text in sorted(model.sources.items()):
         digest.update(name.encode() + b"\0" + text.encode())
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
@@ -90,7 +107,8 @@ def provenance(model: FMUModel) -> Provenance:
 
 
 def build_fmu(model: FMUModel, path: str | Path, fmi_version: int = 2) -> Path:
-    """Generate, compile (gcc) and zip ``model`` as a co-simulation FMU at ``path``.
+    """Generate, compile (gcc) and zip ``model`` as an FMU at ``path`` (co-simulation, model
+    exchange or both, as ``model`` says).
 
     Raises FMUBuildError (one line) when gcc is missing or fails. Returns the path.
     """
@@ -100,17 +118,19 @@ def build_fmu(model: FMUModel, path: str | Path, fmi_version: int = 2) -> Path:
     token = _token(model, fmi_version)
     main = f"fmi{fmi_version}.c"
     sources = dict(model.sources)
-    sources["config.h"] = config_header(layout, model.identifier, token)
-    sources["fmu_core.h"] = template("fmu_core.h")
-    sources[main] = template(main)
+    sources["config.h"] = config_header(layout, model.identifier, token, model.co_simulation,
+                                        model.exchange)
+    for name in ("fmu_core.h", main) + (("fmu_me.h",) if model.exchange is not None else ()):
+        sources[name] = template(name)
+    interfaces = dict(co_simulation=model.co_simulation, exchange=model.exchange)
     if fmi_version == 2:
         description = fmi2_model_description(layout, model.identifier, token, model.description,
                                              model.stop_time, model.step_size, [main],
-                                             model.variable_step, provenance(model))
+                                             model.variable_step, provenance(model), **interfaces)
     else:
         description = fmi3_model_description(layout, model.identifier, token, model.description,
                                              model.stop_time, model.step_size, model.variable_step,
-                                             provenance(model))
+                                             provenance(model), **interfaces)
         sources["buildDescription.xml"] = fmi3_build_description(model.identifier, [main])
     with tempfile.TemporaryDirectory(prefix="blocks-fmu-") as tmp:
         src = Path(tmp) / "sources"

@@ -1,4 +1,5 @@
-"""modelDescription.xml (FMI 2.0 and 3.0 co-simulation) and FMI 3's buildDescription.xml."""
+"""modelDescription.xml (FMI 2.0 and 3.0, co-simulation and model exchange) and FMI 3's
+buildDescription.xml."""
 from __future__ import annotations
 
 import datetime as _dt
@@ -6,7 +7,7 @@ import os
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
-from .variables import UNITS, Layout, Variable
+from .variables import UNITS, Exchange, Layout, Variable
 
 LOG_CATEGORIES = (
     ("logEvents", "initialisation, termination and reset"),
@@ -84,17 +85,36 @@ def _variability(v: Variable) -> str:
     return "continuous" if v.type == "Float64" else "discrete"
 
 
+def _output_dependencies(v: Variable, exchange: Exchange | None) -> tuple[str, ...]:
+    """What an output depends on: its inputs; in a model-exchange FMU also every continuous
+    state (the knowns of Continuous-Time Mode, FMI 2 §3.2.2, FMI 3 §2.4.8)."""
+    states = tuple(x for x, _ in exchange.states) if exchange is not None else ()
+    return tuple(v.depends_on) + states
+
+
+def _derivative_of(exchange: Exchange | None) -> dict[str, str]:
+    return {dx: x for x, dx in exchange.states} if exchange is not None else {}
+
+
 def fmi2_model_description(layout: Layout, identifier: str, guid: str, description: str,
                            stop_time: float, step_size: float, source_files: list[str],
-                           variable_step: bool = True, provenance: Provenance | None = None) -> str:
-    """modelDescription.xml for FMI 2.0 co-simulation, structured scalar names (tau[1]..)."""
+                           variable_step: bool = True, provenance: Provenance | None = None,
+                           co_simulation: bool = True, exchange: Exchange | None = None) -> str:
+    """modelDescription.xml for FMI 2.0, structured scalar names (tau[1]..): co-simulation,
+    and model exchange where ``exchange`` is given."""
     made = provenance.attributes() if provenance else {}
+    indicators = len(exchange.slots(layout)["INDICATOR_SLOTS"]) if exchange is not None else 0
+    sources = ("    <SourceFiles>\n" + "".join(f"      <File{_attrs(name=f)}/>\n" for f in source_files)
+               + "    </SourceFiles>\n")
     head = ('<?xml version="1.0" encoding="UTF-8"?>\n'
-            f"<fmiModelDescription{_attrs(fmiVersion='2.0', modelName=identifier, guid=guid, description=description, **made, variableNamingConvention='structured', numberOfEventIndicators='0')}>\n"
-            f"  <CoSimulation{_attrs(modelIdentifier=identifier, canHandleVariableCommunicationStepSize=str(variable_step).lower(), canGetAndSetFMUstate='true', canSerializeFMUstate='true', canInterpolateInputs='false', maxOutputDerivativeOrder='0', canRunAsynchronuously='false', providesDirectionalDerivative='false')}>\n"
-            "    <SourceFiles>\n"
-            + "".join(f"      <File{_attrs(name=f)}/>\n" for f in source_files)
-            + "    </SourceFiles>\n  </CoSimulation>\n")
+            f"<fmiModelDescription{_attrs(fmiVersion='2.0', modelName=identifier, guid=guid, description=description, **made, variableNamingConvention='structured', numberOfEventIndicators=str(indicators))}>\n")
+    if exchange is not None:
+        head += (f"  <ModelExchange{_attrs(modelIdentifier=identifier, completedIntegratorStepNotNeeded='false', canGetAndSetFMUstate='true', canSerializeFMUstate='true', providesDirectionalDerivative='false')}>\n"
+                 + sources + "  </ModelExchange>\n")
+    if co_simulation:
+        head += (f"  <CoSimulation{_attrs(modelIdentifier=identifier, canHandleVariableCommunicationStepSize=str(variable_step).lower(), canGetAndSetFMUstate='true', canSerializeFMUstate='true', canInterpolateInputs='false', maxOutputDerivativeOrder='0', canRunAsynchronuously='false', providesDirectionalDerivative='false')}>\n"
+                 + sources + "  </CoSimulation>\n")
+    derivative_of = _derivative_of(exchange)
     body = [head, _unit_definitions(layout.variables), _log_categories(),
             _default_experiment(stop_time, step_size), "  <ModelVariables>\n"]
     index: dict[str, int] = {}  # element name -> 1-based index in ModelVariables
@@ -106,6 +126,8 @@ def fmi2_model_description(layout: Layout, identifier: str, guid: str, descripti
             attrs = {}
             if v.type == "Float64":
                 attrs["unit"] = v.unit
+            if v.name in derivative_of:  # the state element's index: declared before it
+                attrs["derivative"] = index[layout.variable(derivative_of[v.name]).element_names()[i]]
             if v.start:
                 attrs["start"] = _num(v.start[i]) if v.type == "Float64" else str(int(v.start[i]))
             for key, bound in (("min", v.minimum), ("max", v.maximum)):
@@ -118,13 +140,19 @@ def fmi2_model_description(layout: Layout, identifier: str, guid: str, descripti
     body.append("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n")
     outputs = [v for v in layout.variables if v.causality == "output"]
     for v in outputs:
-        deps = " ".join(str(index[n]) for dep in v.depends_on for n in layout.variable(dep).element_names())
+        deps = " ".join(str(index[n]) for dep in _output_dependencies(v, exchange)
+                        for n in layout.variable(dep).element_names())
         for name in v.element_names():
             body.append(f"      <Unknown{_attrs(index=index[name], dependencies=deps)}/>\n")
     body.append("    </Outputs>\n")
+    derivatives = [n for v in layout.variables if v.name in derivative_of for n in v.element_names()]
+    if derivatives:  # dependencies left out: each may depend on every state and input
+        body.append("    <Derivatives>\n" + "".join(
+            f"      <Unknown{_attrs(index=index[n])}/>\n" for n in derivatives) + "    </Derivatives>\n")
     # an output with initial="exact" is known, not an initial unknown (and an empty
-    # <InitialUnknowns> is not allowed)
-    unknowns = [name for v in outputs if v.initial == "calculated" for name in v.element_names()]
+    # <InitialUnknowns> is not allowed); derivatives are initial unknowns, in index order
+    unknowns = sorted([name for v in outputs if v.initial == "calculated" for name in v.element_names()]
+                      + derivatives, key=index.get)
     if unknowns:
         body.append("    <InitialUnknowns>\n" + "".join(
             f"      <Unknown{_attrs(index=index[name])}/>\n" for name in unknowns) + "    </InitialUnknowns>\n")
@@ -134,14 +162,21 @@ def fmi2_model_description(layout: Layout, identifier: str, guid: str, descripti
 
 def fmi3_model_description(layout: Layout, identifier: str, token: str, description: str,
                            stop_time: float, step_size: float, variable_step: bool = True,
-                           provenance: Provenance | None = None) -> str:
-    """modelDescription.xml for FMI 3.0 co-simulation: one array variable per port. A model
-    that steps whole multiples of ``step_size`` only declares it as fixedInternalStepSize."""
+                           provenance: Provenance | None = None, co_simulation: bool = True,
+                           exchange: Exchange | None = None) -> str:
+    """modelDescription.xml for FMI 3.0: one array variable per port; co-simulation, and model
+    exchange where ``exchange`` is given. A model that steps whole multiples of ``step_size``
+    only declares it as fixedInternalStepSize."""
     made = provenance.attributes() if provenance else {}
     fixed_step = None if variable_step else repr(float(step_size))
     head = ('<?xml version="1.0" encoding="UTF-8"?>\n'
-            f"<fmiModelDescription{_attrs(fmiVersion='3.0', modelName=identifier, instantiationToken=token, description=description, **made, variableNamingConvention='structured')}>\n"
-            f"  <CoSimulation{_attrs(modelIdentifier=identifier, canHandleVariableCommunicationStepSize=str(variable_step).lower(), fixedInternalStepSize=fixed_step, canGetAndSetFMUState='true', canSerializeFMUState='true', hasEventMode='false', providesIntermediateUpdate='false', canReturnEarly='false', maxOutputDerivativeOrder='0', providesDirectionalDerivatives='false', providesAdjointDerivatives='false')}/>\n")
+            f"<fmiModelDescription{_attrs(fmiVersion='3.0', modelName=identifier, instantiationToken=token, description=description, **made, variableNamingConvention='structured')}>\n")
+    if exchange is not None:
+        head += f"  <ModelExchange{_attrs(modelIdentifier=identifier, needsCompletedIntegratorStep='true', providesEvaluateDiscreteStates='false', canGetAndSetFMUState='true', canSerializeFMUState='true', providesDirectionalDerivatives='false', providesAdjointDerivatives='false')}/>\n"
+    if co_simulation:
+        head += f"  <CoSimulation{_attrs(modelIdentifier=identifier, canHandleVariableCommunicationStepSize=str(variable_step).lower(), fixedInternalStepSize=fixed_step, canGetAndSetFMUState='true', canSerializeFMUState='true', hasEventMode='false', providesIntermediateUpdate='false', canReturnEarly='false', maxOutputDerivativeOrder='0', providesDirectionalDerivatives='false', providesAdjointDerivatives='false')}/>\n"
+    derivative_of = _derivative_of(exchange)
+    vr_of = lambda name: layout.value_references(layout.variable(name))[0]
     body = [head, _unit_definitions(layout.variables), _log_categories(),
             _default_experiment(stop_time, step_size), "  <ModelVariables>\n",
             '    <Float64 name="time" valueReference="0" causality="independent" variability="continuous" unit="s" description="simulation time"/>\n']
@@ -152,6 +187,8 @@ def fmi3_model_description(layout: Layout, identifier: str, token: str, descript
                      variability=_variability(v), initial=initial)
         if v.type == "Float64":
             attrs["unit"] = v.unit
+        if v.name in derivative_of:
+            attrs["derivative"] = vr_of(derivative_of[v.name])
         for key, bound in (("min", v.minimum), ("max", v.maximum)):
             if bound is not None:
                 attrs[key] = _num(bound) if v.type == "Float64" else str(int(bound))
@@ -162,11 +199,17 @@ def fmi3_model_description(layout: Layout, identifier: str, token: str, descript
     body.append("  </ModelVariables>\n  <ModelStructure>\n")
     outputs = [v for v in layout.variables if v.causality == "output"]
     for v in outputs:
-        deps = " ".join(str(layout.value_references(layout.variable(d))[0]) for d in v.depends_on)
-        body.append(f"    <Output{_attrs(valueReference=layout.value_references(v)[0], dependencies=deps)}/>\n")
-    for v in outputs:
-        if v.initial == "calculated":  # an output with initial="exact" is known
-            body.append(f"    <InitialUnknown{_attrs(valueReference=layout.value_references(v)[0])}/>\n")
+        deps = " ".join(str(vr_of(d)) for d in _output_dependencies(v, exchange))
+        body.append(f"    <Output{_attrs(valueReference=vr_of(v.name), dependencies=deps)}/>\n")
+    derivatives = [dx for _, dx in exchange.states] if exchange is not None else []
+    for name in derivatives:
+        body.append(f"    <ContinuousStateDerivative{_attrs(valueReference=vr_of(name))}/>\n")
+    # an output with initial="exact" is known; derivatives are initial unknowns
+    unknowns = sorted([v.name for v in outputs if v.initial == "calculated"] + derivatives, key=vr_of)
+    for name in unknowns:
+        body.append(f"    <InitialUnknown{_attrs(valueReference=vr_of(name))}/>\n")
+    for name in exchange.event_indicators if exchange is not None else ():
+        body.append(f"    <EventIndicator{_attrs(valueReference=vr_of(name))}/>\n")
     body.append("  </ModelStructure>\n</fmiModelDescription>\n")
     return "".join(body)
 

@@ -4,14 +4,17 @@ wrapper reads them from.
 One :class:`Variable` is one port or parameter of the model, scalar or an array. FMI 2 sees
 each element as its own scalar variable named ``name[i]`` (structured naming, 1-based); FMI 3
 sees one array variable. Float64 values live in one array ``f[]`` of the instance, Int32 values
-in ``n[]``, each variable in consecutive slots.
+in ``n[]``, each variable in consecutive slots. A model-exchange FMU's continuous states are
+outputs with a start value, their derivatives and event indicators calculated locals
+(:class:`Exchange` says which).
 """
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
-CAUSALITIES = ("parameter", "input", "output")
+CAUSALITIES = ("parameter", "input", "output", "local")
 TYPES = ("Float64", "Int32")
 
 # Base-unit exponents of every unit a variable may carry (FMI <UnitDefinitions>).
@@ -23,6 +26,9 @@ UNITS: dict[str, dict[str, int]] = {
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
+    "1/s": {"s": -1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
 }
@@ -38,7 +44,8 @@ class Variable:
     (initial="exact", as the Reference FMUs' BouncingBall h), its model starts from it.
     ``minimum``/``maximum`` bound what a set may write (outside: the set is rejected).
     ``depends_on`` (outputs only) names the inputs the output reads within a step; ``()``
-    means it depends on the state only.
+    means it depends on the state only. A ``local`` (Float64, no start) is calculated by the
+    model: a state derivative or an event indicator of a model-exchange FMU.
     """
 
     name: str
@@ -59,7 +66,11 @@ class Variable:
             raise ValueError(f"{self.name}: type must be one of {TYPES}")
         if self.type == "Float64" and self.unit not in UNITS:
             raise ValueError(f"{self.name}: unit {self.unit!r} is not one of {sorted(UNITS)}")
-        if self.causality != "output" or self.start:
+        if self.causality == "local":
+            if self.type != "Float64" or self.start or self.depends_on:
+                raise ValueError(f"{self.name}: a local is a calculated Float64, without a start "
+                                 "value or input dependencies")
+        elif self.causality != "output" or self.start:
             if len(self.start) != self.size:
                 raise ValueError(f"{self.name}: needs {self.size} start values, got {len(self.start)}")
             if not all(math.isfinite(v) for v in self.start):
@@ -74,13 +85,23 @@ class Variable:
         other outputs, none for inputs."""
         if self.causality == "output":
             return "exact" if self.start else "calculated"
+        if self.causality == "local":
+            return "calculated"
         return "exact" if self.causality == "parameter" else None
 
     def element_names(self) -> list[str]:
         """FMI 2 scalar names: ``tau[1]``.. for an array, the plain name for a scalar."""
         if self.size == 1:
             return [self.name]
+        derivative = re.fullmatch(r"der\((.+)\)", self.name)  # der(x[1]), not der(x)[1]
+        if derivative:
+            return [f"der({derivative.group(1)}[{i}])" for i in range(1, self.size + 1)]
         return [f"{self.name}[{i}]" for i in range(1, self.size + 1)]
+
+    @property
+    def c_name(self) -> str:
+        """The name in config.h's SLOT_<name>: der(h) is der_h."""
+        return re.sub(r"\W", "_", self.name).strip("_")
 
 
 @dataclass(frozen=True)
@@ -122,6 +143,40 @@ class Layout:
         return next(v for v in self.variables if v.name == name)
 
 
+@dataclass(frozen=True)
+class Exchange:
+    """A model's model-exchange interface: its continuous states as (state, derivative)
+    variable pairs, the state an output with a start value, the derivative a local of the
+    same size; and its event indicators, locals (an event is where one changes sign)."""
+
+    states: tuple[tuple[str, str], ...] = ()
+    event_indicators: tuple[str, ...] = ()
+
+    def check(self, variables: tuple[Variable, ...]) -> None:
+        """ValueError naming the first state, derivative or indicator that is not as above."""
+        by_name = {v.name: v for v in variables}
+        position = {v.name: i for i, v in enumerate(variables)}
+        for state, derivative in self.states:
+            x, dx = by_name.get(state), by_name.get(derivative)
+            if x is None or x.causality != "output" or not x.start or x.type != "Float64":
+                raise ValueError(f"continuous state {state!r} must be a Float64 output with a start value")
+            if dx is None or dx.causality != "local" or dx.size != x.size:
+                raise ValueError(f"derivative {derivative!r} of {state!r} must be a local of size {x.size}")
+            if position[derivative] < position[state]:  # FMI 2's derivative attribute points back
+                raise ValueError(f"derivative {derivative!r} must be declared after its state {state!r}")
+        for name in self.event_indicators:
+            if name not in by_name or by_name[name].causality != "local":
+                raise ValueError(f"event indicator {name!r} must be a local")
+
+    def slots(self, layout: Layout) -> dict[str, list[int]]:
+        """f[] slots of every state, derivative and indicator element, in FMI's order."""
+        def of(names):
+            return [layout.slots[n] + i for n in names for i in range(layout.variable(n).size)]
+        return {"STATE_SLOTS": of(s for s, _ in self.states),
+                "DERIVATIVE_SLOTS": of(d for _, d in self.states),
+                "INDICATOR_SLOTS": of(self.event_indicators)}
+
+
 def _c_double(x: float) -> str:
     if math.isinf(x):
         return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
@@ -134,9 +189,13 @@ def _c_array(ctype: str, name: str, values: list[str]) -> str:
     return f"static const {ctype} {name}[{len(values)}] = {{{', '.join(values)}}};\n"
 
 
-def config_header(layout: Layout, identifier: str, token: str) -> str:
-    """config.h: identifier, token, slots, start values, limits and the variable table."""
-    kinds = {"parameter": "KIND_PARAMETER", "input": "KIND_INPUT", "output": "KIND_OUTPUT"}
+def config_header(layout: Layout, identifier: str, token: str, co_simulation: bool = True,
+                  exchange: Exchange | None = None) -> str:
+    """config.h: identifier, token, interfaces, slots, start values, limits and the variable
+    table; with ``exchange`` (model exchange) the slots of its states, derivatives and event
+    indicators."""
+    kinds = {"parameter": "KIND_PARAMETER", "input": "KIND_INPUT", "output": "KIND_OUTPUT",
+             "local": "KIND_LOCAL"}
     kind_of = lambda v: "KIND_STATE_OUTPUT" if v.causality == "output" and v.start else kinds[v.causality]
     f_start, f_min, f_max, n_start, n_min, n_max = [], [], [], [], [], []
     lines = [f"/* generated by blocks.fmu for {identifier} (FMI {layout.fmi_version}); do not edit */\n",
@@ -144,9 +203,16 @@ def config_header(layout: Layout, identifier: str, token: str) -> str:
              f'#define MODEL_NAME "{identifier}"\n',
              f'#define INSTANTIATION_TOKEN "{token}"\n',
              f"#define N_FLOAT {layout.n_float}\n",
-             f"#define N_INT {layout.n_int}\n"]
+             f"#define N_INT {layout.n_int}\n",
+             f"#define HAS_CO_SIMULATION {int(co_simulation)}\n",
+             f"#define HAS_MODEL_EXCHANGE {int(exchange is not None)}\n"]
+    if exchange is not None:
+        slots = exchange.slots(layout)
+        lines += [f"#define N_STATES {len(slots['STATE_SLOTS'])}\n",
+                  f"#define N_EVENT_INDICATORS {len(slots['INDICATOR_SLOTS'])}\n"]
+        lines += [_c_array("int", name, [str(i) for i in values]) for name, values in slots.items()]
     for v in layout.variables:
-        lines.append(f"#define SLOT_{v.name} {layout.slots[v.name]} /* {v.type}[{v.size}] */\n")
+        lines.append(f"#define SLOT_{v.c_name} {layout.slots[v.name]} /* {v.type}[{v.size}] */\n")
         start = v.start or (0,) * v.size
         lo = -math.inf if v.minimum is None else v.minimum
         hi = math.inf if v.maximum is None else v.maximum

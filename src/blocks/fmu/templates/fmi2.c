@@ -1,5 +1,6 @@
-/* FMI 2.0 co-simulation API of a blocks FMU (plain C99, one translation unit).
-   The work is done by fmu_core.h; this file maps FMI 2 calls onto it. */
+/* FMI 2.0 API of a blocks FMU (plain C99, one translation unit): co-simulation, model
+   exchange or both, as config.h says. The work is done by fmu_core.h (and fmu_me.h); this
+   file maps FMI 2 calls onto it. */
 #include "fmi2Functions.h"
 #include "fmu_core.h"
 
@@ -61,11 +62,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         fmi2FreeInstance(inst);
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
-        core_log(&inst->core, S_ERROR, "fmi2Instantiate: " MODEL_NAME " is a co-simulation FMU only");
+    if ((fmuType == fmi2CoSimulation && !HAS_CO_SIMULATION) ||
+        (fmuType == fmi2ModelExchange && !HAS_MODEL_EXCHANGE) ||
+        (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange)) {
+        core_log(&inst->core, S_ERROR, "fmi2Instantiate: " MODEL_NAME " is %s FMU only",
+                 HAS_CO_SIMULATION ? "a co-simulation" : "a model-exchange");
         fmi2FreeInstance(inst);
         return NULL;
     }
+    inst->core.model_exchange = fmuType == fmi2ModelExchange;
     if (fmuGUID == NULL || strcmp(fmuGUID, INSTANTIATION_TOKEN) != 0) {
         core_log(&inst->core, S_ERROR, "fmi2Instantiate: GUID '%s' is not this FMU's " INSTANTIATION_TOKEN,
                  fmuGUID ? fmuGUID : "(null)");
@@ -319,3 +324,87 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     *value = "";
     return fmi2OK;
 }
+
+#if HAS_MODEL_EXCHANGE
+/* --- model exchange (fmu_me.h) ------------------------------------------------------------ */
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_enter_event_mode(&inst->core, "fmi2EnterEventMode");
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    EventUpdate e;
+    int status;
+    BEGIN("fmi2NewDiscreteStates", M_EVENT)
+    if (info == NULL) return (fmi2Status)core_fail(&inst->core, "fmi2NewDiscreteStates: eventInfo is NULL");
+    status = core_update_discrete_states(&inst->core, "fmi2NewDiscreteStates", &e);
+    if (status != S_OK) return (fmi2Status)status;
+    info->newDiscreteStatesNeeded = e.discrete_states_need_update ? fmi2True : fmi2False;
+    info->terminateSimulation = e.terminate ? fmi2True : fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = e.values_changed ? fmi2True : fmi2False;
+    info->nextEventTimeDefined = e.next_time_defined ? fmi2True : fmi2False;
+    info->nextEventTime = e.next_time_defined ? e.next_time : 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_enter_continuous_mode(&inst->core, "fmi2EnterContinuousTimeMode");
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    int enter = 0, terminate = 0, status;
+    Instance *inst = as_instance(c);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (inst == NULL) return fmi2Error;
+    if (enterEventMode == NULL || terminateSimulation == NULL)
+        return (fmi2Status)core_fail(&inst->core, "fmi2CompletedIntegratorStep: an output argument is NULL");
+    status = core_completed_integrator_step(&inst->core, "fmi2CompletedIntegratorStep", &enter, &terminate);
+    *enterEventMode = enter ? fmi2True : fmi2False;
+    *terminateSimulation = terminate ? fmi2True : fmi2False;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_set_time(&inst->core, "fmi2SetTime", time);
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_set_continuous_states(&inst->core, "fmi2SetContinuousStates", x, nx);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_get_slots(&inst->core, "fmi2GetDerivatives", DERIVATIVE_SLOTS, N_STATES,
+                                      derivatives, nx, "derivatives");
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_get_slots(&inst->core, "fmi2GetEventIndicators", INDICATOR_SLOTS,
+                                      N_EVENT_INDICATORS, eventIndicators, ni, "event indicators");
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_get_slots(&inst->core, "fmi2GetContinuousStates", STATE_SLOTS, N_STATES,
+                                      x, nx, "continuous states");
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    Instance *inst = as_instance(c);
+    if (inst == NULL) return fmi2Error;
+    return (fmi2Status)core_get_nominals(&inst->core, "fmi2GetNominalsOfContinuousStates", x_nominal, nx);
+}
+#endif

@@ -1,6 +1,7 @@
-/* FMI 3.0 co-simulation API of a blocks FMU (plain C99, one translation unit).
-   The work is done by fmu_core.h; this file maps FMI 3 calls onto it. Functions of the other
-   interface types (model exchange, scheduled execution, clocks) exist, as the standard asks,
+/* FMI 3.0 API of a blocks FMU (plain C99, one translation unit): co-simulation, model
+   exchange or both, as config.h says. The work is done by fmu_core.h (and fmu_me.h); this
+   file maps FMI 3 calls onto it. Functions of the interface types the FMU does not have
+   (scheduled execution, clocks; model exchange or co-simulation) exist, as the standard asks,
    and return fmi3Error saying they are not supported. */
 #include "fmi3Functions.h"
 #include "fmu_core.h"
@@ -33,17 +34,48 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     return (fmi3Status)core_set_debug_logging(&INST->core, loggingOn, nCategories, categories);
 }
 
+/* A new instance, or NULL after logging why not (an empty name, a wrong token). */
+static Instance *new_instance(const char *function, fmi3String instanceName,
+                              fmi3String instantiationToken, fmi3Boolean loggingOn,
+                              fmi3InstanceEnvironment instanceEnvironment,
+                              fmi3LogMessageCallback logMessage) {
+    Instance *inst = (Instance *)calloc(1, sizeof(Instance));
+    if (inst == NULL) return NULL;
+    inst->environment = instanceEnvironment;
+    inst->log_message = logMessage;
+    core_init(&inst->core, instanceName, loggingOn, fmi3_sink);
+    if (instanceName == NULL || instanceName[0] == '\0') {
+        core_log(&inst->core, S_ERROR, "%s: the instance name is empty", function);
+    } else if (instantiationToken == NULL || strcmp(instantiationToken, INSTANTIATION_TOKEN) != 0) {
+        core_log(&inst->core, S_ERROR, "%s: token '%s' is not this FMU's " INSTANTIATION_TOKEN,
+                 function, instantiationToken ? instantiationToken : "(null)");
+    } else {
+        return inst;
+    }
+    free(inst);
+    return NULL;
+}
+
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                           fmi3String resourcePath, fmi3Boolean visible,
                                           fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
+#if HAS_MODEL_EXCHANGE
+    Instance *inst;
+    (void)resourcePath; (void)visible;
+    inst = new_instance("fmi3InstantiateModelExchange", instanceName, instantiationToken, loggingOn,
+                        instanceEnvironment, logMessage);
+    if (inst != NULL) inst->core.model_exchange = 1;
+    return inst;
+#else
     (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     if (logMessage)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
                    MODEL_NAME " is a co-simulation FMU only: no model exchange");
     (void)instanceName;
     return NULL;
+#endif
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
@@ -58,17 +90,16 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     Instance *inst;
     (void)resourcePath; (void)visible; (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables; (void)intermediateUpdate;
-    inst = (Instance *)calloc(1, sizeof(Instance));
+    if (!HAS_CO_SIMULATION) {
+        if (logMessage)
+            logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                       MODEL_NAME " is a model-exchange FMU only: no co-simulation");
+        return NULL;
+    }
+    inst = new_instance("fmi3InstantiateCoSimulation", instanceName, instantiationToken, loggingOn,
+                        instanceEnvironment, logMessage);
     if (inst == NULL) return NULL;
-    inst->environment = instanceEnvironment;
-    inst->log_message = logMessage;
-    core_init(&inst->core, instanceName, loggingOn, fmi3_sink);
-    if (instanceName == NULL || instanceName[0] == '\0') {
-        core_log(&inst->core, S_ERROR, "fmi3InstantiateCoSimulation: the instance name is empty");
-    } else if (instantiationToken == NULL || strcmp(instantiationToken, INSTANTIATION_TOKEN) != 0) {
-        core_log(&inst->core, S_ERROR, "fmi3InstantiateCoSimulation: token '%s' is not this FMU's "
-                 INSTANTIATION_TOKEN, instantiationToken ? instantiationToken : "(null)");
-    } else if (eventModeUsed) {
+    if (eventModeUsed) {
         core_log(&inst->core, S_ERROR, "fmi3InstantiateCoSimulation: this FMU has no event mode "
                  "(hasEventMode = false)");
     } else if (nRequiredIntermediateVariables > 0) {
@@ -113,11 +144,6 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     if (instance == NULL) return fmi3Error;
     return (fmi3Status)core_exit_initialization(&INST->core, "fmi3ExitInitializationMode");
-}
-
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-    CHECK("fmi3EnterEventMode", M_ANY)
-    return FAIL("fmi3EnterEventMode: this FMU has no event mode");
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
@@ -395,6 +421,115 @@ fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
     return FAIL("fmi3EvaluateDiscreteStates: this FMU has no event mode");
 }
 
+#if HAS_MODEL_EXCHANGE
+/* --- model exchange (fmu_me.h) ------------------------------------------------------------ */
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_enter_event_mode(&INST->core, "fmi3EnterEventMode");
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation,
+                                    fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged,
+                                    fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime) {
+    EventUpdate e;
+    int status;
+    CHECK("fmi3UpdateDiscreteStates", M_EVENT)
+    if (discreteStatesNeedUpdate == NULL || terminateSimulation == NULL ||
+        nominalsOfContinuousStatesChanged == NULL || valuesOfContinuousStatesChanged == NULL ||
+        nextEventTimeDefined == NULL || nextEventTime == NULL)
+        return FAIL("fmi3UpdateDiscreteStates: an output argument is NULL");
+    status = core_update_discrete_states(&INST->core, "fmi3UpdateDiscreteStates", &e);
+    if (status != S_OK) return (fmi3Status)status;
+    *discreteStatesNeedUpdate = e.discrete_states_need_update ? fmi3True : fmi3False;
+    *terminateSimulation = e.terminate ? fmi3True : fmi3False;
+    *nominalsOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = e.values_changed ? fmi3True : fmi3False;
+    *nextEventTimeDefined = e.next_time_defined ? fmi3True : fmi3False;
+    *nextEventTime = e.next_time_defined ? e.next_time : 0.0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_enter_continuous_mode(&INST->core, "fmi3EnterContinuousTimeMode");
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
+    int enter = 0, terminate = 0, status;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (instance == NULL) return fmi3Error;
+    if (enterEventMode == NULL || terminateSimulation == NULL)
+        return FAIL("fmi3CompletedIntegratorStep: an output argument is NULL");
+    status = core_completed_integrator_step(&INST->core, "fmi3CompletedIntegratorStep", &enter, &terminate);
+    *enterEventMode = enter ? fmi3True : fmi3False;
+    *terminateSimulation = terminate ? fmi3True : fmi3False;
+    return (fmi3Status)status;
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_set_time(&INST->core, "fmi3SetTime", time);
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                   size_t nContinuousStates) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_set_continuous_states(&INST->core, "fmi3SetContinuousStates",
+                                                  continuousStates, nContinuousStates);
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                             size_t nContinuousStates) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_get_slots(&INST->core, "fmi3GetContinuousStateDerivatives", DERIVATIVE_SLOTS,
+                                      N_STATES, derivatives, nContinuousStates, "derivatives");
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
+                                  size_t nEventIndicators) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_get_slots(&INST->core, "fmi3GetEventIndicators", INDICATOR_SLOTS,
+                                      N_EVENT_INDICATORS, eventIndicators, nEventIndicators,
+                                      "event indicators");
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
+                                   size_t nContinuousStates) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_get_slots(&INST->core, "fmi3GetContinuousStates", STATE_SLOTS, N_STATES,
+                                      continuousStates, nContinuousStates, "continuous states");
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+                                             size_t nContinuousStates) {
+    if (instance == NULL) return fmi3Error;
+    return (fmi3Status)core_get_nominals(&INST->core, "fmi3GetNominalsOfContinuousStates", nominals,
+                                         nContinuousStates);
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+    CHECK("fmi3GetNumberOfEventIndicators", M_ANY)
+    if (nEventIndicators == NULL) return FAIL("fmi3GetNumberOfEventIndicators: the argument is NULL");
+    *nEventIndicators = N_EVENT_INDICATORS;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
+    CHECK("fmi3GetNumberOfContinuousStates", M_ANY)
+    if (nContinuousStates == NULL) return FAIL("fmi3GetNumberOfContinuousStates: the argument is NULL");
+    *nContinuousStates = N_STATES;
+    return fmi3OK;
+}
+
+#else
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    CHECK("fmi3EnterEventMode", M_ANY)
+    return FAIL("fmi3EnterEventMode: this FMU has no event mode");
+}
+
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation,
                                     fmi3Boolean *nominalsOfContinuousStatesChanged,
@@ -464,6 +599,8 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nConti
     (void)nContinuousStates;
     NO_MODEL_EXCHANGE("fmi3GetNumberOfContinuousStates")
 }
+
+#endif
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
     CHECK("fmi3EnterStepMode", M_ANY)

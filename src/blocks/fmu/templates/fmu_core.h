@@ -1,6 +1,6 @@
-/* The version-independent half of a blocks co-simulation FMU: one instance's data, its state
-   machine, variable access and stepping. Included once by fmi2.c or fmi3.c (one translation
-   unit, no globals: every value lives in the instance, so instances are independent).
+/* The version-independent half of a blocks FMU: one instance's data, its state machine,
+   variable access and stepping. Included once by fmi2.c or fmi3.c (one translation unit, no
+   globals: every value lives in the instance, so instances are independent).
 
    config.h (generated per FMU) defines MODEL_IDENTIFIER, INSTANTIATION_TOKEN, the value slots
    (N_FLOAT, N_INT, SLOT_*), their start values and limits, and the variable table VARS[].
@@ -11,7 +11,9 @@
                   char *why, size_t len) -> STEP_DONE | STEP_PARTIAL (only *reached s done, the
                   state is the last good one: Discard) | STEP_REFUSED (h unusable: Error) |
                   STEP_TERMINATED (the model ends the simulation after *reached s, why says
-                  why: FMI 3 terminateSimulation, FMI 2 Discard with fmi2Terminated) */
+                  why: FMI 3 terminateSimulation, FMI 2 Discard with fmi2Terminated)
+   (model_outputs and model_step: where config.h says HAS_CO_SIMULATION; a model with
+   HAS_MODEL_EXCHANGE also defines the functions fmu_me.h lists.) */
 #ifndef BLOCKS_FMU_CORE_H
 #define BLOCKS_FMU_CORE_H
 
@@ -24,7 +26,9 @@
 enum { S_OK = 0, S_WARNING = 1, S_DISCARD = 2, S_ERROR = 3, S_FATAL = 4 };
 
 /* KIND_STATE_OUTPUT: an output with a start value (initial="exact"), set before initialisation ends */
-enum { KIND_PARAMETER = 1, KIND_INPUT = 2, KIND_OUTPUT = 3, KIND_TIME = 4, KIND_STATE_OUTPUT = 5 };
+/* KIND_LOCAL: a calculated local (a state derivative, an event indicator): read, never set */
+enum { KIND_PARAMETER = 1, KIND_INPUT = 2, KIND_OUTPUT = 3, KIND_TIME = 4, KIND_STATE_OUTPUT = 5,
+       KIND_LOCAL = 6 };
 enum { TYPE_FLOAT64 = 1, TYPE_INT32 = 2 };
 enum { STEP_DONE = 0, STEP_PARTIAL = 1, STEP_REFUSED = 2, STEP_TERMINATED = 3 };
 
@@ -45,9 +49,12 @@ enum {
     M_STEP = 1 << 2,          /* FMI 2 stepComplete, FMI 3 Step Mode */
     M_STEP_DISCARDED = 1 << 3, /* doStep returned Discard: state at the last good substep */
     M_TERMINATED = 1 << 4,
-    M_ERROR = 1 << 5
+    M_ERROR = 1 << 5,
+    M_EVENT = 1 << 6,         /* model exchange: Event Mode */
+    M_CONTINUOUS = 1 << 7     /* model exchange: Continuous-Time Mode */
 };
-#define M_ANY (M_INSTANTIATED | M_INITIALIZATION | M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_ERROR)
+#define M_ANY (M_INSTANTIATED | M_INITIALIZATION | M_STEP | M_STEP_DISCARDED | M_TERMINATED | \
+               M_ERROR | M_EVENT | M_CONTINUOUS)
 
 /* log categories, in the order of <LogCategories> in modelDescription.xml */
 enum { LOG_EVENTS = 1 << 0, LOG_WARNING = 1 << 1, LOG_DISCARD = 1 << 2, LOG_ERROR = 1 << 3,
@@ -58,6 +65,17 @@ static const char *const LOG_CATEGORY_NAMES[] = {
 #define N_LOG_CATEGORIES 5
 
 #include "config.h"
+
+/* What a model-exchange model's event update reports (FMI 2 fmi2EventInfo, FMI 3
+   fmi3UpdateDiscreteStates); the wrapper clears it before each call. */
+typedef struct {
+    int discrete_states_need_update; /* call the update again before leaving Event Mode */
+    int terminate;                   /* the model ends the simulation (why says why) */
+    int values_changed;              /* the continuous states changed: the importer re-reads them */
+    int next_time_defined;           /* a time event is due at next_time s */
+    double next_time;
+} EventUpdate;
+
 #include "model.c"
 
 #define N_FLOAT_ALLOC (N_FLOAT > 0 ? N_FLOAT : 1)
@@ -69,7 +87,7 @@ typedef struct {
     double time;
     double last_successful_time;
     int machine;
-    int model_terminated; /* the model ended the simulation (STEP_TERMINATED) */
+    int model_terminated; /* the model ended the simulation (STEP_TERMINATED, or an event update) */
     int n[N_INT_ALLOC];
     double f[N_FLOAT_ALLOC];
     ModelState model;
@@ -85,6 +103,7 @@ struct Core {
     unsigned int categories;
     LogSink sink;
     double start_time;
+    int model_exchange; /* instantiated for model exchange (else co-simulation) */
 };
 
 #define SERIAL_MAGIC 0x424c4b53u /* "BLKS" */
@@ -102,6 +121,8 @@ static const char *machine_name(int machine) {
     case M_STEP_DISCARDED: return "Step Discarded";
     case M_TERMINATED: return "Terminated";
     case M_ERROR: return "Error";
+    case M_EVENT: return "Event Mode";
+    case M_CONTINUOUS: return "Continuous-Time Mode";
     default: return "unknown";
     }
 }
@@ -205,11 +226,43 @@ static int core_no_variables(Core *c, const char *function, const unsigned int v
 static int settable(int kind, int machine) {
     if (kind == KIND_PARAMETER || kind == KIND_STATE_OUTPUT)
         return machine & (M_INSTANTIATED | M_INITIALIZATION);
-    if (kind == KIND_INPUT) return machine & (M_INSTANTIATED | M_INITIALIZATION | M_STEP);
+    if (kind == KIND_INPUT)
+        return machine & (M_INSTANTIATED | M_INITIALIZATION | M_STEP | M_EVENT | M_CONTINUOUS);
     return 0;
 }
 
-#define GET_STATES (M_INITIALIZATION | M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_ERROR)
+#define GET_STATES (M_INITIALIZATION | M_STEP | M_STEP_DISCARDED | M_TERMINATED | M_ERROR | \
+                    M_EVENT | M_CONTINUOUS)
+#define SET_STATES (M_INSTANTIATED | M_INITIALIZATION | M_STEP | M_EVENT | M_CONTINUOUS)
+
+/* The calculated Float64 values from the model state m (and f[]'s states, inputs and time):
+   a co-simulation instance's outputs, a model-exchange instance's outputs, derivatives and
+   event indicators. */
+static void core_evaluate(Core *c, ModelState *m) {
+#if HAS_MODEL_EXCHANGE
+    if (c->model_exchange) {
+        model_evaluate(m, c->s.f, c->s.n, c->s.time);
+        return;
+    }
+#endif
+#if HAS_CO_SIMULATION
+    model_outputs(m, c->s.f);
+#else
+    (void)c; (void)m;
+#endif
+}
+
+/* core_evaluate; in Initialization Mode from the start that the values set so far give */
+static void core_refresh(Core *c) {
+    if (c->s.machine == M_INITIALIZATION) {
+        ModelState start;
+        char why[400];
+        memset(&start, 0, sizeof start);
+        if (model_start(&start, c->s.f, c->s.n, why, sizeof why) == 0) core_evaluate(c, &start);
+    } else {
+        core_evaluate(c, &c->s.model);
+    }
+}
 
 /* Float64 values live in f[], Int32 values in n[]: one accessor per type keeps the set and
    get code below the same for both. */
@@ -237,7 +290,7 @@ static int core_set(Core *c, const char *function, int type, const unsigned int 
                     const void *values, size_t nvalues) {
     size_t k, pos = 0;
     int e;
-    if (!core_allowed(c, function, M_INSTANTIATED | M_INITIALIZATION | M_STEP)) return S_ERROR;
+    if (!core_allowed(c, function, SET_STATES)) return S_ERROR;
     if (nvr > 0 && (vr == NULL || values == NULL))
         return core_fail(c, "%s: NULL value references or values", function);
     for (k = 0; k < nvr; k++) {
@@ -278,15 +331,8 @@ static int core_get(Core *c, const char *function, int type, const unsigned int 
     if (!core_allowed(c, function, GET_STATES)) return S_ERROR;
     if (nvr > 0 && (vr == NULL || values == NULL))
         return core_fail(c, "%s: NULL value references or values", function);
-    if (type == TYPE_FLOAT64 && c->s.machine == M_INITIALIZATION) {
-        /* outputs as they will start: from the parameters and inputs set so far */
-        ModelState start;
-        char why[400];
-        memset(&start, 0, sizeof start);
-        if (model_start(&start, c->s.f, c->s.n, why, sizeof why) == 0) model_outputs(&start, c->s.f);
-    } else if (type == TYPE_FLOAT64) {
-        model_outputs(&c->s.model, c->s.f);
-    }
+    /* in Initialization Mode: outputs as they will start, from the values set so far */
+    if (type == TYPE_FLOAT64) core_refresh(c);
     for (k = 0; k < nvr; k++) {
         const VarInfo *v = core_find(c, function, vr[k], type);
         if (v == NULL) return S_ERROR;
@@ -321,8 +367,8 @@ static int core_exit_initialization(Core *c, const char *function) {
     if (!core_allowed(c, function, M_INITIALIZATION)) return S_ERROR;
     if (model_start(&c->s.model, c->s.f, c->s.n, why, sizeof why) != 0)
         return core_fail(c, "%s: %s", function, why);
-    model_outputs(&c->s.model, c->s.f);
-    c->s.machine = M_STEP;
+    core_evaluate(c, &c->s.model);
+    c->s.machine = c->model_exchange ? M_EVENT : M_STEP; /* model exchange: Event Mode */
     core_log(c, S_OK, "%s: initialised", function);
     return S_OK;
 }
@@ -330,6 +376,7 @@ static int core_exit_initialization(Core *c, const char *function) {
 /* One communication step from t to t + h, h > 0. The importer's t must be the FMU's time
    (up to round-off of a sum of steps); the FMU then takes the importer's clock as its own. */
 static int core_do_step(Core *c, const char *function, double t, double h) {
+#if HAS_CO_SIMULATION
     char why[400] = "";
     double reached = 0.0, tol;
     if (!core_allowed(c, function, M_STEP)) return S_ERROR;
@@ -362,10 +409,14 @@ static int core_do_step(Core *c, const char *function, double t, double h) {
     }
     c->s.time = c->s.last_successful_time = t + h;
     return S_OK;
+#else
+    (void)t; (void)h;
+    return core_fail(c, "%s: " MODEL_NAME " is a model-exchange FMU only", function);
+#endif
 }
 
 static int core_terminate(Core *c, const char *function) {
-    if (!core_allowed(c, function, M_STEP | M_STEP_DISCARDED)) return S_ERROR;
+    if (!core_allowed(c, function, M_STEP | M_STEP_DISCARDED | M_EVENT | M_CONTINUOUS)) return S_ERROR;
     c->s.machine = M_TERMINATED;
     core_log(c, S_OK, "%s at t = %g s", function, c->s.time);
     return S_OK;
@@ -405,5 +456,9 @@ static int core_deserialize(Core *c, const char *function, const unsigned char *
     memcpy(out, bytes + sizeof h, sizeof *out);
     return S_OK;
 }
+
+#if HAS_MODEL_EXCHANGE
+#include "fmu_me.h"
+#endif
 
 #endif
