@@ -184,7 +184,7 @@ def _write(path: Path, entries: dict[str, bytes]) -> Path:
     return path
 
 
-def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_fmus, tmp_path):
+def test_corrupt_and_stateless_model_exchange_fmus_are_one_line_diagram_errors(plant_fmus, tmp_path):
     import fmpy
 
     garbage = tmp_path / "garbage.fmu"
@@ -201,7 +201,7 @@ def test_corrupt_and_model_exchange_only_fmus_are_one_line_diagram_errors(plant_
     other_platform = _write(tmp_path / "win.fmu", {**{k: v for k, v in files.items() if not k.startswith("binaries/")},
                                                    "binaries/win64/PumaPlant.dll": b"MZ"})
     for path, words in ((garbage, "cannot read the FMU"), (no_description, "cannot read the FMU"),
-                        (me_only, "model-exchange-only"), (no_binary, "no binary"),
+                        (me_only, "has no continuous states"), (no_binary, "no binary"),
                         (other_platform, f"no binary PumaPlant for this platform ({fmpy.platform}); it has: win64")):
         with pytest.raises(DiagramError) as err:
             load_diagram(SCHEME_B_FMU, [f"plant.path={path}"])
@@ -420,9 +420,9 @@ def test_an_fmu_without_co_simulation_is_named_for_what_it_is(lti_fmus, tmp_path
     scheduled = _write(tmp_path / "clocks.fmu", {**files, "modelDescription.xml":
                        (md[:start] + '<ScheduledExecution modelIdentifier="LTISystem"/>' + md[end:]).encode()})
     with pytest.raises(DiagramError, match="is a scheduled-execution-only FMU; the FMU block runs "
-                                           "co-simulation FMUs") as err:
+                                           "co-simulation and model-exchange FMUs") as err:
         diagram_from_text(f"T: 0.01\nblocks:\n  f: {{type: FMU, params: {{path: '{scheduled}'}}}}\n")
-    assert "model-exchange" not in str(err.value)
+    assert "\n" not in str(err.value)
 
 
 @pytest.mark.parametrize("damage", ["guid", "binary"])

@@ -1,4 +1,5 @@
-"""The FMU block: any co-simulation FMU (FMI 2.0 or 3.0) inside a diagram, via fmpy."""
+"""The FMU block: any co-simulation or model-exchange FMU (FMI 2.0 or 3.0) inside a diagram,
+via fmpy (model exchange: :mod:`blocks.fmu.exchange`)."""
 from __future__ import annotations
 
 import collections
@@ -67,12 +68,25 @@ class FMU(Block):
     run normally (status ``terminated``, with the time and the FMU's message): its outputs at
     the time it ended are the last tick, as fmpy records them; in a batch only that row ends
     and is frozen there, the run ends with the last row.
+
+    Model exchange (``interface: model_exchange``, or ``auto`` for an FMU without
+    co-simulation): the FMU's continuous states are a continuous state of the block
+    (``fmu_states``), integrated by the diagram's solver with the rest of the diagram; its
+    outputs are evaluated wherever the solver needs them (from the time, the states and the
+    inputs there). State events (its event indicators' sign changes, located by the solver),
+    its time events and its step events (completedIntegratorStep after each accepted solver
+    step) run its event update (fmi2NewDiscreteStates / fmi3UpdateDiscreteStates until it
+    needs no more), whose changed states the integration restarts from.
     """
 
     type_name = "FMU"
-    summary = "any co-simulation FMU (FMI 2.0 or 3.0): ports and units from its model description"
+    summary = ("any co-simulation or model-exchange FMU (FMI 2.0 or 3.0): ports and units from "
+               "its model description")
     path = Param(REQUIRED, kind="str", doc="the .fmu file; relative: to the folder of the diagram "
                                            "file that gives it")
+    interface = Param("auto", kind="choice", choices=("auto", "co_simulation", "model_exchange"),
+                      doc="the FMU's interface to run: auto is co-simulation where the FMU has it, "
+                          "else model exchange (its states integrated by the diagram's solver)")
     open_params = True  # FMU parameters are block parameters, checked against the FMU
 
     # ------------------------------------------------------------------ configuration
@@ -129,6 +143,8 @@ class FMU(Block):
             self._declare_ports()
         except ValueError as exc:  # an FMU variable named like a reserved word or another port
             raise self.param_error("path", f"{self.fmu_path.name}: {exc}") from None
+        if self.exchanging:
+            self._declare_exchange()
         self.state_name = next(iter(self.states), None)
 
     def _start_values(self) -> list[StartValue]:
@@ -150,6 +166,12 @@ class FMU(Block):
         for group, port in self.bound:
             self.add_input(port, group.width, unit=group.unit, initial_condition=True,
                            doc=f"FMU parameter {group.name}, read once at t = 0")
+        if self.exchanging:  # outputs computed wherever the solver needs them
+            for g in self.outputs_fmu:
+                self.add_output(port_name(g.name), g.width, unit=g.unit, doc=g.description,
+                                depends_on=[port_name(i) for i in self.feeds[g.name]],
+                                compute=functools.partial(self._feedthrough, g) if self.feeds[g.name] else None)
+            return
         offset = 0
         self.output_slices = []
         for g in self.outputs_fmu:
@@ -168,6 +190,26 @@ class FMU(Block):
             self.add_state(TIME_STATE if TIME_STATE not in self.groups else TIME_STATE + "_", 1,
                            doc="the time the FMU has reached, s")
 
+    def _declare_exchange(self):
+        """Model exchange: the FMU's states as one continuous state; its event indicators."""
+        from .exchange import STATES, ModelExchange, state_count
+
+        try:
+            self.n_states = state_count(self.md)
+        except ValueError as exc:
+            raise self.param_error("path", f"{self.fmu_path.name}: {exc}") from None
+        if self.n_states == 0:
+            raise self.param_error("path", f"{self.fmu_path.name} has no continuous states; the FMU "
+                                           "block runs model-exchange FMUs with at least one")
+        if STATES in self.groups:
+            raise self.param_error("path", f"{self.fmu_path.name}: a variable is named '{STATES}', "
+                                           "the name of the block's continuous state")
+        self.add_continuous_state(STATES, self.n_states, doc="the FMU's continuous states, in its order")
+        self.n_indicators = int(self.md.numberOfEventIndicators or 0)
+        if self.n_indicators:
+            self.add_event_indicators(self.n_indicators)
+        self.exchange = ModelExchange(self)
+
     def _read_model_description(self):
         from fmpy import read_model_description
 
@@ -182,18 +224,21 @@ class FMU(Block):
         except Exception as exc:  # not a zip, no/invalid modelDescription.xml, ...
             raise self.param_error("path", f"cannot read the FMU {path}: {type(exc).__name__}: "
                                            f"{' '.join(str(exc).split())[:300]}") from None
-        if self.md.coSimulation is None:
-            kinds = [kind for kind, interface in (("model-exchange", self.md.modelExchange),
-                                                  ("scheduled-execution", self.md.scheduledExecution))
-                     if interface is not None]
-            what = f"a {' and '.join(kinds)}-only FMU" if kinds else "an FMU without any interface"
-            raise self.param_error("path", f"{path.name} is {what}; the FMU block runs co-simulation FMUs")
+        from .exchange import MODEL_EXCHANGE, choose_interface, unsupported
+
         self.fmi_version = int(str(self.md.fmiVersion)[0])
         if self.fmi_version not in (2, 3):
             raise self.param_error("path", f"{path.name} is FMI {self.md.fmiVersion}; the FMU block runs FMI 2 and 3")
+        try:
+            self.run_interface = choose_interface(self.md, self.interface, path.name)
+        except ValueError as exc:
+            raise self.param_error("interface" if self.interface != "auto" else "path", str(exc)) from None
+        self.exchanging = self.run_interface == MODEL_EXCHANGE
+        if self.exchanging and unsupported(self.md, path.name):
+            raise self.param_error("path", unsupported(self.md, path.name))
         import fmpy
 
-        identifier = self.md.coSimulation.modelIdentifier
+        identifier = (self.md.modelExchange if self.exchanging else self.md.coSimulation).modelIdentifier
         with zipfile.ZipFile(path) as z:
             platforms = sorted({n.split("/")[1] for n in z.namelist()
                                 if n.startswith("binaries/") and n.count("/") == 2 and Path(n).stem == identifier})
@@ -214,7 +259,13 @@ class FMU(Block):
             with zipfile.ZipFile(self.fmu_path) as z:
                 z.extractall(folder)
             for row in range(ctx.batch):
-                ctx.fmus.append(_Instance(self, folder, f"{self.name}[{row}]"))
+                if self.exchanging:
+                    from .exchange import ExchangeInstance
+
+                    ctx.fmus.append(ExchangeInstance(self, folder, f"{self.name}[{row}]", self.n_states,
+                                                     self.n_indicators))
+                else:
+                    ctx.fmus.append(_Instance(self, folder, f"{self.name}[{row}]"))
         except BaseException:
             release()
             raise
@@ -253,6 +304,9 @@ class FMU(Block):
         self._leave_initialisation(ctx)
 
     def _leave_initialisation(self, ctx):
+        if self.exchanging:
+            self.exchange.leave_initialisation(ctx)
+            return
         for row, fmu in enumerate(ctx.fmus):
             fmu.exit_initialisation()
             if self.held_outputs:
@@ -261,6 +315,9 @@ class FMU(Block):
     def _feedthrough(self, group: Group, t, ctx):
         """An output with direct feedthrough at t_k: the inputs it depends on, u[k], are set,
         then it is read (before initialisation has ended: 0, a value for nobody)."""
+        if self.exchanging:
+            self.exchange.outputs(t, ctx, [group])
+            return
         out = getattr(ctx, port_name(group.name))
         inputs = [g for g in self.inputs_fmu if g.name in self.feeds[group.name]]
         for row, fmu in enumerate(ctx.fmus):
@@ -275,6 +332,9 @@ class FMU(Block):
                 out[row] = fmu.read(group)
 
     def outputs(self, t, ctx):
+        if self.exchanging:
+            self.exchange.outputs(t, ctx, self.held_outputs)
+            return
         held = getattr(ctx, self.state_name)
         for port, cols in self.output_slices:
             getattr(ctx, port)[...] = held[:, cols]
@@ -313,6 +373,22 @@ class FMU(Block):
             row, message, when = ending[0]
             raise RunTerminated(f"terminated at t = {when:.6g} s: {message}", block=self.name,
                                 time=when, rows=[r for r, _, _ in ending])
+
+    # model exchange (blocks.fmu.exchange): the continuous-state methods of the diagram's solver
+    def derivatives(self, t, ctx, dx):
+        self.exchange.derivatives(t, ctx, dx)
+
+    def event_indicators(self, t, ctx, out):
+        self.exchange.event_indicators(t, ctx, out)
+
+    def on_event(self, t, ctx, rows):
+        self.exchange.on_event(t, ctx, rows)
+
+    def next_time_event(self, t, ctx):
+        return self.exchange.next_time_event(t, ctx) if self.exchanging else None
+
+    def step_completed(self, t, ctx):
+        return self.exchange.step_completed(t, ctx) if self.exchanging else None
 
     def depends_on_files(self) -> dict[str, Path]:
         return {"path": self.fmu_path}
@@ -372,13 +448,16 @@ class _Instance:
     """One FMU instance (one batch row) and the last messages it logged."""
 
     def __init__(self, block: FMU, folder: str, name: str):
-        from fmpy.fmi2 import FMU2Slave
-        from fmpy.fmi3 import FMU3Slave
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         self.block, self.name = block, name
         self.log = collections.deque(maxlen=8)
         md = block.md
-        cls = FMU2Slave if block.fmi_version == 2 else FMU3Slave
+        exchanging = getattr(block, "exchanging", False)
+        cls = {(2, False): FMU2Slave, (3, False): FMU3Slave, (2, True): FMU2Model,
+               (3, True): FMU3Model}[(block.fmi_version, exchanging)]
+        interface = md.modelExchange if exchanging else md.coSimulation
         self.v3 = block.fmi_version == 3
         self.initialised = False
         self.discarded = False  # this row's FMU discarded a step or ended: not stepped again
@@ -390,7 +469,7 @@ class _Instance:
             cwd = os.getcwd()
             try:
                 self.slave = cls(guid=md.guid, unzipDirectory=folder,
-                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+                                 modelIdentifier=interface.modelIdentifier, instanceName=name)
             finally:
                 os.chdir(cwd)
             if self.v3:

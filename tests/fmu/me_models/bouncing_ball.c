@@ -1,6 +1,6 @@
 /* A ball falling under gravity g and bouncing on the floor h = 0 with restitution e: states
    h (m) and v (m/s), event indicator z = h. At a bounce (z reached 0 while falling) the event
-   update reverses v to -e v; once the ball comes back slower than V_REST it rests on the
+   update puts it on the floor, h = 0, and reverses v to -e v; once the ball comes back slower than V_REST it rests on the
    floor. The test model of blocks' model-exchange FMU wrapper (fmu_me.h). */
 #define V_REST 0.1 /* m/s */
 
@@ -29,6 +29,7 @@ static int model_event_update(ModelState *m, double f[], int n[], double t, Even
                               char *why, size_t len) {
     (void)n; (void)t; (void)why; (void)len;
     if (!m->resting && f[SLOT_h] <= 0.0 && f[SLOT_v] < 0.0) {
+        f[SLOT_h] = 0.0; /* on the floor, not below it (z = 0: no second crossing upwards) */
         f[SLOT_v] = -f[SLOT_e] * f[SLOT_v];
         if (f[SLOT_v] < V_REST) {
             m->resting = 1;
