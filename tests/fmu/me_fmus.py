@@ -35,13 +35,15 @@ def bouncing_ball() -> FMUModel:
 
 
 def dahlquist() -> FMUModel:
-    """x' = k x from x0, kicked by ``kick`` at the time event t_kick; both interfaces."""
+    """x' = k x from x0, kicked by ``kick`` at the time event t_kick, ending the simulation at
+    the time event t_stop (model exchange); both interfaces."""
     return _model("Dahlquist", "x' = k x with a kick at t_kick (both interfaces)", [
         Variable("x", "output", unit="1", start=(DAHLQUIST_X0,), description="the state"),
         Variable("der(x)", "local", unit="1/s", description="dx/dt"),
         Variable("k", "parameter", unit="1/s", start=(DAHLQUIST_K,), description="rate"),
         Variable("t_kick", "parameter", unit="s", start=(DAHLQUIST_T_KICK,), description="time of the kick"),
         Variable("kick", "parameter", unit="1", start=(DAHLQUIST_KICK,), description="jump of x at t_kick"),
+        Variable("t_stop", "parameter", unit="s", start=(1e9,), description="model exchange: the end"),
     ], "dahlquist.c", Exchange(states=(("x", "der(x)"),)), co_simulation=True)
 
 

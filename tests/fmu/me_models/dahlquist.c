@@ -1,6 +1,7 @@
 /* Dahlquist's test equation x' = k x (k in 1/s), with a kick: at the time event t_kick (s)
-   the state jumps by kick. Both interfaces: model exchange (derivative, time event) and
-   co-simulation (the exact solution over each step, kick included). */
+   the state jumps by kick; at the time event t_stop (s) the model ends the simulation. Both
+   interfaces: model exchange (derivative, time events) and co-simulation (the exact solution
+   over each step, kick included; t_stop is model exchange's only). */
 typedef struct {
     double t;   /* s: the time a co-simulation step has reached */
     int kicked; /* the kick has happened */
@@ -39,16 +40,19 @@ static void model_evaluate(ModelState *m, double f[], const int n[], double t) {
 
 static int model_event_update(ModelState *m, double f[], int n[], double t, EventUpdate *e,
                               char *why, size_t len) {
-    (void)n; (void)why; (void)len;
+    (void)n;
     if (!m->kicked && t >= f[SLOT_t_kick]) {
         f[SLOT_x] += f[SLOT_kick];
         m->kicked = 1;
         e->values_changed = 1;
     }
-    if (!m->kicked) {
-        e->next_time_defined = 1;
-        e->next_time = f[SLOT_t_kick];
+    if (t >= f[SLOT_t_stop]) {
+        e->terminate = 1;
+        snprintf(why, len, "t_stop = %g s reached", f[SLOT_t_stop]);
+        return 0;
     }
+    e->next_time_defined = 1;
+    e->next_time = m->kicked ? f[SLOT_t_stop] : fmin(f[SLOT_t_kick], f[SLOT_t_stop]);
     return 0;
 }
 
