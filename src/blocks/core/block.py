@@ -533,6 +533,14 @@ class Block:
         row). May change the continuous states of those rows in place (a bounce, an FMU's
         event update); the integration restarts from them."""
 
+    def step_completed(self, t: float, ctx: Context):
+        """For a block with continuous states, after each step of the solver that reached time
+        t (s), accepted and without a zero crossing (``ctx`` holds the states there): the batch
+        rows (an index array) that ask for an event at t, a step event, which then runs
+        :meth:`on_event` for those rows; or None (default: none). An FMU's
+        completedIntegratorStep."""
+        return None
+
     def next_time_event(self, t: float, ctx: Context) -> float | None:
         """The earliest time > t (s) at which the integration must stop and call
         :meth:`on_event` with every row, or None (default: none)."""

@@ -132,6 +132,8 @@ class ContinuousPart:
         self.n_indicators = n
         self._timed = [(bname, blk, contexts[bname]) for bname, blk in diagram.blocks.items()
                        if overrides(blk, "next_time_event")]
+        self._stepped = [(bname, blk, contexts[bname]) for bname, blk in diagram.blocks.items()
+                         if blk.continuous_states and overrides(blk, "step_completed")]
         self._dead = np.zeros(self.batch, dtype=bool)
         self.evaluations = 0  # right-hand side evaluations since the Simulator was built
 
@@ -202,8 +204,8 @@ class ContinuousPart:
             t, X, crossed = self._segment(t, t_end, X)
             if crossed is not None:
                 X = self._handle_crossing(t, X, crossed)
-            elif timed:
-                X = self._handle_time_event(t, X, timed)
+            elif timed and t_end - t <= _EVENT_TOLERANCE * max(1.0, abs(t_end)):
+                X = self._handle_time_event(t, X, timed)  # (not where a step event stopped first)
             if crossed is not None or timed:
                 events += 1
                 if events > _MAX_EVENTS_PER_INTERVAL:
@@ -229,6 +231,24 @@ class ContinuousPart:
         for bname, blk, ctx in timed:
             self._on_event(bname, blk, ctx, t, rows)
         return np.array(self.arena[:, self._cols])
+
+    def _step_events(self, t: float, X: np.ndarray):
+        """After an accepted step to t: the blocks' step_completed, and on_event for the rows
+        that ask for a step event. The states the events leave, or None (no event)."""
+        if not self._stepped:
+            return None
+        self._set(t, X)
+        asked = False
+        for bname, blk, ctx in self._stepped:
+            try:
+                rows = blk.step_completed(t, ctx)
+            except Exception as exc:
+                raise IntegrationError(f"step_completed() raised {type(exc).__name__}: {exc}",
+                                       block=bname, time=t) from exc
+            if rows is not None and len(rows):
+                self._on_event(bname, blk, ctx, t, np.asarray(rows, dtype=np.intp))
+                asked = True
+        return np.array(self.arena[:, self._cols]) if asked else None
 
     def _on_event(self, bname, blk, ctx, t, rows) -> None:
         try:
@@ -297,6 +317,9 @@ class ContinuousPart:
                     return self._locate(ts, te, g, lambda s, X0=X, t0=ts: self._rk4_step(t0, X0, s - t0))
                 g = g_new
             X = Xn
+            after = self._step_events(te, X)
+            if after is not None:  # a step event: the segment ends there
+                return te, after, None
         return t_end, X, None
 
     # ------------------------------------------------------------------ adaptive
@@ -332,6 +355,9 @@ class ContinuousPart:
                     dense = ode.dense_output()
                     return self._locate(t_prev, ode.t, g, lambda tm: dense(tm).reshape(shape))
                 g = g_new
+            after = self._step_events(ode.t, ode.y.reshape(shape).copy())
+            if after is not None:  # a step event: the segment ends there
+                return ode.t, after, None
         return t_end, ode.y.reshape(shape).copy(), None
 
     # ------------------------------------------------------------------ events
