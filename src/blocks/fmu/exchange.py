@@ -178,6 +178,13 @@ class ModelExchange:
     def live_rows(self, ctx):
         return [(row, fmu) for row, fmu in enumerate(ctx.fmus) if not fmu.discarded and fmu.ended is None]
 
+    @staticmethod
+    def _finite(states: np.ndarray, row: int) -> bool:
+        """Whether the solver's states of ``row`` are finite: a diverging row's are not, and its
+        FMU is not asked (it would reject them); the row's outputs and derivatives become NaN,
+        which the simulator reports and freezes as any divergence."""
+        return bool(np.isfinite(states[row]).all())
+
     def leave_initialisation(self, ctx) -> None:
         states = getattr(ctx, STATES)
         for row, fmu in enumerate(ctx.fmus):
@@ -193,7 +200,7 @@ class ModelExchange:
                 for g in groups:
                     getattr(ctx, _port(g))[row] = 0.0
                 continue
-            if fmu.discarded:
+            if fmu.discarded or not self._finite(states, row):
                 for g in groups:
                     getattr(ctx, _port(g))[row] = np.nan
                 continue
@@ -204,13 +211,16 @@ class ModelExchange:
     def derivatives(self, t: float, ctx, dx) -> None:
         states, out = getattr(ctx, STATES), getattr(dx, STATES)
         for row, fmu in self.live_rows(ctx):
+            if not self._finite(states, row):
+                out[row] = np.nan
+                continue
             fmu.at(t, states[row], self.inputs(ctx, row))
             fmu.derivatives(out[row])
 
     def event_indicators(self, t: float, ctx, out: np.ndarray) -> None:
         states = getattr(ctx, STATES)
         for row, fmu in enumerate(ctx.fmus):
-            if fmu.discarded or fmu.ended is not None:
+            if fmu.discarded or fmu.ended is not None or not self._finite(states, row):
                 out[row] = 1.0  # frozen: never crosses
                 continue
             fmu.at(t, states[row], self.inputs(ctx, row))
@@ -235,7 +245,7 @@ class ModelExchange:
         states = getattr(ctx, STATES)
         rows = []
         for row, fmu in self.live_rows(ctx):
-            if fmu.needs_completed_step:
+            if fmu.needs_completed_step and self._finite(states, row):
                 fmu.at(t, states[row], self.inputs(ctx, row))
                 if fmu.completed_step():
                     rows.append(row)
