@@ -192,3 +192,44 @@ def test_a_diverging_model_exchange_fmu_is_a_divergence_naming_its_state(me_fmus
     d = one_fmu(me_fmus[("dahlquist", 2)], T=0.1, params=", interface: model_exchange, k: 800.0")
     with pytest.raises(DivergenceError, match="state 'fmu.fmu_states' of block 'fmu' is nan"):
         Simulator(d, solver="RK45").run(2.0)
+
+
+def test_an_fmu_input_driven_by_its_own_output_through_a_gain_is_one_continuous_system(me_fmus):
+    """x' = u, u = -K x through a Gain (no discrete state: evaluated at the solver's times):
+    x(t) = x0 e^(-K t), not a sampled loop."""
+    K = 2.0
+    d = diagram_from_text(f"""T: 0.1
+blocks:
+  fmu:  {{type: FMU, params: {{path: '{me_fmus[("reset", 3)]}', start: {{x: 1.0}}, limit: 100.0}}}}
+  gain: {{type: Gain, params: {{K: {-K}}}}}
+wires:
+  - fmu.x -> gain.u
+  - gain.y -> fmu.u
+""")
+    res = Simulator(d, solver=TIGHT).run(2.0)
+    np.testing.assert_allclose(signal(res, "fmu.x"), np.exp(-K * res.t), rtol=1e-9, atol=0)
+
+
+def test_the_cli_runs_a_model_exchange_diagram_and_reports_a_wrong_interface_in_one_line(me_fmus, tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from blocks.core.results import Results
+
+    src = Path(__file__).resolve().parents[2] / "src"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")])}
+    diagram = tmp_path / "ball.yaml"
+    diagram.write_text(f"T: 0.01\nduration: 1.0\nsolver: {{method: RK45, rtol: 1.0e-11, atol: 1.0e-12}}\n"
+                       f"blocks:\n  fmu: {{type: FMU, params: {{path: '{me_fmus[('ball', 2)]}'}}}}\n")
+    run = [sys.executable, "-m", "blocks", "run", str(diagram), "--out", str(tmp_path / "out")]
+    proc = subprocess.run(run, capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    res = Results.load(tmp_path / "out" / "results.npz")
+    np.testing.assert_allclose(signal(res, "fmu.h"), ball_height(res.t), rtol=0, atol=1e-8)
+    proc = subprocess.run(run + ["--set", "fmu.interface=co_simulation"], capture_output=True, text=True,
+                          env=env, timeout=300)
+    assert proc.returncode == 2
+    message = proc.stderr.strip()
+    assert len(message.splitlines()) == 1 and "fmu" in message and "has no co-simulation interface" in message
