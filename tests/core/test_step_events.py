@@ -1,6 +1,8 @@
 """Step events (Block.step_completed, after each accepted solver step; an FMU's
 completedIntegratorStep): the rows a block names get on_event at the step's end, and a time
-event due later in the interval still runs at its own time."""
+event due later in the interval still runs at its own time. And an event that ends rows
+(RunTerminated from on_event, an FMU's terminateSimulation): they end at the tick, the others
+integrate on."""
 import numpy as np
 import pytest
 
@@ -61,3 +63,41 @@ def test_adaptive_steps_ask_too_and_rows_are_separate():
     step_events = [e for e in block.events if e[1] == "step"]
     assert step_events and all(rows == [0, 1] for _, _, rows in step_events)
     assert res["r.y"].max() <= 0.26 + 0.1 + 1e-12  # never more than one sample interval above
+
+
+class EndsRowZero(Block):
+    """x' = 1 in every row; the time event at 0.75 s ends row 0 (RunTerminated from on_event),
+    which the block keeps still from then on."""
+
+    def setup(self):
+        self.add_output("y", 1, depends_on=())
+        self.add_continuous_state("x", 1)
+
+    def reset(self, ctx):
+        self.still = np.zeros(ctx.batch, dtype=bool)
+
+    def outputs(self, t, ctx):
+        np.copyto(ctx.y, ctx.x)
+
+    def derivatives(self, t, ctx, dx):
+        dx.x[...] = np.where(self.still, 0.0, 1.0)[:, None]
+
+    def next_time_event(self, t, ctx):
+        return 0.75 if t < 0.75 else None
+
+    def on_event(self, t, ctx, rows):
+        from blocks.core import RunTerminated
+
+        self.still[0] = True
+        raise RunTerminated("row 0 is done", block="e", time=t, rows=[0])
+
+
+@pytest.mark.parametrize("solver", ["RK45", {"method": "rk4", "substeps": 2}])
+def test_an_event_that_ends_a_row_ends_it_at_the_tick_and_the_others_integrate_on(solver):
+    b = DiagramBuilder(0.1, solver=solver)
+    b.add("e", EndsRowZero())
+    res = Simulator(b.build(), batch=2).run(1.5)
+    assert [(e["row"], e["time"]) for e in res.terminations] == [(0, 0.75)]
+    y = res["e.y"][:, :, 0]
+    np.testing.assert_allclose(y[:, 1], res.t, atol=1e-9)  # row 1 never stopped: x = t
+    np.testing.assert_allclose(y[8:, 0], 0.7, atol=1e-9)  # row 0 frozen at tick 0.7 s

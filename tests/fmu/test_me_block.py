@@ -171,17 +171,17 @@ def test_start_values_and_parameters_set_the_model_exchange_fmu(me_fmus, version
     np.testing.assert_allclose([t for t, _ in event_times][:2], [t1, t1 + 2 * 0.5 * t1], rtol=0, atol=1e-9)
 
 
-def test_a_model_exchange_fmu_that_ends_the_simulation_is_not_supported_and_says_so(me_fmus):
-    """t_stop, a time event at which the model terminates (inside the integration, between two
-    ticks): the run stops there with a SimulationError naming the block, the time and the
-    FMU's message, in one line (not a normal end, as a co-simulation FMU's is)."""
-    from blocks.core.errors import SimulationError
-
+def test_a_model_exchange_fmu_that_ends_the_simulation_ends_the_run_normally(me_fmus):
+    """t_stop, a time event at which the model terminates, between the ticks 0.7 and 0.8 s: the
+    run ends there normally, as a co-simulation FMU's does (tick 0.7 s is its last, the FMU's
+    time and message are kept), every row of the batch."""
     d = one_fmu(me_fmus[("dahlquist", 2)], T=0.1, params=", interface: model_exchange, t_stop: 0.75")
-    with pytest.raises(SimulationError) as err:
-        Simulator(d, solver=TIGHT).run(2.0)
-    text = str(err.value)
-    assert "'fmu'" in text and "0.75 s" in text and "t_stop = 0.75 s reached" in text and "\n" not in text
+    res = Simulator(d, solver=TIGHT, batch=2).run(2.0)
+    assert res.status == "terminated" and res.meta["terminated_at"] == pytest.approx(0.75)
+    assert len(res) == 8 and res.t[-1] == pytest.approx(0.7)
+    assert [(e["row"], e["time"]) for e in res.terminations] == [(0, 0.75), (1, 0.75)]
+    assert "t_stop = 0.75 s reached" in res.terminations[0]["message"]
+    np.testing.assert_allclose(signal(res, "fmu.x", 1), dahlquist_exact(res.t), rtol=1e-9)
 
 
 def test_a_diverging_model_exchange_fmu_is_a_divergence_naming_its_state(me_fmus):

@@ -24,7 +24,7 @@ import numpy as np
 from .block import Block
 from .contract import Clock, overrides
 from .diagram import Diagram, Unit
-from .errors import DiagramError
+from .errors import DiagramError, RunTerminated
 from .solver import Solver
 
 __all__ = ["IntegrationError", "live_units", "has_continuous_states", "ContinuousPart"]
@@ -135,6 +135,7 @@ class ContinuousPart:
         self._stepped = [(bname, blk, contexts[bname]) for bname, blk in diagram.blocks.items()
                          if blk.continuous_states and overrides(blk, "step_completed")]
         self._dead = np.zeros(self.batch, dtype=bool)
+        self._ended: RunTerminated | None = None  # rows a block's event ended, this interval
         self.evaluations = 0  # right-hand side evaluations since the Simulator was built
 
     # ------------------------------------------------------------------ evaluation
@@ -184,6 +185,7 @@ class ContinuousPart:
         between; the clock is back at t0 afterwards."""
         X = np.array(self.arena[:, self._cols])
         self._dead[...] = False
+        self._ended = None
         t, events = t0, 0
         while t1 - t > _EVENT_TOLERANCE * max(1.0, abs(t1)):
             t_end, timed = t1, []
@@ -216,6 +218,8 @@ class ContinuousPart:
             X[self._dead] = np.nan
         self.arena[:, self._cols] = X
         self.clock.t = t0
+        if self._ended is not None:  # the tick's update ends those rows (Simulator._end_rows)
+            raise self._ended
 
     def _handle_crossing(self, t: float, X: np.ndarray, crossed: np.ndarray) -> np.ndarray:
         self._set(t, X)
@@ -232,6 +236,17 @@ class ContinuousPart:
             self._on_event(bname, blk, ctx, t, rows)
         return np.array(self.arena[:, self._cols])
 
+    def _end(self, exc: RunTerminated) -> None:
+        """A block's event ended rows (an FMU's terminateSimulation): the block keeps them still
+        from then on, the other rows integrate to the interval's end, and then the ending is
+        raised, as from an update at this tick (ticks up to it kept, those rows frozen)."""
+        if self._ended is None:
+            self._ended = exc
+        elif exc.rows is None or self._ended.rows is None:
+            self._ended.rows = None
+        else:
+            self._ended.rows = sorted(set(self._ended.rows) | set(exc.rows))
+
     def _step_events(self, t: float, X: np.ndarray):
         """After an accepted step to t: the blocks' step_completed, and on_event for the rows
         that ask for a step event. The states the events leave, or None (no event)."""
@@ -242,6 +257,9 @@ class ContinuousPart:
         for bname, blk, ctx in self._stepped:
             try:
                 rows = blk.step_completed(t, ctx)
+            except RunTerminated as exc:
+                self._end(exc)
+                continue
             except Exception as exc:
                 raise IntegrationError(f"step_completed() raised {type(exc).__name__}: {exc}",
                                        block=bname, time=t) from exc
@@ -253,6 +271,8 @@ class ContinuousPart:
     def _on_event(self, bname, blk, ctx, t, rows) -> None:
         try:
             blk.on_event(t, ctx, rows)
+        except RunTerminated as exc:
+            self._end(exc)
         except Exception as exc:
             raise IntegrationError(f"on_event() raised {type(exc).__name__}: {exc}", block=bname,
                                    time=t) from exc
