@@ -76,7 +76,8 @@ class FMU(Block):
     inputs there). State events (its event indicators' sign changes, located by the solver),
     its time events and its step events (completedIntegratorStep after each accepted solver
     step) run its event update (fmi2NewDiscreteStates / fmi3UpdateDiscreteStates until it
-    needs no more), whose changed states the integration restarts from.
+    needs no more), whose changed states the integration restarts from. An FMU that ends the
+    simulation there ends its row at the tick before (the others integrate on), as above.
     """
 
     type_name = "FMU"

@@ -75,13 +75,14 @@ class ExchangeInstance(_Instance):
     def __init__(self, block, folder: str, name: str, n_states: int, n_indicators: int):
         super().__init__(block, folder, name)
         self.n_states, self.n_indicators = n_states, n_indicators
-        self._x = np.zeros(max(n_states, 1))
+        # ctypes buffers: the states, their derivatives, the event indicators
+        self._x, self._dx = np.zeros(max(n_states, 1)), np.zeros(max(n_states, 1))
         self._z = np.zeros(max(n_indicators, 1))
         self.next_time = math.inf  # s: the FMU's next time event
-        version = 2 if not self.v3 else 3
-        self.needs_completed_step = (not block.md.modelExchange.completedIntegratorStepNotNeeded
-                                     if version == 2 else
-                                     bool(block.md.modelExchange.needsCompletedIntegratorStep))
+        interface = block.md.modelExchange
+        self.needs_completed_step = (bool(interface.needsCompletedIntegratorStep) if self.v3
+                                     else not interface.completedIntegratorStepNotNeeded)
+        self.what = f"block '{block.name}': {block.fmu_path.name} ({name})"  # for _end's message
 
     def _call(self, what: str, function, *args):
         try:
@@ -106,8 +107,8 @@ class ExchangeInstance(_Instance):
 
     def derivatives(self, out: np.ndarray) -> None:
         name = "getContinuousStateDerivatives" if self.v3 else "getDerivatives"
-        self._call(name, getattr(self.slave, name), self._pointer(self._x), self.n_states)
-        out[:] = self._x[:self.n_states]
+        self._call(name, getattr(self.slave, name), self._pointer(self._dx), self.n_states)
+        out[:] = self._dx[:self.n_states]
 
     def indicators(self, out: np.ndarray) -> None:
         self._call("getEventIndicators", self.slave.getEventIndicators, self._pointer(self._z),
@@ -132,9 +133,7 @@ class ExchangeInstance(_Instance):
             more, terminate, _, values_changed, next_defined, next_time = self._call(name, update)
             changed |= bool(values_changed)
             if terminate:
-                log = self.log[-1][1] if self.log else "no message"
-                self.ended = (f"block '{self.block.name}': {self.block.fmu_path.name} ({self.name}) "
-                              f"ended the simulation: {log}", float(t))
+                self._end(self.what, t)
                 break
             if not more:
                 if next_defined:
@@ -153,16 +152,14 @@ class ExchangeInstance(_Instance):
         self._call("enterEventMode", self.slave.enterEventMode)
         self.event_update(t, x_out)
 
-    def completed_step(self) -> bool:
-        """completedIntegratorStep after an accepted solver step: whether the FMU asks for an
-        event now (a step event); ends the simulation where it says so."""
+    def completed_step(self, t: float) -> bool:
+        """completedIntegratorStep after an accepted solver step to t (s): whether the FMU asks
+        for an event now (a step event); ends the simulation where it says so."""
         if not self.needs_completed_step:
             return False
         enter, terminate = self._call("completedIntegratorStep", self.slave.completedIntegratorStep)
         if terminate:
-            log = self.log[-1][1] if self.log else "no message"
-            self.ended = (f"block '{self.block.name}': {self.block.fmu_path.name} ({self.name}) "
-                          f"ended the simulation: {log}", float("nan"))
+            self._end(self.what, t)
         return bool(enter)
 
 
@@ -175,8 +172,12 @@ class ModelExchange:
     def inputs(self, ctx, row: int):
         return [(g, getattr(ctx, _port(g))[row]) for g in self.block.inputs_fmu]
 
-    def live_rows(self, ctx):
-        return [(row, fmu) for row, fmu in enumerate(ctx.fmus) if not fmu.discarded and fmu.ended is None]
+    @staticmethod
+    def live_rows(ctx, ended: bool = False):
+        """(row, instance) of the rows still running (``ended``: of those that have just ended,
+        not yet frozen)."""
+        return [(row, fmu) for row, fmu in enumerate(ctx.fmus)
+                if not fmu.discarded and (fmu.ended is not None) == ended]
 
     @staticmethod
     def _finite(states: np.ndarray, row: int) -> bool:
@@ -247,12 +248,9 @@ class ModelExchange:
         for row, fmu in self.live_rows(ctx):
             if fmu.needs_completed_step and self._finite(states, row):
                 fmu.at(t, states[row], self.inputs(ctx, row))
-                if fmu.completed_step():
+                if fmu.completed_step(t):
                     rows.append(row)
-        ended = [r for r, f in enumerate(ctx.fmus) if f.ended is not None and math.isnan(f.ended[1])]
-        for r in ended:
-            ctx.fmus[r].ended = (ctx.fmus[r].ended[0], float(t))
-        self._end_if_terminated(ctx, ended)
+        self._end_if_terminated(ctx, [r for r, f in self.live_rows(ctx, ended=True)])
         return np.array(rows, dtype=np.intp)
 
     def _end_if_terminated(self, ctx, rows) -> None:
