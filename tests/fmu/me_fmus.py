@@ -13,6 +13,7 @@ BALL_H0, BALL_G, BALL_E = 1.0, 9.81, 0.7  # m, m/s², restitution
 DAHLQUIST_K, DAHLQUIST_X0, DAHLQUIST_T_KICK, DAHLQUIST_KICK = -0.8, 1.0, 0.55, 0.5  # 1/s, 1, s, 1
 VDP_MU, VDP_X0 = 1.0, (2.0, 0.0)
 RESET_LIMIT = 0.25
+OSCILLATOR_W = 2.0  # 1/s
 
 
 def _model(identifier, description, variables, source, exchange, co_simulation=False):
@@ -68,7 +69,18 @@ def reset_integrator() -> FMUModel:
     ], "reset_integrator.c", Exchange(states=(("x", "der(x)"),)))
 
 
-MODELS = {"ball": bouncing_ball, "dahlquist": dahlquist, "vdp": van_der_pol, "reset": reset_integrator}
+def oscillator() -> FMUModel:
+    """x'' = -w² x as one array state x = (position, velocity) from (1, 0): FMI 3 arrays, FMI 2
+    structured names x[1], x[2], der(x[1]), der(x[2])."""
+    return _model("Oscillator", "the harmonic oscillator, one array state (model exchange)", [
+        Variable("x", "output", size=2, unit="1", start=(1.0, 0.0), description="position, velocity"),
+        Variable("der(x)", "local", size=2, unit="1/s", description="dx/dt"),
+        Variable("w", "parameter", unit="1/s", start=(OSCILLATOR_W,), description="angular frequency"),
+    ], "oscillator.c", Exchange(states=(("x", "der(x)"),)))
+
+
+MODELS = {"ball": bouncing_ball, "dahlquist": dahlquist, "vdp": van_der_pol, "reset": reset_integrator,
+          "osc": oscillator}
 
 
 def build_me_fmus(folder: Path) -> dict[tuple[str, int], Path]:

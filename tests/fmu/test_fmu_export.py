@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
 # (kind, FMI version) of every FMU the gates check; the plant is the study's; the
 # model-exchange test models of me_fmus.py too
-ME_KINDS = ("ball", "dahlquist", "vdp", "reset")
+ME_KINDS = ("ball", "dahlquist", "vdp", "reset", "osc")
 ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}", marks=[pytest.mark.study] if kind == "plant" else [])
        for kind in ("plant", "lti", "gain") + ME_KINDS for v in (2, 3)]
 

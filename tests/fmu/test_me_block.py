@@ -233,3 +233,18 @@ def test_the_cli_runs_a_model_exchange_diagram_and_reports_a_wrong_interface_in_
     assert proc.returncode == 2
     message = proc.stderr.strip()
     assert len(message.splitlines()) == 1 and "fmu" in message and "has no co-simulation interface" in message
+
+
+@VERSIONS
+def test_an_array_state_is_one_port_and_its_elements_states_of_the_block(me_fmus, version):
+    """The oscillator's state x (FMI 3: one array variable; FMI 2: x[1], x[2]) is the port x of
+    width 2 and the block's two continuous states: (cos wt, -w sin wt)."""
+    from me_fmus import OSCILLATOR_W as w
+
+    d = one_fmu(me_fmus[("osc", version)], T=0.1)
+    assert d.blocks["fmu"].output_ports["x"].width == 2
+    assert d.blocks["fmu"].continuous_states["fmu_states"].width == 2
+    res = Simulator(d, solver=TIGHT).run(3.0)
+    x = res["fmu.x"][:, 0, :]
+    np.testing.assert_allclose(x[:, 0], np.cos(w * res.t), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(x[:, 1], -w * np.sin(w * res.t), rtol=0, atol=1e-8)
