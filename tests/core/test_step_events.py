@@ -101,3 +101,19 @@ def test_an_event_that_ends_a_row_ends_it_at_the_tick_and_the_others_integrate_o
     y = res["e.y"][:, :, 0]
     np.testing.assert_allclose(y[:, 1], res.t, atol=1e-9)  # row 1 never stopped: x = t
     np.testing.assert_allclose(y[8:, 0], 0.7, atol=1e-9)  # row 0 frozen at tick 0.7 s
+
+
+class StepResetOnly(ResetAbove):
+    """ResetAbove without its time event: only step events (an adaptive solver that could run
+    on across ticks must still stop at each of its steps for them)."""
+
+    next_time_event = Block.next_time_event  # none
+
+
+def test_step_events_alone_keep_the_adaptive_solver_stopping_at_its_steps():
+    b = DiagramBuilder(0.1, solver="RK45")
+    block = StepResetOnly()
+    b.add("r", block)
+    res = Simulator(b.build()).run(1.0)
+    assert [kind for _, kind, _ in block.events] and {kind for _, kind, _ in block.events} == {"step"}
+    assert res["r.y"].max() <= 0.26 + 0.1 + 1e-12

@@ -144,8 +144,9 @@ class ContinuousPart:
         # an adaptive solver may run on across ticks (one solve, values at the ticks from its
         # interpolant) where nothing the integration reads changes at a tick: every input of
         # the continuous part comes from the continuous part itself or from a block that only
-        # sets its outputs at reset (Constant), and no block has events
+        # sets its outputs at reset (Constant), and no block has events (nor step events)
         self.carries = (solver.adaptive and not self._indicators and not self._timed
+                        and not self._stepped
                         and self._reads_nothing_held(diagram, live_units(diagram)))
         self._carried = None  # (solver object, time, states) where the last interval ended
         self._ticks_ahead: dict = {}  # tick time -> states there, inside the last solver step
