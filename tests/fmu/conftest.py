@@ -100,3 +100,11 @@ def inport_fmus(fmu_dir):
 def closed_loop_fmus(fmu_dir, study):
     """{2: path, 3: path}: the whole Scheme B loop (diagrams/scheme_b.yaml) as an FMU."""
     return _diagram_fmus(fmu_dir, DIAGRAMS.parent.parent / "diagrams" / "scheme_b.yaml", "scheme_b")
+
+
+@pytest.fixture(scope="session")
+def me_fmus(fmu_dir):
+    """(model, FMI version) -> the model-exchange test FMUs (me_fmus.py), built once."""
+    from me_fmus import build_me_fmus
+
+    return build_me_fmus(fmu_dir)

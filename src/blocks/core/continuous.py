@@ -24,7 +24,7 @@ import numpy as np
 from .block import Block
 from .contract import Clock, overrides
 from .diagram import Diagram, Unit
-from .errors import DiagramError
+from .errors import DiagramError, RunTerminated
 from .solver import Solver
 
 __all__ = ["IntegrationError", "live_units", "has_continuous_states", "ContinuousPart"]
@@ -136,13 +136,17 @@ class ContinuousPart:
         self.n_indicators = n
         self._timed = [(bname, blk, contexts[bname]) for bname, blk in diagram.blocks.items()
                        if overrides(blk, "next_time_event")]
+        self._stepped = [(bname, blk, contexts[bname]) for bname, blk in diagram.blocks.items()
+                         if blk.continuous_states and overrides(blk, "step_completed")]
         self._dead = np.zeros(self.batch, dtype=bool)
+        self._ended: RunTerminated | None = None  # rows a block's event ended, this interval
         self.evaluations = 0  # right-hand side evaluations since the Simulator was built
         # an adaptive solver may run on across ticks (one solve, values at the ticks from its
         # interpolant) where nothing the integration reads changes at a tick: every input of
         # the continuous part comes from the continuous part itself or from a block that only
-        # sets its outputs at reset (Constant), and no block has events
+        # sets its outputs at reset (Constant), and no block has events (nor step events)
         self.carries = (solver.adaptive and not self._indicators and not self._timed
+                        and not self._stepped
                         and self._reads_nothing_held(diagram, live_units(diagram)))
         self._carried = None  # (solver object, time, states) where the last interval ended
         self._ticks_ahead: dict = {}  # tick time -> states there, inside the last solver step
@@ -215,6 +219,7 @@ class ContinuousPart:
             return
         self._carried = None
         self._dead[...] = False
+        self._ended = None
         t, events = t0, 0
         while t1 - t > _EVENT_TOLERANCE * max(1.0, abs(t1)):
             t_end, timed = t1, []
@@ -235,8 +240,8 @@ class ContinuousPart:
             t, X, crossed = self._segment(t, t_end, X)
             if crossed is not None:
                 X = self._handle_crossing(t, X, crossed)
-            elif timed:
-                X = self._handle_time_event(t, X, timed)
+            elif timed and t_end - t <= _EVENT_TOLERANCE * max(1.0, abs(t_end)):
+                X = self._handle_time_event(t, X, timed)  # (not where a step event stopped first)
             if crossed is not None or timed:
                 events += 1
                 if events > _MAX_EVENTS_PER_INTERVAL:
@@ -248,6 +253,8 @@ class ContinuousPart:
         self.arena[:, self._cols] = X
         self.arena[:, self._live_columns] = tick_outputs
         self.clock.t = t0
+        if self._ended is not None:  # the tick's update ends those rows (Simulator._end_rows)
+            raise self._ended
 
     def _carry(self, t0: float, t1: float, X: np.ndarray, tick_outputs) -> bool:
         """Integrate to t1 with the solver left running by the last interval, if it ended at
@@ -310,9 +317,43 @@ class ContinuousPart:
             self._on_event(bname, blk, ctx, t, rows)
         return np.array(self.arena[:, self._cols])
 
+    def _end(self, exc: RunTerminated) -> None:
+        """A block's event ended rows (an FMU's terminateSimulation): the block keeps them still
+        from then on, the other rows integrate to the interval's end, and then the ending is
+        raised, as from an update at this tick (ticks up to it kept, those rows frozen)."""
+        if self._ended is None:
+            self._ended = exc
+        elif exc.rows is None or self._ended.rows is None:
+            self._ended.rows = None
+        else:
+            self._ended.rows = sorted(set(self._ended.rows) | set(exc.rows))
+
+    def _step_events(self, t: float, X: np.ndarray):
+        """After an accepted step to t: the blocks' step_completed, and on_event for the rows
+        that ask for a step event. The states the events leave, or None (no event)."""
+        if not self._stepped:
+            return None
+        self._set(t, X)
+        asked = False
+        for bname, blk, ctx in self._stepped:
+            try:
+                rows = blk.step_completed(t, ctx)
+            except RunTerminated as exc:
+                self._end(exc)
+                continue
+            except Exception as exc:
+                raise IntegrationError(f"step_completed() raised {type(exc).__name__}: {exc}",
+                                       block=bname, time=t) from exc
+            if rows is not None and len(rows):
+                self._on_event(bname, blk, ctx, t, np.asarray(rows, dtype=np.intp))
+                asked = True
+        return np.array(self.arena[:, self._cols]) if asked else None
+
     def _on_event(self, bname, blk, ctx, t, rows) -> None:
         try:
             blk.on_event(t, ctx, rows)
+        except RunTerminated as exc:
+            self._end(exc)
         except Exception as exc:
             raise IntegrationError(f"on_event() raised {type(exc).__name__}: {exc}", block=bname,
                                    time=t) from exc
@@ -377,6 +418,9 @@ class ContinuousPart:
                     return self._locate(ts, te, g, lambda s, X0=X, t0=ts: self._rk4_step(t0, X0, s - t0))
                 g = g_new
             X = Xn
+            after = self._step_events(te, X)
+            if after is not None:  # a step event: the segment ends there
+                return te, after, None
         return t_end, X, None
 
     # ------------------------------------------------------------------ adaptive
@@ -421,6 +465,9 @@ class ContinuousPart:
                     dense = ode.dense_output()
                     return self._locate(t_prev, ode.t, g, lambda tm: dense(tm).reshape(shape))
                 g = g_new
+            after = self._step_events(ode.t, ode.y.reshape(shape).copy())
+            if after is not None:  # a step event: the segment ends there
+                return ode.t, after, None
         return t_end, ode.y.reshape(shape).copy(), None
 
     # ------------------------------------------------------------------ events
