@@ -51,8 +51,8 @@ def test_the_plant_kind_is_the_studys_and_parses_its_overrides(capsys, tmp_path)
     from blocks.jung_hsia.export_kind import PLANT, export_plant, plant_overrides
 
     kinds = export_kinds()
-    assert list(kinds) == ["lti", "plant"] and kinds["plant"] is PLANT
-    assert (PLANT.plugin, kinds["lti"].plugin) == ("jung_hsia", None)
+    assert list(kinds) == ["diagram", "lti", "plant"] and kinds["plant"] is PLANT
+    assert (PLANT.plugin, kinds["lti"].plugin, kinds["diagram"].plugin) == ("jung_hsia", None, None)
     assert plant_overrides(["plant.payload_mass=5", "q0=[0, 1, 2]"]) == {"payload_mass": 5, "q0": [0, 1, 2]}
     args = parsed(["export-fmu", "plant", "--set", "plant.substeps=2", "--fmi", "3", "-o", "p.fmu"])
     assert args["export_kind"].export is export_plant
@@ -80,8 +80,8 @@ def test_blocks_list_and_export_fmu_name_the_study_as_the_origin_of_its_types_an
              "JointSineTrajectory", "WristPosition", "NNPrefilter", "NNTorqueCompensator"}
     assert {name for name, ln in lines.items() if ln.endswith(" (plugin jung_hsia)")} == study
     helped = blocks("export-fmu", "--help")
-    assert ("    plant      the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu) (plugin jung_hsia)"
-            in helped.stdout.splitlines()), helped.stdout
+    assert ("plant the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu) (plugin jung_hsia)"
+            in [" ".join(ln.split()) for ln in helped.stdout.splitlines()]), helped.stdout  # any column
 
 
 def test_blocks_help_imports_the_command_not_the_experiments_or_the_plant_fmu(modules_blocks_help_imports):

@@ -253,9 +253,13 @@ def initial_state(diagram: Diagram, seed: int | None = None) -> np.ndarray:
 
 
 def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool | None = None,
-               inputs=None, outputs=None, loop: str | None = None, at=0.0):
+               inputs=None, outputs=None, loop: str | None = None, at=0.0,
+               continuous: bool = False):
     """The diagram as a discrete-time python-control system with dt = T (s); ``seed``
-    (default: the diagram's, as a run uses) sets what reset draws.
+    (default: the diagram's, as a run uses) sets what reset draws. A hybrid diagram's is its
+    sampled system (one tick includes the integration to the next); ``continuous=True``
+    exports a purely continuous diagram as a continuous ``nlsys`` instead
+    (:func:`blocks.analysis.continuous_export.to_continuous_control`).
 
     With analysis points (:mod:`.points`): ``inputs=[signal, ...], outputs=[signal, ...]``
     gives the ``StateSpace`` from additive perturbations at the inputs to the outputs, the rest
@@ -284,6 +288,13 @@ def to_control(diagram: Diagram, seed: int | None = None, *, linear: bool | None
     """
     import control
 
+    if continuous:
+        if inputs is not None or outputs is not None or loop is not None or linear:
+            raise ValueError("continuous=True exports the whole continuous diagram as an nlsys; "
+                             "analysis points and linear=True give the sampled system")
+        from .continuous_export import to_continuous_control
+
+        return to_continuous_control(diagram, seed)
     if inputs is not None or outputs is not None or loop is not None:
         from . import points
 
@@ -383,7 +394,8 @@ def rebuilt(diagram: Diagram, replace: dict | None = None, *, limits: bool = Tru
                              duration=diagram.duration,
                              seed=diagram.seed if seed is None else seed,
                              batch=diagram.batch if batch is None else batch,
-                             texts=diagram.texts, overrides=diagram.overrides, spec=diagram.spec)
+                             texts=diagram.texts, overrides=diagram.overrides, spec=diagram.spec,
+                             solver=diagram.solver)
     for b, blk in diagram.blocks.items():
         new = replace.get(b) or type(blk)(**block_params(blk))  # a block belongs to one diagram
         builder.add(b, new, location=blk.location, param_locations=blk.param_locations)

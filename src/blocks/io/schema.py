@@ -5,6 +5,7 @@ from typing import Any
 
 from ..core.block import Registry
 from ..core.params import Param
+from ..core.solver import METHODS
 from .spec import METRIC_NAME_PATTERN, METRIC_PATTERN
 from .subsystems import DIAGRAM_PARAM, REF_PATTERN, SUBSYSTEM
 
@@ -32,6 +33,17 @@ def _or_reference(s: dict[str, Any]) -> dict[str, Any]:
         own = {k: s.pop(k) for k in ("type", "enum") if k in s}
         s["anyOf"] = [own, _REFERENCE]
     return s
+
+
+#: ``solver:``, the integration of continuous states (blocks.core.solver)
+_SOLVER = {"description": "solver of the continuous states: a method name or its settings",
+           "anyOf": [{"enum": list(METHODS)},
+                     {"type": "object", "additionalProperties": False,
+                      "properties": {"method": {"enum": list(METHODS)},
+                                     "rtol": {"type": "number", "exclusiveMinimum": 0},
+                                     "atol": {"type": "number", "exclusiveMinimum": 0},
+                                     "max_step": {"type": "number", "exclusiveMinimum": 0},
+                                     "substeps": {"type": "integer", "minimum": 1}}}]}
 
 
 def param_schema(p: Param) -> dict[str, Any]:
@@ -152,6 +164,7 @@ def diagram_schema(registry: Registry) -> dict[str, Any]:
                                {"type": "array", "items": {"type": "integer", "minimum": 0},
                                 "minItems": 1}]},
             "batch": {"type": "integer", "minimum": 1},
+            "solver": _SOLVER,
             "blocks": {"type": "object",
                        "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
                        "additionalProperties": {"oneOf": [{"$ref": f"#/$defs/{t}"}
