@@ -93,3 +93,12 @@ def modules_blocks_help_imports() -> set[str]:
     proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return set(proc.stdout.split())
+
+
+@pytest.fixture(scope="session")
+def documentation() -> str:
+    """The README and every Markdown page under docs/, as one text: what a test reads to check
+    that a number the documentation states is the one the run gives."""
+    root = Path(__file__).resolve().parents[1]
+    pages = [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
+    return "\n".join(page.read_text() for page in pages)

@@ -203,15 +203,15 @@ def test_the_nn_weights_are_in_the_fmu_state(closed_loop_fmus, tmp_path):
 
 @pytest.mark.study
 def test_the_readme_example_runs_as_written_and_ends_where_the_native_run_does(tmp_path):
-    """README, 'A diagram as C or as an FMU': its three commands, from a folder of their own
+    """The FMU guide (docs/guide/fmu.md), 'A diagram as C or as an FMU': its three commands, from a folder of their own
     (the diagram's path made absolute), and the last line's q against the native run."""
     import os
     import re
     import subprocess
     import sys
 
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("### A diagram as C or as an FMU"):]
+    text = (ROOT / "docs" / "guide" / "fmu.md").read_text()
+    section = text[text.index("## A diagram as C or as an FMU"):]
     block = section[section.index("```bash\n") + 8:]
     lines = [line for line in block[:block.index("```")].splitlines() if line.strip()]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}

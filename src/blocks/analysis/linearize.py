@@ -84,7 +84,27 @@ def linearize(diagram: Diagram, op: OperatingPoint, *, seed: int | None = None):
     import control
 
     sys = to_control(diagram, seed=seed)
-    return control.linearize(sys, op.x, op.u, t=op.t, copy_names=True)
+    if op.u.size == 0:
+        sys, u = _with_an_unused_input(sys), np.zeros(1)
+    else:
+        u = op.u
+    return control.linearize(sys, op.x, u, t=op.t, copy_names=True)
+
+
+#: the input an autonomous diagram's linearisation is given (it enters nowhere: B = 0, D = 0)
+UNUSED_INPUT = "unused"
+
+
+def _with_an_unused_input(sys):
+    """``sys`` (no inputs) with one input that enters nowhere: python-control 0.10 cannot hold
+    a StateSpace with no inputs and one state or one output (a (1, 0) matrix loses its shape),
+    so an autonomous diagram is linearised with an input column of zeros."""
+    import control
+
+    return control.nlsys(lambda t, x, u, params: sys.updfcn(t, x, u[:0], params),
+                         lambda t, x, u, params: sys.outfcn(t, x, u[:0], params),
+                         inputs=[UNUSED_INPUT], outputs=sys.output_labels, states=sys.state_labels,
+                         dt=sys.dt, name=sys.name)
 
 
 def spectrum(A: np.ndarray | object) -> dict:

@@ -80,7 +80,7 @@ def test_fair_comparison_scheme_c_within_ranges(reproduction):
 
 
 @pytest.mark.slow
-def test_the_claims_as_the_readme_states_them(reproduction):
+def test_the_claims_as_the_readme_states_them(reproduction, documentation):
     """Prefilter better than torque compensation: not at any η on either path; B better than A:
     at the paper's η and at the best η, on both paths. The README's table is the run's (Scheme
     C's row, chaotic, is checked by the ranges of test_fair_comparison_scheme_c_within_ranges,
@@ -96,7 +96,7 @@ def test_the_claims_as_the_readme_states_them(reproduction):
     assert "## Fair comparison: every scheme at its own best η" in text
     assert text.count("Section III): at each one's best η it does not hold") == 4
     assert text.count("Section VI): at each one's best η it holds") == 2
-    readme = (ROOT / "README.md").read_text()
+    readme = documentation
     for path in fair.FAIR_PATHS:
         for s in ("A", "B", "torque"):  # C's row is chaotic: its ranges are above
             e = table[path][s]
@@ -108,7 +108,7 @@ def test_the_claims_as_the_readme_states_them(reproduction):
 
 
 @pytest.mark.slow
-def test_whole_loop_eta_edge(reproduction):
+def test_whole_loop_eta_edge(reproduction, documentation):
     """The residual form's whole-loop edge (0.214, from the grid around the simple model's 0.93)
     is within 1.5× of the measured 0.2385, decided by the start-up transient (no orbit above the
     bracket); the literal form's period map grows at every η tried, so there is no figure."""
@@ -132,15 +132,15 @@ def test_whole_loop_eta_edge(reproduction):
         above = [c for c in res["candidates"] if c["eta"] > res["bracket"][1]]
         assert above and all(c["diverged_at"] is not None and c["diverged_at"] < 0.6 for c in above)
     assert "From the whole loop" in (out / "diagnostics.md").read_text()
-    readme = (ROOT / "README.md").read_text()
+    readme = documentation
     assert "| residual | 0.214 | 0.165, 0.278 | no orbit | 0.24 |" in readme
 
 
 @pytest.mark.slow
-def test_the_readme_states_the_ablations(reproduction):
+def test_the_readme_states_the_ablations(reproduction, documentation):
     m = reproduction[1]
     b, on = m["bias_only"], m["circle"]
-    readme = (ROOT / "README.md").read_text()
+    readme = documentation
     assert f"A: E_p {b['A']['Ep']:.3g} ({on['A']['Ep']:.3g} with the full network)" in readme
     assert f"B: {b['B']['Ep']:.3g} ({on['B']['Ep']:.3g}: the biases alone do slightly better)" in readme
     assert f"torque compensator: {b['torque']['Ep']:.4g}, the same as the full network to 7 digits" in readme

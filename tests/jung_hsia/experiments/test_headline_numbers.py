@@ -77,9 +77,9 @@ def table_row(text: str, title: str, label: str) -> list[str]:
 
 
 @pytest.mark.slow
-def test_the_readme_states_what_the_runs_give(reproduction):
+def test_the_readme_states_what_the_runs_give(reproduction, documentation):
     """The README's rounded numbers are the pinned runs' numbers, rounded."""
-    readme = (ROOT / "README.md").read_text()
+    readme = documentation
     m = reproduction[1]
     title = "Table 1 (circle"
     for key, label in (("Ep", "E_p"), ("Ev", "E_v"), ("Ec", "E_c")):
