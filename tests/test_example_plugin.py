@@ -42,7 +42,7 @@ def test_the_example_packages_own_tests_pass(with_plugin):
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"],
                           cwd=PACKAGE, env=with_plugin, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "5 passed" in proc.stdout
+    assert "10 passed" in proc.stdout
 
 
 def test_plugin_option_lists_the_type_with_its_origin(with_plugin):
@@ -70,6 +70,22 @@ def test_a_diagram_naming_the_type_runs_with_the_option_or_its_plugins_list(with
                       env=with_plugin, cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
         assert "smooth.y" in proc.stdout
+
+
+def test_the_plugins_nlsys_pendulum_runs_from_its_diagram_with_a_swept_length(with_plugin, tmp_path):
+    described = blocks("--plugin", "blocks_ema", "list", "Pendulum", env=with_plugin)
+    assert described.stdout.startswith("Pendulum (plugin blocks_ema)\n"), described.stderr
+    assert "length" in described.stdout and "m" in described.stdout
+    proc = blocks("sweep", PACKAGE / "pendulum.yaml", "--grid", "length=0.4,1.2",
+                  "--metric", "E=ref.y - plant.y", "--out", tmp_path / "sw", "--no-progress",
+                  env=with_plugin, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rows = (tmp_path / "sw" / "summary.csv").read_text().splitlines()[1:]
+    assert [row.split(",")[0] for row in rows] == ["0.4", "1.2"]
+    assert rows[0].split(",")[1] != rows[1].split(",")[1]  # each row its own pendulum
+    line = one_error_line(blocks("check", PACKAGE / "pendulum.yaml", "--set", "length=0",
+                                 env=with_plugin))
+    assert "plant" in line and "length" in line and "must be positive" in line
 
 
 def test_a_sweep_over_the_plugins_parameter_runs_its_rows(with_plugin, tmp_path):

@@ -1,4 +1,5 @@
-"""An example plugin: importing this module registers the block type ``ExponentialAverage``.
+"""An example plugin: importing this module registers the block types ``ExponentialAverage``
+(here) and ``Pendulum`` (a ``NonlinearSystem`` made from a ``control.nlsys``, in ``pendulum``).
 
 The contract (README, "User block types"): a module whose import registers block types with
 ``blocks.core.register``; ``blocks`` imports it because the user installed it (entry point
@@ -13,6 +14,8 @@ import numpy as np
 
 from blocks.core import Block, Param, register
 from blocks.core.params import row_array
+
+from .pendulum import Pendulum, pendulum_system  # noqa: F401  (registers Pendulum)
 
 
 @register
