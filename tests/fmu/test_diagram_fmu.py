@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DIAGRAMS
 from fmpy import read_model_description, simulate_fmu
 from fmu_raw_calls import DISCARD, ERROR, OK, Instance2, Instance3, RawFMU
 
@@ -16,6 +15,9 @@ from blocks.core import DiagramBuilder, DivergenceError, Simulator
 from blocks.fmu.diagram import export_diagram_fmu, fmu_unit
 
 ROOT = Path(__file__).resolve().parents[2]
+# the toolkit tests' diagrams (not imported from conftest: another folder's conftest may be the
+# module of that name when tests of several folders are collected together)
+DIAGRAMS = ROOT / "tests" / "diagrams"
 LOOP, INPORT = DIAGRAMS / "first_order_loop.yaml", DIAGRAMS / "inport_loop.yaml"
 INSTANCE = {2: Instance2, 3: Instance3}
 

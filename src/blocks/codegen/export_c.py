@@ -100,7 +100,7 @@ def _identifier(text: str) -> str:
 
 
 def _comment(text: str) -> str:
-    """``text`` safe inside a C comment (a parameter such as Product's ops '*/' would end it)."""
+    """``text`` safe inside a C comment (a parameter such as Product's ops ``'*/'`` would end it)."""
     return str(text).replace("*/", "* /").replace("/*", "/ *")
 
 
