@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DIAGRAMS
 from fmpy import read_model_description, simulate_fmu
 from fmu_raw_calls import DISCARD, ERROR, OK, Instance2, Instance3, RawFMU
 
@@ -16,6 +15,9 @@ from blocks.core import DiagramBuilder, DivergenceError, Simulator
 from blocks.fmu.diagram import export_diagram_fmu, fmu_unit
 
 ROOT = Path(__file__).resolve().parents[2]
+# the toolkit tests' diagrams (not imported from conftest: another folder's conftest may be the
+# module of that name when tests of several folders are collected together)
+DIAGRAMS = ROOT / "tests" / "diagrams"
 LOOP, INPORT = DIAGRAMS / "first_order_loop.yaml", DIAGRAMS / "inport_loop.yaml"
 INSTANCE = {2: Instance2, 3: Instance3}
 
@@ -203,15 +205,15 @@ def test_the_nn_weights_are_in_the_fmu_state(closed_loop_fmus, tmp_path):
 
 @pytest.mark.study
 def test_the_readme_example_runs_as_written_and_ends_where_the_native_run_does(tmp_path):
-    """README, 'A diagram as C or as an FMU': its three commands, from a folder of their own
+    """The FMU guide (docs/guide/fmu.md), 'A diagram as C or as an FMU': its three commands, from a folder of their own
     (the diagram's path made absolute), and the last line's q against the native run."""
     import os
     import re
     import subprocess
     import sys
 
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("### A diagram as C or as an FMU"):]
+    text = (ROOT / "docs" / "guide" / "fmu.md").read_text()
+    section = text[text.index("## A diagram as C or as an FMU"):]
     block = section[section.index("```bash\n") + 8:]
     lines = [line for line in block[:block.index("```")].splitlines() if line.strip()]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
