@@ -159,3 +159,28 @@ def test_the_report_places_the_diagrams_eta_against_the_measured_edges(tmp_path)
     assert "Why the literal form diverges" not in text
     assert "η is 2 times above the residual form's edge" in text
     assert "above the literal form's edge" in text and "(it diverges)" in text
+
+
+@pytest.mark.filterwarnings("ignore:stability_margins")
+def test_a_multirate_diagram_gets_its_points_and_says_why_the_one_step_map_is_left_out(
+        tmp_path, capsys):
+    """sampled_data: controller 1/(z − 0.9) at 0.1 s on a 0.02 s tick, so the one-step map
+    has held outputs as hidden states and is not analysed, while the loop at err.y, lifted to
+    0.1 s, is C(z)·P(z) with P the plant c2d'ed (ZOH) at the slow period."""
+    import control
+
+    assert main(["analyze", str(ROOT / "diagrams/sampled_data.yaml"), "--loop", "err.y",
+                 "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "analysis.json").read_text())
+    assert "single-rate" in data["linearised"]["left_out"]
+    C = control.tf([1.0], [1.0, -0.9], 0.1)
+    P = control.c2d(control.tf([0.5], [0.1, 1.0]), 0.1, "zoh")
+    gm, pm, _, w_gm, w_pm, _ = control.stability_margins(C * P)
+    loop = data["loop"]
+    assert loop["nyquist_frequency"] == pytest.approx(np.pi / 0.1)
+    assert [loop["gain_margin"], loop["phase_margin"], loop["wc_gain"], loop["wc_phase"]] == \
+        pytest.approx([gm, pm, w_gm, w_pm], rel=1e-6)
+    report = (tmp_path / "report.md").read_text()
+    assert "single-rate" in report and "## The loop at `err.y`" in report
+    assert not (tmp_path / "eigenvalues.png").exists()
+    assert "one-step map left out" in capsys.readouterr().out

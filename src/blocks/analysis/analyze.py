@@ -24,7 +24,14 @@ from .sections import RESERVED, AnalysisContext, applicable
 def section_linearised(diagram: Diagram, at: float, seed: int) -> dict:
     """The toolkit's own section, for any diagram with state: ``control.linearize`` of the
     one-step map about the scheduler's state at ``at`` (s), its eigenvalues, spectral radius and
-    verdict, checked against central differences of the scheduler's tick."""
+    verdict, checked against central differences of the scheduler's tick. A multirate diagram
+    has no such map (its held outputs are hidden states): the section is then only
+    ``left_out``, the reason, and the analysis points lift the diagram to its rate period."""
+    if diagram.rate_period > 1:
+        return {"left_out": f"the one-step map is exported for single-rate diagrams only; this "
+                            f"one's blocks run every {diagram.rate_period} ticks between them "
+                            f"(--loop and --io lift it to its rate period, "
+                            f"{diagram.T * diagram.rate_period:g} s)"}
     op = operating_point(diagram, at, seed=seed)
     lin = linearize(diagram, op, seed=seed)
     spec = spectrum(lin)

@@ -48,6 +48,8 @@ def z_plane(eigenvalues, title: str, path: Path) -> Path:
 def linearised_figures(result: dict, out: Path) -> list[Path]:
     """The linearised section's figure, ``eigenvalues.png`` in ``out``."""
     lin = result["linearised"]
+    if "left_out" in lin:
+        return []
     return [z_plane(lin["_plot"]["eigenvalues"], f"{result['diagram']}: one-step map at t = {lin['t']:g} s",
                     Path(out) / "eigenvalues.png")]
 

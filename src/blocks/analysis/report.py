@@ -129,7 +129,8 @@ def io_report(result: dict) -> list[str]:
 def summary(result: dict) -> list[str]:
     """A few lines for the terminal."""
     lin = result["linearised"]
-    lines = [f"{result['diagram']}: {lin['n_states']} states; one-step map at t = {lin['t']:g} s: "
+    lines = [f"{result['diagram']}: one-step map left out: {lin['left_out']}" if "left_out" in lin else
+             f"{result['diagram']}: {lin['n_states']} states; one-step map at t = {lin['t']:g} s: "
              f"spectral radius {lin['spectral_radius']:.6g} ({lin['verdict']}"
              + ("" if lin["differentiable"] else "; not differentiable there, try --at") + ")"]
     if "loop" in result:
@@ -148,6 +149,23 @@ def summary(result: dict) -> list[str]:
     return lines
 
 
+def _linearised_text(lin: dict) -> str:
+    """Section 1's paragraph: the one-step map's spectrum, or why it is left out."""
+    if "left_out" in lin:
+        return f"Left out: {lin['left_out']}."
+    return (f"Operating point: the scheduler's state at t = {lin['t']:g} s ({lin['n_states']} states). "
+            f"`control.linearize` of `blocks.to_control(diagram)` there has spectral radius "
+            f"**{lin['spectral_radius']:.6g}**: the linearisation is **{lin['verdict']}** "
+            "(|λ| within 1e-6 of 1 counts as marginal: python-control differences with a step of 1e-6). "
+            f"Against central differences of the scheduler's one-step map it differs by at most "
+            f"{lin['central_difference_mismatch']:.3g} (relative)"
+            + ("." if lin["differentiable"] else
+               f": **the map is not differentiable here** (worst column {lin['least_smooth_state']}; "
+               "e.g. friction's sgn(q̇) with a joint at rest, or a 0/1 flag), so these eigenvalues "
+               "describe a jump, not a linearisation; choose another time with `--at`.")
+            + " Flags (`primed` states) are left out of that comparison. Figure: `eigenvalues.png`.")
+
+
 def markdown(result: dict) -> str:
     """report.md's text: the linearised section, then each registered section's."""
     lin = result["linearised"]
@@ -158,18 +176,7 @@ def markdown(result: dict) -> str:
     if "row" in result:  # one row of a diagram with per-row parameters (analyze_rows)
         given = ", ".join(f"`{k}` = {v}" for k, v in result["per_row"].items())
         out += [f"Batch row {result['row']} of the diagram, its configuration alone: {given}.", ""]
-    out += ["## 1. The linearised one-step map", "",
-            f"Operating point: the scheduler's state at t = {lin['t']:g} s ({lin['n_states']} states). "
-            f"`control.linearize` of `blocks.to_control(diagram)` there has spectral radius "
-            f"**{lin['spectral_radius']:.6g}**: the linearisation is **{lin['verdict']}** "
-            "(|λ| within 1e-6 of 1 counts as marginal: python-control differences with a step of 1e-6). "
-            f"Against central differences of the scheduler's one-step map it differs by at most "
-            f"{lin['central_difference_mismatch']:.3g} (relative)"
-            + ("." if lin["differentiable"] else
-               f": **the map is not differentiable here** (worst column {lin['least_smooth_state']}; "
-               "e.g. friction's sgn(q̇) with a joint at rest, or a 0/1 flag), so these eigenvalues "
-               "describe a jump, not a linearisation; choose another time with `--at`.")
-            + " Flags (`primed` states) are left out of that comparison. Figure: `eigenvalues.png`.", ""]
+    out += ["## 1. The linearised one-step map", "", _linearised_text(lin), ""]
     if "loop" in result:
         out += loop_report(result)
     if "io" in result:
