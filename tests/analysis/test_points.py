@@ -316,3 +316,63 @@ def test_loop_of_each_batch_row_against_the_analytic_margin(tmp_path):
         np.testing.assert_allclose([p["z"] for p in loop["closed_loop_poles"]], [[1 - k * T, 0.0]] * 2,
                                    atol=1e-12)
         assert np.allclose(data["io"][0]["dc_gain"], np.eye(2), atol=1e-9)
+
+
+SUBSYSTEMS = ROOT / "examples" / "subsystems"
+PLANT_SUBSYSTEM = """params: {}
+blocks:
+  u:   {type: Inport, params: {width: 1}}
+  lti: {type: LTISystem, params: {A: [[0.99]], B: [[0.01]], C: [[1.0]], D: [[0.0]], domain: discrete}}
+  y:   {type: Outport}
+wires:
+  - u.y -> lti.u
+  - lti.y -> y.u
+"""
+
+
+def subsystem_loop_CP():
+    """The PI subsystem (K = 2, K_I = 0.5, forward-Euler integrator) and the plant of
+    examples/subsystems/loop.yaml, built with python-control alone."""
+    T = 0.01
+    C = 2.0 + 0.5 * control.tf([T], [1.0, -1.0], T)
+    P = control.tf([0.01], [1.0, -0.99], T)
+    return C, P
+
+
+def test_points_take_a_subsystems_port_names_as_record_does(tmp_path):
+    """'ctl.u' (the controller subsystem's output) and 'plant.y' (with the plant a subsystem
+    too) name the signals in their place, as in `record`."""
+    C, P = subsystem_loop_CP()
+    z = np.exp(1j * OMEGA[:20] * 0.01)
+    d = blocks.load_diagram(SUBSYSTEMS / "loop.yaml")
+    G = blocks.to_control(d, inputs=["err.y"], outputs=["ctl.u"])
+    np.testing.assert_allclose(np.ravel(G(z)), np.ravel(control.feedback(C, P)(z)), rtol=1e-9)
+    G = blocks.to_control(d, inputs=["ctl.e"], outputs=["ctl.u"])   # a subsystem's input
+    np.testing.assert_allclose(np.ravel(G(z)), np.ravel(control.feedback(C, P)(z)), rtol=1e-9)
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "controller.yaml").write_text((SUBSYSTEMS / "lib/controller.yaml").read_text())
+    (tmp_path / "lib" / "plant.yaml").write_text(PLANT_SUBSYSTEM)
+    text = (SUBSYSTEMS / "loop.yaml").read_text()
+    text = text.replace("  plant: {type: LTISystem, params: {A: [[0.99]], B: [[0.01]], C: [[1.0]], "
+                        "D: [[0.0]], domain: discrete}}",
+                        "  plant: {type: Subsystem, params: {diagram: lib/plant.yaml}}")
+    assert "lib/plant.yaml" in text
+    (tmp_path / "loop.yaml").write_text(text.replace("ctl/i.y]", "ctl/i.y, plant.y]"))
+    d = blocks.load_diagram(tmp_path / "loop.yaml")
+    assert "plant" in d.subsystems
+    G = blocks.to_control(d, inputs=["err.y"], outputs=["plant.y"])
+    np.testing.assert_allclose(np.ravel(G(z)), np.ravel(control.feedback(C * P, 1)(z)), rtol=1e-9)
+    L = blocks.to_control(d, loop="plant.y")
+    np.testing.assert_allclose(np.ravel(L(z)), np.ravel((C * P)(z)), rtol=1e-9)
+    with pytest.raises(DiagramError, match="subsystem 'plant' has no port 'x'"):
+        blocks.to_control(d, inputs=["err.y"], outputs=["plant.x"])
+
+
+def test_cli_io_at_a_subsystems_port(tmp_path):
+    C, P = subsystem_loop_CP()
+    assert main(["analyze", str(SUBSYSTEMS / "loop.yaml"), "--io", "err.y:ctl.u",
+                 "--out", str(tmp_path)]) == 0
+    (entry,) = json.loads((tmp_path / "analysis.json").read_text())["io"]
+    assert (entry["input"], entry["output"]) == ("err.y", "ctl.u")
+    # C has its integrator's pole at z = 1, so C/(1 + C·P) there is 1/P(1)
+    assert entry["dc_gain"] == pytest.approx(abs(1 / P(1.0)), rel=1e-9)

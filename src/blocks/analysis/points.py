@@ -29,6 +29,7 @@ import numpy as np
 
 from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError
+from ..core.flatten import SEP
 from .export import (LINEAR_TYPES, SIGNAL_SEP, SOURCE_TYPES, Layout, OneStepMap, block_params,
                      diagram_seed, is_flag)
 from .linearize import OperatingPoint, operating_point, spectrum
@@ -54,6 +55,8 @@ def resolve(diagram: Diagram, signal: str) -> Point:
     if not isinstance(signal, str) or "." not in signal:
         raise DiagramError(f"an analysis point is a signal 'block.port', got {signal!r}")
     block, _, port = signal.rpartition(".")
+    if signal in diagram.aliases or block in diagram.subsystems:
+        return _subsystem_point(diagram, signal)
     blk = diagram.blocks.get(block)
     if blk is None:
         raise DiagramError(f"analysis point '{signal}': no block '{block}' in the diagram",
@@ -69,6 +72,22 @@ def resolve(diagram: Diagram, signal: str) -> Point:
     raise DiagramError(f"analysis point '{signal}' is not a port of {blk.type_label()} "
                        f"'{block}' (its ports: {known})", block=block, port=port,
                        location=blk.location)
+
+
+def _subsystem_point(diagram: Diagram, signal: str) -> Point:
+    """A subsystem's port ('ctl.u' outside, 'ctl/u.y' inside) as the flat signal in its place,
+    found as `record` and `limits` find it; at an input port that is the one branch of the
+    wire into the subsystem (the blocks inside it that the port fed)."""
+    (flat,) = diagram._resolve_signal(signal, None)
+    point = resolve(diagram, flat)
+    name, _, port = signal.rpartition(".")
+    path, _, inner = name.rpartition(SEP)
+    if name in diagram.subsystems and port in diagram.subsystems[name].inports:
+        path = name
+    elif not (path in diagram.subsystems and inner in diagram.subsystems[path].inports):
+        return Point(signal, point.source, point.feeds)
+    feeds = tuple(f for f in point.feeds if f[0].startswith(path + SEP))
+    return Point(signal, flat, feeds)
 
 
 def on_a_loop(diagram: Diagram, point: Point) -> bool:
