@@ -521,3 +521,10 @@ def test_every_given_at_block_level_and_in_params(tmp_path):
     assert "'every' is given twice" in str(err) and "line 5" in str(err)
     assert err.block == "g" and err.param == "every"
     assert_at(err, path, text, "every: 2")
+
+
+def test_an_unknown_top_level_override_names_solver_settings(tmp_path):
+    path = tmp_path / "d.yaml"
+    path.write_text(BASE)
+    with pytest.raises(DiagramError, match=r"solver\.<setting>"):
+        load_diagram(path, ["colour=3"])

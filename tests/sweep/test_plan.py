@@ -98,3 +98,41 @@ def test_default_chunk_is_250_rows():
     plan = make_plan(LOOP, grid=[parse_grid_option("k.K=linspace(0.01,0.06,300)")])
     assert [len(c.configs) for c in plan.chunks] == [250, 50]
 
+
+
+SAMPLED = "diagrams/sampled_data.yaml"   # hybrid: its solver integrates the plant
+SUBSYSTEM_LOOP = "examples/subsystems/loop.yaml"
+METRIC = {"E": "ref.y - plant.y"}
+
+
+def test_a_solver_setting_is_a_sweep_axis_as_it_is_an_override():
+    plan = make_plan(SAMPLED, grid=[parse_grid_option("solver.method=RK45,rk4")], metrics=METRIC)
+    assert plan.per_row == {"solver.method": False}
+    got = [(c.configs, plan.chunk_spec(c)[0].solver.method) for c in plan.chunks]
+    assert got == [([("RK45",)], "RK45"), ([("rk4",)], "rk4")]
+    assert len({c.key for c in plan.chunks}) == 2
+    with pytest.raises(DiagramError, match="unknown solver setting 'nosuch'; known: method"):
+        make_plan(SAMPLED, grid=[parse_grid_option("solver.nosuch=1,2")], metrics=METRIC)
+    with pytest.raises(DiagramError, match="sweep axis solver.method: 'solver.method' must be "
+                                           "one of .*, got 'nosuch'"):
+        make_plan(SAMPLED, grid=[parse_grid_option("solver.method=RK45,nosuch")], metrics=METRIC)
+
+
+def test_an_unknown_block_error_lists_no_subsystem_port_blocks():
+    with pytest.raises(DiagramError, match="unknown block") as info:
+        make_plan(SUBSYSTEM_LOOP, grid=[parse_grid_option("nope.K=1,2")], metrics=METRIC)
+    listed = info.value.message.split("blocks are: ")[1].split(", ")
+    assert "ctl/p" in listed and "plant" in listed
+    assert "ctl/e" not in listed and "ctl/u" not in listed
+
+
+def test_each_row_of_a_solver_axis_runs_as_the_same_override_does():
+    from blocks.sweep import sweep
+
+    table = sweep(SAMPLED, grid={"solver.method": ["RK45", "rk4"]}, metrics=METRIC,
+                  overrides=["duration=0.5"], progress=False)
+    for method, measured in zip(table["solver.method"], table["E"]):
+        alone = sweep(SAMPLED, grid={"seed": [0]}, metrics=METRIC, progress=False,
+                      overrides=["duration=0.5", f"solver.method={method}"])
+        assert measured == alone["E"][0], method
+    assert table["E"][0] != table["E"][1]   # the two methods' integrations differ

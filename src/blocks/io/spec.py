@@ -40,6 +40,7 @@ import yaml
 from ..core.block import Registry
 from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError, SourceLocation
+from ..core.flatten import INPORT, OUTPORT, SEP
 from ..core.params import brief_repr
 from ..core.settings import check_batch, check_seed, steps_for
 from ..core.solver import Solver, check_solver, with_setting
@@ -470,14 +471,32 @@ def apply_overrides(spec: DiagramSpec, overrides: list[str] | None) -> DiagramSp
             else:
                 shared = f", a shared parameter ({', '.join(spec.params)})" if spec.params else ""
                 raise DiagramError(f"cannot override '{key}': use T, duration, seed, batch"
-                                   f"{shared} or block.param", location=where)
-        elif key.startswith("solver.") and "solver" not in spec.blocks:
-            spec.solver = with_setting(spec.solver, key.split(".", 1)[1], value, location=where)
-            spec.locations["solver"] = where
+                                   f"{shared}, solver.<setting> or block.param", location=where)
+        elif is_solver_setting(spec, key):
+            set_solver_setting(spec, key, value, where)
         else:
             set_block_param(spec, key, value, where, "override")
         spec.overrides.append(text)
     return spec
+
+
+def is_solver_setting(spec: DiagramSpec, key: str) -> bool:
+    """Whether ``key`` names a solver setting (``solver.method``), not a block named solver."""
+    return key.startswith("solver.") and "solver" not in spec.blocks
+
+
+def set_solver_setting(spec: DiagramSpec, key: str, value, where) -> None:
+    """Set ``solver.<setting>`` in the spec, checked (an unknown setting or a bad value is a
+    DiagramError located at ``where``)."""
+    spec.solver = with_setting(spec.solver, key.split(".", 1)[1], value, location=where)
+    spec.locations["solver"] = where
+
+
+def settable_blocks(spec: DiagramSpec) -> list[str]:
+    """The blocks an override or sweep axis can name: all but the subsystems' Inports and
+    Outports, which flattening takes out of the diagram."""
+    return [n for n, b in spec.blocks.items()
+            if not (SEP in n and b.type in (INPORT, OUTPORT))]
 
 
 def set_block_param(spec: DiagramSpec, key: str, value, where, what: str) -> None:
@@ -486,7 +505,7 @@ def set_block_param(spec: DiagramSpec, key: str, value, where, what: str) -> Non
     bname, param = key.split(".", 1)
     if bname not in spec.blocks:
         raise DiagramError(f"{what} names an unknown block; blocks are: "
-                           f"{', '.join(spec.blocks)}", block=bname, location=where)
+                           f"{', '.join(settable_blocks(spec))}", block=bname, location=where)
     blk = spec.blocks[bname]
     if blk.type == SUBSYSTEM and param == DIAGRAM_PARAM:
         raise DiagramError(f"a subsystem's file is read with the diagram and cannot be changed "

@@ -22,8 +22,10 @@ from .. import catalog
 from ..core.errors import DiagramError, SourceLocation
 from ..core.results import code_fingerprint, numerical_versions
 from ..core.engines import AUTO, check_engine, engine_that_runs
+from ..core.solver import with_setting
 from ..io.plugins import load_plugins
-from ..io.spec import DiagramSpec, apply_overrides, build_diagram, load_spec, set_block_param
+from ..io.spec import (DiagramSpec, apply_overrides, build_diagram, is_solver_setting, load_spec,
+                       set_block_param, set_solver_setting, settable_blocks)
 from ..io.subsystems import SUBSYSTEM
 from . import metrics as _metrics
 from .axes import Axis, product, read_list, axes_from_section
@@ -94,6 +96,8 @@ class Plan:
                 spec.T = float(values[0])
             elif name in spec.params:  # a shared parameter
                 spec.params[name] = ({"per_row": values} if self.per_row[name] else values[0], where)
+            elif is_solver_setting(spec, name):  # batch-wide: chunks split by its value
+                set_solver_setting(spec, name, values[0], where)
             else:
                 set_block_param(spec, name, {"per_row": values} if self.per_row[name] else values[0],
                                 where, "sweep axis")
@@ -138,12 +142,23 @@ def make_plan(diagram: str | Path, *, grid: list[Axis] | None = None, configs_cs
         raise DiagramError(f"the chunk size must be a positive integer, got {size!r}")
     plan = Plan(str(diagram), base, names, configs, measured, duration, engine=engine)
     plan.per_row = {n: _per_row(base, n) for n in names}
+    _check_solver_values(base, names, configs)
     plan.chunks = _chunks(plan, size)
     first = _check(plan)
     plan.runs_on = engine_that_runs(engine, {type(b) for b in first.blocks.values()})  # in the keys
     plan.native_ticks = _ticks_outside_python(first, engine)
     _key_chunks(plan, first)
     return plan
+
+
+def _check_solver_values(spec: DiagramSpec, names, configs) -> None:
+    """Every value of a ``solver.<setting>`` axis checked before anything runs (an unknown
+    setting or a bad value is a DiagramError naming the axis)."""
+    for j, name in enumerate(names):
+        if is_solver_setting(spec, name):
+            for config in configs:
+                with_setting(spec.solver, name.split(".", 1)[1], config[j],
+                             location=SourceLocation(f"sweep axis {name}"))
 
 
 def _ticks_outside_python(diagram, engine: str) -> bool:
@@ -173,12 +188,15 @@ def _per_row(spec: DiagramSpec, name: str) -> bool:
         return False
     if name in spec.params:  # a shared parameter: per row where what it sets is
         return True
+    if is_solver_setting(spec, name):  # one solver per batch (values: _check_solver_values)
+        return False
     block, dot, param = name.partition(".")
     if not dot:
-        raise DiagramError(f"cannot sweep '{name}': use seed, T, a shared parameter or "
-                           f"block.param", location=where)
+        raise DiagramError(f"cannot sweep '{name}': use seed, T, a shared parameter, "
+                           f"solver.<setting> or block.param", location=where)
     if block not in spec.blocks:
-        raise DiagramError(f"sweep axis names an unknown block; blocks are: {', '.join(spec.blocks)}",
+        raise DiagramError(f"sweep axis names an unknown block; blocks are: "
+                           f"{', '.join(settable_blocks(spec))}",
                            block=block, location=where)
     btype = spec.blocks[block].type
     if btype == SUBSYSTEM:  # a subsystem's parameter: per row where what it sets is
