@@ -103,7 +103,8 @@ def analyze(diagram: Diagram, *, at: float = 0.0, seed: int | None = None, measu
     poles: :func:`blocks.analysis.points.loop_analysis`) and ``io``, one entry per (input,
     output) pair of signals in ``io`` (:func:`blocks.analysis.points.io_analysis`) where asked,
     then each registered section that applies (:func:`blocks.analysis.sections.applicable`), in
-    registration order. A diagram with per-row parameters is a DiagramError naming the first:
+    registration order (for a multirate diagram they are ``left_out_sections``, with the reason:
+    they build on the one-step map, which it has not). A diagram with per-row parameters is a DiagramError naming the first:
     :func:`analyze_rows` analyses it row by row."""
     found = per_row_parameters(diagram)
     if found:
@@ -118,6 +119,12 @@ def analyze(diagram: Diagram, *, at: float = 0.0, seed: int | None = None, measu
         result["loop"] = points.loop_analysis(diagram, loop, at=at, seed=seed)
     if io:
         result["io"] = points.io_analysis(diagram, io, at=at, seed=seed)
+    if "left_out" in result["linearised"]:
+        # the registered sections build on the one-step map about the operating point, which
+        # a multirate diagram does not have: they are left out for the same reason
+        result["left_out_sections"] = {section.name: result["linearised"]["left_out"]
+                                       for section in applicable(diagram)}
+        return result
     for section in applicable(diagram):
         entries = section.compute(diagram, AnalysisContext(float(at), seed, measure, log, result))
         if not isinstance(entries, dict) or section.name not in entries:

@@ -1,4 +1,5 @@
 """Eq. 5 numbers: analytic values for the paper's gains and python-control's own functions."""
+from pathlib import Path
 import control
 import numpy as np
 import pytest
@@ -103,3 +104,22 @@ def test_the_section_reports_eq5_from_the_points():
     text = "\n".join(error_dynamics_report({"error_dynamics": e}))
     assert "The same equation from the toolkit's analysis points" in text
     assert "K_P = 100, 100, 100 1/s²" in text and "ω_n = 10 rad/s, ζ = 1" in text
+
+
+def test_a_multirate_paper_diagram_leaves_the_papers_sections_out_and_says_why(tmp_path):
+    """scheme_b with the wrist every 4 ticks: no one-step map, so no section that builds on it,
+    with the reason in analysis.json (before: a KeyError from deep inside)."""
+    import json
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[3]
+    proc = subprocess.run([sys.executable, "-m", "blocks", "analyze", str(root / "diagrams" / "scheme_b.yaml"),
+                           "--set", "wrist.every=4", "--out", str(tmp_path)], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((tmp_path / "analysis.json").read_text())
+    assert "single-rate" in result["linearised"]["left_out"]
+    assert "error_dynamics" in result["left_out_sections"]
+    assert all("single-rate" in why for why in result["left_out_sections"].values())
+    assert "error_dynamics" not in result
