@@ -72,3 +72,41 @@ def test_the_continuous_export_reproduces_the_run():
 def test_the_continuous_export_refuses_a_discrete_block():
     with pytest.raises(DiagramError, match="block 'hold'.*discrete states x.*not purely continuous"):
         to_control(sampled_loop("RK45"), continuous=True)
+
+
+PLANT_YAML = """\
+blocks:
+  u: {type: Inport, params: {width: 1}}
+  p: {type: LTISystem, params: {num: [0.5], den: [0.1, 1.0], method: continuous}}
+  y: {type: Outport}
+wires: [u.y -> p.u, p.y -> y.u]
+"""
+
+GAIN_THEN_PLANT = """\
+name: gain_then_plant
+T: 0.01
+blocks:
+  u: {type: Inport, params: {width: 1}}
+  k: {type: Gain, params: {K: 2.0}}
+  %s
+wires: [u.y -> k.u, k.y -> %s.u]
+record: [%s.y]
+"""
+
+
+@pytest.mark.parametrize("nested", [False, True], ids=["flat", "subsystem"])
+def test_the_continuous_export_reads_its_input_through_a_gain(tmp_path, nested):
+    """A Gain between the Inport and the continuous plant is re-evaluated from the given u: the
+    response equals python-control's of the exact transfer function 2 * 0.5 / (0.1 s + 1)."""
+    from blocks import load_diagram
+    (tmp_path / "plant.yaml").write_text(PLANT_YAML)
+    plant = "plant: {type: Subsystem, params: {diagram: plant.yaml}}" if nested else \
+        "plant: {type: LTISystem, params: {num: [0.5], den: [0.1, 1.0], method: continuous}}"
+    (tmp_path / "top.yaml").write_text(GAIN_THEN_PLANT % (plant, "plant", "plant"))
+    sysc = to_control(load_diagram(tmp_path / "top.yaml"), continuous=True)
+    t = np.linspace(0.0, 2.0, 401)
+    u = np.sin(5.0 * t)
+    resp = ct.input_output_response(sysc, t, u, solve_ivp_method="RK45", solve_ivp_kwargs=TIGHT)
+    expected = ct.forced_response(ct.tf([2.0 * 0.5], [0.1, 1.0]), t, u)
+    assert np.max(np.abs(expected.outputs)) > 0.5
+    np.testing.assert_allclose(resp.outputs, expected.outputs, atol=1e-6)

@@ -61,20 +61,27 @@ def to_continuous_control(diagram: Diagram, seed: int | None = None):
             sim.set_input(s, u[pos:pos + w])
             pos += w
 
-    def update(t, x, u, params):
+    def evaluate(t, x, u) -> np.ndarray:
+        """Every output at (t, x, u), in schedule order, so that the blocks between an Inport
+        and a continuous block (not live: they only change at a tick) see this u; the states
+        X, packed, are returned."""
         set_inputs(u)
-        dx = part.derivative(float(t), states_of(x))
+        X = states_of(x)
+        part.derivative(float(t), X)  # states into the arena, at time t
+        with np.errstate(all="ignore"):
+            for call in output_calls:
+                call()
+        return X
+
+    def update(t, x, u, params):
+        dx = part.derivative(float(t), evaluate(t, x, u))
         out = np.empty(layout.n_states)
         for bname, sname, a, b in part.states:
             out[slices[f"{bname}.{sname}"]] = dx[0, a:b]
         return out
 
     def output(t, x, u, params):
-        set_inputs(u)
-        part.derivative(float(t), states_of(x))  # states into the arena, at time t
-        with np.errstate(all="ignore"):
-            for call in output_calls:  # every output at t, in schedule order
-                call()
+        evaluate(t, x, u)
         parts = [sim.view(s)[0] for s in layout.outputs]
         return np.concatenate(parts) if parts else np.zeros(0)
 
