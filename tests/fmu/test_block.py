@@ -559,3 +559,20 @@ def test_an_unwired_fmu_input_keeps_its_start_value_as_in_fmpy(lti_fmus, version
     np.testing.assert_array_equal(res["fmu.y"][:, 0, 0], ref["y"])
     u = 0.0 if u_start is None else u_start
     assert res["fmu.y"][0, 0, 0] == 0.25 + 0.5 * u and res["fmu.y"][1, 0, 0] != res["fmu.y"][0, 0, 0]
+
+
+def test_an_fmu_block_inside_a_subsystem_runs_as_the_native_lti_block(lti_fmus, tmp_path):
+    """Its name there is 'sub/fmu': the '/' must not reach the extraction folder's name."""
+    (tmp_path / "sub.yaml").write_text(
+        f"blocks:\n  u: {{type: Inport, params: {{width: 1}}}}\n"
+        f"  fmu: {{type: FMU, params: {{path: '{lti_fmus[2]}'}}}}\n  y: {{type: Outport}}\n"
+        f"wires: [u.y -> fmu.u, fmu.y -> y.u]\n")
+    (tmp_path / "top.yaml").write_text(
+        "T: 0.01\nblocks:\n  u: {type: Sine, params: {amplitude: 1.0, frequency: 3.0}}\n"
+        "  sub: {type: Subsystem, params: {diagram: sub.yaml}}\n"
+        "  ref: {type: LTISystem, params: {A: [[0.9, 0.1], [0.0, 0.8]], B: [[0.0], [1.0]], "
+        "C: [[1.0, 0.0]], D: [[0.5]], domain: discrete}}\n"
+        "wires: [u.y -> sub.u, u.y -> ref.u]\nrecord: [sub.y, ref.y]\n")
+    res = Simulator(load_diagram(tmp_path / "top.yaml")).run(steps=100)
+    assert np.abs(res["ref.y"]).max() > 1.0
+    np.testing.assert_allclose(res["sub/fmu.y"], res["ref.y"], rtol=0, atol=1e-13)

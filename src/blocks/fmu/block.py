@@ -252,7 +252,8 @@ class FMU(Block):
 
     # ------------------------------------------------------------------ run time
     def init(self, ctx):
-        folder = tempfile.mkdtemp(prefix=f"blocks-fmu-{self.name}-")
+        # a block in a subsystem is named 'sub/f': its '/' would name a folder that does not exist
+        folder = tempfile.mkdtemp(prefix=f"blocks-fmu-{self.name.replace('/', '_')}-")
         ctx.fmus = []
         # registered before anything can fail, and run at once if something does
         release = weakref.finalize(ctx, _release, ctx.fmus, folder)
