@@ -348,7 +348,7 @@ def cmd_export_c(args) -> int:
 
     program = export_c(load_diagram(args.diagram, args.overrides), args.out, args.name)
     print(f"wrote {len(program.files)} files to {args.out}: {program.name}.h documents the "
-          f"program; cc -std=c99 -O2 -ffp-contract=off main.c {' '.join(program.units)} -lm")
+          f"program; cc -std=c99 -O2 -ffp-contract=off your_main.c {' '.join(program.units)} -lm")
     return EXIT_OK
 
 

@@ -298,3 +298,72 @@ int main(void)
     out = subprocess.run([str(tmp_path / "run")], capture_output=True, text=True, check=True).stdout
     got = np.array([[float(v) for v in line.split()] for line in out.splitlines()])
     np.testing.assert_array_equal(got, np.array(python))
+
+
+CONTROLLER_YAML = """\
+blocks:
+  e: {type: Inport, params: {width: 1}}
+  i: {type: Integrator}
+  u: {type: Outport}
+wires: [e.y -> i.u, i.y -> u.u]
+"""
+
+COLLIDING_YAML = """\
+name: pi_loop
+T: 0.01
+blocks:
+  ref:   {type: Constant, params: {value: [1.0]}}
+  ctl:   {type: Subsystem, params: {diagram: controller.yaml}}
+  ctl_i: {type: Gain, params: {K: 1.0}}
+  plant: {type: UnitDelay}
+wires: [ref.y -> ctl.e, ctl.u -> plant.u, plant.y -> ctl_i.u]
+record: [plant.y, ctl/i.y, ctl_i.y]
+"""
+
+
+def colliding_diagram(folder: Path) -> Path:
+    """A diagram whose signals ctl/i.y (in a subsystem) and ctl_i.y have one C name."""
+    (folder / "controller.yaml").write_text(CONTROLLER_YAML)
+    (folder / "top.yaml").write_text(COLLIDING_YAML)
+    return folder / "top.yaml"
+
+
+def test_two_signals_with_one_c_macro_are_refused_naming_both(tmp_path, capsys):
+    from blocks.cli import main
+
+    with pytest.raises(DiagramError, match=r"'ctl/i\.y' and 'ctl_i\.y'.*PI_LOOP_CTL_I_Y"):
+        c_program(blocks.load_diagram(colliding_diagram(tmp_path)))
+    assert main(["export-c", str(tmp_path / "top.yaml"), "-o", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'ctl/i.y' and 'ctl_i.y'" in err and "\n" not in err
+    assert not (tmp_path / "c").exists()
+
+
+CONTINUOUS_YAML = """\
+T: 0.01
+blocks:
+  u: {type: Inport, params: {width: 1}}
+  p: {type: LTISystem, params: {num: [0.5], den: [0.1, 1.0], method: continuous}}
+wires: [u.y -> p.u]
+record: [p.y]
+"""
+
+
+@pytest.mark.parametrize("command", [["export-c"], ["export-fmu", "diagram"]])
+def test_an_export_of_continuous_states_says_they_have_no_c_form(tmp_path, capsys, command):
+    from blocks.cli import main
+
+    (tmp_path / "ct.yaml").write_text(CONTINUOUS_YAML)
+    assert main([*command, str(tmp_path / "ct.yaml"), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "continuous states" in err and "no C form" in err and "block 'p'" in err
+    assert "engine" not in err and "\n" not in err
+
+
+def test_the_success_line_names_the_main_file_the_header_does(tmp_path, capsys):
+    from blocks.cli import main
+
+    assert main(["export-c", str(LOOP), "-o", str(tmp_path / "c")]) == 0
+    line = capsys.readouterr().out.strip()
+    assert " your_main.c " in line
+    assert " your_main.c " in (tmp_path / "c" / "first_order_loop.h").read_text()

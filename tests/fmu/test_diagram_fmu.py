@@ -227,3 +227,35 @@ def test_the_readme_example_runs_as_written_and_ends_where_the_native_run_does(t
     q = np.array([float(v) for v in outputs[-1].strip().strip("[]").split()])
     native = _native(blocks.load_diagram(ROOT / "diagrams" / "scheme_b.yaml"))
     np.testing.assert_allclose(q, native["plant.q"][-1, 0], rtol=0, atol=1e-8)  # 8 decimals printed
+
+
+def test_two_variables_with_one_c_name_are_a_one_line_error(tmp_path, capsys):
+    from blocks.cli import main
+
+    (tmp_path / "controller.yaml").write_text(
+        "blocks:\n  e: {type: Inport, params: {width: 1}}\n  i: {type: Integrator}\n"
+        "  u: {type: Outport}\nwires: [e.y -> i.u, i.y -> u.u]\n")
+    (tmp_path / "top.yaml").write_text(
+        "name: pi_loop\nT: 0.01\nblocks:\n  ref: {type: Constant, params: {value: [1.0]}}\n"
+        "  ctl: {type: Subsystem, params: {diagram: controller.yaml}}\n"
+        "  ctl_i: {type: Gain, params: {K: 1.0}}\n  plant: {type: UnitDelay}\n"
+        "wires: [ref.y -> ctl.e, ctl.u -> plant.u, plant.y -> ctl_i.u]\n"
+        "record: [plant.y, ctl/i.y, ctl_i.y]\n")
+    assert main(["export-fmu", "diagram", str(tmp_path / "top.yaml"), "-o",
+                 str(tmp_path / "x.fmu")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'ctl/i.y' and 'ctl_i.y'" in err and "\n" not in err
+    assert not (tmp_path / "x.fmu").exists()
+
+
+def test_two_variables_with_one_fmu_slot_name_are_a_one_line_error(tmp_path, capsys):
+    """'_a.y' and 'a.y' have distinct export-c macros but one SLOT_a_y in the FMU's C."""
+    from blocks.cli import main
+
+    (tmp_path / "us.yaml").write_text(
+        "name: us\nT: 0.01\nblocks:\n  _a: {type: Constant, params: {value: [1.0]}}\n"
+        "  a: {type: Constant, params: {value: [2.0]}}\nrecord: [_a.y, a.y]\n")
+    assert main(["export-fmu", "diagram", str(tmp_path / "us.yaml"), "-o",
+                 str(tmp_path / "x.fmu")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'_a.y' and 'a.y'" in err and "SLOT_a_y" in err and "\n" not in err

@@ -372,6 +372,30 @@ def _port_unit(diagram, signal: str) -> tuple[str, str]:
     return (spec.unit, spec.doc) if spec is not None else ("", "")
 
 
+def _check_discrete(diagram) -> None:
+    """A DiagramError naming the blocks with continuous states: the program is the compiled
+    engine's kernels, and no kernel integrates (the run's integrator is Python)."""
+    continuous = [b for b, blk in diagram.blocks.items() if blk.continuous_states]
+    if continuous:
+        blk = diagram.blocks[continuous[0]]
+        raise DiagramError(f"export-c: the export needs every block in C, and continuous states "
+                           f"have no C form yet (block{'s' if len(continuous) > 1 else ''} "
+                           f"{', '.join(continuous)} {'have' if len(continuous) > 1 else 'has'} "
+                           f"them)", block=continuous[0], location=blk.location)
+
+
+def _check_unique_macros(prefix: str, names) -> None:
+    """A DiagramError naming two signals (or ports) whose C macros would be one and the same
+    (``ctl/i.y`` and ``ctl_i.y``: both PREFIX_CTL_I_Y)."""
+    owners: dict[str, str] = {}
+    for name in names:
+        macro = _macro(prefix, name)
+        other = owners.setdefault(macro, name)
+        if other != name:
+            raise DiagramError(f"export-c: the signals '{other}' and '{name}' would have the same "
+                               f"C name {macro}; rename one of their blocks")
+
+
 def c_program(diagram, name: str | None = None, *, seed=None) -> CProgram:
     """The C program of ``diagram`` (a built :class:`~blocks.core.diagram.Diagram`), one
     configuration with ``seed`` (default the diagram's). DiagramError (one line) for a diagram
@@ -381,6 +405,7 @@ def c_program(diagram, name: str | None = None, *, seed=None) -> CProgram:
     from .build import BuildError
 
     prefix = _identifier(name or diagram.name or "diagram")
+    _check_discrete(diagram)
     try:
         sim = Simulator(diagram, batch=1, seed=seed, engine="compiled")
         plan = sim.plan
@@ -447,6 +472,7 @@ def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, lib
                    for b, blk in diagram.blocks.items() if getattr(blk, "external_input", False))
     outputs = tuple(CPort(s, *signals[diagram.source_of(s)], *_port_unit(diagram, diagram.source_of(s)))
                     for s in diagram.recorded)
+    _check_unique_macros(prefix, [*signals, *(p.name for p in (*inputs, *outputs))])
     width = sim.arena.shape[1]
     header = _header(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries)
     body = _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width)

@@ -15,8 +15,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..codegen.export_c import CProgram, c_program
+from ..core.errors import DiagramError
 from .export import FMUModel, build_fmu
-from .variables import UNITS, Variable, slot_macro
+from .variables import UNITS, Layout, Variable, slot_macro
 
 __all__ = ["diagram_model", "export_diagram_fmu", "fmu_unit"]
 
@@ -155,6 +156,10 @@ def diagram_model(diagram, name: str | None = None, *, seed=None,
         if port.name not in seen:
             seen.add(port.name)
             outputs.append(_variable(port, "output", depends_on=tuple(v.name for v in inputs)))
+    try:  # the FMU's own C names (SLOT_...) of its variables must differ too
+        Layout(inputs + tuple(outputs), 2)
+    except ValueError as exc:
+        raise DiagramError(f"export-fmu: {exc}; rename one of their blocks") from None
     sources = dict(program.files)
     sources["model.c"] = _model_c(program)
     about = (getattr(getattr(diagram, "spec", None), "description", "") or
