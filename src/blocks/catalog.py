@@ -22,7 +22,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from .core.block import REGISTRY, Registry
+from .core.registry import REGISTRY, Registry
 
 #: the toolkit's packages whose import registers block types; order is irrelevant
 BLOCK_PACKAGES = ("blocks.library", "blocks.fmu.block")

@@ -5,7 +5,7 @@ import inspect
 from dataclasses import dataclass
 
 from .catalog import plugin_of
-from .core.block import Registry
+from .core.registry import Registry
 from .core.diagram import DiagramBuilder
 from .core.errors import DiagramError
 

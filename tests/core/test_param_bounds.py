@@ -2,7 +2,7 @@
 import pytest
 
 from blocks.core import Block, DiagramError
-from blocks.core.block import Registry
+from blocks.core.registry import Registry
 from blocks.core.params import Param, ParamError
 from blocks.io import load_diagram
 from blocks.io.schema import diagram_schema

@@ -56,7 +56,7 @@ def test_yaml_1_2_values_reach_parameters_and_overrides():
     # library has none)
     from blocks import catalog
     from blocks.core import Block, Param
-    from blocks.core.block import Registry
+    from blocks.core.registry import Registry
     from blocks.io.spec import apply_overrides, build_diagram, parse_text
 
     class Switch(Block):

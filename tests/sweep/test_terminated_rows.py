@@ -6,7 +6,7 @@ import pytest
 
 from blocks import catalog
 from blocks.core import Block, Param, RunTerminated
-from blocks.core.block import Registry
+from blocks.core.registry import Registry
 from blocks.sweep import make_plan, run_plan
 from blocks.sweep.axes import parse_grid_option
 

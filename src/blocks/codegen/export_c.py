@@ -29,6 +29,8 @@ import numpy as np
 
 from ..core.errors import DiagramError
 from .build import library_of_symbol
+from .c_header import header_text
+from .c_text import c_double, c_string, dtype_c, identifier, literal, numbers, signal_macro
 from .runner import JOB, JOB_TICK, NativeKernel, _natives_of
 
 __all__ = ["CPort", "CProgram", "c_program", "export_c", "C_FLAGS"]
@@ -83,61 +85,6 @@ class CProgram:
             path.write_text(text, encoding="utf-8")
             paths.append(path)
         return paths
-
-
-_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if "
-    "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary NULL m".split())
-
-
-def _identifier(text: str) -> str:
-    """A C identifier for ``text`` (a block or field name): other characters become '_', and a
-    keyword (or the model's own ``m``) gets a trailing '_'."""
-    name = re.sub(r"\W", "_", text)
-    name = name if name and not name[0].isdigit() else "_" + name
-    return name + "_" if name in _KEYWORDS else name
-
-
-def _comment(text: str) -> str:
-    """``text`` safe inside a C comment (a parameter such as Product's ops ``'*/'`` would end it)."""
-    return str(text).replace("*/", "* /").replace("/*", "/ *")
-
-
-def _c_string(text: str) -> str:
-    return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def _c_double(x: float) -> str:
-    if math.isnan(x):
-        return "NAN"
-    if math.isinf(x):
-        return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
-    text = repr(float(x))
-    return text if any(c in text for c in ".en") else text + ".0"
-
-
-def _literal(value, c_type: str) -> str:
-    return _c_double(float(value)) if c_type in ("double", "float") else str(int(value))
-
-
-def _numbers(values, c_type: str, per_line: int = 6, indent: str = "    ") -> str:
-    items = [_literal(v, c_type) for v in values]
-    return (",\n" + indent).join(", ".join(items[i:i + per_line])
-                                 for i in range(0, len(items), per_line))
-
-
-def _dtype_c(dtype: np.dtype) -> str | None:
-    """The C type of a numpy array's elements, or None."""
-    if dtype == np.float64:
-        return "double"
-    if dtype.kind in "iu":
-        for c_type, ct in (("long", ctypes.c_long), ("int", ctypes.c_int),
-                           ("long long", ctypes.c_longlong), ("short", ctypes.c_short),
-                           ("signed char", ctypes.c_byte)):
-            if ctypes.sizeof(ct) == dtype.itemsize:
-                return ("unsigned " + c_type.replace("signed ", "")) if dtype.kind == "u" else c_type
-    return None
 
 
 @dataclass(eq=False)
@@ -203,7 +150,7 @@ class _Writer:
     def type_name(self, ctype) -> str:
         if isinstance(ctype, type) and issubclass(ctype, ctypes.Structure):
             self.declare(ctype)
-            return self.struct_names.get(ctype) or _identifier(ctype.__name__.lstrip("_"))
+            return self.struct_names.get(ctype) or identifier(ctype.__name__.lstrip("_"))
         if ctype is ctypes.c_void_p or ctype is ctypes.c_char_p:
             return "void *"
         if isinstance(ctype, type) and issubclass(ctype, ctypes._Pointer):
@@ -226,7 +173,7 @@ class _Writer:
             return
         self._declared.add(struct)
         fields = [f"    {self.declaration(f[1], f[0])};" for f in struct._fields_]
-        name = self.struct_names.get(struct) or _identifier(struct.__name__.lstrip("_"))
+        name = self.struct_names.get(struct) or identifier(struct.__name__.lstrip("_"))
         self.typedefs.append("typedef struct {\n" + "\n".join(fields) + f"\n}} {name};")
 
     # ---------------------------------------------------------------- regions
@@ -252,7 +199,7 @@ class _Writer:
         return inside[0] if inside else None
 
     def _name(self, region: _Region, hint: str) -> None:
-        base = _identifier(hint)
+        base = identifier(hint)
         name, n = base, 2
         while name in self._names:
             name, n = f"{base}_{n}", n + 1
@@ -266,7 +213,7 @@ class _Writer:
             if not obj.flags.c_contiguous:
                 raise DiagramError(f"export-c: {hint}: a job points into an array that is not "
                                    f"contiguous")
-            region.c_type = _dtype_c(obj.dtype) or ""
+            region.c_type = dtype_c(obj.dtype) or ""
             if not region.c_type:
                 raise DiagramError(f"export-c: {hint}: a job points into an array of {obj.dtype}, "
                                    f"which has no C type here")
@@ -322,7 +269,7 @@ class _Writer:
                     return  # <prefix>_init clears the struct
                 table = self._table_name(hint)
                 self.tables.append(f"static const {c_type} {table}[{values.size}] = {{\n    "
-                                   f"{_numbers(values, c_type)}\n}};")
+                                   f"{numbers(values, c_type)}\n}};")
                 self.bind.append(f"memcpy({lvalue}, {table}, sizeof {lvalue});")
                 return
             for i in range(ctype._length_):
@@ -335,10 +282,10 @@ class _Writer:
             return
         c_type = self.type_name(ctype)
         if value or math.copysign(1.0, float(value)) < 0:  # init clears the rest (not -0.0)
-            self.bind.append(f"{lvalue} = {_literal(value, c_type)};")
+            self.bind.append(f"{lvalue} = {literal(value, c_type)};")
 
     def _table_name(self, hint: str) -> str:
-        base = _identifier(hint)
+        base = identifier(hint)
         name, n = base, 2
         while name in self._names:
             name, n = f"{base}_{n}", n + 1
@@ -389,7 +336,7 @@ def _check_unique_macros(prefix: str, names) -> None:
     (``ctl/i.y`` and ``ctl_i.y``: both PREFIX_CTL_I_Y)."""
     owners: dict[str, str] = {}
     for name in names:
-        macro = _macro(prefix, name)
+        macro = signal_macro(prefix, name)
         other = owners.setdefault(macro, name)
         if other != name:
             raise DiagramError(f"export-c: the signals '{other}' and '{name}' would have the same "
@@ -404,7 +351,7 @@ def c_program(diagram, name: str | None = None, *, seed=None) -> CProgram:
     from ..core.simulator import Simulator
     from .build import BuildError
 
-    prefix = _identifier(name or diagram.name or "diagram")
+    prefix = identifier(name or diagram.name or "diagram")
     _check_discrete(diagram)
     try:
         sim = Simulator(diagram, batch=1, seed=seed, engine="compiled")
@@ -460,10 +407,6 @@ def _signal_table(diagram, sim) -> dict[str, tuple[int, int]]:
     return dict(sorted(table.items(), key=lambda item: item[1][0]))
 
 
-def _macro(prefix: str, signal: str) -> str:
-    return f"{prefix.upper()}_{_identifier(signal).upper()}"
-
-
 def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries) -> CProgram:
     signals = _signal_table(diagram, sim)
     start = sim.arena[0].copy()
@@ -474,7 +417,7 @@ def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, lib
                     for s in diagram.recorded)
     _check_unique_macros(prefix, [*signals, *(p.name for p in (*inputs, *outputs))])
     width = sim.arena.shape[1]
-    header = _header(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries)
+    header = header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries)
     body = _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width)
     files = {f"{prefix}.h": header, f"{prefix}.c": body}
     units = [f"{prefix}.c"]
@@ -487,130 +430,6 @@ def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, lib
     steps = int(round(diagram.duration / diagram.T)) if getattr(diagram, "duration", None) else 0
     return CProgram(prefix, files, tuple(units), float(plan.T), steps, inputs, outputs, width,
                     signals, start)
-
-
-def _port_lines(prefix: str, ports, what: str) -> list[str]:
-    """The documentation lines of inputs or outputs, for the header's comment."""
-    lines = []
-    for p in ports:
-        unit = f", {p.unit}" if p.unit else ""
-        doc = f": {p.doc}" if p.doc else ""
-        lines.append(_comment(f"   {_macro(prefix, p.name)} = {p.offset}: {what} {p.name}, "
-                              f"{p.width} value{'s' if p.width > 1 else ''}{unit}{doc}"))
-    return lines
-
-
-def _parameter_lines(diagram) -> list[str]:
-    """One comment line per block: its type and the parameters the diagram gives it."""
-    lines = []
-    for bname, blk in diagram.blocks.items():
-        params = getattr(blk, "_param_values", None) or {}
-        given = []
-        for key, value in params.items():
-            spec = getattr(type(blk), key, None)
-            unit = getattr(spec, "unit", "") if spec is not None else ""
-            text = np.array2string(np.asarray(value), separator=", ", threshold=12) \
-                if not isinstance(value, str) else repr(value)
-            given.append(f"{key} = {' '.join(text.split())}{' ' + unit if unit else ''}")
-        label = blk.type_label() if hasattr(blk, "type_label") else type(blk).__name__
-        lines.append(_comment(f"   {bname}: {label}" + (f"; {'; '.join(given)}" if given else "")))
-    return lines
-
-
-def _usage(prefix: str) -> str:
-    """The header's example of a run, its comments aligned."""
-    rows = [(f"{prefix}_model m;", ""),
-            (f"{prefix}_init(&m);", "the state at t = 0, and the outputs of tick 0"),
-            (f"m.signals[{prefix.upper()}_<INPUT> + i] = ...;", "set the inputs of tick k"),
-            (f"{prefix}_outputs(&m);", "the outputs of tick k again, after new inputs"),
-            (f"{prefix}_step(&m);", "the updates of tick k, then the outputs of k + 1"),
-            ("", "(nonzero: they diverged, see m.diverged)")]
-    width = max(len(code) for code, _ in rows) + 4
-    return "\n".join(f"       {code:{width}s}{about}".rstrip() for code, about in rows)
-
-
-def _header(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries) -> str:
-    guard = f"{prefix.upper()}_H"
-    units = " ".join([f"{prefix}.c"] + [f for lib in libraries for f in lib.compile_files])
-    job_fields = "\n".join(f"    {writer.declaration(type(r.obj), r.name)};" for r in writer.jobs)
-    data_fields = "\n".join(f"    {r.c_type} {r.name}[{r.obj.size}];  /* scratch and state of "
-                            f"a kernel */" for r in writer.data if r.kind == "state")
-    signal_lines = [f"#define {_macro(prefix, s)} {a}  /* {s}: {w} value{'s' if w > 1 else ''} */"
-                    for s, (a, w) in signals.items()]
-    signal_lines += [f"#define {_macro(prefix, p.name)} {p.offset}  /* the input {p.name} */"
-                     for p in inputs if _macro(prefix, p.name) not in
-                     {_macro(prefix, s) for s in signals}]
-    limits = [_comment(f"   {lim.signal}: |value| <= {lim.bound:g}") for lim in plan.limits]
-    about = _comment(getattr(getattr(diagram, "spec", None), "description", "") or "")
-    return f"""/* {prefix}.h: the diagram '{diagram.name}' as a C program, generated by blocks (do not edit).{chr(10) + '   ' + about if about else ''}
-
-   One tick k (t = k T, T = {_c_double(plan.T)} s) as `blocks run` computes it with the compiled
-   engine: the outputs of every block from the state and the inputs, a check that every signal and
-   state is finite (and within its limit), then the updates, x[k] -> x[k+1]. Standard C99, libc and
-   libm only:
-
-       cc -std=c99 -O2 -ffp-contract=off your_main.c {units} -lm
-
-   (-ffp-contract=off as blocks builds its kernels: no fused multiply-adds, the engine's bits.)
-   Every value lives in one {prefix}_model (no allocation, no globals but constant tables):
-   m.signals holds every signal and state at the columns below; m.tick is k.
-
-{_usage(prefix)}
-
-   Inputs (the diagram's Inport blocks; held until set again), by their column in signals:
-{chr(10).join(_port_lines(prefix, inputs, 'input')) or '   (none)'}
-   Outputs (the diagram's recorded signals), by their column in signals:
-{chr(10).join(_port_lines(prefix, outputs, 'output')) or '   (none)'}
-   Limits (beyond them a tick diverges, as in blocks):
-{chr(10).join(limits) or '   (none)'}
-   Blocks and their parameters (fixed in this program; their units as 'blocks list TYPE' gives):
-{chr(10).join(_parameter_lines(diagram))}
-*/
-#ifndef {guard}
-#define {guard}
-
-#define {prefix.upper()}_T {_c_double(plan.T)}  /* s: the sample time */
-#define {prefix.upper()}_WIDTH {width}  /* doubles in signals */
-#define {prefix.upper()}_STEPS {int(round(diagram.duration / plan.T)) if getattr(diagram, 'duration', None) else 0}  /* ticks of the diagram's run */
-
-/* every signal and state: its first column in signals */
-{chr(10).join(signal_lines)}
-
-{chr(10).join(writer.typedefs)}
-
-/* the kernels' jobs: what each C function of a block is called with (pointers into the model;
-   {prefix}_bind sets them) */
-typedef struct {{
-{job_fields or '    char none;'}
-}} {prefix}_jobs;
-
-typedef struct {{
-    long tick;                    /* k: the tick whose outputs come next, t = k T */
-    double signals[{width}];          /* every signal and state */
-{data_fields}
-    long diverged;                /* the first column found non-finite or beyond its limit, or -1 */
-    {prefix}_jobs jobs;
-}} {prefix}_model;
-
-/* the state at t = 0 and the outputs of tick 0; returns 0, or 1 if they diverge */
-int {prefix}_init({prefix}_model *m);
-/* point the jobs into *m again, after the model was copied (memcpy, a saved state) */
-void {prefix}_bind({prefix}_model *m);
-/* the outputs of tick m->tick from its state and inputs; returns 0, or 1 if a signal or state is
-   non-finite or beyond its limit (m->diverged is its column, {prefix}_signal_at names it) */
-int {prefix}_outputs({prefix}_model *m);
-/* the updates of tick m->tick, which must follow its outputs; m->tick + 1 after */
-void {prefix}_update({prefix}_model *m);
-/* one tick: the updates of tick m->tick (whose outputs are in signals), then the outputs of the
-   next with the inputs as they are; returns 0, or 1 if those diverge (as {prefix}_outputs) */
-int {prefix}_step({prefix}_model *m);
-/* nothing to free: the model holds no resources; clears it */
-void {prefix}_terminate({prefix}_model *m);
-/* the name of the signal or state at a column of signals ("" beyond them) */
-const char *{prefix}_signal_at(long column);
-
-#endif /* {guard} */
-"""
 
 
 def _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width) -> str:
@@ -629,12 +448,12 @@ def _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width
                                  for i in range(n_phases)) + "\n    }")
     start_rows = []
     for s, (a, w) in signals.items():
-        start_rows.append(f"    /* {s} */ " + _numbers(start[a:a + w], "double", 6, "    "))
-    names = ", ".join(_c_string(s) for s in signals)
+        start_rows.append(f"    /* {s} */ " + numbers(start[a:a + w], "double", 6, "    "))
+    names = ", ".join(c_string(s) for s in signals)
     columns = ", ".join(str(a) for a, _ in signals.values())
     limit_checks = "\n".join(
         f"    for (c = {lim.start}; c < {lim.stop}; ++c)  /* {lim.signal} */\n"
-        f"        if (fabs(m->signals[c]) > {_c_double(lim.bound)}) {{ m->diverged = c; return 1; }}"
+        f"        if (fabs(m->signals[c]) > {c_double(lim.bound)}) {{ m->diverged = c; return 1; }}"
         for lim in plan.limits)
     data_tables = []
     data_init = []
@@ -642,10 +461,10 @@ def _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width
         values = np.asarray(r.obj).ravel()
         if r.kind == "constant":
             data_tables.append(f"static const {r.c_type} {r.name}[{values.size}] = {{\n    "
-                               f"{_numbers(values, r.c_type)}\n}};")
+                               f"{numbers(values, r.c_type)}\n}};")
         elif np.any(values):
             data_tables.append(f"static const {r.c_type} {r.name}_start[{values.size}] = {{\n    "
-                               f"{_numbers(values, r.c_type)}\n}};")
+                               f"{numbers(values, r.c_type)}\n}};")
             data_init.append(f"    memcpy(m->{r.name}, {r.name}_start, sizeof m->{r.name});")
     bind = "\n".join(f"    {line}" for line in writer.bind)
     return f"""/* {prefix}.c: the ticks of the diagram, generated by blocks (do not edit; see {prefix}.h) */

@@ -1,7 +1,8 @@
 """Core of blocks: the block contract, diagrams, the scheduler and results. Knows nothing of
 robots or neural networks, nor of any engine but numpy: engines register themselves
 (:mod:`blocks.core.engines`)."""
-from .block import ALL_INPUTS, REGISTRY, Block, Context, register
+from .block import ALL_INPUTS, Block, Context
+from .registry import REGISTRY, register
 from . import ops
 from .diagram import Diagram, DiagramBuilder, build
 from .engines import implementation

@@ -33,7 +33,7 @@ and time events (:meth:`Block.next_time_event`) stop the integration where they 
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Callable, ClassVar, Iterable, Mapping, Sequence
@@ -569,37 +569,5 @@ def _check_width(width: int | None) -> int | None:
     return int(width)
 
 
-# ---------------------------------------------------------------------- registry
-@dataclass
-class Registry:
-    """Block types a diagram file may name. YAML never imports code: it only looks here."""
-
-    types: dict[str, type[Block]] = field(default_factory=dict)
-
-    def register(self, cls: type[Block]) -> type[Block]:
-        name = cls.type_label()
-        if name in self.types and self.types[name] is not cls:
-            raise ValueError(f"block type '{name}' is registered twice")
-        self.types[name] = cls
-        return cls
-
-    def get(self, name: str) -> type[Block]:
-        return self.types[name]
-
-    def __contains__(self, name: object) -> bool:
-        return name in self.types
-
-    def __iter__(self):
-        return iter(sorted(self.types))
-
-
-REGISTRY = Registry()
-
-
-def register(cls: type[Block]) -> type[Block]:
-    """Class decorator: make a block type available to diagram files under its ``type_name``."""
-    return REGISTRY.register(cls)
-
-
 __all__ = ["Block", "Context", "InputPort", "OutputPort", "StateSpec", "Param", "REQUIRED",
-           "REGISTRY", "Registry", "register", "ALL_INPUTS"]
+           "ALL_INPUTS"]

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..core.block import Registry
+from ..core.registry import Registry
 from ..core.params import Param
 from ..core.solver import METHODS
 from .spec import METRIC_NAME_PATTERN, METRIC_PATTERN

@@ -37,7 +37,7 @@ from typing import Any
 
 import yaml
 
-from ..core.block import Registry
+from ..core.registry import Registry
 from ..core.diagram import Diagram, DiagramBuilder
 from ..core.errors import DiagramError, SourceLocation
 from ..core.flatten import INPORT, OUTPORT, SEP

@@ -20,7 +20,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..core import Block, Param, ops
-from ..core.block import Registry
+from ..core.registry import Registry
 from ..core.errors import DiagramError, SourceLocation
 from ..io.spec import METRIC_FORM, METRIC_NAME_PATTERN, METRIC_PATTERN, BlockSpec, DiagramSpec, WireSpec
 
