@@ -3,7 +3,10 @@ the fair comparison (every scheme and path at its own best η by one rule) and t
 η edge, pinned as the README states them.
 
 Tolerances: the non-chaotic runs (A, B, the torque compensator) to rtol 1e-6, as the other
-headline numbers; a best η exactly (it is a grid value, and the rule picks it); Scheme C is
+headline numbers, except Scheme B with its biases alone (rtol 1e-5: on an AMD EPYC with AVX2
+it came out 1.8e-6 from the value pinned on an earlier machine; this run amplifies the last-bit
+differences of the CPU's vectorised maths more than the others); a best η to rtol 1e-12 (it is a grid value the rule
+picks; np.logspace's last bit depends on the CPU's power function); Scheme C is
 chaotic at its larger η (the CPU's last bits decide which seeds survive, see the README's ‡),
 so its entries are ranges around what was measured."""
 from __future__ import annotations
@@ -17,6 +20,7 @@ from blocks.jung_hsia.experiments import fair
 
 ROOT = Path(__file__).resolve().parents[3]
 RTOL = 1e-6
+RTOL_OF = {("bias_only", "B"): 1e-5}
 
 RUNS = {  # (group, label) -> E_p, seed 0, the diagram's η
     ("circle", "torque"): 0.0027339196852300676,
@@ -42,7 +46,7 @@ FAIR = {  # (path, scheme) -> (best η, E_p median, E_p max) over seeds 0-9
 def test_torque_and_ablation_runs(reproduction, group, label):
     got = reproduction[1][group][label]
     assert "diverged_at" not in got, got.get("message")
-    assert got["Ep"] == pytest.approx(RUNS[(group, label)], rel=RTOL)
+    assert got["Ep"] == pytest.approx(RUNS[(group, label)], rel=RTOL_OF.get((group, label), RTOL))
 
 
 @pytest.mark.slow
@@ -63,7 +67,7 @@ def test_fair_comparison_has_the_fields_the_issue_names(reproduction):
 def test_fair_comparison_numbers(reproduction, path, scheme):
     e = reproduction[1]["fair_comparison"][path][scheme]
     best, median, worst = FAIR[(path, scheme)]
-    assert e["best_eta"] == best
+    assert e["best_eta"] == pytest.approx(best, rel=1e-12)
     assert e["Ep_median"] == pytest.approx(median, rel=RTOL)
     assert e["Ep_max"] == pytest.approx(worst, rel=RTOL)
 
