@@ -83,9 +83,9 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
     dr.add_argument("diagram")
     dr.add_argument("-o", "--out", help="file to write, .svg, .png or .pdf (default: "
                                         "results/<diagram name>/diagram.svg)")
-    dr.add_argument("--depth", type=_non_negative, metavar="N",
-                    help="expand subsystems N levels deep (default: all; diagrams have no "
-                         "subsystems yet, so it changes nothing until they do)")
+    dr.add_argument("--depth", type=_non_negative, metavar="N", default=0,
+                    help="draw subsystems N levels open, their contents inside their boxes "
+                         "(default 0: each subsystem one closed box, as Simulink opens a model)")
     overrides(dr)
 
     li = sub.add_parser("list", help="list block types, or describe one")

@@ -102,6 +102,9 @@ class DiagramBuilder:
         self.spec = spec
         self.blocks: dict[str, Block] = {}
         self.wires: list[Wire] = []
+        # the same wires as written, subsystem ports kept (an included Diagram's as it had
+        # them): what a drawing shows of its subsystems
+        self.written_wires: list[Wire] = []
         self.recorded: list[tuple[str, SourceLocation | None]] = []
         self.limits: dict[str, tuple[float, SourceLocation | None]] = {}
         # subsystems whose ports this builder takes out when it builds, and every subsystem
@@ -165,8 +168,11 @@ class DiagramBuilder:
             self.add(f"{name}{SEP}{bname}", fresh_copy(blk), location=blk.location,
                      param_locations=blk.param_locations)
         for w in diagram.wires:
-            self.connect(f"{name}{SEP}{w.src_block}.{w.src_port}",
-                         f"{name}{SEP}{w.dst_block}.{w.dst_port}", location=w.location)
+            self.wires.append(Wire(f"{name}{SEP}{w.src_block}", w.src_port,
+                                   f"{name}{SEP}{w.dst_block}", w.dst_port, w.location))
+        for w in diagram.written_wires:
+            self.written_wires.append(Wire(f"{name}{SEP}{w.src_block}", w.src_port,
+                                           f"{name}{SEP}{w.dst_block}", w.dst_port, w.location))
 
     def declare_subsystem(self, subsystem: Subsystem) -> None:
         """Say that the blocks named ``subsystem.path/<port>`` (added, or to be added) are the
@@ -188,6 +194,7 @@ class DiagramBuilder:
             raise DiagramError(f"a wire needs 'block.port' at both ends, got '{src} -> {dst}'",
                                location=location)
         self.wires.append(Wire(sb, sp, db, dp, location))
+        self.written_wires.append(self.wires[-1])
 
     def record(self, *signals: str, location: SourceLocation | None = None) -> None:
         """Record signals ('block.port', 'block.state' or 'block' for all its outputs)."""
@@ -225,7 +232,8 @@ class Diagram:
 
     Subsystems (:mod:`blocks.core.flatten`): ``subsystems`` (path -> Subsystem, every level)
     and ``aliases`` (a subsystem port, 'ctl.y', -> the flat signal in its place); blocks inside
-    subsystems are named by their paths, 'ctl/nn'.
+    subsystems are named by their paths, 'ctl/nn'. ``written_wires``: the wires as written,
+    with the subsystems' ports kept ('err.y -> ctl.e', 'ctl/e.y -> ctl/p.u'), for drawings.
 
     Run settings, the defaults of :class:`~blocks.core.simulator.Simulator`: ``duration``
     (s, or None), ``seed`` (int or one per batch row), ``batch``, ``solver`` (the
@@ -256,6 +264,7 @@ class Diagram:
         included = {alias: "{}.{}".format(*flat.resolve(*signal.rsplit(".", 1)))
                     for alias, signal in builder.aliases.items()}
         self.aliases = MappingProxyType({**included, **self._port_aliases(flat)})
+        self.written_wires: tuple[Wire, ...] = tuple(builder.written_wires)
         if not self.blocks:
             raise DiagramError("the diagram has no blocks")
         self._check_stream_keys()

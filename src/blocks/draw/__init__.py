@@ -4,9 +4,9 @@
 >>> draw(blocks.load_diagram("diagrams/scheme_b.yaml"), "fig2.svg")   # doctest: +SKIP
 
 The parts have one job each: :mod:`.model` (what is drawn: a tree of boxes and wires),
-:mod:`.feedback` (which wires are drawn back), :mod:`.layout` (columns and order, from
-grandalf), :mod:`.route` (the wires), :mod:`.compose` (the primitives), :mod:`.svg` and
-:mod:`.raster` (SVG; PNG and PDF through matplotlib).
+:mod:`.nesting` (the sheets of subsystems), :mod:`.feedback` (which wires are drawn back),
+:mod:`.layout` (columns and order, from grandalf), :mod:`.route` (the wires), :mod:`.compose`
+(the primitives), :mod:`.svg` and :mod:`.raster` (SVG; PNG and PDF through matplotlib).
 """
 from __future__ import annotations
 
@@ -59,17 +59,30 @@ def check_path(path: str | Path) -> Path:
     return path
 
 
-def drawing(diagram, depth: int | None = None) -> Drawing:
-    """The :class:`Drawing` of a built Diagram (or a :class:`~blocks.draw.model.Sheet`),
-    nested sheets expanded ``depth`` levels (None: all; applies once diagrams have subsystems)."""
+def drawing(diagram, depth: int | None = 0) -> Drawing:
+    """The :class:`Drawing` of a built Diagram (or a :class:`~blocks.draw.model.Sheet`).
+
+    Parameters
+    ----------
+    diagram : Diagram or Sheet
+        What to draw.
+    depth : int or None
+        Levels of subsystems drawn expanded, their contents inside their boxes: 0 (default)
+        draws each subsystem as one closed box, N draws N levels open, None all of them.
+
+    Returns
+    -------
+    Drawing
+    """
     from .compose import compose
 
     sheet = diagram if isinstance(diagram, Sheet) else from_diagram(diagram, depth)
     return Drawing(compose(sheet))
 
 
-def draw(diagram, path: str | Path, depth: int | None = None) -> Path:
-    """Draw ``diagram`` into ``path`` (.svg, .png or .pdf); return the path."""
+def draw(diagram, path: str | Path, depth: int | None = 0) -> Path:
+    """Draw ``diagram`` into ``path`` (.svg, .png or .pdf), subsystems expanded ``depth``
+    levels (see :func:`drawing`); return the path."""
     check_path(path)
     return drawing(diagram, depth).save(path)
 

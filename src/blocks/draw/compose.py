@@ -19,7 +19,8 @@ def compose(sheet: Sheet, prefix: str = "", titled: bool = True) -> sc.Scene:
     (``prefix``, e.g. ``"outer/"``). ``titled``: draw the sheet's title and notes on top."""
     inner = {name: compose(box.inner, f"{prefix}{name}/", titled=False)
              for name, box in sheet.boxes.items() if box.inner is not None}
-    sizes = {name: size_box(box, (inner[name].width, inner[name].height) if name in inner else None)
+    sizes = {name: size_box(box, (inner[name].width, inner[name].height) if name in inner else None,
+                            {k: y for k, (_, y) in inner[name].ports.items()} if name in inner else None)
              for name, box in sheet.boxes.items()}
     pl = place(sheet, sizes)
     head = []
@@ -61,7 +62,9 @@ def compose(sheet: Sheet, prefix: str = "", titled: bool = True) -> sc.Scene:
                     for x, y, text, anchor in routed.labels.get(net, [])))
         root.add(group)
     width = max([routed.width] + [MARGIN + text_width(t.text, t.size, t.bold) + MARGIN for t in head])
-    return sc.Scene(width, routed.height, root)
+    ports = {("in", n): (pl.boxes[n].x, pl.boxes[n].out_y("y")) for n in sheet.inports}
+    ports.update({("out", n): (pl.boxes[n].x + pl.boxes[n].w, pl.boxes[n].in_y("u")) for n in sheet.outports})
+    return sc.Scene(width, routed.height, root, ports)
 
 
 def _block(p: Placed, prefix: str, inner: sc.Scene | None) -> sc.Group:
@@ -82,6 +85,7 @@ def _block(p: Placed, prefix: str, inner: sc.Scene | None) -> sc.Group:
         y += size * LINE
         g.add(sc.Text(cx, y - size * (LINE - 1) - 1, text, size, "middle", bold, italic,
                       sc.MUTED if italic else sc.INK))
+    crossings = {}
     if inner is not None:
         x0 = cx - inner.width / 2
         y0 = y + INNER_PAD
@@ -89,17 +93,24 @@ def _block(p: Placed, prefix: str, inner: sc.Scene | None) -> sc.Group:
         nested = inner.root
         nested.offset = (x0, y0)
         g.add(nested)
+        crossings = {key: x0 + x for key, (x, _) in inner.ports.items()}
+    # a port of an expanded subsystem: its name above the wire that crosses on to its marker
+    lift = PORT_FONT * 0.35 if inner is None else -3.0
     for pin in box.inputs:
         yy = p.in_y(pin.name)
+        items = [sc.Text(p.x + PAD, yy + lift, pin.name, PORT_FONT, color=sc.MUTED)]
+        if ("in", pin.name) in crossings:
+            end = crossings[("in", pin.name)]
+            items += [sc.Line(((p.x, yy), (end, yy))), sc.Arrow(end, yy)]
         g.add(sc.Group(id=f"in-{prefix}{box.name}.{pin.name}", cls="port in",
-                       title=f"input {box.name}.{pin.name} [{pin.width}]",
-                       items=[sc.Text(p.x + PAD, yy + PORT_FONT * 0.35, pin.name, PORT_FONT, color=sc.MUTED)]))
+                       title=f"input {box.name}.{pin.name} [{pin.width}]", items=items))
     for pin in box.outputs:
         yy = p.out_y(pin.name)
+        items = [sc.Text(p.x + p.w - PAD, yy + lift, pin.name, PORT_FONT, "end", color=sc.MUTED)]
+        if ("out", pin.name) in crossings:
+            items.append(sc.Line(((crossings[("out", pin.name)], yy), (p.x + p.w, yy))))
         g.add(sc.Group(id=f"out-{prefix}{box.name}.{pin.name}", cls="port out",
-                       title=f"output {box.name}.{pin.name} [{pin.width}]",
-                       items=[sc.Text(p.x + p.w - PAD, yy + PORT_FONT * 0.35, pin.name, PORT_FONT, "end",
-                                      color=sc.MUTED)]))
+                       title=f"output {box.name}.{pin.name} [{pin.width}]", items=items))
     return g
 
 

@@ -43,11 +43,16 @@ class Placed:
     y: float = 0.0
     x: float = 0.0
     inner: object = None
+    port_dy: dict[tuple[str, str], float] = field(default_factory=dict)  # expanded: from top
 
     def in_y(self, port: str) -> float:
+        if ("in", port) in self.port_dy:
+            return self.y + self.port_dy[("in", port)]
         return self._port_y([p.name for p in self.box.inputs], port)
 
     def out_y(self, port: str) -> float:
+        if ("out", port) in self.port_dy:
+            return self.y + self.port_dy[("out", port)]
         return self._port_y([p.name for p in self.box.outputs], port)
 
     def _port_y(self, names: list[str], port: str) -> float:
@@ -74,8 +79,9 @@ class Placement:
 
 
 def badges(box: Box) -> list[str]:
-    """The marks under a box's type: its state size and, for multirate blocks, its rate."""
-    out = []
+    """The marks under a box's type: a subsystem's file, its state size and, for multirate
+    blocks, its rate."""
+    out = [box.source] if box.source else []
     if box.state:
         out.append(f"state [{box.state}]")
     if box.every > 1:
@@ -84,20 +90,38 @@ def badges(box: Box) -> list[str]:
     return out
 
 
-def size_box(box: Box, inner_size: tuple[float, float] | None = None) -> Placed:
-    """A box's size from its texts, ports and nested sheet (``inner_size``: w, h)."""
+def size_box(box: Box, inner_size: tuple[float, float] | None = None,
+             inner_ports: dict[tuple[str, str], float] | None = None) -> Placed:
+    """A box's size from its texts, ports and nested sheet (``inner_size``: w, h, in pt).
+
+    ``inner_ports``: the y (pt, from the nested sheet's top) of the nested sheet's Inport
+    ('in', name) and Outport ('out', name) markers; the box's ports are put level with them,
+    so a wire crosses the border straight. Its other ports (wires past its ports) go in a row
+    below the nested sheet."""
     lines = [(box.name, NAME_FONT, True, False), (box.type, TYPE_FONT, False, False)]
     lines += [(b, BADGE_FONT, False, True) for b in badges(box)]
     middle_w = max(text_width(t, s, b, i) for t, s, b, i in lines)
     middle_h = sum(s * LINE for _, s, _, _ in lines)
     left = max([text_width(p.name, PORT_FONT) for p in box.inputs] + [0.0])
     right = max([text_width(p.name, PORT_FONT) for p in box.outputs] + [0.0])
+    port_dy = {}
     if inner_size is not None:
         middle_w = max(middle_w, inner_size[0] + 2 * INNER_PAD)
+        top = middle_h + 2 * INNER_PAD  # where _block puts the nested sheet
         middle_h += inner_size[1] + 2 * INNER_PAD
+        port_dy = {key: top + y for key, y in (inner_ports or {}).items()}
+        for side, pins in (("in", box.inputs), ("out", box.outputs)):
+            loose = [p.name for p in pins if (side, p.name) not in port_dy]
+            for i, name in enumerate(loose):
+                port_dy[(side, name)] = middle_h + (i + 1) * PORT_PITCH
+        rows = max(sum((s, p.name) not in (inner_ports or {}) for p in pins)
+                   for s, pins in (("in", box.inputs), ("out", box.outputs)))
+        middle_h += rows * PORT_PITCH
     w = PAD + left + (GAP if left else 0) + middle_w + (GAP if right else 0) + right + PAD
     h = max(max(len(box.inputs), len(box.outputs)) * PORT_PITCH + 6, middle_h + 12)
-    return Placed(box, 0, max(w, MIN_W), max(h, MIN_H), lines, (left, right))
+    if port_dy:
+        h = max(middle_h + 12, max(port_dy.values()) + PORT_PITCH / 2)
+    return Placed(box, 0, max(w, MIN_W), max(h, MIN_H), lines, (left, right), port_dy=port_dy)
 
 
 def ranks_of(sheet: Sheet, feedback: frozenset[int]) -> dict[str, int]:
@@ -123,6 +147,10 @@ def ranks_of(sheet: Sheet, feedback: frozenset[int]) -> dict[str, int]:
 
     for name in sheet.boxes:
         visit(name)
+    if sheet.outports:  # a subsystem's Outports: its last column, where its border is
+        last = max([rank[n] for n in sheet.boxes if n not in sheet.outports] + [-1]) + 1
+        for name in sheet.outports:
+            rank[name] = max(rank[name], last)
     return rank
 
 

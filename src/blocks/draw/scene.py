@@ -87,9 +87,13 @@ class Group:
 
 @dataclass
 class Scene:
+    """``ports``: where a subsystem's sheet meets its border, ('in'|'out', port) -> (x, y):
+    the left edge of an Inport's marker, the right edge of an Outport's, level with its pin."""
+
     width: float
     height: float
     root: Group
+    ports: dict[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
 
     def walk(self):
         """``(primitive, dx, dy)`` for every primitive, depth first, in drawing order, with the
