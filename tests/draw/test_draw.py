@@ -186,7 +186,7 @@ def test_a_nested_sheet_is_drawn_inside_its_box():
 
 def test_depth_is_checked_and_accepted():
     d = load_diagram(DIAGRAMS / "example_lqr.yaml")
-    # no subsystems: the same sheet at every depth (tests/draw/test_subsystems.py has them)
+    # no subsystems: the same sheet at every depth (tests/draw/test_draw_subsystems.py has them)
     assert from_diagram(d, 0) == from_diagram(d) == from_diagram(d, 3) == from_diagram(d, None)
     with pytest.raises(ValueError, match="depth"):
         from_diagram(d, -1)
