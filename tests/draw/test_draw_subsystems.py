@@ -235,3 +235,15 @@ def test_the_drawing_guides_picture_is_the_loop_drawn_at_depth_1():
     assert picture.read_text() == drawing(load_diagram(LOOP), 1).svg(), \
         "redraw it: blocks draw examples/subsystems/loop.yaml --depth 1 -o docs/images/pi_loop_depth1.svg"
     assert "../images/pi_loop_depth1.svg" in (ROOT / "docs" / "guide" / "drawing.md").read_text()
+
+
+def test_the_loops_wires_at_depth_1_are_those_its_two_files_write():
+    """Read off examples/subsystems/loop.yaml and lib/controller.yaml, not the diagram."""
+    shown = read(drawing(load_diagram(LOOP), 1).svg())
+    top = ["ref.y--err.u1", "plant.y--err.u2", "err.y--ctl.e", "ctl.u--plant.u"]
+    inside = ["e.y--p.u", "e.y--ki.u", "ki.y--i.u", "p.y--s.u1", "i.y--s.u2", "s.y--u.u"]
+    inside = ["--".join(f"ctl/{end}" for end in w.split("--")) for w in inside]
+    assert set(shown.wires) == {f"wire-{w}" for w in top + inside}
+    assert {g for g in shown.groups if g.startswith("block-")} == {
+        f"block-{b}" for b in ("ref", "err", "ctl", "plant", "ctl/e", "ctl/p", "ctl/ki", "ctl/i", "ctl/s", "ctl/u")}
+    assert [texts(shown.groups[f"block-ctl/{m}"])[:2] for m in ("e", "u")] == [["e", "Inport"], ["u", "Outport"]]
