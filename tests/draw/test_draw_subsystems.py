@@ -214,20 +214,23 @@ def test_a_wire_past_a_subsystems_ports_ends_on_its_box_at_a_port_named_by_the_i
         assert shown.wires["wire-m.g.y--h2.u"][0][0] == pytest.approx(sum(shown.boxes["block-m"][::2]), abs=0.02)
 
 
-def test_the_cli_draws_each_depth_the_same_in_fresh_processes(tmp_path):
-    outs = {}
-    for depth, seed in (("1", "1"), ("1", "2"), (None, "3")):
-        out = tmp_path / f"loop{depth}-{seed}.svg"
-        args = ["draw", str(LOOP), "-o", str(out)] + (["--depth", depth] if depth else [])
-        proc = subprocess.run([sys.executable, "-m", "blocks", *args], capture_output=True, text=True,
-                              env=dict(os.environ, PYTHONHASHSEED=seed), timeout=120)
-        assert proc.returncode == 0, proc.stderr
-        assert proc.stdout.strip() == f"wrote {out}"
-        outs[(depth, seed)] = out.read_bytes()
+def test_the_cli_draws_the_same_bytes_in_a_fresh_process_and_depth_0_by_default(tmp_path, capsys):
+    from blocks.cli import main
+
+    out = tmp_path / "loop1.svg"
+    # another hash seed than this process's (random unless set): set and dict orders differ
+    seed = "1" if os.environ.get("PYTHONHASHSEED") != "1" else "2"
+    proc = subprocess.run([sys.executable, "-m", "blocks", "draw", str(LOOP), "--depth", "1", "-o", str(out)],
+                          capture_output=True, text=True, env=dict(os.environ, PYTHONHASHSEED=seed), timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"wrote {out}"
     d = load_diagram(LOOP)
-    assert outs[("1", "1")] == outs[("1", "2")] == drawing(d, 1).svg().encode()
-    assert outs[(None, "3")] == drawing(d, 0).svg().encode()  # the default is depth 0
-    assert b'id="block-ctl/p"' in outs[("1", "1")] and b'id="block-ctl/p"' not in outs[(None, "3")]
+    assert out.read_text() == drawing(d, 1).svg()
+    assert main(["draw", str(LOOP), "-o", str(tmp_path / "loop.svg")]) == 0
+    assert capsys.readouterr().out.strip() == f"wrote {tmp_path / 'loop.svg'}"
+    default = (tmp_path / "loop.svg").read_text()
+    assert default == drawing(d, 0).svg() != out.read_text()
+    assert 'id="block-ctl/p"' in out.read_text() and 'id="block-ctl/p"' not in default
 
 
 def test_the_drawing_guides_picture_is_the_loop_drawn_at_depth_1():
