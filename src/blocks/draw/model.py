@@ -100,7 +100,7 @@ def from_diagram(diagram, depth: int | None = 0) -> Sheet:
     title = diagram.name + (f": {description}" if description else "")
     notes = (f"T = {diagram.T:g} s",)
     if not diagram.subsystems:
-        return Sheet(diagram.name, _leaves(diagram, list(diagram.blocks), ""),
+        return Sheet(diagram.name, leaf_boxes(diagram, list(diagram.blocks), ""),
                      tuple(_flat_link(diagram, w) for w in diagram.wires), title, notes)
     from .nesting import sheet_of
 
@@ -112,8 +112,9 @@ def _flat_link(diagram, w) -> Link:
                 diagram.widths[f"{w.src_block}.{w.src_port}"])
 
 
-def _leaves(diagram, names, prefix: str) -> dict[str, Box]:
-    """The boxes of blocks ``names`` (flat names), named without ``prefix``."""
+def leaf_boxes(diagram, names, prefix: str) -> dict[str, Box]:
+    """The boxes of blocks ``names`` (their flat names), named without ``prefix`` (the path of
+    the sheet they are drawn on, with its ``/``)."""
     boxes = {}
     widths = diagram.widths
     for name in names:

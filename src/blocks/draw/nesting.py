@@ -11,7 +11,7 @@ block's path (``i.y``). Names on a sheet are local (``p``); the drawing's ids ad
 from __future__ import annotations
 
 from ..core.flatten import SEP
-from .model import Box, Link, Pin, Sheet, _leaves
+from .model import Box, Link, Pin, Sheet, leaf_boxes
 
 SUBSYSTEM = "Subsystem"
 INPORT, OUTPORT = "Inport", "Outport"
@@ -77,7 +77,7 @@ def sheet_of(diagram, path: str, depth: int | None, name: str, title: str = "",
                            direct=frozenset({"y"}))
     for kind, flat in order:
         if kind == "block":
-            boxes.update(_leaves(diagram, [flat], prefix))
+            boxes.update(leaf_boxes(diagram, [flat], prefix))
         else:
             local = flat[len(prefix):]
             inner = None
