@@ -28,6 +28,24 @@ def plant_fmus(fmu_dir, study):
 
 
 @pytest.fixture(scope="session")
+def plant_me_fmus(fmu_dir, study):
+    """{2: path, 3: path} of the model-exchange PumaPlant FMU (``kind="me"``), default parameters."""
+    from blocks.jung_hsia.plant_fmu import export_plant_fmu
+
+    return {v: export_plant_fmu(fmu_dir / f"PumaPlant-me-fmi{v}.fmu", fmi_version=v, kind="me")
+            for v in (2, 3)}
+
+
+@pytest.fixture(scope="session")
+def plant_both_fmus(fmu_dir, study):
+    """{2: path, 3: path} of the PumaPlant FMU with both interfaces (``kind="both"``)."""
+    from blocks.jung_hsia.plant_fmu import export_plant_fmu
+
+    return {v: export_plant_fmu(fmu_dir / f"PumaPlant-both-fmi{v}.fmu", fmi_version=v, kind="both")
+            for v in (2, 3)}
+
+
+@pytest.fixture(scope="session")
 def lti_system():
     import control
 

@@ -21,12 +21,14 @@ from blocks.fmu.variables import Variable
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
-# (kind, FMI version) of every FMU the gates check; the plant and the closed loop are the
-# study's; the model-exchange test models of me_fmus.py too
+# (kind, FMI version) of every FMU the gates check; the plant (co-simulation, model exchange,
+# both) and the closed loop are the study's; the model-exchange test models of me_fmus.py too
 ME_KINDS = ("ball", "dahlquist", "vdp", "reset", "osc")
+STUDY_KINDS = ("plant", "plant_me", "plant_both", "closed_loop")
 ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}",
-                    marks=[pytest.mark.study] if kind in ("plant", "closed_loop") else [])
-       for kind in ("plant", "lti", "gain", "loop", "inport", "closed_loop") + ME_KINDS
+                    marks=[pytest.mark.study] if kind in STUDY_KINDS else [])
+       for kind in ("plant", "plant_me", "plant_both", "lti", "gain", "loop", "inport", "closed_loop")
+       + ME_KINDS
        for v in (2, 3)]
 
 

@@ -159,7 +159,7 @@ def test_a_model_exchange_model_is_checked_where_it_is_declared():
     model = dahlquist()
     with pytest.raises(ValueError, match="must be a local of size 1"):
         Exchange(states=(("x", "k"),)).check(model.variables)
-    with pytest.raises(ValueError, match="must be a Float64 output with a start value"):
+    with pytest.raises(ValueError, match="must be a Float64 output"):
         Exchange(states=(("der(x)", "x"),)).check(model.variables)
     with pytest.raises(ValueError, match="event indicator 'x' must be a local"):
         Exchange(event_indicators=("x",)).check(model.variables)

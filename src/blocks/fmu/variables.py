@@ -5,8 +5,8 @@ One :class:`Variable` is one port or parameter of the model, scalar or an array.
 each element as its own scalar variable named ``name[i]`` (structured naming, 1-based); FMI 3
 sees one array variable. Float64 values live in one array ``f[]`` of the instance, Int32 values
 in ``n[]``, each variable in consecutive slots. A model-exchange FMU's continuous states are
-outputs with a start value, their derivatives and event indicators calculated locals
-(:class:`Exchange` says which).
+outputs (with a start value, or calculated from parameters), their derivatives and event
+indicators calculated locals (:class:`Exchange` says which).
 """
 from __future__ import annotations
 
@@ -150,8 +150,10 @@ def slot_macro(name: str) -> str:
 @dataclass(frozen=True)
 class Exchange:
     """A model's model-exchange interface: its continuous states as (state, derivative)
-    variable pairs, the state an output with a start value, the derivative a local of the
-    same size; and its event indicators, locals (an event is where one changes sign)."""
+    variable pairs, the state a Float64 output (with a start value: initial="exact", the
+    importer may set it; without: initial="calculated", the model starts it from its
+    parameters), the derivative a local of the same size; and its event indicators, locals
+    (an event is where one changes sign)."""
 
     states: tuple[tuple[str, str], ...] = ()
     event_indicators: tuple[str, ...] = ()
@@ -162,8 +164,8 @@ class Exchange:
         position = {v.name: i for i, v in enumerate(variables)}
         for state, derivative in self.states:
             x, dx = by_name.get(state), by_name.get(derivative)
-            if x is None or x.causality != "output" or not x.start or x.type != "Float64":
-                raise ValueError(f"continuous state {state!r} must be a Float64 output with a start value")
+            if x is None or x.causality != "output" or x.type != "Float64":
+                raise ValueError(f"continuous state {state!r} must be a Float64 output")
             if dx is None or dx.causality != "local" or dx.size != x.size:
                 raise ValueError(f"derivative {derivative!r} of {state!r} must be a local of size {x.size}")
             if position[derivative] < position[state]:  # FMI 2's derivative attribute points back

@@ -12,10 +12,18 @@ from blocks.core.errors import DiagramError, SourceLocation
 from blocks.fmu.kinds import ExportKind, register_export_kind
 
 
+#: the FMU's interfaces (plant_fmu.KINDS, which this light module does not import)
+KINDS = ("cs", "me", "both")
+
+
 def add_plant_options(parser) -> None:
-    """``--set plant.PARAM=VALUE``, repeatable: the parameters' start values."""
+    """``--set plant.PARAM=VALUE``, repeatable: the parameters' start values; ``--kind``: the
+    interfaces (co-simulation, model exchange or both)."""
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="plant.PARAM=VALUE",
                         help="start value of a plant parameter, e.g. plant.payload_mass=5 (repeatable)")
+    parser.add_argument("--kind", choices=KINDS, default="cs",
+                        help="cs: co-simulation (its RK4 step; default), me: model exchange (states "
+                             "q, qd; the importer integrates), both: one archive with both")
 
 
 def plant_overrides(overrides: list[str]) -> dict:
@@ -40,14 +48,33 @@ def plant_overrides(overrides: list[str]) -> dict:
 
 
 def export_plant(args) -> Path:
-    """Build the plant FMU the parsed options ask for (``overrides``, ``fmi``, ``out``: default
-    fmu/build/PumaPlant[-fmi3].fmu); returns its path."""
+    """Build the plant FMU the parsed options ask for (``overrides``, ``kind``, ``fmi``,
+    ``out``: default fmu/build/PumaPlant[-me|-both][-fmi3].fmu); returns its path."""
     from .plant_fmu import export_plant_fmu
 
-    return export_plant_fmu(args.out, fmi_version=args.fmi, **plant_overrides(list(args.overrides)))
+    params = plant_overrides(list(args.overrides))
+    kind = getattr(args, "kind", "cs")
+    if kind == "me" and "substeps" in params:
+        raise DiagramError("--kind me: a model-exchange FMU has no substeps (its importer "
+                           "integrates); leave out --set plant.substeps",
+                           location=SourceLocation("--set plant.substeps"))
+    return export_plant_fmu(args.out, fmi_version=args.fmi, kind=kind, **params)
+
+
+def default_file(kind: str, fmi_version: int) -> str:
+    """The name of the file `blocks export-fmu plant` writes in fmu/build/ by default:
+    PumaPlant[-me|-both][-fmi3].fmu."""
+    return ("PumaPlant" + ("" if kind == "cs" else f"-{kind}")
+            + ("-fmi3" if fmi_version == 3 else "") + ".fmu")
+
+
+def build_command(kind: str, fmi_version: int) -> str:
+    """The command that builds :func:`default_file` of ``kind`` and ``fmi_version``."""
+    return ("blocks export-fmu plant" + ("" if kind == "cs" else f" --kind {kind}")
+            + (" --fmi 3" if fmi_version == 3 else ""))
 
 
 PLANT = register_export_kind(ExportKind(
-    "plant", "the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu)", add_plant_options,
-    export_plant, builds=(("PumaPlant.fmu", "blocks export-fmu plant"),
-                          ("PumaPlant-fmi3.fmu", "blocks export-fmu plant --fmi 3"))))
+    "plant", "the PumaPlant FMU (default fmu/build/PumaPlant[-me|-both][-fmi3].fmu)",
+    add_plant_options, export_plant,
+    builds=tuple((default_file(k, v), build_command(k, v)) for k in KINDS for v in (2, 3))))
