@@ -159,7 +159,7 @@ def _add_sweep_parser(sub, overrides) -> None:
 def _export_fmu_parser(sub, with_kinds: bool) -> None:
     """``blocks export-fmu KIND``, a subcommand per kind of :func:`blocks.fmu.kinds.export_kinds`
     (without ``with_kinds``, only its line of ``blocks --help``)."""
-    ex = sub.add_parser("export-fmu", help="build a co-simulation FMU (FMI 2.0 or 3.0)")
+    ex = sub.add_parser("export-fmu", help="build an FMU (FMI 2.0 or 3.0)")
     if not with_kinds:
         return
     from . import catalog

@@ -30,6 +30,8 @@ A = np.array([0.3, 0.25, 0.35])                 # rad
 W = 2 * np.pi * np.array([1.0, 1.3, 1.7])       # rad/s
 Q0, QD0 = [0.0, 0.0, 0.0], list(A * W)          # on the reference at t = 0
 STATE = [f"{v}[{i}]" for v in ("q", "qd") for i in (1, 2, 3)]
+RTOL = 1e-10             # CVode's relative tolerance
+CVODE_AGREEMENT = 1e-7   # the FMU block's run against CVode's, rad and rad/s
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +96,7 @@ def runs(plant_me_fmus, plant_fmus, torques):
         table = held_table(torques, version)
         names = STATE if version == 2 else ["q", "qd"]
         me = simulate_fmu(str(plant_me_fmus[version]), fmi_type="ModelExchange", stop_time=N * T,
-                          relative_tolerance=1e-10, output_interval=T, input=table,
+                          relative_tolerance=RTOL, output_interval=T, input=table,
                           start_values=start(version), output=names, record_events=True)
         cs = {s: states(simulate_fmu(str(plant_fmus[version]), fmi_type="CoSimulation", stop_time=N * T,
                                      step_size=T, output_interval=T, input=table, output=names,
@@ -187,7 +189,17 @@ def test_the_fmu_block_runs_it_like_the_native_plant_and_like_cvode(plant_me_fmu
     assert (np.abs(x["me"] - x["p5"]).max(axis=0) <= 2 * np.abs(x["p5"] - x["p10"]).max(axis=0)).all()
     me, _ = runs[version]
     cvode = states(me, version)[on_the_grid(me)][:N]  # the ticks 0 .. N - 1 the run records
-    np.testing.assert_allclose(x["me"], cvode, rtol=0, atol=1e-7)
+    # two accurate integrations of one ODE: CVode at rtol 1e-10 is itself 5e-8 from its run at
+    # 1e-12, and RK45 at 1e-10 measured 3.8e-8 from it
+    np.testing.assert_allclose(x["me"], cvode, rtol=0, atol=CVODE_AGREEMENT)
+
+
+def test_the_guide_states_what_these_tests_check(documentation):
+    power = lambda x: f"{x:.0e}".replace("e-0", "e-")  # 1e-07 as the guide writes it: 1e-7
+    assert f"CVode (rtol {power(RTOL)})" in documentation
+    assert f"{T * 1000:g} ms sample" in documentation
+    assert "5 against 10 substeps" in documentation
+    assert f"within {power(CVODE_AGREEMENT)} of CVode's run" in documentation
 
 
 def test_export_fmu_plant_kind(tmp_path, monkeypatch, capsys):

@@ -80,7 +80,7 @@ def test_blocks_list_and_export_fmu_name_the_study_as_the_origin_of_its_types_an
              "JointSineTrajectory", "WristPosition", "NNPrefilter", "NNTorqueCompensator"}
     assert {name for name, ln in lines.items() if ln.endswith(" (plugin jung_hsia)")} == study
     helped = blocks("export-fmu", "--help")
-    assert ("plant the PumaPlant FMU (default fmu/build/PumaPlant[-fmi3].fmu) (plugin jung_hsia)"
+    assert ("plant the PumaPlant FMU (default fmu/build/PumaPlant[-me|-both][-fmi3].fmu) (plugin jung_hsia)"
             in [" ".join(ln.split()) for ln in helped.stdout.splitlines()]), helped.stdout  # any column
 
 
