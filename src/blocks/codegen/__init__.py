@@ -44,6 +44,11 @@ def _native_loop(plan, arena, recorder):
     return native_loop(plan, arena, recorder)
 
 
+def _integrates(plan) -> str | None:
+    from .hybrid import why_not_compiled
+    return why_not_compiled(plan)
+
+
 def _notice(why: str) -> None:
     fallback_notice("compiled engine", "using numpy", why)
 
@@ -51,4 +56,4 @@ def _notice(why: str) -> None:
 engines.register_engine(engines.Engine(
     COMPILED, "as auto, with a one-line notice where the C cannot be had (built with $CC at "
     "first use; a native tick loop where every step has C)", unavailable, loop=_native_loop, prepare=_prepare,
-    notice=_notice))
+    notice=_notice, integrates=_integrates))

@@ -207,12 +207,13 @@ class TickRunner:
         return k1, k1
 
 
-def _natives_of(plan, missing: list | None = None,
-                origin: dict | None = None) -> list[tuple[list, list]] | None:
+def _natives_of(plan, missing: list | None = None, origin: dict | None = None,
+                override=None) -> list[tuple[list, list]] | None:
     """The plan's phases with every step replaced by its native kernels, or None if one has
     none. With ``missing`` (a list), every step without one is appended to it (and the
     phases are None if any was); with ``origin`` (a dict), ``origin[id(kernel)]`` is the
-    step each kernel stands for."""
+    step each kernel stands for. ``override(step)``, if given, gives a step's kernels first
+    (a list, or None: found as without it; a hybrid plan's, :mod:`blocks.codegen.hybrid`)."""
     from .native_kernels import native_kernels_of
 
     described: dict[str, tuple] = {}
@@ -221,6 +222,10 @@ def _natives_of(plan, missing: list | None = None,
         counts[s.block, s.part] = counts.get((s.block, s.part), 0) + 1
 
     def native(step) -> list | None:
+        if override is not None:
+            mine = override(step)
+            if mine is not None:
+                return mine
         found = getattr(step.call, "native_kernel", None)
         if isinstance(found, NativeKernel):
             return [found]
@@ -263,7 +268,11 @@ def native_loop(plan, arena: np.ndarray, recorder) -> TickRunner | None:
     native form or gives a view the C cannot take (:class:`UnfitView`): the run keeps the
     Python loop. Any other error of a block's operations is a bug and propagates."""
     try:
-        phases = _natives_of(plan)
+        if plan.continuous:  # the integration step too, in C where the plan allows it
+            from .hybrid import hybrid_phases
+            phases = hybrid_phases(plan, arena)
+        else:
+            phases = _natives_of(plan)
         return None if phases is None else TickRunner(plan, arena, recorder, phases)
     except BuildError as exc:
         fallback_notice("compiled tick runner", "running the compiled kernels from the Python loop",

@@ -46,9 +46,11 @@ class Engine:
     loop: Callable | None = None
     prepare: Callable[[], None] | None = None
     notice: Callable[[str], None] | None = None
-    #: whether its runs integrate continuous states (hybrid diagrams); a run asking for an
-    #: engine that does not by name is refused (auto runs such diagrams on numpy's loop)
-    continuous: bool = False
+    #: ``integrates(plan)``: why its loop cannot run the hybrid ``plan`` (continuous states
+    #: integrated between ticks), in one line naming the blocks, or None (it can). A run
+    #: asking for the engine by name is refused with that line; None here: it integrates no
+    #: hybrid plan. ``auto`` runs such plans on numpy's loop where the engine's loop cannot.
+    integrates: Callable | None = None
 
 
 @dataclass(frozen=True)
@@ -221,15 +223,24 @@ def prepare_engines(block_types, requested: str) -> None:
                 pass
 
 
-def check_integrates(requested: str, blocks) -> None:
-    """A DiagramError if a run asking for engine ``requested`` by name cannot integrate the
-    continuous states of ``blocks`` (names); ``auto`` and ``numpy`` always can."""
-    if requested in (AUTO, NUMPY) or _ENGINES[requested].continuous:
+def check_integrates(requested: str, plan) -> None:
+    """A DiagramError if a run asking for engine ``requested`` by name cannot run the hybrid
+    ``plan`` (an :class:`~blocks.core.plan.ExecutionPlan` with continuous states) on its own
+    loop; ``auto`` and ``numpy`` always can (numpy's loop integrates), and so can an engine
+    that is unavailable here (the run is numpy's, with the engine's notice)."""
+    if requested in (AUTO, NUMPY):
         return
-    raise DiagramError(f"the {requested} engine cannot integrate continuous states (blocks "
-                       f"{', '.join(blocks)} have them); run with engine 'auto' (the {requested} "
-                       f"implementations where they exist, numpy's loop with the integrator) or "
-                       f"'numpy'", block=blocks[0])
+    engine = _ENGINES[requested]
+    if engine.unavailable() is not None:
+        return
+    blocks = [b for b, *_ in plan.integration.states] if plan.integration else []
+    why = (engine.integrates(plan) if engine.integrates is not None else
+           f"it cannot integrate continuous states (blocks {', '.join(blocks)} have them)")
+    if why is None:
+        return
+    raise DiagramError(f"the {requested} engine cannot run this hybrid diagram: {why}; run with "
+                       f"engine 'auto' (numpy's loop integrates, with the {requested} "
+                       f"implementations where they exist) or 'numpy'")
 
 
 def loop_of(name: str) -> Callable | None:

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Callable, Mapping
+from typing import Any, Callable, Mapping
 
-__all__ = ["Step", "Limit", "ExecutionPlan", "INTEGRATE"]
+__all__ = ["Step", "Limit", "Integration", "ExecutionPlan", "INTEGRATE"]
 
 #: the name the integration step of a hybrid plan goes by (no block can have it)
 INTEGRATE = "(solver)"
@@ -48,6 +48,23 @@ class Limit:
 
 
 @dataclass(frozen=True, eq=False)
+class Integration:
+    """What the integration step of a hybrid plan integrates, for a loop that integrates on
+    its own: ``solver`` (a :class:`~blocks.core.solver.Solver`); ``states`` (block, state,
+    first arena column, column after the last) of every continuous state, in the order the
+    integrator packs them; ``live`` the output steps recomputed inside the integration, in
+    schedule order (:func:`~blocks.core.continuous.live_units`), and ``live_columns`` the
+    arena columns of their outputs (back at their tick values after the interval);
+    ``events`` the blocks with event indicators, time events or step events."""
+
+    solver: Any
+    states: tuple[tuple[str, str, int, int], ...]
+    live: tuple[Step, ...]
+    live_columns: tuple[int, ...]
+    events: tuple[str, ...]
+
+
+@dataclass(frozen=True, eq=False)
 class ExecutionPlan:
     """What the Simulator runs (see the module docstring). ``phases[k % len(phases)]`` is tick
     k's (outputs, updates); ``recorded_width`` the arena's first columns, which each tick
@@ -56,7 +73,7 @@ class ExecutionPlan:
     speculatively (every block replayable, every step a kernel, no limits); ``continuous``
     whether the diagram has continuous states, integrated from t_k to t_k+1 by the last update
     step of every phase (block ``INTEGRATE``, part "integrate": a loop without an integrator
-    of its own cannot run such a plan)."""
+    of its own cannot run such a plan; ``integration`` says what it integrates)."""
 
     T: float
     batch: int
@@ -69,6 +86,7 @@ class ExecutionPlan:
     engines: Mapping[str, str]
     replayable: bool
     continuous: bool = False  # continuous states: the last update step integrates them
+    integration: Integration | None = None  # what that step integrates (hybrid plans)
 
     def __post_init__(self):
         for name in ("blocks", "contexts", "engines"):

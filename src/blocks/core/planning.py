@@ -19,7 +19,7 @@ from .errors import DiagramError
 from .initialization import initialization_order, inputs_known_at_start
 from .loops import SpeculativeLoop
 from .continuous import ContinuousPart, has_continuous_states, live_units
-from .plan import INTEGRATE, ExecutionPlan, Limit, Step
+from .plan import INTEGRATE, ExecutionPlan, Integration, Limit, Step
 from .recorder import Recorder
 
 #: arenas up to this many values are checked for finiteness with one dot product (x·0 is 0 for
@@ -180,7 +180,8 @@ class Planning:
             limits=tuple(Limit(sig, *self.offsets[sig], float(bound)) for sig, bound in d.limits.items()),
             blocks=d.blocks, contexts=self.contexts, engines=chosen,
             replayable=not any(s.timed for s in all_steps) and not self._limits
-            and all(blk.replayable for blk in d.blocks.values()), continuous=continuous)
+            and all(blk.replayable for blk in d.blocks.values()), continuous=continuous,
+            integration=self._integration if continuous else None)
         self._phases = [([s.call for s in outs], [s.call for s in upds]) for outs, upds in phases]
         self._choose_loop()
 
@@ -188,9 +189,19 @@ class Planning:
         """``phases`` with the integration of the continuous states from t_k to t_k+1 as the
         last update of every phase (see :mod:`blocks.core.continuous`)."""
         d = self.diagram
-        live = [(s.block, s.call) for u in live_units(d) for s in unit_steps(u)]
+        live_steps = tuple(s for u in live_units(d) for s in unit_steps(u))
+        live = [(s.block, s.call) for s in live_steps]
         self._continuous = ContinuousPart(d, self.contexts, self.arena, self.offsets, self._clock,
                                          live, self.solver)
+        states = tuple((b, s, *self.offsets[f"{b}.{s}"]) for b, blk in d.blocks.items()
+                       for s in blk.continuous_states)
+        with_events = [b for b, blk in d.blocks.items() if blk.event_indicator_count
+                       or overrides(blk, "next_time_event")
+                       or (blk.continuous_states and overrides(blk, "step_completed"))]
+        live_columns = tuple(c for u in live_units(d) for p in u.ports
+                             for c in range(*self.offsets[f"{u.block}.{p}"]))
+        self._integration = Integration(self.solver, states, live_steps, live_columns,
+                                        tuple(with_events))
         part, clock, T = self._continuous, self._clock, self.T
 
         def integrate() -> None:
@@ -205,8 +216,7 @@ class Planning:
         speculative loop for a replayable plan, else none (the checked loop runs it all)."""
         self._backend, loop = None, "python"
         if self.plan.continuous:
-            engines.check_integrates(self.engine, [b for b, blk in self.diagram.blocks.items()
-                                                   if blk.continuous_states])
+            engines.check_integrates(self.engine, self.plan)
         for name in engines.candidate_engines(self.engine, notice=False):
             factory = engines.loop_of(name)
             backend = factory(self.plan, self.arena, self._recorder) if factory else None
