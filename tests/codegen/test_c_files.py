@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 import blocks
-from blocks.codegen import build, native_kernels, runner
+from blocks.codegen import build, hybrid, native_kernels, runner
 from blocks.codegen.build import CFLAGS, compiler
 
 PACKAGE = Path(blocks.__file__).resolve().parent
@@ -28,7 +28,8 @@ C_SOURCES = sorted(p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*")
 OBJECT_FLAGS = [f for f in CFLAGS if f not in ("-shared", "-fPIC")] + ["-Wpedantic"]
 
 #: the engine-side libraries (the study's engine, the toolkit's others)
-LIBRARIES = [pytest.param("engine", marks=pytest.mark.study), "runner", "kernels", "probe"]
+LIBRARIES = [pytest.param("engine", marks=pytest.mark.study), "runner", "kernels", "hybrid",
+             "probe"]
 
 
 def library(name: str) -> tuple[dict[str, str], list[str]]:
@@ -39,6 +40,7 @@ def library(name: str) -> tuple[dict[str, str], list[str]]:
         return batch.engine_sources(), batch.ENGINE_FILES
     return {"runner": ({"blocks_runner.c": runner._RUNNER_C}, ["blocks_runner.c"]),
             "kernels": ({"blocks_native_kernels.c": native_kernels._KERNELS_C}, ["blocks_native_kernels.c"]),
+            "hybrid": ({"blocks_hybrid.c": hybrid._HYBRID_C}, ["blocks_hybrid.c"]),
             "probe": ({build._IEEE_PROBE_FILE: build._IEEE_PROBE_C}, [build._IEEE_PROBE_FILE])}[name]
 
 
@@ -106,7 +108,8 @@ def test_the_fmus_c_compiles_with_every_warning_an_error_and_ships_as_is(tmp_pat
 @pytest.mark.study  # the package's C files include the study's
 def test_every_c_file_of_the_package_is_compiled_by_a_test_here():
     """The tests above reach every .c under src/blocks: a new file must be added to them."""
-    covered = {_real(f) for name in ("engine", "runner", "kernels", "probe") for f in library(name)[1]}
+    covered = {_real(f) for name in ("engine", "runner", "kernels", "hybrid", "probe")
+               for f in library(name)[1]}
     covered |= {"fmu/templates/fmi2.c", "fmu/templates/fmi3.c", "jung_hsia/compiled/plant_model.c",
                 "codegen/lti_model.c", "jung_hsia/compiled/puma_dynamics.c"}
     assert set(C_FILES) == covered

@@ -223,8 +223,10 @@ def test_a_continuous_state_may_carry_a_limit():
 
 def test_compiled_engine_by_name_is_refused_auto_runs():
     d = single(Oscillator())
-    with pytest.raises(DiagramError, match="cannot integrate continuous states"):
+    with pytest.raises(DiagramError, match="cannot run this hybrid diagram: its solver is RK45"):
         Simulator(d, engine="compiled")
+    with pytest.raises(DiagramError, match="blocks b have no C derivatives"):
+        Simulator(d, engine="compiled", solver="rk4")
     res = Simulator(d, engine="auto", solver="DOP853").run(1.0)
     assert res.meta["tick_loop"] == "python"
     np.testing.assert_allclose(res["b.y"][:, 0, 0], np.cos(2.0 * res.t), atol=1e-9)

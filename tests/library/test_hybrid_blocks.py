@@ -45,15 +45,15 @@ def test_yaml_solver_is_checked_with_its_location(tmp_path):
         load_diagram(DIAGRAM, ["solver.tol=1"])
 
 
-def test_cli_runs_the_hybrid_diagram_and_refuses_compiled_by_name(tmp_path):
-    run = [sys.executable, "-m", "blocks.cli", "run", str(DIAGRAM), "--set", "solver.method=rk4",
+def test_cli_runs_the_hybrid_diagram_compiled_with_rk4_and_refuses_rk45_by_name(tmp_path):
+    run = [sys.executable, "-m", "blocks.cli", "run", str(DIAGRAM), "--engine", "compiled",
            "--out", str(tmp_path / "r")]
-    out = subprocess.run(run, capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert out.returncode == 0, out.stderr
-    bad = subprocess.run(run + ["--engine", "compiled"], capture_output=True, text=True,
+    out = subprocess.run(run + ["--set", "solver.method=rk4"], capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
-    assert bad.returncode == 2 and "cannot integrate continuous states" in bad.stderr
-    assert "Traceback" not in bad.stderr
+    assert out.returncode == 0, out.stderr
+    bad = subprocess.run(run, capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert bad.returncode == 2 and "solver is RK45" in bad.stderr
+    assert "fixed-step rk4 only" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_continuous_lti_free_and_forced_response_equal_python_control():
