@@ -8,8 +8,11 @@
    closed-loop right-hand side with t_eval at the ticks (goal: within 2x of it). The largest
    difference of the plant's state from python-control's is reported.
 2. A continuous plant (LTISystem method: continuous, 2 states, driven by a sine) with
-   fixed-step rk4 (4 substeps) over --rows batch rows, each its own initial state, against
-   the same rows one by one (timed on --lone-sample rows and scaled to --rows; goal >= 10x).
+   fixed-step rk4 (4 substeps) over --rows batch rows, each its own initial state, on the
+   Python engine (numpy's loop integrates) against the same rows one by one (timed on
+   --lone-sample rows and scaled to --rows; goal >= 10x), and the same batch on the compiled
+   engine (rk4 in C inside the native tick loop) against the Python engine's batch, in the
+   same run (``rk4_compiled_speedup``), with their largest difference.
 
 Each figure is the best of --repeat runs. Usage:
     python benchmarks/bench_hybrid.py [--json PATH] [--repeat N] [--duration S] [--rows N]
@@ -90,14 +93,16 @@ def rk4_plant(batch: int, x0):
 
 def bench_rk4_batch(rows: int, lone_sample: int, repeat: int, steps: int = 100) -> dict:
     x0 = np.random.default_rng(0).standard_normal((rows, 2))
-    batched = Simulator(rk4_plant(rows, {"per_row": x0.tolist()}))
+    batched = Simulator(rk4_plant(rows, {"per_row": x0.tolist()}), engine="numpy")
+    compiled = Simulator(rk4_plant(rows, {"per_row": x0.tolist()}), engine="compiled")
 
-    def run_batched():
-        batched.reset()
-        return batched.run(steps=steps)
+    def run_batched(sim=batched):
+        sim.reset()
+        return sim.run(steps=steps)
 
     batch_s, res = best_of(repeat, run_batched)
-    lones = [Simulator(rk4_plant(1, x0[i].tolist())) for i in range(lone_sample)]
+    compiled_s, res_c = best_of(repeat, lambda: run_batched(compiled))
+    lones = [Simulator(rk4_plant(1, x0[i].tolist()), engine="numpy") for i in range(lone_sample)]
 
     def run_lones():
         out = []
@@ -111,7 +116,11 @@ def bench_rk4_batch(rows: int, lone_sample: int, repeat: int, steps: int = 100) 
     diff = max(float(np.abs(res["plant.y"][:, i, 0] - lone[i]).max()) for i in range(lone_sample))
     return {"rk4_rows": rows, "rk4_steps": steps, "rk4_batch_s": batch_s,
             "rk4_one_by_one_s": lone_all_s, "rk4_lone_sample": lone_sample,
-            "rk4_batch_speedup": lone_all_s / batch_s, "rk4_batch_vs_lone_max_abs_diff": diff}
+            "rk4_batch_speedup": lone_all_s / batch_s, "rk4_batch_vs_lone_max_abs_diff": diff,
+            "rk4_compiled_batch_s": compiled_s, "rk4_compiled_tick_loop": res_c.meta["tick_loop"],
+            "rk4_compiled_speedup": batch_s / compiled_s,
+            "rk4_compiled_vs_python_max_abs_diff": float(np.abs(res_c["plant.y"]
+                                                                - res["plant.y"]).max())}
 
 
 def main(argv=None) -> dict:
@@ -136,6 +145,10 @@ def main(argv=None) -> dict:
     print(f"  batched {out['rk4_batch_s'] * 1e3:.1f} ms, one by one {out['rk4_one_by_one_s'] * 1e3:.1f} "
           f"ms (from {out['rk4_lone_sample']} rows): {out['rk4_batch_speedup']:.1f}x (goal >= 10x); "
           f"max |batch - lone| = {out['rk4_batch_vs_lone_max_abs_diff']:.1e}")
+    print(f"  compiled batch ({out['rk4_compiled_tick_loop']} loop) "
+          f"{out['rk4_compiled_batch_s'] * 1e3:.1f} ms: {out['rk4_compiled_speedup']:.1f}x the "
+          f"Python engine's batch; max |compiled - python| = "
+          f"{out['rk4_compiled_vs_python_max_abs_diff']:.1e}")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2))
     return out

@@ -120,6 +120,12 @@ def test_bench_hybrid_runs_small_with_its_runs_in_agreement(tmp_path):
     assert out["max_abs_diff_vs_python_control"] < 1e-6
     assert out["max_abs_diff_vs_solve_ivp"] < 1e-6
     assert out["rk4_batch_vs_lone_max_abs_diff"] < 1e-12
+    # the compiled engine's rk4 batch: the native loop, the Python engine's numbers (1e-12,
+    # tests/codegen/test_hybrid_rk4.py), its ratio the quotient of the two timings
+    assert positive(out["rk4_compiled_batch_s"]) and out["rk4_compiled_tick_loop"] == "native"
+    assert out["rk4_compiled_speedup"] == pytest.approx(
+        out["rk4_batch_s"] / out["rk4_compiled_batch_s"], rel=1e-9)
+    assert out["rk4_compiled_vs_python_max_abs_diff"] < 1e-12
 
 
 @pytest.mark.study  # benchmarks/bench_fmu.py's closed loop is scheme_b

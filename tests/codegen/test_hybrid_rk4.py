@@ -9,6 +9,7 @@ another sin than libm's: a few ulps per evaluation, far below 1e-12 over these s
 """
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -155,3 +156,9 @@ def test_compiled_by_name_refuses_what_it_cannot_integrate_in_one_line():
         Simulator(d, engine="compiled")
     assert "\n" not in str(info.value) and "'p'" not in str(info.value)
     assert Simulator(d, engine="auto").meta["tick_loop"] == "python"
+
+
+def test_the_docs_state_the_tolerance_these_tests_check(documentation):
+    text = " ".join(documentation.split())
+    stated = re.search(r"the compiled and the Python engine agree to (\S+) ", text)
+    assert stated is not None and float(stated.group(1)) == TOL
