@@ -90,7 +90,7 @@ void hybrid_step(const StepJob *job)
 }
 
 /* Sine: y = ((sin(omega t + phase)) amp) + offset element-wise, the parameters
-   (rows or 1, width) */
+   (rows or 1, width); one set for all rows: row 0 computed and copied, as the block does */
 typedef struct {
     long rows, width;
     View y;
@@ -102,7 +102,8 @@ void hybrid_sine(const SineJob *job)
 {
     const double t = *job->clock;
     long r, c;
-    for (r = 0; r < job->rows; ++r) {
+    const long computed = job->param_step ? job->rows : 1;
+    for (r = 0; r < computed; ++r) {
         double *y = (double *)job->y.p + r * job->y.step;
         const long o = r * job->param_step;
         for (c = 0; c < job->width; ++c) {
@@ -113,6 +114,8 @@ void hybrid_sine(const SineJob *job)
             y[c] = v + job->offset[o + c];
         }
     }
+    for (r = computed; r < job->rows; ++r)
+        memcpy((double *)job->y.p + r * job->y.step, job->y.p, (size_t)job->width * sizeof(double));
 }
 
 /* The integration from t_k = k T to t_k+1 = (k + 1) T of a hybrid plan, as
