@@ -162,3 +162,19 @@ def test_the_docs_state_the_tolerance_these_tests_check(documentation):
     text = " ".join(documentation.split())
     stated = re.search(r"the compiled and the Python engine agree to (\S+) ", text)
     assert stated is not None and float(stated.group(1)) == TOL
+
+
+def test_a_diverging_row_is_frozen_at_the_same_tick_as_on_the_python_engine():
+    from blocks.library import Constant
+
+    b = DiagramBuilder(0.1, solver={"method": "rk4", "substeps": 2}, batch=3)
+    b.add("c", Constant(value=0.0))
+    b.add("p", LTISystem(A=[[60.0]], B=[[1.0]], C=[[1.0]], method="continuous",
+                         x0={"per_row": [[1.0], [0.0], [1e-300]]}))
+    b.connect("c.y", "p.u")
+    b.record("p.y")
+    python, compiled = _runs(b.build(), 14.0)
+    assert compiled.meta["diverged_rows"] == python.meta["diverged_rows"]
+    (d,) = compiled.meta["diverged_rows"]
+    assert (d["row"], d["tick"], d["signal"]) == (0, 127, "p.x")  # e^(60 t) overflows at 12.7 s
+    np.testing.assert_array_equal(compiled["p.y"], python["p.y"])  # scalar: bit for bit

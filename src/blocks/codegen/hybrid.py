@@ -320,8 +320,8 @@ def why_not_compiled(plan) -> str | None:
     try:
         if hybrid_phases(plan, None, why):
             return None
-    except BuildError as exc:
-        return f"its C cannot be had ({exc})"
+    except BuildError:  # the loop meets it too and falls back, with its one-line notice
+        return None
     except UnfitView as exc:
         return f"a signal the C cannot take ({exc})"
     return "; ".join(why) or "its plan has steps without C"
