@@ -38,24 +38,29 @@ typedef struct {
 
 void hybrid_affine(const AffineJob *job)
 {
+    /* the job's fields in locals: a store through y could alias them otherwise */
+    const long rows = job->rows, n_out = job->n_out, n_x = job->n_x, n_u = job->n_u;
+    const long x_step = job->x.step, u_step = job->u.step, y_step = job->y.step;
+    const double *A = job->A, *B = job->B;
+    double *scratch = job->scratch;
     long r, i, j;
-    for (r = 0; r < job->rows; ++r) {
-        const double *x = job->x.p + r * job->x.step;
-        const double *u = job->B ? job->u.p + r * job->u.step : 0;
-        double *y = (double *)job->y.p + r * job->y.step;
-        for (i = 0; i < job->n_out; ++i) {
-            const double *a = job->A + i * job->n_x;
-            double s = job->n_x ? a[0] * x[0] : 0.0;
-            for (j = 1; j < job->n_x; ++j) s = s + a[j] * x[j];
-            if (job->B) {
-                const double *b = job->B + i * job->n_u;
-                double v = job->n_u ? b[0] * u[0] : 0.0;
-                for (j = 1; j < job->n_u; ++j) v = v + b[j] * u[j];
+    for (r = 0; r < rows; ++r) {
+        const double *x = job->x.p + r * x_step;
+        const double *u = B ? job->u.p + r * u_step : 0;
+        double *y = (double *)job->y.p + r * y_step;
+        for (i = 0; i < n_out; ++i) {
+            const double *a = A + i * n_x;
+            double s = n_x ? a[0] * x[0] : 0.0;
+            for (j = 1; j < n_x; ++j) s = s + a[j] * x[j];
+            if (B) {
+                const double *b = B + i * n_u;
+                double v = n_u ? b[0] * u[0] : 0.0;
+                for (j = 1; j < n_u; ++j) v = v + b[j] * u[j];
                 s = s + v;
             }
-            job->scratch[i] = s;
+            scratch[i] = s;
         }
-        memcpy(y, job->scratch, (size_t)job->n_out * sizeof(double));
+        for (i = 0; i < n_out; ++i) y[i] = scratch[i];
     }
 }
 
@@ -137,15 +142,17 @@ typedef struct {
 /* k = f(t, X): the states into the arena, the live outputs, dx = 0, the derivatives */
 static void evaluate(const Rk4Job *job, double t, const double *X, double *k, long tick)
 {
-    const long n = job->n;
+    const long n = job->n, rows = job->rows, width = job->width;
+    const long *cols = job->cols;
+    double *arena = job->arena;
     long r, c;
-    for (r = 0; r < job->rows; ++r)
-        for (c = 0; c < n; ++c) job->arena[r * job->width + job->cols[c]] = X[r * n + c];
+    for (r = 0; r < rows; ++r)
+        for (c = 0; c < n; ++c) arena[r * width + cols[c]] = X[r * n + c];
     *job->clock = t;
     run_all(job->live, job->live + job->n_live, tick);
-    memset(job->dx, 0, (size_t)(job->rows * n) * sizeof(double));
+    memset(job->dx, 0, (size_t)(rows * n) * sizeof(double));
     run_all(job->deriv, job->deriv + job->n_deriv, tick);
-    memcpy(k, job->dx, (size_t)(job->rows * n) * sizeof(double));
+    memcpy(k, job->dx, (size_t)(rows * n) * sizeof(double));
 }
 
 void hybrid_rk4(const Rk4Job *job, long tick)
