@@ -2,7 +2,8 @@
 
 Importing this package registers the ``compiled`` engine with core (:mod:`blocks.core.engines`):
 its loop backend is :mod:`blocks.codegen.runner` (whole chunks of ticks in one C call, where
-every step of a plan has a native form), the operations blocks describe their ticks with
+every step of a plan has a native form; a hybrid plan's rk4 integration too,
+:mod:`blocks.codegen.hybrid`), the operations blocks describe their ticks with
 (:mod:`blocks.core.ops`) are C in :mod:`blocks.codegen.native_kernels`, and
 :mod:`blocks.codegen.build` compiles C sources (real ``.c``/``.h`` files in the package, read by
 :mod:`blocks.codegen.csource`) into a private cache and loads them with ctypes. Blocks get

@@ -25,6 +25,10 @@ A native kernel comes from one of two places: a step whose callable was made by
 describe their steps with :meth:`Block.tick_ops <blocks.core.block.Block.tick_ops>`. A plan
 with any other step keeps the Python loop. The runner reads the plan, the arena and the
 recorder, nothing else of the Simulator.
+
+A hybrid plan's integration step has a native form where its solver is fixed-step rk4
+(:mod:`blocks.codegen.hybrid`: one more kernel of the tick, and C for the blocks evaluated
+inside it); such a run agrees with the Python loop to round-off rather than bit for bit.
 """
 from __future__ import annotations
 
