@@ -2,7 +2,8 @@
 
 Importing this package registers the ``compiled`` engine with core (:mod:`blocks.core.engines`):
 its loop backend is :mod:`blocks.codegen.runner` (whole chunks of ticks in one C call, where
-every step of a plan has a native form), the operations blocks describe their ticks with
+every step of a plan has a native form; a hybrid plan's rk4 integration too,
+:mod:`blocks.codegen.hybrid`), the operations blocks describe their ticks with
 (:mod:`blocks.core.ops`) are C in :mod:`blocks.codegen.native_kernels`, and
 :mod:`blocks.codegen.build` compiles C sources (real ``.c``/``.h`` files in the package, read by
 :mod:`blocks.codegen.csource`) into a private cache and loads them with ctypes. Blocks get
@@ -44,6 +45,11 @@ def _native_loop(plan, arena, recorder):
     return native_loop(plan, arena, recorder)
 
 
+def _integrates(plan) -> str | None:
+    from .hybrid import why_not_compiled
+    return why_not_compiled(plan)
+
+
 def _notice(why: str) -> None:
     fallback_notice("compiled engine", "using numpy", why)
 
@@ -51,4 +57,4 @@ def _notice(why: str) -> None:
 engines.register_engine(engines.Engine(
     COMPILED, "as auto, with a one-line notice where the C cannot be had (built with $CC at "
     "first use; a native tick loop where every step has C)", unavailable, loop=_native_loop, prepare=_prepare,
-    notice=_notice))
+    notice=_notice, integrates=_integrates))
