@@ -67,19 +67,27 @@ def test_sweep_table_shows_as_a_table_without_pandas():
     assert _table(3)["Ep"]._repr_html_() is None  # a column shows as numpy shows it
 
 
-def test_sweep_table_to_pandas_and_as_frame(monkeypatch):
+def test_sweep_table_to_pandas_and_as_frame():
+    """The DataFrame branch, as Jupyter shows a sweep's table where pandas is installed. pandas
+    is in the `test` extra, so it is imported here unguarded: a CI without it fails, not skips."""
+    import pandas as pd
+
     table = _table(4)
-    try:
-        import pandas as pd
-    except ImportError:
-        with pytest.raises(ImportError):
-            table.to_pandas()
-    else:
-        frame = table.to_pandas()
-        assert list(frame.columns) == list(table.dtype.names)
-        np.testing.assert_array_equal(frame["Ep"].to_numpy(), np.asarray(table["Ep"]))
-        assert isinstance(as_frame(np.asarray(table)), pd.DataFrame)
+    frame = table.to_pandas()
+    assert list(frame.columns) == list(table.dtype.names)
+    for name in table.dtype.names:
+        np.testing.assert_array_equal(frame[name].to_numpy(), np.asarray(table[name]))
+    shown = as_frame(np.asarray(table))
+    assert isinstance(shown, pd.DataFrame) and shown.shape == (4, len(table.dtype.names))
+    assert np.isnan(shown["diverged_at"][0]) and shown["diverged_at"][1] == 2.5
+    assert "<table" in shown._repr_html_()  # what the notebook shows
+
+
+def test_sweep_table_without_pandas(monkeypatch):
+    table = _table(4)
     monkeypatch.setitem(sys.modules, "pandas", None)  # as where pandas is not installed
+    with pytest.raises(ImportError):
+        table.to_pandas()
     plain = as_frame(np.asarray(table))
     assert isinstance(plain, SweepTable) and plain.dtype == table.dtype
 
