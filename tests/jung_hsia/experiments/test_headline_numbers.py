@@ -3,6 +3,7 @@ runs is recomputed by the session's reproduction and pinned to rtol 1e-6, so a c
 moves one (or makes it twice as bad) fails here and must update the README with it."""
 from __future__ import annotations
 
+import itertools
 import re
 from pathlib import Path
 
@@ -16,10 +17,10 @@ PINNED = {
     ("circle", "CT"): {"Ep": 61.911406467505486, "Ev": 20.163819889811652, "Ec": 20.6225831260772},
     ("circle", "A"): {"Ep": 0.010531386896748169, "Ev": 0.4432405574471148, "Ec": 0.0020425041052758086},
     ("circle", "B"): {"Ep": 0.006252845611022085, "Ev": 0.2641111783629738, "Ec": 0.0006147513495374419},
-    ("composite", "CT"): {"Ep": 227.15029925383612},
-    ("composite", "A"): {"Ep": 0.05444089618049191},
-    ("composite", "B"): {"Ep": 0.028601844593247716},
-    ("composite", "C"): {"Ep": 0.0582651150499694},
+    ("composite", "CT"): {"Ep": 227.15029925383612, "Ev": 32.47825345023207, "Ec": 78.73103526344171},
+    ("composite", "A"): {"Ep": 0.05444089618049191, "Ev": 1.4646240247295588, "Ec": 0.008442476692621157},
+    ("composite", "B"): {"Ep": 0.028601844593247716, "Ev": 0.6723313968944178, "Ec": 0.0032142531106747613},
+    ("composite", "C"): {"Ep": 0.0582651150499694, "Ev": 9.168100548229445, "Ec": 0.021676361300334925},
     ("literal", "A"): {"diverged_at": 0.02},
     ("literal", "B"): {"diverged_at": 0.015},
     ("literal", "C"): {"diverged_at": 0.23},
@@ -67,30 +68,49 @@ def test_chaotic_scheme_c_within_the_readmes_ranges(reproduction):
         assert (sweep["etas"], sweep["seeds"]) == (21, 5)
 
 
-def table_row(text: str, title: str, label: str) -> list[str]:
-    section = text[text.index(title):]
-    for line in section.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if cells[0] == label:
-            return cells[1:]
-    raise AssertionError(f"no row {label} after {title!r}")
+def table_rows(text: str, title: str, label: str) -> list[list[str]]:
+    """The cells of row ``label`` in every copy of the table that follows ``title`` (the README's
+    and the docs'), so that a stale copy fails as well as the first."""
+    rows = []
+    for start in [m.start() for m in re.finditer(re.escape(title), text)]:
+        lines = text[start:].splitlines()[1:]
+        first = next(i for i, line in enumerate(lines) if line.startswith("|"))
+        table = itertools.takewhile(lambda line: line.startswith("|"), lines[first:])
+        cells = [[c.strip() for c in line.strip().strip("|").split("|")] for line in table]
+        found = [row[1:] for row in cells if row[0] == label]
+        assert found, f"no row {label} in the table after {title!r}"
+        rows.append(found[0])
+    assert rows, f"no table after {title!r}"
+    return rows
+
+
+def _paper(value) -> str:
+    return "–" if value is None else f"{value:g}"
 
 
 @pytest.mark.slow
 def test_the_readme_states_what_the_runs_give(reproduction, documentation):
-    """The README's rounded numbers are the pinned runs' numbers, rounded."""
+    """The README's and the docs' rounded numbers are the pinned runs' numbers, rounded, in
+    every copy of Tables 1 and 2; the paper's columns are paper.py's."""
+    from blocks.jung_hsia.experiments import paper
+
     readme = documentation
     m = reproduction[1]
-    title = "Table 1 (circle"
-    for key, label in (("Ep", "E_p"), ("Ev", "E_v"), ("Ec", "E_c")):
-        row = table_row(readme, title, label)
-        assert row[0] == f"{m['circle']['CT'][key]:.4g}"
-        assert row[1] == f"{m['circle']['A'][key]:.4g}"
-        assert row[3] == f"{m['circle']['B'][key]:.4g}"
-        assert row[5] == "diverged at t ≈ 5.1 s ‡"  # its range: test_chaotic_scheme_c_...
-    comp = m["composite"]
-    assert (f"CT {comp['CT']['Ep']:.4g}; A {comp['A']['Ep']:.4g}" in readme
-            and f"B {comp['B']['Ep']:.3g} (paper" in readme and f"C {comp['C']['Ep']:.4g} (paper" in readme)
+    for title, group, theirs, copies in (("Table 1 (circle", "circle", paper.TABLE1, 2),
+                                         ("Table 2 (composite", "composite", paper.TABLE2, 1)):
+        ours = m[group]
+        for key, label in (("Ep", "E_p"), ("Ev", "E_v"), ("Ec", "E_c")):
+            rows = table_rows(readme, title, label)
+            assert len(rows) == copies, (title, label, len(rows))  # README and docs, or docs alone
+            for row in rows:
+                assert row[0] == f"{ours['CT'][key]:.4g}", (title, label)
+                assert row[1] == f"{ours['A'][key]:.4g}", (title, label)
+                assert row[3] == f"{ours['B'][key]:.4g}", (title, label)
+                if group == "circle":
+                    assert row[5] == "diverged at t ≈ 5.1 s ‡"  # its range: test_chaotic_scheme_c_...
+                else:
+                    assert row[5] == f"{ours['C'][key]:.4g}", (title, label)
+                assert row[2::2] == [_paper(theirs[s].get(key)) for s in "ABC"], (title, label)
     lit = m["literal"]
     assert (f"(t = {lit['A']['diverged_at']:g} s and {lit['B']['diverged_at']:g} s)" in readme
             and f"Scheme C by t = {lit['C']['diverged_at']:g} s" in readme)
