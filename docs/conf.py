@@ -21,6 +21,7 @@ extensions = [
     "sphinxarg.ext",
     "block_library",
     "example_gallery",
+    "reproduction_figures",
 ]
 
 # Markdown pages and notebooks through MyST; notebooks are executed at every build, so the

@@ -1,6 +1,8 @@
-"""python-control's MRAC example (a first-order plant, a reference model and the MIT-rule
-adaptive law as an nlsys), as python-control objects and as the same objects in a blocks
-diagram, all continuous; shared by the tests and benchmarks/bench_hybrid.py.
+"""python-control's MRAC example as a blocks diagram of the same python-control objects.
+
+A first-order plant, a reference model and the MIT-rule adaptive law (an nlsys), as
+python-control objects and as the same objects in a blocks diagram, all continuous; shared by
+the tests and benchmarks/bench_hybrid.py.
 
     python examples/mrac.py     # prints the run's agreement with input_output_response
 """

@@ -1,5 +1,6 @@
-"""A sampled-data loop: a continuous plant integrated between ticks under a discrete
-controller, checked against the exact zero-order-hold solution.
+"""A sampled-data loop checked against the exact zero-order-hold solution.
+
+A continuous plant is integrated between ticks under a discrete controller.
 
 The diagram (diagrams/sampled_data.yaml) is python-control's sampled-data example: the plant
 0.5/(0.1 s + 1) with ``method: continuous`` under the controller 1/(z − 0.9) at 0.1 s, on a
