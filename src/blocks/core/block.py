@@ -462,8 +462,9 @@ class Block:
 
         ``functools.partial(np.subtract, ctx.u1, ctx.u2, ctx.y)`` is called by the loop with
         no Python frame at all, which is what makes small blocks cheap. They must compute
-        exactly what the methods do, and must not depend on t. Called once per compiled run,
-        after :meth:`init`.
+        exactly what the methods do, and must not depend on t; a part that reads the time may
+        be an :class:`~blocks.core.engines.AtTime` step ``fn(t)`` instead of a list. Called
+        once per compiled run, after :meth:`init`.
         """
         return None, None
 
@@ -521,6 +522,14 @@ class Block:
         ``dx.<state>`` ((batch, width) views, units of the state per s), from ``ctx.<state>``,
         the inputs and t. Must be pure (no change to any state); called wherever the solver
         needs it, after the live outputs upstream of this block are computed at t."""
+
+    def derivative_kernels(self, ctx: Context, dx):
+        """Optional fast path for :meth:`derivatives`, as :meth:`kernels` is for the others:
+        a list of zero-argument callables writing ``dx``'s views (the same object every
+        evaluation passes), or an :class:`~blocks.core.engines.AtTime` step ``fn(t)`` for
+        one that reads the time, or None (the solver calls the method). They must compute
+        exactly what the method writes. Called once per Simulator, after :meth:`init`."""
+        return None
 
     def event_indicators(self, t: float, ctx: Context, out: np.ndarray) -> None:
         """Write the ``n`` event indicators (:meth:`add_event_indicators`) at time t (s) into

@@ -25,6 +25,7 @@ from .block import Block
 from .contract import Clock, overrides
 from .diagram import Diagram, Unit
 from .errors import DiagramError, RunTerminated
+from .rhs import compile_rhs, derivative_calls, flat_index
 from .solver import Solver
 
 __all__ = ["IntegrationError", "live_units", "has_continuous_states", "ContinuousPart"]
@@ -99,13 +100,17 @@ class ContinuousPart:
     def __init__(self, diagram: Diagram, contexts, arena: np.ndarray, offsets, clock: Clock,
                  live_calls: Sequence[tuple[str, Callable[[], None]]], solver: Solver):
         self.diagram, self.contexts, self.arena, self.clock = diagram, contexts, arena, clock
+        if not arena.flags.c_contiguous:  # the flat indices below address it through one view
+            raise ValueError("the arena must be C-contiguous")
+        self._flat = arena.reshape(-1)
+        batch, n_columns = arena.shape
         # the live outputs hold the tick's values again after the interval (signal() shows
         # the last tick's outputs, as in a discrete run)
         live = [offsets[f"{u.block}.{p}"] for u in live_units(diagram) for p in u.ports]
-        self._live_columns = np.array([c for a, b in live for c in range(a, b)], dtype=np.intp)
+        self._live_index = flat_index([c for a, b in live for c in range(a, b)], batch, n_columns)
         self.solver = solver
         self.live_calls = list(live_calls)
-        self.batch = arena.shape[0]
+        self.batch = batch
         columns, self.states = [], []  # states: (block, state, packed start, packed stop)
         pos = 0
         for bname, blk in diagram.blocks.items():
@@ -115,17 +120,17 @@ class ContinuousPart:
                 self.states.append((bname, sname, pos, pos + b - a))
                 pos += b - a
         self.width = pos
-        cols = np.array(columns, dtype=np.intp)
-        contiguous = cols.size and np.array_equal(cols, np.arange(cols[0], cols[0] + cols.size))
-        # one slice where the states sit side by side (a single continuous block), else columns
-        self._cols = slice(int(cols[0]), int(cols[0]) + cols.size) if contiguous else cols
+        self._index = flat_index(columns, batch, n_columns)  # the packed states, row by row
         self._dx = np.zeros((self.batch, self.width))
-        self._derivers = []
+        views = {}
         for bname, blk in diagram.blocks.items():
             if blk.continuous_states:
-                dx = SimpleNamespace(**{s: self._dx[:, a:b] for n, s, a, b in self.states
-                                        if n == bname})
-                self._derivers.append((bname, blk.derivatives, contexts[bname], dx))
+                views[bname] = SimpleNamespace(**{s: self._dx[:, a:b] for n, s, a, b in self.states
+                                                  if n == bname})
+        self._set, self._evaluate = compile_rhs(
+            self._flat, self._index, clock, self.live_calls,
+            derivative_calls(diagram.blocks, contexts, clock, views), self._dx, _raised)
+        self._no_row_stopped = bytes(self.batch)  # _dead's bytes while no row is stopped
         self._indicators = []  # (block, method, ctx, out, first column)
         n = 0
         for bname, blk in diagram.blocks.items():
@@ -149,7 +154,11 @@ class ContinuousPart:
                         and not self._stepped
                         and self._reads_nothing_held(diagram, live_units(diagram)))
         self._carried = None  # (solver object, time, states) where the last interval ended
-        self._ticks_ahead: dict = {}  # tick time -> states there, inside the last solver step
+        # the ticks inside the last solver step after the one it was taken for, and the
+        # states there (columns of the interpolant's values), the next one to use first
+        self._ahead_ticks: list = []
+        self._ahead_values: np.ndarray | None = None
+        self._ahead_next = 0
 
     @staticmethod
     def _reads_nothing_held(diagram: Diagram, live: list[Unit]) -> bool:
@@ -169,32 +178,21 @@ class ContinuousPart:
         return True
 
     # ------------------------------------------------------------------ evaluation
-    def _set(self, t: float, X: np.ndarray) -> None:
-        """Put the states X ((batch, width)) at time t into the arena and compute the live
-        outputs from them."""
-        self.arena[:, self._cols] = X
-        self.clock.t = t
-        who = None
-        try:
-            for who, call in self.live_calls:
-                call()
-        except Exception as exc:
-            raise IntegrationError(f"outputs() raised {type(exc).__name__}: {exc}", block=who,
-                                   time=t) from exc
+    # _set(t, X): put the states X ((batch, width)) at time t into the arena and compute the
+    # live outputs from them (compiled in __init__, see blocks.core.rhs)
 
     def derivative(self, t: float, X: np.ndarray) -> np.ndarray:
         """dX/dt at time t (s), (batch, width), into a buffer reused by the next call."""
         self.evaluations += 1
-        self._set(t, X)
-        dx = self._dx
-        dx[...] = 0.0
-        for bname, method, ctx, views in self._derivers:
-            try:
-                method(t, ctx, views)
-            except Exception as exc:
-                raise IntegrationError(f"derivatives() raised {type(exc).__name__}: {exc}",
-                                       block=bname, time=t) from exc
-        return dx
+        return self._evaluate(t, X)
+
+    def _states(self) -> np.ndarray:
+        """The packed states now in the arena, (batch, width) (a new array)."""
+        return self._flat.take(self._index).reshape(self.batch, self.width)
+
+    def _rows_stopped(self) -> bool:
+        """Whether a row's integration is stopped (``_dead.any()``, without a reduction)."""
+        return self._dead.tobytes() != self._no_row_stopped
 
     def indicators(self, t: float, X: np.ndarray) -> np.ndarray:
         """Every event indicator at time t, (batch, n_indicators) (a new array)."""
@@ -213,10 +211,11 @@ class ContinuousPart:
     def advance(self, t0: float, t1: float) -> None:
         """Integrate the arena's continuous states from t0 to t1 (s), handling the events in
         between; the clock is back at t0 afterwards."""
-        X = np.array(self.arena[:, self._cols])
-        tick_outputs = self.arena[:, self._live_columns]
-        if self.carries and self._carry(t0, t1, X, tick_outputs):
+        X = self._flat.take(self._index)  # packed, row by row
+        if self.carries and self._carry(t0, t1, X):
             return
+        X = X.reshape(self.batch, self.width)
+        tick_outputs = self._flat.take(self._live_index)
         self._carried = None
         self._dead[...] = False
         self._ended = None
@@ -248,28 +247,36 @@ class ContinuousPart:
                     raise IntegrationError(f"more than {_MAX_EVENTS_PER_INTERVAL} events between "
                                            f"t = {t0:.6g} s and {t1:.6g} s (chattering)",
                                            block=None, time=t)
-        if self._dead.any():  # rows whose derivative went non-finite: the tick check freezes them
+        if self._rows_stopped():  # rows whose derivative went non-finite: the tick check freezes them
             X[self._dead] = np.nan
-        self.arena[:, self._cols] = X
-        self.arena[:, self._live_columns] = tick_outputs
+        self._flat.put(self._index, X)
+        self._flat.put(self._live_index, tick_outputs)
         self.clock.t = t0
         if self._ended is not None:  # the tick's update ends those rows (Simulator._end_rows)
             raise self._ended
 
-    def _carry(self, t0: float, t1: float, X: np.ndarray, tick_outputs) -> bool:
+    def _carry(self, t0: float, t1: float, X: np.ndarray) -> bool:
         """Integrate to t1 with the solver left running by the last interval, if it ended at
         t0 with the states now in the arena (nothing wrote them since: no reset, no frozen
         row, no analysis setting them), else a new one; the states at t1 from its
-        interpolant. False (nothing done) where the solver fails: the caller integrates the
-        interval on its own, finding the rows that fail."""
+        interpolant. False (nothing done, the arena as it was) where the solver fails: the
+        caller integrates the interval on its own, finding the rows that fail."""
         carried = self._carried
-        if carried is None or carried[1] != t0 or carried[2] != X.tobytes() or self._dead.any():
-            ode = self._solver_from(t0, X, np.inf)
-            self._ticks_ahead = {}
+        fresh = carried is None or carried[1] != t0 or carried[2] != X.tobytes() \
+            or self._dead.tobytes() != self._no_row_stopped
+        # a tick inside the solver's last step costs no evaluation (the live outputs keep the
+        # tick's values, no row can stop); otherwise they are saved to be put back after them
+        j = self._ahead_next
+        if not fresh and j < len(self._ahead_ticks) and self._ahead_ticks[j] == t1:
+            self._ahead_next = j + 1
+            ode, X1 = carried[0], self._ahead_values[:, j]
         else:
-            ode = carried[0]
-        X1 = self._ticks_ahead.pop(t1, None)
-        if X1 is None:
+            tick_outputs = self._flat.take(self._live_index)
+            if fresh:
+                ode = self._solver_from(t0, X, np.inf)
+                self._ahead_ticks = []
+            else:
+                ode = carried[0]
             try:
                 while ode.t < t1:
                     message = ode.step()
@@ -279,28 +286,33 @@ class ContinuousPart:
                 if exc.block is not None:
                     raise
                 self._carried = None
-                self.arena[:, self._cols] = X
+                self._flat.put(self._index, X)
+                self._flat.put(self._live_index, tick_outputs)
+                self.clock.t = t0
                 return False
-            X1 = self._states_at_ticks(ode, t1, X.shape)
-        if self._dead.any():  # a row's derivative went non-finite: the tick check freezes it
-            X1[self._dead] = np.nan
+            X1 = self._states_at_ticks(ode, t1)
+            self._flat.put(self._live_index, tick_outputs)
+            if self._rows_stopped():  # a row's derivative went non-finite: the tick check freezes it
+                X1 = X1.reshape(self.batch, self.width)
+                X1[self._dead] = np.nan
         self._carried = (ode, t1, X1.tobytes())
-        self.arena[:, self._cols] = X1
-        self.arena[:, self._live_columns] = tick_outputs
+        self._flat.put(self._index, X1)
         self.clock.t = t0
         return True
 
-    def _states_at_ticks(self, ode, t1: float, shape) -> np.ndarray:
-        """The states at t1 and, kept for the next intervals, at every later tick inside the
-        solver's last step: one interpolant call for all of them (as solve_ivp's t_eval)."""
+    def _states_at_ticks(self, ode, t1: float) -> np.ndarray:
+        """The packed states at t1 (flat, a new array) and, kept for the next intervals, at
+        every later tick inside the solver's last step: one interpolant call for all of them
+        (as solve_ivp's t_eval)."""
         if ode.t == t1:
-            return ode.y.reshape(shape).copy()
+            self._ahead_ticks = []
+            return ode.y.copy()
         T = self.diagram.T
         k1 = round(t1 / T)
         ticks = [k * T for k in range(k1, k1 + max(1, int((ode.t - t1) / T) + 1)) if k * T <= ode.t]
         values = ode.dense_output()(np.array(ticks))  # (n, len(ticks))
-        self._ticks_ahead = {tk: values[:, j].reshape(shape) for j, tk in enumerate(ticks[1:], 1)}
-        return values[:, 0].reshape(shape).copy()
+        self._ahead_ticks, self._ahead_values, self._ahead_next = ticks, values, 1
+        return values[:, 0].copy()
 
     def _handle_crossing(self, t: float, X: np.ndarray, crossed: np.ndarray) -> np.ndarray:
         self._set(t, X)
@@ -308,14 +320,14 @@ class ContinuousPart:
             rows = np.flatnonzero(crossed[:, first:first + out.shape[1]].any(axis=1))
             if rows.size:
                 self._on_event(bname, blk, ctx, t, rows)
-        return np.array(self.arena[:, self._cols])
+        return self._states()
 
     def _handle_time_event(self, t: float, X: np.ndarray, timed) -> np.ndarray:
         self._set(t, X)
         rows = np.arange(self.batch)
         for bname, blk, ctx in timed:
             self._on_event(bname, blk, ctx, t, rows)
-        return np.array(self.arena[:, self._cols])
+        return self._states()
 
     def _end(self, exc: RunTerminated) -> None:
         """A block's event ended rows (an FMU's terminateSimulation): the block keeps them still
@@ -347,7 +359,7 @@ class ContinuousPart:
             if rows is not None and len(rows):
                 self._on_event(bname, blk, ctx, t, np.asarray(rows, dtype=np.intp))
                 asked = True
-        return np.array(self.arena[:, self._cols]) if asked else None
+        return self._states() if asked else None
 
     def _on_event(self, bname, blk, ctx, t, rows) -> None:
         try:
@@ -428,14 +440,14 @@ class ContinuousPart:
         """A scipy OdeSolver of the method chosen, from states X at t towards t_bound."""
         from scipy import integrate
 
-        s, shape, dead = self.solver, X.shape, self._dead
-        derivative = self.derivative
+        s, dead, part, evaluate = self.solver, self._dead, self, self._evaluate
         flat = self._dx.reshape(-1)
         zeros = np.zeros(flat.size)
-        stopped = [bool(dead.any())]  # whether a row is stopped (saves a reduction per call)
+        stopped = [self._rows_stopped()]  # whether a row is stopped (saves a check per call)
 
         def fun(_t, y):
-            dx = derivative(_t, y.reshape(shape))
+            part.evaluations += 1
+            dx = evaluate(_t, y)  # y: the packed states row by row, as the arena takes them
             if flat.dot(zeros) != 0.0:  # NaN: a row going non-finite, stop integrating it
                 np.logical_or(dead, ~np.isfinite(dx).all(axis=1), out=dead)
                 stopped[0] = True
@@ -488,6 +500,11 @@ class ContinuousPart:
             else:
                 lo = mid
         return hi, np.array(X_hi), crossed
+
+
+def _raised(what: str, block: str | None, t: float, exc: Exception) -> IntegrationError:
+    """The error of a block's ``what``() (outputs, derivatives) raising at time t (s)."""
+    return IntegrationError(f"{what}() raised {type(exc).__name__}: {exc}", block=block, time=t)
 
 
 def _crossings(before: np.ndarray, after: np.ndarray) -> np.ndarray:

@@ -1,6 +1,8 @@
 """Linear time-invariant systems from python-control as blocks."""
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..core import Block, Param, register
@@ -228,6 +230,13 @@ class LTISystem(Block):
         ctx._dot(ctx.x, ctx._AT, out=ctx._ax)
         ctx._dot(ctx.u, ctx._BT, out=ctx._bu)
         np.add(ctx._ax, ctx._bu, out=dx.x)
+
+    def derivative_kernels(self, ctx, dx):
+        # the method's own calls on the same 2-D views (np.dot's array method: no dispatch)
+        dot = (lambda a, b, out: partial(a.dot, b, out)) if ctx.batch == 1 else \
+            (lambda a, b, out: partial(np.matmul, a, b, out))
+        return [dot(ctx.x, ctx._AT, ctx._ax), dot(ctx.u, ctx._BT, ctx._bu),
+                partial(np.add, ctx._ax, ctx._bu, dx.x)]
 
     def update(self, t, ctx):
         ctx._dot(ctx.x, ctx._AT, out=ctx._ax)

@@ -195,7 +195,10 @@ class Mux(Block):
         for dst, src in ctx._pairs:
             np.copyto(dst, src)
 
-    def tick_ops(self, ctx):
+    def kernels(self, ctx):
+        return [copy_kernel(dst, src) for dst, src in ctx._pairs], None
+
+    def tick_ops(self, ctx):  # one per kernel
         return [ops.Copy(dst, src) for dst, src in ctx._pairs], None
 
 
@@ -223,7 +226,10 @@ class Demux(Block):
         for dst, src in ctx._pairs:
             np.copyto(dst, src)
 
-    def tick_ops(self, ctx):
+    def kernels(self, ctx):
+        return [copy_kernel(dst, src) for dst, src in ctx._pairs], None
+
+    def tick_ops(self, ctx):  # one per kernel
         return [ops.Copy(dst, src) for dst, src in ctx._pairs], None
 
 

@@ -6,7 +6,9 @@ import numbers
 import numpy as np
 
 from ..core import Block, Param
+from ..core.engines import AtTime
 from ..core.params import PER_ROW_KEY, PerRow, row_array, row_items, row_values
+from .math import copy_kernel
 
 
 class NonlinearSystem(Block):
@@ -129,6 +131,18 @@ class NonlinearSystem(Block):
         for r, params in enumerate(ctx._row_params):
             dx.x[r] = _vector(f(t, ctx.x[r], ctx.u[r], params))
 
+    # the fast paths call the system's functions as python-control does, with each row's
+    # views made once (not per call) and the value written without an intermediate array
+    def kernels(self, ctx):
+        if self._rate != 1:
+            return None, None
+        if self.sys.outfcn is None:
+            return [copy_kernel(ctx.y, ctx.x)], None
+        return AtTime(_rows_writer(self.sys.outfcn, ctx.y, ctx, ctx._row_params)), None
+
+    def derivative_kernels(self, ctx, dx):
+        return AtTime(_rows_writer(self.sys.updfcn, dx.x, ctx, ctx._row_params))
+
     def update(self, t, ctx):
         if self._rate > 1 and ctx.phase[0, 0] != 0.0:
             ctx.phase[...] = (ctx.phase + 1.0) % self._rate
@@ -138,6 +152,31 @@ class NonlinearSystem(Block):
         ctx.x[...] = new
         if self._rate > 1:
             ctx.phase[...] = 1.0 % self._rate
+
+
+def _rows_writer(fn, dst: np.ndarray, ctx, row_params):
+    """``write(t)``: dst[r] = fn(t, x[r], u[r], params[r]) for every batch row r, as
+    :func:`_vector` reads the value (a list, a 1-D or a column array)."""
+    rows = [(dst[r], ctx.x[r], ctx.u[r], params) for r, params in enumerate(row_params)]
+    if len(rows) == 1:
+        (out, x, u, params), = rows
+
+        def write(t):
+            value = fn(t, x, u, params)
+            try:  # a list or a 1-D array: numpy converts it while copying
+                out[...] = value
+            except ValueError:  # a column array
+                out[...] = _vector(value)
+        return write
+
+    def write_rows(t):
+        for out, x, u, params in rows:
+            value = fn(t, x, u, params)
+            try:
+                out[...] = value
+            except ValueError:
+                out[...] = _vector(value)
+    return write_rows
 
 
 def _vector(value) -> np.ndarray:
