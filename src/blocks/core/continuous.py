@@ -127,7 +127,7 @@ class ContinuousPart:
             if blk.continuous_states:
                 views[bname] = SimpleNamespace(**{s: self._dx[:, a:b] for n, s, a, b in self.states
                                                   if n == bname})
-        self._set, self._evaluate = compile_rhs(
+        self._set, self._evaluate, self._solver_fun = compile_rhs(
             self._flat, self._index, clock, self.live_calls,
             derivative_calls(diagram.blocks, contexts, clock, views), self._dx, _raised)
         self._no_row_stopped = bytes(self.batch)  # _dead's bytes while no row is stopped
@@ -440,21 +440,9 @@ class ContinuousPart:
         """A scipy OdeSolver of the method chosen, from states X at t towards t_bound."""
         from scipy import integrate
 
-        s, dead, part, evaluate = self.solver, self._dead, self, self._evaluate
-        flat = self._dx.reshape(-1)
-        zeros = np.zeros(flat.size)
-        stopped = [self._rows_stopped()]  # whether a row is stopped (saves a check per call)
-
-        def fun(_t, y):
-            part.evaluations += 1
-            dx = evaluate(_t, y)  # y: the packed states row by row, as the arena takes them
-            if flat.dot(zeros) != 0.0:  # NaN: a row going non-finite, stop integrating it
-                np.logical_or(dead, ~np.isfinite(dx).all(axis=1), out=dead)
-                stopped[0] = True
-            if stopped[0]:
-                dx[dead] = 0.0
-            return flat.copy()
-
+        s = self.solver
+        # whether a row is stopped: checked once here, then kept up to date by fun
+        fun = self._solver_fun(self, self._dead, [self._rows_stopped()])
         max_step = s.max_step if s.max_step is not None else np.inf
         return getattr(integrate, s.method)(fun, t, X.ravel(), t_bound, rtol=s.rtol, atol=s.atol,
                                             max_step=max_step)

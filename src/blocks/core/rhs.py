@@ -60,11 +60,13 @@ def compile_rhs(flat_arena: np.ndarray, state_index: np.ndarray, clock: Clock,
                 live_calls: Sequence[tuple[str, Callable[[], None]]],
                 deriv_calls: Sequence[tuple[str, Callable[[], None]]], dx: np.ndarray,
                 failed: Callable[[str, str | None, float, Exception], Exception]):
-    """``(set_states, evaluate)``: ``set_states(t, X)`` puts the packed states X (any array
-    of batch × width values, row by row) into the arena at ``state_index`` and computes the
-    live outputs at t (s); ``evaluate(t, X)`` does that and writes dX/dt into ``dx`` (zeroed
-    first: a block that leaves an element unwritten gives it 0), returning ``dx``.
-    ``failed(what, block, t, exc)`` makes the exception raised when a call raises."""
+    """``(set_states, evaluate, solver_fun)``: ``set_states(t, X)`` puts the packed states X
+    (any array of batch × width values, row by row) into the arena at ``state_index`` and
+    computes the live outputs at t (s); ``evaluate(t, X)`` does that and writes dX/dt into
+    ``dx`` (zeroed first: a block that leaves an element unwritten gives it 0), returning
+    ``dx``; ``solver_fun(counter, dead, stopped)`` is the same evaluation as a scipy solver's
+    ``fun(t, y)``, in one frame (see :func:`_solver_fun`). ``failed(what, block, t, exc)``
+    makes the exception raised when a call raises."""
     put = flat_arena.put
     zero = partial(dx.fill, 0.0)
     live, derivs = tuple(live_calls), tuple(deriv_calls)
@@ -96,4 +98,43 @@ def compile_rhs(flat_arena: np.ndarray, state_index: np.ndarray, clock: Clock,
             raise failed("derivatives", who, t, exc) from exc
         return dx
 
-    return set_states, evaluate
+    def solver_fun(counter, dead: np.ndarray, stopped: list):
+        return _solver_fun(put, state_index, clock, live, derivs, zero, dx, failed, counter,
+                           dead, stopped)
+
+    return set_states, evaluate, solver_fun
+
+
+def _solver_fun(put, state_index, clock, live, derivs, zero, dx, failed, counter, dead, stopped):
+    """``fun(t, y)`` for a scipy OdeSolver: evaluate at (t, y) (y the packed states, flat),
+    count the evaluation (``counter.evaluations``), stop the rows whose derivative is not
+    finite (``dead``, rows whose derivative is set to 0; ``stopped[0]``: whether any is) and
+    return a copy of dX/dt, flat (the solver keeps it while the next evaluations run)."""
+    flat = dx.reshape(-1)
+    nonfinite = partial(flat.dot, np.zeros(flat.size))  # x·0 is 0 for finite x, else NaN
+    copy = flat.copy
+
+    def fun(t: float, y: np.ndarray) -> np.ndarray:
+        counter.evaluations += 1
+        put(state_index, y)
+        clock.t = t
+        who = None
+        try:
+            for who, call in live:
+                call()
+        except Exception as exc:
+            raise failed("outputs", who, t, exc) from exc
+        zero()
+        try:
+            for who, call in derivs:
+                call()
+        except Exception as exc:
+            raise failed("derivatives", who, t, exc) from exc
+        if nonfinite() != 0.0:  # a row going non-finite: stop integrating it
+            np.logical_or(dead, ~np.isfinite(dx).all(axis=1), out=dead)
+            stopped[0] = True
+        if stopped[0]:
+            dx[dead] = 0.0
+        return copy()
+
+    return fun
