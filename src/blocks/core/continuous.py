@@ -247,7 +247,7 @@ class ContinuousPart:
                     raise IntegrationError(f"more than {_MAX_EVENTS_PER_INTERVAL} events between "
                                            f"t = {t0:.6g} s and {t1:.6g} s (chattering)",
                                            block=None, time=t)
-        if self._rows_stopped():  # rows whose derivative went non-finite: the tick check freezes them
+        if self._rows_stopped():  # rows whose derivative went non-finite: the tick freezes them
             X[self._dead] = np.nan
         self._flat.put(self._index, X)
         self._flat.put(self._live_index, tick_outputs)
@@ -292,7 +292,7 @@ class ContinuousPart:
                 return False
             X1 = self._states_at_ticks(ode, t1)
             self._flat.put(self._live_index, tick_outputs)
-            if self._rows_stopped():  # a row's derivative went non-finite: the tick check freezes it
+            if self._rows_stopped():  # a row's derivative went non-finite: the tick freezes it
                 X1 = X1.reshape(self.batch, self.width)
                 X1[self._dead] = np.nan
         self._carried = (ode, t1, X1.tobytes())
