@@ -491,7 +491,7 @@ class ContinuousPart:
 
 
 def _raised(what: str, block: str | None, t: float, exc: Exception) -> IntegrationError:
-    """The error of a block's ``what``() (outputs, derivatives) raising at time t (s)."""
+    """The error of a block's method ``what`` (outputs, derivatives) raising at time t (s)."""
     return IntegrationError(f"{what}() raised {type(exc).__name__}: {exc}", block=block, time=t)
 
 
