@@ -44,3 +44,83 @@ def segment_enters(p, q, box, inset: float = 1.0) -> bool:
     if abs(y0 - y1) < 1e-6:
         return y < y0 < y + h and min(x0, x1) < x + w and max(x0, x1) > x
     return x < x0 < x + w and min(y0, y1) < y + h and max(y0, y1) > y
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A straight piece of a wire, in the drawing's absolute units: ``net`` (the output it
+    carries, ``data-src``), ``wire`` (its group id), ``horizontal``, ``at`` (its y if
+    horizontal, else its x) and its extent ``lo`` < ``hi`` along that line."""
+
+    net: str
+    wire: str
+    horizontal: bool
+    at: float
+    lo: float
+    hi: float
+
+
+def _offset(g: ET.Element) -> tuple[float, float]:
+    t = g.get("transform") or ""
+    if not t.startswith("translate("):
+        return 0.0, 0.0
+    x, y = t[len("translate("):-1].split(",")
+    return float(x), float(y)
+
+
+def _walk(el: ET.Element, dx: float = 0.0, dy: float = 0.0):
+    """Every ``g`` under ``el`` with the absolute offset of its items."""
+    for g in el.findall(f"{NS}g"):
+        ox, oy = _offset(g)
+        yield g, dx + ox, dy + oy
+        yield from _walk(g, dx + ox, dy + oy)
+
+
+def wire_segments(svg_text: str) -> list[Segment]:
+    """The axis-parallel pieces of every wire, nested sheets included (their offsets added)."""
+    out = []
+    for g, dx, dy in _walk(ET.fromstring(svg_text)):
+        if not (g.get("id") or "").startswith("wire-"):
+            continue
+        pts = [tuple(map(float, p.split(","))) for p in g.find(f"{NS}polyline").get("points").split()]
+        pts = [(x + dx, y + dy) for x, y in pts]
+        for (x0, y0), (x1, y1) in zip(pts, pts[1:]):
+            if abs(y0 - y1) < 1e-6 and abs(x0 - x1) > 1e-6:
+                out.append(Segment(g.get("data-src"), g.get("id"), True, y0, min(x0, x1), max(x0, x1)))
+            elif abs(x0 - x1) < 1e-6 and abs(y0 - y1) > 1e-6:
+                out.append(Segment(g.get("data-src"), g.get("id"), False, x0, min(y0, y1), max(y0, y1)))
+    return out
+
+
+def collinear_clashes(segments: list[Segment], within: float, gap: float) -> list[str]:
+    """Pairs of pieces of different nets that lie on one line (``at`` less than ``within``
+    apart) and overlap or leave less than ``gap`` between their ends: what reads as one wire."""
+    out = []
+    for i, a in enumerate(segments):
+        for b in segments[i + 1:]:
+            if a.net == b.net or a.horizontal != b.horizontal or abs(a.at - b.at) >= within:
+                continue
+            between = max(a.lo, b.lo) - min(a.hi, b.hi)  # < 0: they overlap
+            if between < gap:
+                kind = "overlap" if between < 0 else f"{between:.1f} pt gap"
+                line = "y" if a.horizontal else "x"
+                out.append(f"{a.wire} / {b.wire}: {kind} on {line}={a.at:.2f}")
+    return out
+
+
+def net_labels(svg_text: str) -> list[tuple[str, str, tuple[float, float, float, float]]]:
+    """(net group id, text, box x, y, w, h) of every wire label, boxed as the layout measures
+    its text: the font's advance width, from 0.75 of its size above the baseline to 0.25 below."""
+    from blocks.draw.text import text_width
+
+    out = []
+    for g, dx, dy in _walk(ET.fromstring(svg_text)):
+        if not (g.get("id") or "").startswith("net-"):
+            continue
+        for t in g.findall(f"{NS}text"):
+            size = float(t.get("font-size"))
+            w = text_width(t.text, size)
+            x = float(t.get("x")) + dx
+            x0 = {"start": x, "middle": x - w / 2, "end": x - w}[t.get("text-anchor") or "start"]
+            out.append((g.get("id"), t.text, (x0, float(t.get("y")) + dy - 0.75 * size, w, size)))
+    return out

@@ -23,15 +23,7 @@ SHIPPED = [pytest.param(p, id=p.stem, marks=[] if p.name == "example_lqr.yaml" e
            for p in PAPER]
 
 
-@pytest.fixture(scope="module")
-def plant_fmu(tmp_path_factory, study):
-    """scheme_b_fmu.yaml names a built FMU; build one (never committed)."""
-    from blocks.jung_hsia.plant_fmu import export_plant_fmu
-
-    return export_plant_fmu(tmp_path_factory.mktemp("fmu") / "PumaPlant.fmu")
-
-
-def every_diagram(plant_fmu):
+def every_diagram(plant_fmu):  # plant_fmu: tests/draw/conftest.py
     out = [(p, []) for p in PAPER]
     out.append((DIAGRAMS / "scheme_b_fmu.yaml", [f"plant.path={plant_fmu}"]))
     return out
