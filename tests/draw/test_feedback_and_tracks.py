@@ -4,7 +4,7 @@ from __future__ import annotations
 from blocks.core.diagram import build
 from blocks.draw.feedback import feedback_links
 from blocks.draw.model import Box, Link, Pin, Sheet, from_diagram
-from blocks.draw.route import Trunk, order_tracks
+from blocks.draw.tracks import GAP, JOG_CLEAR, NEAR, TRACK_PITCH, Trunk, order_tracks, untangle
 from blocks.library import Constant, Sum, UnitDelay
 
 
@@ -79,3 +79,37 @@ def test_tracks_are_ordered_so_two_downward_nets_do_not_cross():
     straight = Trunk(("c", "y"), [(5.0, "L"), (5.0, "R")])
     order_tracks([straight])
     assert straight.track is None  # a wire that does not turn needs no track
+
+
+def _level_pairs(trunks):
+    """(left-side trunk, right-side trunk) of different nets with a stub from the left of the
+    first on one line with a stub to the right of the second."""
+    return [(s, t) for s in trunks for t in trunks if s.net != t.net
+            and any(abs(ys - yt) < NEAR for ys in s.ys("L") for yt in t.ys("R"))]
+
+
+def test_an_output_level_with_another_nets_input_turns_a_gap_before_it():
+    # as plant.qd (out at 10, back down to its lane) and plant.q -> wrist.q (in at 10)
+    qd = Trunk(("plant", "qd"), [(10.0, "L"), (200.0, "L")])
+    q = Trunk(("plant", "q"), [(0.0, "L"), (10.0, "R"), (190.0, "L")])
+    assert untangle([qd, q]) == []
+    assert qd.track < q.track  # the other way round, q's stub to wrist would run over qd's
+    assert q.offset - qd.offset == GAP  # not TRACK_PITCH: a break that short reads as one wire
+
+
+def test_two_nets_swapping_places_get_a_dogleg():
+    # as a 2x2 cross-coupled controller: e1 leaves level with e2's input, e2 level with e1's
+    e1 = Trunk(("e1", "y"), [(50.0, "L"), (0.3, "R"), (100.0, "R")])
+    e2 = Trunk(("e2", "y"), [(0.0, "L"), (-50.0, "R"), (50.3, "R")])
+    trunks = [e1, e2]
+    legs = untangle(trunks)
+    assert len(legs) == 1 and len(trunks) == 3
+    leg = legs[0]
+    owner = e1 if leg.net == e1.net else e2
+    assert (leg.jog_y, "R") in owner.stubs and (leg.y, "R") not in owner.stubs
+    assert leg.trunk.stubs == [(leg.jog_y, "L"), (leg.y, "R")]
+    # every stub from the left turns GAP before another net's stub to the right on its line
+    assert _level_pairs(trunks) and all(t.offset - s.offset >= GAP for s, t in _level_pairs(trunks))
+    assert min(abs(leg.jog_y - y) for t in (e1, e2) for y, _ in t.stubs if y != leg.jog_y) >= JOG_CLEAR
+    offsets = sorted(t.offset for t in trunks)
+    assert all(b - a >= TRACK_PITCH for a, b in zip(offsets, offsets[1:]))

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from blocks.draw import drawing
+from blocks.draw.model import Box, Link, Pin, Sheet
 from blocks.io import load_diagram
 from svgread import collinear_clashes, net_labels, segment_enters, wire_segments
 
@@ -53,6 +54,23 @@ def test_the_fmu_scheme_too(plant_fmu):
 def test_cross_coupled_and_nested_drawings_too(path, depth, monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT / "examples" / "plugin_package" / "src"))  # top.yaml's plugin
     assert problems(drawing(load_diagram(path), depth).svg()) == []
+
+
+def test_a_lanes_label_is_not_put_on_its_own_riser():
+    """p.y returns to a and to b, which stand as far from p's trunk as from each other: the
+    middle of the lane, where its name would go, is b's riser."""
+    def box(name, ins, outs, direct=("y",)):
+        return Box(name, "T", tuple(Pin(n, 1) for n in ins), tuple(Pin(n, 1) for n in outs),
+                   direct=frozenset(direct))
+
+    sheet = Sheet("s", {"src": box("src", [], ["y"]), "a": box("a", ["u1", "u2"], ["y"]),
+                        "m": box("m", ["u"], ["y"]), "b": box("b", ["u1", "u2"], ["y"]),
+                        "p": box("p", ["u"], ["y"], direct=())},
+                  (Link("src", "y", "a", "u1", 1), Link("a", "y", "m", "u", 1), Link("m", "y", "b", "u1", 1),
+                   Link("b", "y", "p", "u", 1), Link("p", "y", "a", "u2", 1), Link("p", "y", "b", "u2", 1)))
+    svg = drawing(sheet).svg()
+    assert [text for _, text, _ in net_labels(svg)] == ["p.y"]
+    assert problems(svg) == []
 
 
 def test_the_check_sees_a_clash_and_a_crossed_label():

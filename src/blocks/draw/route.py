@@ -7,47 +7,24 @@ the channel before its input port. A feedback wire turns down to a lane below th
 back left along it and rises in the channel before its input. The wires of one output (a net)
 share one track per channel, so fan-out shows as branches with a dot at each junction.
 
-Tracks are ordered in each channel to minimise crossings (a wire's horizontal meeting
-another's vertical), by adjacent swaps from an initial order; lanes are stacked shortest
-first, so short loops stay inside long ones.
+Tracks are ordered and spaced in each channel by :mod:`.tracks`: few crossings, and no two
+nets on one line (a net whose stub cannot keep clear of another's gets a dogleg); lanes are
+stacked shortest first, so short loops stay inside long ones. A label is put where no wire
+crosses it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from .layout import Placement, SLOT
 from .text import text_width
+from .tracks import EPS, Trunk, untangle
 
-TRACK_PITCH = 8.0
 CHANNEL_MARGIN = 14.0  # from a box's edge to the nearest track
 MIN_CHANNEL = 30.0
 LANE_GAP = 24.0        # from the lowest box to the first feedback lane
 LANE_PITCH = 16.0
 LABEL_FONT = 8.0
-EPS = 0.5
-TOUCH = 3              # a horizontal ending on another net's vertical looks like a junction
-
-
-@dataclass
-class Trunk:
-    """One net's vertical in one channel: the ys of its horizontal stubs, each going off to
-    the left ('L') or right ('R')."""
-
-    net: tuple[str, str]
-    stubs: list[tuple[float, str]] = field(default_factory=list)
-    track: int | None = None
-
-    @property
-    def lo(self) -> float:
-        return min(y for y, _ in self.stubs)
-
-    @property
-    def hi(self) -> float:
-        return max(y for y, _ in self.stubs)
-
-    @property
-    def straight(self) -> bool:
-        return self.hi - self.lo < EPS
 
 
 @dataclass
@@ -74,44 +51,6 @@ class Routed:
     columns: list[tuple[float, float]]
     width: float
     height: float
-
-
-def _crossings(a: Trunk, b: Trunk) -> int:
-    """Cost of ``a`` on a track left of ``b``: a's stubs to the right and b's to the left that
-    meet the other's vertical."""
-    cost = 0
-    for y, side in a.stubs:
-        if side == "R":
-            cost += _meets(y, b)
-    for y, side in b.stubs:
-        if side == "L":
-            cost += _meets(y, a)
-    return cost
-
-
-def _meets(y: float, t: Trunk) -> int:
-    if t.straight:
-        return 0
-    if t.lo + EPS < y < t.hi - EPS:
-        return 1
-    return TOUCH if abs(y - t.lo) <= EPS or abs(y - t.hi) <= EPS else 0
-
-
-def order_tracks(trunks: list[Trunk]) -> None:
-    """Give every trunk that turns a track of its own, in an order of few crossings (two nets
-    on one track, one above the other, read as one wire)."""
-    turning = [t for t in trunks if not t.straight]
-    turning.sort(key=lambda t: ((t.lo + t.hi) / 2, t.net))
-    improved = True
-    while improved:
-        improved = False
-        for i in range(len(turning) - 1):
-            a, b = turning[i], turning[i + 1]
-            if _crossings(b, a) < _crossings(a, b):
-                turning[i], turning[i + 1] = b, a
-                improved = True
-    for i, t in enumerate(turning):
-        t.track = i
 
 
 def route(pl: Placement) -> Routed:
@@ -154,13 +93,16 @@ def route(pl: Placement) -> Routed:
     channels: dict[int, list[Trunk]] = {}
     for (c, _), t in trunks.items():
         channels.setdefault(c, []).append(t)
-    for ts in channels.values():
-        order_tracks(ts)
-    width_of = {}
+    doglegs = {}  # (channel, net) -> the net's doglegs there
+    for c, ts in channels.items():
+        passing = [lane.y for lane in lanes.values() if lane.lo < c < lane.hi]
+        for leg in untangle(ts, passing):
+            doglegs.setdefault((c, leg.net), []).append(leg)
+    width_of, span = {}, {}
     for c in range(-1, pl.ranks):
-        used = [t.track for t in channels.get(c, []) if t.track is not None]
-        n = max(used) + 1 if used else 0
-        width_of[c] = max(MIN_CHANNEL, 2 * CHANNEL_MARGIN + (n - 1) * TRACK_PITCH) if n else \
+        turning = [t for t in channels.get(c, []) if t.track is not None]
+        span[c] = max([t.offset for t in turning] + [0.0])
+        width_of[c] = max(MIN_CHANNEL, 2 * CHANNEL_MARGIN + span[c]) if turning else \
             (MIN_CHANNEL if 0 <= c < pl.ranks - 1 else CHANNEL_MARGIN)
 
     columns, x = [], width_of[-1]
@@ -172,14 +114,24 @@ def route(pl: Placement) -> Routed:
         left, right = columns[p.rank]
         p.x = left + (right - left - p.w) / 2
 
-    def track_x(c: int, net) -> float:
-        t = trunks[(c, net)]
+    def trunk_x(c: int, t: Trunk) -> float:
         left = columns[c][1] if c >= 0 else 0.0
         if t.track is None:
             return left + width_of[c] / 2
-        used = [u.track for u in channels[c] if u.track is not None]
-        span = (max(used)) * TRACK_PITCH
-        return left + (width_of[c] - span) / 2 + t.track * TRACK_PITCH
+        return left + (width_of[c] - span[c]) / 2 + t.offset
+
+    def track_x(c: int, net) -> float:
+        return trunk_x(c, trunks[(c, net)])
+
+    def turn(c: int, net, y0: float, y1: float) -> list[tuple[float, float]]:
+        """The corners of a wire of ``net`` in channel ``c``, from its trunk at ``y0`` to its
+        stub to the right at ``y1`` (by its dogleg, if that stub has one)."""
+        tx = track_x(c, net)
+        for leg in doglegs.get((c, net), []):
+            if abs(leg.y - y1) < EPS:
+                lx = trunk_x(c, leg.trunk)
+                return [(tx, y0), (tx, leg.jog_y), (lx, leg.jog_y), (lx, y1)]
+        return [(tx, y0), (tx, y1)]
 
     wires: dict[int, list[tuple[float, float]]] = {}
     labels: dict[tuple[str, str], list[tuple[float, float, str, str]]] = {}
@@ -189,8 +141,7 @@ def route(pl: Placement) -> Routed:
         pts = [(src.x + src.w, ys[0])]
         for k, c in enumerate(range(src.rank, dst.rank)):
             if abs(ys[k] - ys[k + 1]) > EPS:
-                tx = track_x(c, (ln.src, ln.src_port))
-                pts += [(tx, ys[k]), (tx, ys[k + 1])]
+                pts += turn(c, (ln.src, ln.src_port), ys[k], ys[k + 1])
         pts.append((dst.x, ys[-1]))
         wires[i] = pts
         if dst.rank - src.rank > 1:  # a long wire: name it where it passes its first column
@@ -203,11 +154,13 @@ def route(pl: Placement) -> Routed:
         ln = sheet.links[i]
         net = (ln.src, ln.src_port)
         src, dst, y = boxes[ln.src], boxes[ln.dst], lanes[net].y
-        x0, x1 = track_x(first, net), track_x(last, net)
+        x0 = track_x(first, net)
         y0, y1 = src.out_y(ln.src_port), dst.in_y(ln.dst_port)
-        wires[i] = [(src.x + src.w, y0), (x0, y0), (x0, y), (x1, y), (x1, y1), (dst.x, y1)]
+        wires[i] = [(src.x + src.w, y0), (x0, y0), (x0, y)] + turn(last, net, y, y1) + [(dst.x, y1)]
+    verticals = [(trunk_x(c, t), t.lo, t.hi, t.net) for c, ts in channels.items() for t in ts
+                 if not t.straight]
     for net, lane in lanes.items():
-        spot = _lane_label_spot(net, lane, trunks, channels, track_x, lanes)
+        spot = _lane_label_spot(net, lane, trunks, verticals, track_x)
         if spot is not None:
             labels.setdefault(net, []).append(spot)
 
@@ -259,19 +212,15 @@ def _on_lane(net, lane: Lane, trunks, track_x) -> set[float]:
             if n == net and any(abs(y - lane.y) <= EPS for y, _ in t.stubs)}
 
 
-def _lane_label_spot(net, lane: Lane, trunks, channels, track_x, lanes):
-    """The widest gap along a lane between verticals that cross it, for its signal's name."""
+def _lane_label_spot(net, lane: Lane, trunks, verticals, track_x):
+    """The widest stretch of a lane between the verticals that cross its label's line (its own
+    risers and other nets' verticals, doglegs included), for its signal's name above it."""
     own = _on_lane(net, lane, trunks, track_x)
     lo, hi = min(own), max(own)
-    cuts = [lo, hi]
-    for (c, n), t in trunks.items():
-        if n != net and not t.straight and t.lo - EPS <= lane.y <= t.hi + EPS:
-            x = track_x(c, n)
-            if lo < x < hi:
-                cuts.append(x)
-    cuts.sort()
-    gap = max(zip(cuts, cuts[1:]), key=lambda ab: ab[1] - ab[0])
     text = f"{net[0]}.{net[1]}"
+    top, base = lane.y - 3 - 0.75 * LABEL_FONT, lane.y - 3 + 0.25 * LABEL_FONT  # the text's box
+    cuts = sorted(own | {x for x, v0, v1, _ in verticals if lo < x < hi and v0 < base and v1 > top})
+    gap = max(zip(cuts, cuts[1:]), key=lambda ab: (ab[1] - ab[0], -ab[0]))
     if text_width(text, LABEL_FONT) > gap[1] - gap[0] - 6:
         return None
     return ((gap[0] + gap[1]) / 2, lane.y - 3, text, "middle")
