@@ -119,6 +119,9 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
     overrides(xc)
     xc.add_argument("-o", "--out", required=True, help="output folder (required)")
     xc.add_argument("--name", help="the C prefix (default: the diagram's name)")
+    xc.add_argument("--subsystem", metavar="PATH",
+                    help="only the subsystem at PATH (ctl, ctl/inner): its inputs and outputs "
+                         "are the program's (default: the whole diagram)")
     # export-fmu's kinds come from the plugins too: loading them (and the toolkit's block
     # types first) is left to the one command that needs them
     _export_fmu_parser(sub, with_kinds=argv[:1] == ["export-fmu"])
@@ -346,7 +349,8 @@ def cmd_export_c(args) -> int:
     from .codegen.export_c import export_c
     from .io import load_diagram
 
-    program = export_c(load_diagram(args.diagram, args.overrides), args.out, args.name)
+    program = export_c(load_diagram(args.diagram, args.overrides), args.out, args.name,
+                       subsystem=args.subsystem)
     print(f"wrote {len(program.files)} files to {args.out}: {program.name}.h documents the "
           f"program; cc -std=c99 -O2 -ffp-contract=off your_main.c {' '.join(program.units)} -lm")
     return EXIT_OK

@@ -27,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.cut import cut_subsystem
 from ..core.errors import DiagramError
+from ..core.flatten import boundary_ports
 from .build import library_of_symbol
 from .c_header import header_text
 from .c_text import c_double, c_string, dtype_c, identifier, literal, numbers, signal_macro
@@ -343,14 +345,22 @@ def _check_unique_macros(prefix: str, names) -> None:
                                f"C name {macro}; rename one of their blocks")
 
 
-def c_program(diagram, name: str | None = None, *, seed=None) -> CProgram:
+def c_program(diagram, name: str | None = None, *, seed=None,
+              subsystem: str | None = None) -> CProgram:
     """The C program of ``diagram`` (a built :class:`~blocks.core.diagram.Diagram`), one
-    configuration with ``seed`` (default the diagram's). DiagramError (one line) for a diagram
-    with a block the compiled engine has no native kernel for (naming every such block), or
-    when the compiled engine's C cannot be built here."""
+    configuration with ``seed`` (default the diagram's). Its inputs are the diagram's Inport
+    blocks, its outputs its Outport blocks (or, without any, its recorded signals).
+    ``subsystem``: the program of only the subsystem at that path (``ctl``, ``ctl/inner``),
+    cut out with the parameter values the diagram gives it (:func:`blocks.core.cut.cut_subsystem`:
+    its inputs and outputs are the subsystem's ports; default name: the path, '/' as '_').
+    DiagramError (one line) for a diagram with a block the compiled engine has no native
+    kernel for (naming every such block), for a ``subsystem`` the diagram does not have (naming
+    those it has), or when the compiled engine's C cannot be built here."""
     from ..core.simulator import Simulator
     from .build import BuildError
 
+    if subsystem is not None:
+        diagram = cut_subsystem(diagram, subsystem)
     prefix = identifier(name or diagram.name or "diagram")
     _check_discrete(diagram)
     try:
@@ -407,14 +417,25 @@ def _signal_table(diagram, sim) -> dict[str, tuple[int, int]]:
     return dict(sorted(table.items(), key=lambda item: item[1][0]))
 
 
+def _outputs(diagram, signals) -> tuple[CPort, ...]:
+    """The program's outputs: the diagram's own Outport blocks, named after them, with the unit
+    of what drives them; without Outports, its recorded signals."""
+    outports = boundary_ports(diagram.blocks)[1]
+    if outports:
+        return tuple(CPort(p, *signals[f"{p}.y"],
+                           *_port_unit(diagram, "{}.{}".format(*diagram.driver[(p, "u")])))
+                     for p in outports)
+    return tuple(CPort(s, *signals[diagram.source_of(s)], *_port_unit(diagram, diagram.source_of(s)))
+                 for s in diagram.recorded)
+
+
 def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries) -> CProgram:
     signals = _signal_table(diagram, sim)
     start = sim.arena[0].copy()
     inputs = tuple(CPort(b, *signals[f"{b}.{next(iter(blk.output_ports))}"],
                          *_port_unit(diagram, f"{b}.{next(iter(blk.output_ports))}"))
                    for b, blk in diagram.blocks.items() if getattr(blk, "external_input", False))
-    outputs = tuple(CPort(s, *signals[diagram.source_of(s)], *_port_unit(diagram, diagram.source_of(s)))
-                    for s in diagram.recorded)
+    outputs = _outputs(diagram, signals)
     _check_unique_macros(prefix, [*signals, *(p.name for p in (*inputs, *outputs))])
     width = sim.arena.shape[1]
     header = header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries)
@@ -549,8 +570,10 @@ void {prefix}_terminate({prefix}_model *m)
 """
 
 
-def export_c(diagram, folder: str | Path, name: str | None = None, *, seed=None) -> CProgram:
-    """Write the C program of ``diagram`` (see :func:`c_program`) into ``folder``."""
-    program = c_program(diagram, name, seed=seed)
+def export_c(diagram, folder: str | Path, name: str | None = None, *, seed=None,
+             subsystem: str | None = None) -> CProgram:
+    """Write the C program of ``diagram`` (or of its ``subsystem``; see :func:`c_program`)
+    into ``folder``."""
+    program = c_program(diagram, name, seed=seed, subsystem=subsystem)
     program.write(folder)
     return program

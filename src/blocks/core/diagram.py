@@ -109,6 +109,7 @@ class DiagramBuilder:
         self._ports: dict[str, Subsystem] = {}
         self.subsystems: dict[str, Subsystem] = {}
         self.aliases: dict[str, str] = {}  # 'ctl.y' of an included Diagram -> its flat signal
+        self.crossings: dict[str, tuple[str, ...]] = {}  # an included Diagram's, renamed
         self._built: str | None = None  # the name of the diagram built, once built
 
     def _check_open(self, what: str) -> None:
@@ -161,6 +162,8 @@ class DiagramBuilder:
                 f"{name}{SEP}{path}", sub.inports, sub.outports, sub.source, sub.location)
         for alias, signal in diagram.aliases.items():
             self.aliases[f"{name}{SEP}{alias}"] = f"{name}{SEP}{signal}"
+        for where, ports in diagram.crossings.items():
+            self.crossings[f"{name}{SEP}{where}"] = tuple(f"{name}{SEP}{p}" for p in ports)
         for bname, blk in diagram.blocks.items():
             self.add(f"{name}{SEP}{bname}", fresh_copy(blk), location=blk.location,
                      param_locations=blk.param_locations)
@@ -225,7 +228,10 @@ class Diagram:
 
     Subsystems (:mod:`blocks.core.flatten`): ``subsystems`` (path -> Subsystem, every level)
     and ``aliases`` (a subsystem port, 'ctl.y', -> the flat signal in its place); blocks inside
-    subsystems are named by their paths, 'ctl/nn'.
+    subsystems are named by their paths, 'ctl/nn'. ``crossings``: an input ('ctl/p.u') or a
+    subsystem output ('ctl.y') whose value came through subsystem ports -> those ports
+    ('ctl.e', innermost first), so that a subsystem can be cut out again
+    (:mod:`blocks.core.cut`).
 
     Run settings, the defaults of :class:`~blocks.core.simulator.Simulator`: ``duration``
     (s, or None), ``seed`` (int or one per batch row), ``batch``, ``solver`` (the
@@ -256,6 +262,10 @@ class Diagram:
         included = {alias: "{}.{}".format(*flat.resolve(*signal.rsplit(".", 1)))
                     for alias, signal in builder.aliases.items()}
         self.aliases = MappingProxyType({**included, **self._port_aliases(flat)})
+        crossings = dict(builder.crossings)  # an included Diagram's, then this one's after them
+        for where, ports in flat.crossings.items():
+            crossings[where] = crossings.get(where, ()) + ports
+        self.crossings = MappingProxyType(crossings)
         if not self.blocks:
             raise DiagramError("the diagram has no blocks")
         self._check_stream_keys()
@@ -308,7 +318,8 @@ class Diagram:
         return out
 
     # read-only views do not pickle: ship plain dicts (to worker processes) and wrap them again
-    _VIEWS = ("blocks", "driver", "widths", "limits", "texts", "_wire_of", "subsystems", "aliases")
+    _VIEWS = ("blocks", "driver", "widths", "limits", "texts", "_wire_of", "subsystems", "aliases",
+              "crossings")
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)

@@ -75,6 +75,9 @@ class Flattening:
         self._outputs = {(s.path, p) for s in subsystems.values() for p in s.outports}
         self.port_blocks = {f"{path}{SEP}{p}" for path, p in self._inputs | self._outputs}
         self._driver: dict[tuple[str, str], tuple[tuple[str, str], object]] = {}
+        #: the subsystem ports ('ctl.q', inner first) a flat wire's value crossed on its way to
+        #: an input ('block.port') or a subsystem output ('ctl.tau'); set by :meth:`wires`
+        self.crossings: dict[str, tuple[str, ...]] = {}
 
     def _boundary_dst(self, block: str, port: str) -> tuple[str, str] | None:
         """The port that a wire into (block, port) drives, if it is a subsystem port."""
@@ -135,10 +138,15 @@ class Flattening:
         out = []
         for src_block, src_port, dst_block, dst_port, location in kept:
             try:
-                src = self.resolve(src_block, src_port)
+                src, crossed = self._resolve_crossing(src_block, src_port)
             except DiagramError as exc:
                 raise exc.at(location) from None
+            if crossed:
+                self.crossings[f"{dst_block}.{dst_port}"] = crossed
             out.append((src[0], src[1], dst_block, dst_port, location))
+        for path, name in sorted(self._outputs):
+            crossed = self._resolve_crossing(path, name)[1]
+            self.crossings[f"{path}.{name}"] = crossed
         return out
 
     def _port_text(self, port: tuple[str, str]) -> str:
@@ -148,12 +156,16 @@ class Flattening:
     def resolve(self, block: str, port: str) -> tuple[str, str]:
         """The flat output that (block, port) is: itself, or what drives the subsystem port
         it names, followed through any depth of nesting."""
+        return self._resolve_crossing(block, port)[0]
+
+    def _resolve_crossing(self, block: str, port: str) -> tuple[tuple[str, str], tuple[str, ...]]:
+        """:meth:`resolve`, and the subsystem ports ('ctl.q') it followed, in order."""
         seen = []
         node = (block, port)
         while True:
             boundary = self._boundary_src(*node)
             if boundary is None:
-                return node
+                return node, tuple(f"{b}.{p}" for b, p in seen)
             if boundary in seen:
                 chain = " -> ".join(f"{b}.{p}" for b, p in seen + [boundary])
                 raise DiagramError(f"algebraic loop through subsystem ports alone: {chain}",

@@ -53,21 +53,24 @@ LTI = register_export_kind(ExportKind(
 
 
 def add_diagram_options(parser) -> None:
-    """The diagram file, ``--set`` overrides and ``--name``."""
+    """The diagram file, ``--set`` overrides, ``--name`` and ``--subsystem``."""
     parser.add_argument("diagram", help="diagram file (YAML): every block must have C (blocks export-c)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a setting or parameter, as for blocks run (repeatable)")
     parser.add_argument("--name", help="model identifier (default: the diagram's name)")
+    parser.add_argument("--subsystem", metavar="PATH",
+                        help="only the subsystem at PATH (ctl, ctl/inner): its inputs and outputs "
+                             "are the FMU's (default: the whole diagram)")
 
 
 def export_diagram(args) -> Path:
     """Build the FMU of the diagram the parsed options name (``diagram``, ``overrides``,
-    ``name``, ``fmi``, ``out``); returns its path."""
+    ``name``, ``subsystem``, ``fmi``, ``out``); returns its path."""
     from ..io import load_diagram
     from .diagram import export_diagram_fmu
 
     return export_diagram_fmu(load_diagram(args.diagram, args.overrides), args.out,
-                              fmi_version=args.fmi, name=args.name)
+                              fmi_version=args.fmi, name=args.name, subsystem=args.subsystem)
 
 
 DIAGRAM = register_export_kind(ExportKind(

@@ -143,11 +143,13 @@ static int model_step(ModelState *s, double f[], const int n[], double h, double
 
 
 def diagram_model(diagram, name: str | None = None, *, seed=None,
-                  stop_time: float | None = None) -> FMUModel:
+                  stop_time: float | None = None, subsystem: str | None = None) -> FMUModel:
     """FMUModel of ``diagram`` (built) with ``seed`` (default the diagram's): identifier
-    ``name`` (default the diagram's name), inputs its Inports, outputs its recorded signals,
-    step T (whole multiples only), stop time the diagram's duration (or 100 T)."""
-    program = c_program(diagram, name, seed=seed)
+    ``name`` (default the diagram's name), inputs its Inports, outputs its Outports (or,
+    without any, its recorded signals), step T (whole multiples only), stop time the
+    diagram's duration (or 100 T). ``subsystem``: the FMU of only the subsystem at that path
+    (:func:`blocks.codegen.export_c.c_program`)."""
+    program = c_program(diagram, name, seed=seed, subsystem=subsystem)
     inputs = tuple(_variable(port, "input", tuple(float(v) for v in
                                                   program.start[port.offset:port.offset + port.width]))
                    for port in program.inputs)
@@ -164,6 +166,8 @@ def diagram_model(diagram, name: str | None = None, *, seed=None,
     sources["model.c"] = _model_c(program)
     about = (getattr(getattr(diagram, "spec", None), "description", "") or
              f"the diagram {diagram.name}")
+    if subsystem is not None:
+        about = f"its subsystem {subsystem.strip().strip('/')} alone, cut out of {about}"
     return FMUModel(identifier=program.name, description=f"{about} (blocks diagram {diagram.name}, "
                     f"T = {program.T:g} s)", variables=inputs + tuple(outputs), sources=sources,
                     step_size=program.T,
@@ -173,6 +177,8 @@ def diagram_model(diagram, name: str | None = None, *, seed=None,
 
 
 def export_diagram_fmu(diagram, path: str | Path, *, fmi_version: int = 2, name: str | None = None,
-                       seed=None) -> Path:
-    """Build the co-simulation FMU of ``diagram`` at ``path`` (FMI ``fmi_version``, 2 or 3)."""
-    return build_fmu(diagram_model(diagram, name, seed=seed), path, fmi_version)
+                       seed=None, subsystem: str | None = None) -> Path:
+    """Build the co-simulation FMU of ``diagram`` (or of its ``subsystem`` at that path) at
+    ``path`` (FMI ``fmi_version``, 2 or 3)."""
+    return build_fmu(diagram_model(diagram, name, seed=seed, subsystem=subsystem), path,
+                     fmi_version)
