@@ -53,7 +53,8 @@ LTI = register_export_kind(ExportKind(
 
 
 def add_diagram_options(parser) -> None:
-    """The diagram file, ``--set`` overrides, ``--name`` and ``--subsystem``."""
+    """The diagram file, ``--set`` overrides, ``--name``, ``--subsystem`` and
+    ``--delay-outputs``."""
     parser.add_argument("diagram", help="diagram file (YAML): every block must have C (blocks export-c)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a setting or parameter, as for blocks run (repeatable)")
@@ -61,16 +62,21 @@ def add_diagram_options(parser) -> None:
     parser.add_argument("--subsystem", metavar="PATH",
                         help="only the subsystem at PATH (ctl, ctl/inner): its inputs and outputs "
                              "are the FMU's (default: the whole diagram)")
+    parser.add_argument("--delay-outputs", action="store_true",
+                        help="show at each communication point the outputs of the step's last "
+                             "tick (a one-sample delay, no direct feedthrough), for masters that "
+                             "read outputs only after a step, as libcosim's")
 
 
 def export_diagram(args) -> Path:
     """Build the FMU of the diagram the parsed options name (``diagram``, ``overrides``,
-    ``name``, ``subsystem``, ``fmi``, ``out``); returns its path."""
+    ``name``, ``subsystem``, ``delay_outputs``, ``fmi``, ``out``); returns its path."""
     from ..io import load_diagram
     from .diagram import export_diagram_fmu
 
     return export_diagram_fmu(load_diagram(args.diagram, args.overrides), args.out,
-                              fmi_version=args.fmi, name=args.name, subsystem=args.subsystem)
+                              fmi_version=args.fmi, name=args.name, subsystem=args.subsystem,
+                              delay_outputs=args.delay_outputs)
 
 
 DIAGRAM = register_export_kind(ExportKind(
