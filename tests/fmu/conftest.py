@@ -75,13 +75,13 @@ def native_plant_run(taus, dt=0.005, **params):
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"  # the toolkit tests' diagrams
 
 
-def _diagram_fmus(fmu_dir, path, name, overrides=()):
+def _diagram_fmus(fmu_dir, path, name, overrides=(), versions=(2, 3), **options):
     import blocks
     from blocks.fmu.diagram import export_diagram_fmu
 
     diagram = blocks.load_diagram(path, overrides=list(overrides))
-    return {v: export_diagram_fmu(diagram, fmu_dir / f"{name}-fmi{v}.fmu", fmi_version=v)
-            for v in (2, 3)}
+    return {v: export_diagram_fmu(diagram, fmu_dir / f"{name}-fmi{v}.fmu", fmi_version=v, **options)
+            for v in versions}
 
 
 @pytest.fixture(scope="session")
@@ -108,3 +108,20 @@ def me_fmus(fmu_dir):
     from me_fmus import build_me_fmus
 
     return build_me_fmus(fmu_dir)
+
+
+CONTROLLER = DIAGRAMS.parent.parent / "diagrams" / "scheme_b_controller.yaml"
+
+
+@pytest.fixture(scope="session")
+def controller_fmus(fmu_dir, study):
+    """{2: path, 3: path}: Scheme B's controller (diagrams/scheme_b_controller.yaml) as an FMU:
+    inputs q, qd, qdd, outputs tau, q_d, qd_d."""
+    return _diagram_fmus(fmu_dir, CONTROLLER, "scheme_b_controller")
+
+
+@pytest.fixture(scope="session")
+def controller_delayed_fmus(fmu_dir, study):
+    """{2: path}: the same controller exported with delay_outputs (for libcosim, FMI 2 only)."""
+    return _diagram_fmus(fmu_dir, CONTROLLER, "scheme_b_controller_delayed", versions=(2,),
+                         delay_outputs=True)

@@ -261,3 +261,29 @@ def test_two_variables_with_one_fmu_slot_name_are_a_one_line_error(tmp_path, cap
                  str(tmp_path / "x.fmu")]) == 2
     err = capsys.readouterr().err.strip()
     assert "'_a.y' and 'a.y'" in err and "SLOT_a_y" in err and "\n" not in err
+
+
+# ------------------------------------------------------------------ one subsystem alone
+SUBSYSTEM_LOOP = ROOT / "examples" / "subsystems" / "loop.yaml"  # its PI controller: ctl
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_a_subsystems_fmu_fed_its_inputs_equals_the_including_run_bit_for_bit(version, tmp_path):
+    from blocks.cli import main
+
+    path = tmp_path / f"ctl{version}.fmu"
+    assert main(["export-fmu", "diagram", str(SUBSYSTEM_LOOP), "--subsystem", "ctl", "--fmi",
+                 str(version), "-o", str(path)]) == 0
+    names = [v.name for v in read_model_description(str(path)).modelVariables]
+    assert names == (["e", "u"] if version == 2 else ["time", "e", "u"])
+    (tmp_path / "rec.yaml").write_text(f"extends: {SUBSYSTEM_LOOP}\nrecord: [err.y]\n")
+    run = _native(blocks.load_diagram(tmp_path / "rec.yaml"))
+    fmu = INSTANCE[version](RawFMU(path, tmp_path / "x"))
+    fmu.initialise()
+    got = []
+    for k, e in enumerate(run["err.y"][:, 0]):
+        assert fmu.set("e", e) == OK
+        got.append(fmu.get("u")[1])
+        assert fmu.step(k * 0.01, 0.01) == OK
+    fmu.free()
+    np.testing.assert_array_equal(np.array(got), run["ctl/s.y"][:, 0])  # ctl.u: its Sum s

@@ -24,10 +24,12 @@ SOURCE_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os
 # (kind, FMI version) of every FMU the gates check; the plant and the closed loop are the
 # study's; the model-exchange test models of me_fmus.py too
 ME_KINDS = ("ball", "dahlquist", "vdp", "reset", "osc")
+STUDY_KINDS = ("plant", "closed_loop", "controller", "controller_delayed")
 ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}",
-                    marks=[pytest.mark.study] if kind in ("plant", "closed_loop") else [])
-       for kind in ("plant", "lti", "gain", "loop", "inport", "closed_loop") + ME_KINDS
-       for v in (2, 3)]
+                    marks=[pytest.mark.study] if kind in STUDY_KINDS else [])
+       for kind in ("plant", "lti", "gain", "loop", "inport", "closed_loop", "controller") + ME_KINDS
+       for v in (2, 3)] + [pytest.param(("controller_delayed", 2), id="controller_delayed-fmi2",
+                                        marks=[pytest.mark.study])]  # libcosim's: FMI 2 only
 
 
 def exported(request, key) -> Path:
