@@ -92,12 +92,15 @@ def test_two_fmus_in_libcosim_stepped_in_order_equal_scheme_b(example, controlle
 
 @pytest.mark.parametrize("delayed", (False, True))
 def test_libcosims_jacobi_master_gives_the_plant_a_stale_torque_and_the_loop_breaks(
-        example, controller_fmus, controller_delayed_fmus, plant_fmus, native, delayed):
+        example, controller_fmus, controller_delayed_fmus, plant_fmus, native, documentation,
+        delayed):
     """One execution, the FMUs connected to each other: its inputs come from the step before, so
     the torque the plant gets is not the one of its q; the controller's error leaves its limit."""
     controller = (controller_delayed_fmus if delayed else controller_fmus)[2]
     q, failed = example.libcosim_jacobi(controller, plant_fmus[2], 100)
-    assert failed == pytest.approx(0.16 if delayed else 0.13)  # the docs' numbers (fmu.md)
+    assert failed == pytest.approx(0.16 if delayed else 0.13)
+    assert ("its step from t = 0.13 s is a Discard (from 0.16 s with `--delay-outputs`"
+            in " ".join(documentation.split()))  # docs/guide/fmu.md
     assert np.abs(q[-1] - native["plant.q"][len(q) - 1, 0]).max() > 1.0
 
 

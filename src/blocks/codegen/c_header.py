@@ -50,6 +50,9 @@ def header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, 
     """The text of ``<prefix>.h``: the model struct (``writer``'s job fields), the functions,
     the macros of every signal and input, and the documentation of ports and parameters."""
     guard = f"{prefix.upper()}_H"
+    # Outport outputs are named after their blocks, recorded signals 'block.port'
+    output_kind = ("Outport blocks" if any(p.name in diagram.blocks for p in outputs) else
+                   "recorded signals")
     units = " ".join([f"{prefix}.c"] + [f for lib in libraries for f in lib.compile_files])
     job_fields = "\n".join(f"    {writer.declaration(type(r.obj), r.name)};" for r in writer.jobs)
     data_fields = "\n".join(f"    {r.c_type} {r.name}[{r.obj.size}];  /* scratch and state of "
@@ -78,7 +81,7 @@ def header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, 
 
    Inputs (the diagram's Inport blocks; held until set again), by their column in signals:
 {chr(10).join(port_lines(prefix, inputs, 'input')) or '   (none)'}
-   Outputs (the diagram's recorded signals), by their column in signals:
+   Outputs (the diagram's {output_kind}), by their column in signals:
 {chr(10).join(port_lines(prefix, outputs, 'output')) or '   (none)'}
    Limits (beyond them a tick diverges, as in blocks):
 {chr(10).join(limits) or '   (none)'}

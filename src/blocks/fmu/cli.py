@@ -80,5 +80,6 @@ def export_diagram(args) -> Path:
 
 
 DIAGRAM = register_export_kind(ExportKind(
-    "diagram", "a diagram's compiled ticks (its Inports in, its recorded signals out) as an FMU",
+    "diagram", "a diagram's (or one subsystem's) compiled ticks as an FMU: its Inports in, its "
+               "Outports (or recorded signals) out",
     add_diagram_options, export_diagram, out_required=True))
