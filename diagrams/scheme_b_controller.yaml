@@ -23,3 +23,5 @@ wires:
   - ct.tau -> tau.u
   - traj.q_d -> q_d.u
   - traj.qd_d -> qd_d.u
+sweep:   # E_p, E_v of its own errors ε = q_d − q, ε̇ (scheme_b's name the plant, which is not here)
+  metrics: {Ep: e_p.y, Ev: e_v.y}

@@ -82,6 +82,27 @@ def study():
     return blocks.jung_hsia
 
 
+#: the shipped diagrams with an FMU block: the block whose ``path`` names a built FMU
+FMU_BLOCKS = {"scheme_b_fmu.yaml": "plant", "scheme_b_controller_fmu.yaml": "ctl"}
+
+
+@pytest.fixture(scope="session")
+def shipped_fmu_sets(tmp_path_factory, study) -> dict[str, list[str]]:
+    """The overrides that point each shipped FMU diagram's FMU block at an FMU built for this
+    session (never committed): diagram file name -> ``[block.path=...]``."""
+    import blocks
+    from blocks.fmu.diagram import export_diagram_fmu
+    from blocks.jung_hsia.plant_fmu import export_plant_fmu
+
+    folder = tmp_path_factory.mktemp("shipped_fmus")
+    diagrams = Path(__file__).resolve().parents[1] / "diagrams"
+    built = {"scheme_b_fmu.yaml": export_plant_fmu(folder / "PumaPlant.fmu", fmi_version=2),
+             "scheme_b_controller_fmu.yaml": export_diagram_fmu(
+                 blocks.load_diagram(diagrams / "scheme_b_controller.yaml"),
+                 folder / "scheme_b_controller.fmu")}
+    return {name: [f"{FMU_BLOCKS[name]}.path={path}"] for name, path in built.items()}
+
+
 _PROBE = ("import sys; from blocks.cli import _parser; _parser(['--help']); "
           "print(' '.join(m for m in sys.modules if m.startswith('blocks')))")
 

@@ -44,23 +44,19 @@ def assert_same(a: Results, b: Results) -> None:
     assert comparable(a.meta) == comparable(b.meta)
 
 
-@pytest.fixture(scope="module")
-def plant_fmu(tmp_path_factory, study):
-    """The plant FMU that diagrams with an FMU block name, built for this module (never committed)."""
-    from blocks.jung_hsia.plant_fmu import export_plant_fmu
-
-    return export_plant_fmu(tmp_path_factory.mktemp("fmu") / "PumaPlant.fmu", fmi_version=2)
-
-
 @pytest.mark.parametrize("path", SHIPPED)
 def test_cli_and_python_agree_on_every_shipped_diagram(path, tmp_path, request):
     # the LQR example runs its file's duration; the paper's loops a shortened one (their full
     # runs are what tests/experiments pins)
     overrides = [] if path == LQR else ["duration=0.2"]
     if "type: FMU" in path.read_text():  # the FMU it names is built, not shipped
-        overrides.append(f"plant.path={request.getfixturevalue('plant_fmu')}")
+        overrides += request.getfixturevalue("shipped_fmu_sets")[path.name]
     from_cli, from_python = cli_and_python(path, overrides, tmp_path)
     assert_same(from_cli, from_python)
+    if path.name == "scheme_b_controller.yaml":  # the controller alone, its inputs q = 0 rad,
+        assert len(from_cli) == 1  # is 3.2 rad off the trajectory: its limit ends tick 0
+        assert from_cli.meta["status"] == "diverged"
+        return
     assert len(from_cli) == round((8.0 if path == LQR else 0.2) / from_cli.meta["T"])
 
 
@@ -145,12 +141,12 @@ def test_durations_follow_one_rule_in_python_and_cli(tmp_path, capsys):
     assert len(res) == 1600 and res.t[-1] == pytest.approx(8.0 - 0.005)
 
 
-def test_build_diagram_of_a_spec_knows_every_shipped_block_type(plant_fmu):
+def test_build_diagram_of_a_spec_knows_every_shipped_block_type(shipped_fmu_sets):
     from blocks.io import build_diagram, load_spec
     from blocks.io.spec import apply_overrides
 
     for path in DIAGRAMS:  # robot, NN, FMU and generic blocks, no catalog import needed
-        overrides = [f"plant.path={plant_fmu}"] if "type: FMU" in path.read_text() else []
+        overrides = shipped_fmu_sets[path.name] if "type: FMU" in path.read_text() else []
         d = build_diagram(apply_overrides(load_spec(path), overrides))
         assert d.blocks.keys() == blocks.load_diagram(path, overrides).blocks.keys()
 

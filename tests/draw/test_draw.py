@@ -17,29 +17,21 @@ from svgread import NS, overlap, read, segment_enters, texts
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
 LOOP = ROOT / "tests" / "diagrams" / "first_order_loop.yaml"
-PAPER = [p for p in sorted(DIAGRAMS.glob("*.yaml")) if p.name != "scheme_b_fmu.yaml"]
+PAPER = [p for p in sorted(DIAGRAMS.glob("*.yaml")) if "type: FMU" not in p.read_text()]
 # the same, as parameters: every shipped diagram but example_lqr is the study's
 SHIPPED = [pytest.param(p, id=p.stem, marks=[] if p.name == "example_lqr.yaml" else [pytest.mark.study])
            for p in PAPER]
 
 
-@pytest.fixture(scope="module")
-def plant_fmu(tmp_path_factory, study):
-    """scheme_b_fmu.yaml names a built FMU; build one (never committed)."""
-    from blocks.jung_hsia.plant_fmu import export_plant_fmu
-
-    return export_plant_fmu(tmp_path_factory.mktemp("fmu") / "PumaPlant.fmu")
-
-
-def every_diagram(plant_fmu):
+def every_diagram(shipped_fmu_sets):
     out = [(p, []) for p in PAPER]
-    out.append((DIAGRAMS / "scheme_b_fmu.yaml", [f"plant.path={plant_fmu}"]))
+    out += [(DIAGRAMS / name, sets) for name, sets in sorted(shipped_fmu_sets.items())]
     return out
 
 
-def test_draws_every_diagram_with_every_block_port_and_wire(tmp_path, plant_fmu, capsys):
-    assert len(PAPER) >= 11  # the folder's files, less the FMU one (drawn below with its FMU)
-    for path, sets in every_diagram(plant_fmu):
+def test_draws_every_diagram_with_every_block_port_and_wire(tmp_path, shipped_fmu_sets, capsys):
+    assert len(PAPER) >= 12  # the folder's files, less the FMU ones (drawn below with their FMUs)
+    for path, sets in every_diagram(shipped_fmu_sets):
         out = tmp_path / f"{path.stem}.svg"
         argv = ["draw", str(path), "-o", str(out)] + [a for s in sets for a in ("--set", s)]
         assert main(argv) == 0, path

@@ -70,6 +70,8 @@ def test_the_paper_diagrams_declare_their_metrics_and_children_inherit_them():
     for path in sorted((ROOT / "diagrams").glob("*.yaml")):
         if path.name in ("example_lqr.yaml", "sampled_data.yaml"):  # examples, not the paper's
             continue
+        if path.name.startswith("scheme_b_controller"):  # no traj block: the controller alone,
+            continue  # and the loop around its FMU, measure E_p and E_v by their own signals
         spec = load_spec(path)
         assert spec.sweep["metrics"] == PAPER, path.name
         if "type: FMU" in path.read_text():
