@@ -69,3 +69,24 @@ def test_sampled_data_example_equals_the_exact_zoh_solution(capsys):
     diff = example["main"]()
     assert diff < 1e-9
     assert "max |run - exact ZOH|" in capsys.readouterr().out
+
+
+@pytest.mark.study
+@pytest.mark.slow
+def test_the_two_fmu_example_runs_as_a_user_runs_it(tmp_path):
+    """examples/two_fmu_cosim.py in a process of its own (FMI 3: fmpy only), its FMUs built into
+    a folder given, its printed max |dq| within 1e-9 rad (its masters on the whole run, and
+    libcosim's: tests/fmu/test_controller_fmu.py)."""
+    import os
+    import re
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "two_fmu_cosim.py"), str(tmp_path),
+                           "--fmi", "3", "--steps", "100"], capture_output=True, text=True, env=env,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    found = re.search(r"fmpy, ordered master \(FMI 3\): max \|dq\| = (\S+) rad over 100 steps", proc.stdout)
+    assert found and float(found.group(1)) <= 1e-9, proc.stdout
+    assert "libcosim: skipped (libcosimpy 0.0.6 loads FMI 2.0 FMUs only" in proc.stdout
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == ["PumaPlant-fmi3.fmu",
+                                                              "scheme_b_controller-fmi3.fmu"]

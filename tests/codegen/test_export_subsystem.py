@@ -179,3 +179,31 @@ def test_the_command_writes_the_subsystems_program(tmp_path, capsys):
     header = (tmp_path / "c" / "ctl.h").read_text()
     assert "input e, 1 value" in header and "output u, 1 value" in header
     assert "ctl/p: Gain; K = 2." in header  # the includer's value of K ($gain)
+
+
+def test_a_subsystem_of_a_diagram_built_in_python_is_cut_as_one_from_files():
+    """Diagrams included as built Diagrams (DiagramBuilder.add): the cut of `s/k`, a subsystem
+    flattened when `s` was built, still tells its inputs a and b apart (one signal drives both)."""
+    from blocks.core import DiagramBuilder
+    from blocks.library import Constant, Inport, Outport, Sum
+
+    k = DiagramBuilder(T=0.01)
+    for name, blk in (("a", Inport(width=1)), ("b", Inport(width=1)), ("d", Sum(signs="+-")),
+                      ("y", Outport())):
+        k.add(name, blk)
+    for src, dst in (("a.y", "d.u1"), ("b.y", "d.u2"), ("d.y", "y.u")):
+        k.connect(src, dst)
+    s = DiagramBuilder(T=0.01)
+    s.add("e", Inport(width=1))
+    s.add("k", k.build())
+    s.add("y", Outport())
+    for src, dst in (("e.y", "k.a"), ("e.y", "k.b"), ("k.y", "y.u")):
+        s.connect(src, dst)
+    top = DiagramBuilder(T=0.01, name="top")
+    top.add("c", Constant(value=[2.0]))
+    top.add("s", s.build())
+    top.connect("c.y", "s.e")
+    diagram = top.build()
+    cut = cut_subsystem(diagram, "s/k")
+    got = _drive(cut, {"a": np.full((3, 1), 5.0), "b": np.full((3, 1), 1.5)}, ["y.y"])
+    np.testing.assert_array_equal(got["y.y"], np.full((3, 1), 3.5))

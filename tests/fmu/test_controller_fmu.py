@@ -144,27 +144,6 @@ def test_the_example_prints_the_agreement_of_both_masters(example, controller_fm
     assert set(diffs) == {"fmpy", "libcosim"} and max(diffs.values()) <= 1e-9
 
 
-@pytest.mark.slow
-def test_the_example_runs_as_a_user_runs_it(tmp_path):
-    """The whole example in a process of its own (FMI 3: fmpy only), its FMUs built into a folder
-    given, its printed max |dq| within 1e-9 rad."""
-    import os
-    import re
-    import subprocess
-    import sys
-
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "two_fmu_cosim.py"), str(tmp_path),
-                           "--fmi", "3", "--steps", "100"], capture_output=True, text=True, env=env,
-                          timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    found = re.search(r"fmpy, ordered master \(FMI 3\): max \|dq\| = (\S+) rad over 100 steps", proc.stdout)
-    assert found and float(found.group(1)) <= 1e-9, proc.stdout
-    assert "libcosim: skipped (libcosimpy 0.0.6 loads FMI 2.0 FMUs only" in proc.stdout
-    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == ["PumaPlant-fmi3.fmu",
-                                                              "scheme_b_controller-fmi3.fmu"]
-
-
 def test_the_controller_cut_out_of_a_diagram_that_includes_it_runs_as_inside(tmp_path):
     """scheme_b with its controller as a subsystem `ctl` (so its NN, ctl/nn, draws other weights
     than scheme_b's nn): the FMU of `--subsystem ctl`, fed the plant's q, q̇, q̈ of that
