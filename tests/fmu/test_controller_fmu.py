@@ -176,3 +176,21 @@ record: [plant.qdd, ctl.tau]
     tau = run[diagram.aliases["ctl.tau"]][:, 0]
     np.testing.assert_array_equal(np.array(got), tau)
     assert np.abs(tau).max() > 10.0
+
+
+def test_tick_0_is_checked_at_the_first_step_from_the_inputs_set_for_it(controller_fmus, native, tmp_path):
+    """Initialisation ends with the inputs at their start values (q = 0 rad: 3.2 rad off the
+    trajectory, beyond the limit |ε| ≤ 2 rad); the first step checks tick 0 from the inputs set
+    by then: left at 0 it is a Discard naming e_p.y, set to the plant's q(0) it is OK."""
+    from fmu_raw_calls import DISCARD
+
+    for set_q, expected in ((False, DISCARD), (True, OK)):
+        fmu = Instance2(RawFMU(controller_fmus[2], tmp_path / f"x{set_q}"))
+        fmu.initialise()
+        if set_q:
+            assert fmu.set("q", native["plant.q"][0, 0]) == OK
+        assert fmu.step(0.0, 0.005) == expected, fmu.log
+        if not set_q:
+            assert any("the signal e_p.y is not finite or beyond its limit at t = 0 s" in m
+                       for m in fmu.messages()), fmu.log
+        fmu.free()
