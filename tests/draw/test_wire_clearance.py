@@ -23,7 +23,7 @@ WITHIN = 2.0   # pt across the line: closer than this, two parallel pieces are o
 GAP = 12.0     # pt along it: a shorter break between two nets' pieces reads as one wire
 
 SHIPPED = [pytest.param(p, id=p.stem, marks=[] if p.name == "example_lqr.yaml" else [pytest.mark.study])
-           for p in sorted(DIAGRAMS.glob("*.yaml")) if p.name != "scheme_b_fmu.yaml"]
+           for p in sorted(DIAGRAMS.glob("*.yaml")) if "type: FMU" not in p.read_text()]
 OTHERS = [pytest.param(ROOT / "tests" / "diagrams" / "cross_coupled_2x2.yaml", 0, id="cross_coupled_2x2"),
           pytest.param(ROOT / "examples" / "subsystems" / "loop.yaml", 1, id="loop-depth1"),
           pytest.param(ROOT / "tests" / "diagrams" / "subsystems" / "top.yaml", None, id="nested-open")]
@@ -45,9 +45,10 @@ def test_the_shipped_diagrams_wires_are_apart_and_clear_of_labels(path):
     assert problems(drawing(load_diagram(path)).svg()) == []
 
 
-def test_the_fmu_scheme_too(plant_fmu):
-    d = load_diagram(DIAGRAMS / "scheme_b_fmu.yaml", [f"plant.path={plant_fmu}"])
-    assert problems(drawing(d).svg()) == []
+@pytest.mark.study
+def test_the_fmu_schemes_too(shipped_fmu_sets):  # tests/conftest.py: FMUs built for the session
+    for name, sets in sorted(shipped_fmu_sets.items()):
+        assert problems(drawing(load_diagram(DIAGRAMS / name, sets)).svg()) == [], name
 
 
 @pytest.mark.parametrize("path, depth", OTHERS)
