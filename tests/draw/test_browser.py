@@ -1,7 +1,7 @@
 """The SVG as a real browser renders it, against matplotlib's PNG of the same scene: two
 independent renderers must put the same ink in the same places. Runs where a headless
 Chromium is installed (Debian: chromium-headless-shell or chromium); skipped, saying so,
-elsewhere (CI does not install one)."""
+elsewhere (.ci/run installs Debian's chromium, so CI runs it)."""
 from __future__ import annotations
 
 import math
