@@ -287,3 +287,27 @@ def test_a_subsystems_fmu_fed_its_inputs_equals_the_including_run_bit_for_bit(ve
         assert fmu.step(k * 0.01, 0.01) == OK
     fmu.free()
     np.testing.assert_array_equal(np.array(got), run["ctl/s.y"][:, 0])  # ctl.u: its Sum s
+
+
+@pytest.mark.parametrize("version", (2, 3))
+@pytest.mark.parametrize("read_first", (False, True), ids=("step", "read-then-step"))
+def test_a_tick_beyond_its_limit_is_the_discard_of_its_own_step_read_or_not(version, read_first, tmp_path):
+    """A master that reads the outputs after setting the inputs (fmpy's ordered master) gets
+    the Discard at the tick that left its limit, as one that only steps does."""
+    file = tmp_path / "lim.yaml"
+    file.write_text("name: lim\nT: 0.1\nblocks:\n  i: {type: Inport, params: {width: 1}}\n"
+                    "  g: {type: Gain, params: {K: 2.0}}\n  y: {type: Outport}\n"
+                    "wires:\n  - i.y -> g.u\n  - g.y -> y.u\nlimits: {g.y: 10.0}\n")
+    path = export_diagram_fmu(blocks.load_diagram(file), tmp_path / "lim.fmu", fmi_version=version)
+    fmu = INSTANCE[version](RawFMU(path, tmp_path / "x"))
+    fmu.initialise()
+    statuses = []
+    for k, value in enumerate((1.0, 100.0)):
+        assert fmu.set("i", [value]) == OK
+        if read_first:
+            assert fmu.get("y")[1][0] == 2.0 * value
+        statuses.append(fmu.step(k * 0.1, 0.1))
+    assert statuses == [OK, DISCARD], fmu.log
+    assert any("the signal g.y is not finite or beyond its limit at t = 0.1" in m for m in fmu.messages()), fmu.log
+    assert fmu.last_successful_time()[1] == pytest.approx(0.1)
+    fmu.free()

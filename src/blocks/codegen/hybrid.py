@@ -30,6 +30,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..core.engines import keeps_methods
 from ..core.plan import INTEGRATE
 from .build import BuildError
 from .csource import c_file
@@ -122,8 +123,13 @@ def derivative_kernels(block_type: type):
     return decorate
 
 
-def _maker(table: dict, blk):
-    return next((table[c] for c in type(blk).__mro__ if c in table), None)
+def _maker(table: dict, blk, *methods: str):
+    """The maker registered for ``blk``'s type or its nearest base, unless the block's class
+    defines ``methods`` anew below that base (its own code then runs, not the base's C)."""
+    owner = next((c for c in type(blk).__mro__ if c in table), None)
+    if owner is None or not keeps_methods(type(blk), owner, *methods):
+        return None
+    return table[owner]
 
 
 def affine_kernel(y, x, A, u=None, B=None) -> NativeKernel:
@@ -250,7 +256,7 @@ def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None):
         if step.block == INTEGRATE or step.part not in ("outputs", "update"):
             return None
         blk = plan.blocks[step.block]
-        make = _maker(_OUTPUT_MAKERS, blk)
+        make = _maker(_OUTPUT_MAKERS, blk, "outputs", "update")
         if make is None:
             return None
         if step.block not in made:
@@ -274,7 +280,7 @@ def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None):
     deriv, no_derivative = [], []
     for bname, states in views.items():
         blk = plan.blocks[bname]
-        make = _maker(_DERIVATIVE_MAKERS, blk)
+        make = _maker(_DERIVATIVE_MAKERS, blk, "derivatives")
         found = make(blk, plan.contexts[bname], states) if make is not None else None
         if found is None:
             no_derivative.append(bname)

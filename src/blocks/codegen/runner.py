@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.engines import own_parts
 from .build import BuildError, fallback_notice, host_library
 from .csource import c_file
 
@@ -237,7 +238,7 @@ def _natives_of(plan, missing: list | None = None, origin: dict | None = None,
             return None  # a compute= callable, or an implementation's step reading the time
         if step.block not in described:
             blk = plan.blocks[step.block]
-            described[step.block] = blk.tick_ops(plan.contexts[step.block])
+            described[step.block] = own_parts(blk, "tick_ops", plan.contexts[step.block])
         listed = described[step.block][0 if step.part == "outputs" else 1]
         if listed is None:
             return None

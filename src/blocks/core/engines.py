@@ -26,7 +26,7 @@ from .errors import DiagramError
 __all__ = ["NUMPY", "AUTO", "Engine", "AtTime", "register_engine", "engine_names",
            "check_engine", "engine_help", "implementation", "implementation_for", "offered_engines",
            "engine_that_runs", "candidate_engines", "prepare_engines", "usable_implementation",
-           "check_integrates"]
+           "check_integrates", "keeps_methods", "owner_of", "own_parts"]
 
 NUMPY, AUTO = "numpy", "auto"
 
@@ -119,11 +119,47 @@ def implementation(block_type: type, engine: str, *, prepare: Callable[[], None]
     return decorate
 
 
+def keeps_methods(block_type: type, owner: type, *methods: str) -> bool:
+    """True when ``block_type`` (a Block class) does not define any of ``methods`` anew below
+    ``owner``, the class whose fast path or registered implementation stands for them: a
+    subclass that writes its own ``outputs`` (or ``update``, ``derivatives``) runs its own code,
+    never the kernels or the C its base class gave for the base's methods."""
+    for name in methods:
+        for klass in block_type.__mro__:
+            if klass is owner:
+                break
+            if name in vars(klass):
+                return False
+    return True
+
+
+def owner_of(block_type: type, attribute: str) -> type:
+    """The class in ``block_type``'s MRO that defines ``attribute``."""
+    return next(k for k in block_type.__mro__ if attribute in vars(k))
+
+
+def own_parts(blk, fast_path: str, ctx) -> tuple:
+    """``(outputs, update)`` of ``blk``'s fast path ``fast_path`` (``"kernels"``,
+    ``"tick_ops"``) called with ``ctx``, each part kept only where the block's class does not
+    define that method anew below the class that wrote the fast path: a subclass with its own
+    ``outputs`` runs them, not its base's kernels or operations."""
+    outputs, update = getattr(blk, fast_path)(ctx)
+    owner = owner_of(type(blk), fast_path)
+    return (outputs if keeps_methods(type(blk), owner, "outputs") else None,
+            update if keeps_methods(type(blk), owner, "update") else None)
+
+
+#: the methods a registered implementation stands for
+_IMPLEMENTED = ("outputs", "update", "derivatives")
+
+
 def _entry(block, engine: str) -> _Implementation | None:
-    for cls in (block if isinstance(block, type) else type(block)).__mro__:
+    block_type = block if isinstance(block, type) else type(block)
+    for cls in block_type.__mro__:
         found = _IMPLEMENTATIONS.get((cls, engine))
         if found is not None:
-            return found
+            # a subclass with methods of its own runs them, not its base's implementation
+            return found if keeps_methods(block_type, cls, *_IMPLEMENTED) else None
     return None
 
 
@@ -213,8 +249,7 @@ def prepare_engines(block_types, requested: str) -> None:
     for name in candidate_engines(requested, notice=False):
         steps = [_ENGINES[name].prepare]
         for block_type in block_types:
-            found = next((_IMPLEMENTATIONS[(cls, name)] for cls in block_type.__mro__
-                          if (cls, name) in _IMPLEMENTATIONS), None)
+            found = _entry(block_type, name)
             steps.append(found and found.prepare)
         for prepare in dict.fromkeys(s for s in steps if s is not None):
             try:

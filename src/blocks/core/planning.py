@@ -37,6 +37,7 @@ def _nonfinite_flag(values: np.ndarray) -> float:
     return 0.0 if np.isfinite(values).all() else 1.0
 
 
+
 class Planning:
     def _layout(self) -> None:
         d = self.diagram
@@ -110,7 +111,7 @@ class Planning:
                     chosen[bname] = name
                     break
             if found is None:
-                found = blk.kernels(ctx)
+                found = engines.own_parts(blk, "kernels", ctx)
                 if engines.offered_engines(blk):
                     chosen[bname] = engines.NUMPY
             kernels[bname] = tuple(found)

@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .contract import Clock
-from .engines import AtTime
+from .engines import AtTime, keeps_methods, owner_of
 
 __all__ = ["flat_index", "derivative_calls", "compile_rhs"]
 
@@ -47,6 +47,8 @@ def derivative_calls(blocks, contexts, clock: Clock,
     for bname, dx in views.items():
         blk, ctx = blocks[bname], contexts[bname]
         fast = blk.derivative_kernels(ctx, dx)
+        if not keeps_methods(type(blk), owner_of(type(blk), "derivative_kernels"), "derivatives"):
+            fast = None  # a subclass's own derivatives, not its base's fast path
         if fast is None:
             calls.append((bname, partial(_method_at, blk.derivatives, clock, ctx, dx)))
         elif isinstance(fast, AtTime):

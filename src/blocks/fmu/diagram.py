@@ -145,7 +145,8 @@ static void model_outputs(ModelState *s, double f[])
         {p}_bind(&s->m);
         if (inputs_changed(&s->m, f)) {{
             inputs_in(&s->m, f);
-            {p}_outputs(&s->m);
+            /* a tick gone wrong is the next doStep's Discard (it checks again) */
+            if ({p}_outputs(&s->m)) s->unchecked = 1;
         }}
         hold_outputs(s);
     }}
