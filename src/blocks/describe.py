@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from .catalog import plugin_of
 from .core.registry import Registry
-from .core.diagram import DiagramBuilder
+from .core.builder import DiagramBuilder
 from .core.errors import DiagramError
 
 

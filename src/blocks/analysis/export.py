@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.diagram import Diagram, DiagramBuilder
+from ..core.builder import DiagramBuilder
+from ..core.diagram import Diagram
 from ..core.errors import DiagramError, DivergenceError, SourceLocation
 from ..core.flatten import boundary_ports
 from ..core.simulator import Simulator

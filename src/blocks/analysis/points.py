@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.diagram import Diagram, DiagramBuilder
+from ..core.builder import DiagramBuilder
+from ..core.diagram import Diagram
 from ..core.errors import DiagramError
 from ..core.flatten import SEP
 from .export import (LINEAR_TYPES, SIGNAL_SEP, SOURCE_TYPES, Layout, OneStepMap, block_params,

@@ -4,7 +4,8 @@ robots or neural networks, nor of any engine but numpy: engines register themsel
 from .block import ALL_INPUTS, Block, Context
 from .registry import REGISTRY, register
 from . import ops
-from .diagram import Diagram, DiagramBuilder, build
+from .builder import DiagramBuilder, build
+from .diagram import Diagram
 from .engines import implementation
 from .errors import (BlocksError, DiagramError, DivergenceError, RunStopped, RunTerminated,
                      SimulationError, SourceLocation)

@@ -14,7 +14,8 @@ inside the subsystem are kept; its T, seed and duration are the cut's.
 """
 from __future__ import annotations
 
-from .diagram import Diagram, DiagramBuilder
+from .builder import DiagramBuilder
+from .diagram import Diagram
 from .errors import DiagramError
 from .flatten import SEP, fresh_copy
 

@@ -38,7 +38,8 @@ from typing import Any
 import yaml
 
 from ..core.registry import Registry
-from ..core.diagram import Diagram, DiagramBuilder
+from ..core.builder import DiagramBuilder
+from ..core.diagram import Diagram
 from ..core.errors import DiagramError, SourceLocation
 from ..core.flatten import INPORT, OUTPORT, SEP
 from ..core.params import brief_repr

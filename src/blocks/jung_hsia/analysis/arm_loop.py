@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks.core.diagram import Diagram, DiagramBuilder
+from blocks.core.builder import DiagramBuilder
+from blocks.core.diagram import Diagram
 from blocks.core.errors import DiagramError
 from blocks.analysis.export import OneStepMap, block_params, diagram_seed
 from blocks.analysis.linearize import central_jacobian, spectrum
