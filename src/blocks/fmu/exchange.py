@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ..core.errors import RunTerminated
-from .block import FMUError, _Instance
+from .instance import FMUError, _Instance
 
 STATES = "fmu_states"  # the continuous state of the block: the FMU's states, in its order
 CO_SIMULATION, MODEL_EXCHANGE, AUTO = "co_simulation", "model_exchange", "auto"
