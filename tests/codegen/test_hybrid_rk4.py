@@ -40,8 +40,8 @@ def test_sampled_data_loop_compiled_rk4_equals_python_rk4(substeps):
     d = load_diagram(SAMPLED, ["solver.method=rk4", f"solver.substeps={substeps}",
                                "duration=1.0"])
     python, compiled = _runs(d)
-    for sig in ("ref.y", "controller.y", "plant.y"):
-        np.testing.assert_allclose(compiled[sig], python[sig], rtol=0, atol=TOL)
+    for sig in ("ref.y", "controller.y", "plant.y"):  # scalar systems: bit for bit
+        np.testing.assert_array_equal(compiled[sig], python[sig])
     assert np.abs(python["plant.y"]).max() > 0.1  # the loop moved
 
 
