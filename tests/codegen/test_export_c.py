@@ -350,14 +350,19 @@ record: [p.y]
 
 
 @pytest.mark.parametrize("command", [["export-c"], ["export-fmu", "diagram"]])
-def test_an_export_of_continuous_states_says_they_have_no_c_form(tmp_path, capsys, command):
+def test_an_export_of_continuous_states_integrated_adaptively_says_why_not(tmp_path, capsys, command):
     from blocks.cli import main
 
-    (tmp_path / "ct.yaml").write_text(CONTINUOUS_YAML)
+    (tmp_path / "ct.yaml").write_text(CONTINUOUS_YAML)  # the default solver: RK45
     assert main([*command, str(tmp_path / "ct.yaml"), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
-    assert "continuous states" in err and "no C form" in err and "block 'p'" in err
-    assert "engine" not in err and "\n" not in err
+    assert "continuous states of p have no C form" in err and "block 'p'" in err
+    assert "its solver is RK45" in err and "solver.method=rk4" in err and "\n" not in err
+    assert not (tmp_path / "out").exists()
+    out = tmp_path / ("ct.fmu" if command[0] == "export-fmu" else "c")
+    assert main([*command, str(tmp_path / "ct.yaml"), "--set", "solver.method=rk4",
+                 "-o", str(out)]) == 0  # fixed-step rk4: the program integrates
+    assert out.exists()
 
 
 def test_the_success_line_names_the_main_file_the_header_does(tmp_path, capsys):

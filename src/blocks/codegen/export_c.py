@@ -30,9 +30,11 @@ import numpy as np
 from ..core.cut import cut_subsystem
 from ..core.errors import DiagramError
 from ..core.flatten import boundary_ports
+from ..core.plan import INTEGRATE
 from .build import library_of_symbol
+from .c_body import body_text
 from .c_header import header_text
-from .c_text import c_double, c_string, dtype_c, identifier, literal, numbers, signal_macro
+from .c_text import dtype_c, identifier, literal, numbers, signal_macro
 from .runner import JOB, JOB_TICK, NativeKernel, _natives_of
 
 __all__ = ["CPort", "CProgram", "c_program", "export_c", "C_FLAGS"]
@@ -144,6 +146,7 @@ class _Writer:
         self.data: list[_Region] = []      # numpy regions, in the order they were named
         self.bind: list[str] = []          # statements of <prefix>_bind
         self.tables: list[str] = []        # static const data
+        self.functions: dict[int, str] = {}  # address -> C name of the kernels jobs point to
         # the model's members and the program's own file-scope names
         self._names: set[str] = {"signals", "tick", "jobs", "diverged", "signals_start",
                                  "signal_names", "signal_columns", "c"}
@@ -280,6 +283,11 @@ class _Writer:
         if ctype is ctypes.c_void_p or (isinstance(ctype, type) and issubclass(ctype, ctypes._Pointer)):
             address = value if isinstance(value, int) or value is None else \
                 ctypes.cast(value, ctypes.c_void_p).value
+            if address in self.functions:  # a kernel a kernel calls (the rk4's live outputs):
+                # copied as bytes, since ISO C converts no function pointer to a void *
+                self.bind.append(f"{{ void (*fn)(void) = (void (*)(void)){self.functions[address]}; "
+                                 f"memcpy(&{lvalue}, &fn, sizeof fn); }}")
+                return
             self.bind.append(f"{lvalue} = {self.pointer(address, lvalue)};")
             return
         c_type = self.type_name(ctype)
@@ -306,6 +314,27 @@ def _job_of(kernel: NativeKernel):
                        f"ctypes struct at its job's address (see blocks.codegen.runner.NativeKernel)")
 
 
+def _called_by(kernel: NativeKernel) -> list[NativeKernel]:
+    """The kernels ``kernel`` calls itself (those its ``keep`` holds: the live outputs' and
+    derivatives' of a hybrid plan's ``hybrid_rk4``), depth first, each once."""
+    found: list[NativeKernel] = []
+
+    def walk(obj, seen: set) -> None:
+        if id(obj) in seen:
+            return
+        seen.add(id(obj))
+        if isinstance(obj, NativeKernel):
+            if obj is not kernel and all(obj is not k for k in found):
+                walk(obj.keep, seen)
+                found.append(obj)
+        elif isinstance(obj, (tuple, list)):
+            for value in obj:
+                walk(value, seen)
+
+    walk(kernel.keep, set())
+    return found
+
+
 def _missing_message(plan, missing) -> str:
     blocks = list(dict.fromkeys(step.block for step in missing))
     named = ", ".join(f"{b} ({plan.blocks[b].type_label()})" if hasattr(plan.blocks[b], "type_label")
@@ -321,16 +350,24 @@ def _port_unit(diagram, signal: str) -> tuple[str, str]:
     return (spec.unit, spec.doc) if spec is not None else ("", "")
 
 
-def _check_discrete(diagram) -> None:
-    """A DiagramError naming the blocks with continuous states: the program is the compiled
-    engine's kernels, and no kernel integrates (the run's integrator is Python)."""
-    continuous = [b for b, blk in diagram.blocks.items() if blk.continuous_states]
-    if continuous:
-        blk = diagram.blocks[continuous[0]]
-        raise DiagramError(f"export-c: the export needs every block in C, and continuous states "
-                           f"have no C form yet (block{'s' if len(continuous) > 1 else ''} "
-                           f"{', '.join(continuous)} {'have' if len(continuous) > 1 else 'has'} "
-                           f"them)", block=continuous[0], location=blk.location)
+def _hybrid_phases(plan, arena, origin: dict):
+    """The phases of a hybrid ``plan`` as the compiled engine's native loop runs them
+    (:func:`blocks.codegen.hybrid.hybrid_phases`: its rk4 one kernel of the tick), or a
+    one-line DiagramError naming the continuous blocks and why their integration has no C
+    (an adaptive solver, events, blocks without C)."""
+    from .hybrid import hybrid_phases
+
+    why: list[str] = []
+    phases = hybrid_phases(plan, arena, why, origin)
+    if phases is None:
+        continuous = list(dict.fromkeys(b for b, *_ in plan.integration.states))
+        blk = plan.blocks[continuous[0]]
+        raise DiagramError(f"export-c: the continuous states of "
+                           f"{', '.join(continuous)} have no C form here (the program integrates "
+                           f"as the compiled engine's native loop does, or not at all): "
+                           f"{'; '.join(why) or 'its plan has steps without C'}",
+                           block=continuous[0], location=getattr(blk, "location", None))
+    return phases
 
 
 def _check_unique_macros(prefix: str, names) -> None:
@@ -362,20 +399,24 @@ def c_program(diagram, name: str | None = None, *, seed=None,
     if subsystem is not None:
         diagram = cut_subsystem(diagram, subsystem)
     prefix = identifier(name or diagram.name or "diagram")
-    _check_discrete(diagram)
+    # a hybrid diagram's run on "auto" has the compiled implementations too; whether its
+    # integration has C is asked below, so that the error is the export's own
+    hybrid = any(blk.continuous_states for blk in diagram.blocks.values())
     try:
-        sim = Simulator(diagram, batch=1, seed=seed, engine="compiled")
+        sim = Simulator(diagram, batch=1, seed=seed, engine="auto" if hybrid else "compiled")
         plan = sim.plan
         missing: list = []
         origin: dict = {}
-        phases = _natives_of(plan, missing, origin)
+        phases = (_hybrid_phases(plan, sim.arena, origin) if plan.continuous else
+                  _natives_of(plan, missing, origin))
     except BuildError as exc:
         raise DiagramError(f"export-c: the compiled engine's C cannot be built here: {exc}") from None
     if phases is None:
         raise DiagramError(_missing_message(plan, missing))
     libraries, struct_names = [], {}
     kernels = [k for outs, upds in phases for k in (*outs, *upds)]
-    for kernel in kernels:
+    inner = [k for kernel in kernels for k in _called_by(kernel)]
+    for kernel in (*inner, *kernels):
         lib = library_of_symbol(kernel.function, kernel.address)
         if lib is None:
             step = origin[id(kernel)]
@@ -388,19 +429,24 @@ def c_program(diagram, name: str | None = None, *, seed=None,
     writer = _Writer(prefix, sim.arena, struct_names)
     calls: dict[int, str] = {}
     prototypes: dict[str, str] = {}
-    for kernel in kernels:
+    for kernel in (*inner, *kernels):  # every job and array first: jobs point to each other
+        writer.add_regions(_job_of(kernel)[1])
+    writer.functions.update((k.address, k.function) for k in inner)
+    for kernel in (*inner, *kernels):
         if id(kernel) in calls:
             continue
-        job, found = _job_of(kernel)
-        writer.add_regions(found)
         step = origin[id(kernel)]
         region = writer.region_at(kernel.job)
-        if not region.name:  # named after its block
-            writer._name(region, step.block)
+        if not region.name:  # named after its block (the integration's after its function)
+            writer._name(region, kernel.function if step.block == INTEGRATE else
+                         f"{step.block}_derivatives" if step.part == "derivatives" else step.block)
         job_ptr = writer.pointer(kernel.job, step.block)
         args = "const void *job" + ("" if kernel.kind == JOB else
                                     ", long tick" if kernel.kind == JOB_TICK else ", long extra")
         prototypes[kernel.function] = f"void {kernel.function}({args});"
+        if any(kernel is k for k in inner) and not any(kernel is k for k in kernels):
+            calls[id(kernel)] = ""  # called by the kernel that holds it, not by a phase
+            continue
         extra = "" if kernel.kind == JOB else (", m->tick" if kernel.kind == JOB_TICK
                                                else f", {kernel.extra}")
         calls[id(kernel)] = f"{kernel.function}({job_ptr}{extra});  /* {step.block} {step.part} */"
@@ -439,7 +485,7 @@ def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, lib
     _check_unique_macros(prefix, [*signals, *(p.name for p in (*inputs, *outputs))])
     width = sim.arena.shape[1]
     header = header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries)
-    body = _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width)
+    body = body_text(prefix, plan, phases, writer, calls, prototypes, signals, start, width)
     files = {f"{prefix}.h": header, f"{prefix}.c": body}
     units = [f"{prefix}.c"]
     for lib in libraries:
@@ -451,123 +497,6 @@ def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, lib
     steps = int(round(diagram.duration / diagram.T)) if getattr(diagram, "duration", None) else 0
     return CProgram(prefix, files, tuple(units), float(plan.T), steps, inputs, outputs, width,
                     signals, start)
-
-
-def _body(prefix, plan, phases, writer, calls, prototypes, signals, start, width) -> str:
-    n_phases = len(phases)
-
-    def run(kernels) -> str:
-        return "\n".join(f"    {calls[id(k)]}" for k in kernels) or "    (void)m;"
-
-    funcs = []
-    for i, (outs, upds) in enumerate(phases):
-        funcs.append(f"static void {prefix}_outputs_phase{i}({prefix}_model *m)\n{{\n{run(outs)}\n}}\n\n"
-                     f"static void {prefix}_update_phase{i}({prefix}_model *m)\n{{\n{run(upds)}\n}}")
-    dispatch = lambda part: (f"    {prefix}_{part}_phase0(m);" if n_phases == 1 else
-                             f"    switch (m->tick % {n_phases}) {{\n" + "\n".join(
-                                 f"    case {i}: {prefix}_{part}_phase{i}(m); break;"
-                                 for i in range(n_phases)) + "\n    }")
-    start_rows = []
-    for s, (a, w) in signals.items():
-        start_rows.append(f"    /* {s} */ " + numbers(start[a:a + w], "double", 6, "    "))
-    names = ", ".join(c_string(s) for s in signals)
-    columns = ", ".join(str(a) for a, _ in signals.values())
-    limit_checks = "\n".join(
-        f"    for (c = {lim.start}; c < {lim.stop}; ++c)  /* {lim.signal} */\n"
-        f"        if (fabs(m->signals[c]) > {c_double(lim.bound)}) {{ m->diverged = c; return 1; }}"
-        for lim in plan.limits)
-    data_tables = []
-    data_init = []
-    for r in writer.data:
-        values = np.asarray(r.obj).ravel()
-        if r.kind == "constant":
-            data_tables.append(f"static const {r.c_type} {r.name}[{values.size}] = {{\n    "
-                               f"{numbers(values, r.c_type)}\n}};")
-        elif np.any(values):
-            data_tables.append(f"static const {r.c_type} {r.name}_start[{values.size}] = {{\n    "
-                               f"{numbers(values, r.c_type)}\n}};")
-            data_init.append(f"    memcpy(m->{r.name}, {r.name}_start, sizeof m->{r.name});")
-    bind = "\n".join(f"    {line}" for line in writer.bind)
-    return f"""/* {prefix}.c: the ticks of the diagram, generated by blocks (do not edit; see {prefix}.h) */
-#include <math.h>
-#include <stddef.h>
-#include <string.h>
-#include "{prefix}.h"
-
-/* the kernels (their own files, unchanged), called with their jobs as the engine calls them */
-{chr(10).join(prototypes.values())}
-
-/* every signal and state at t = 0, after the blocks' reset and initialisation */
-static const double signals_start[{width}] = {{
-{(","+chr(10)).join(start_rows)}
-}};
-
-/* the kernels' constant data and the start of their state */
-{chr(10).join(data_tables + writer.tables)}
-
-static const char *const signal_names[] = {{{names}}};
-static const long signal_columns[] = {{{columns}}};
-
-const char *{prefix}_signal_at(long column)
-{{
-    long i, found = -1;
-    for (i = 0; i < (long)(sizeof signal_columns / sizeof signal_columns[0]); ++i)
-        if (signal_columns[i] <= column) found = i;
-    return column >= 0 && column < {width} && found >= 0 ? signal_names[found] : "";
-}}
-
-void {prefix}_bind({prefix}_model *m)
-{{
-{bind or '    (void)m;'}
-}}
-
-{chr(10).join(funcs)}
-
-/* 1 where a value is not finite or a limited signal is beyond its bound (m->diverged: where) */
-static int {prefix}_diverged({prefix}_model *m)
-{{
-    long c;
-    for (c = 0; c < {width}; ++c)
-        if (!isfinite(m->signals[c])) {{ m->diverged = c; return 1; }}
-{limit_checks}
-    m->diverged = -1;
-    return 0;
-}}
-
-int {prefix}_outputs({prefix}_model *m)
-{{
-{dispatch('outputs')}
-    return {prefix}_diverged(m);
-}}
-
-void {prefix}_update({prefix}_model *m)
-{{
-{dispatch('update')}
-    m->tick += 1;
-}}
-
-int {prefix}_step({prefix}_model *m)
-{{
-    {prefix}_update(m);
-    return {prefix}_outputs(m);
-}}
-
-int {prefix}_init({prefix}_model *m)
-{{
-    memset(m, 0, sizeof *m);
-    memcpy(m->signals, signals_start, sizeof m->signals);
-{chr(10).join(data_init)}
-    m->diverged = -1;
-    {prefix}_bind(m);
-    return {prefix}_outputs(m);
-}}
-
-void {prefix}_terminate({prefix}_model *m)
-{{
-    memset(m, 0, sizeof *m);
-    m->diverged = -1;
-}}
-"""
 
 
 def export_c(diagram, folder: str | Path, name: str | None = None, *, seed=None,

@@ -226,12 +226,20 @@ def _kernel_array(kernels) -> ctypes.Array:
                                               for k in kernels))
 
 
-def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None):
+def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None,
+                  origin: dict | None = None):
     """The phases of the hybrid ``plan`` as native kernels for the tick runner, the
     integration one ``hybrid_rk4`` kernel and every phase starting with the kernel that sets
     the clock to k·T; or None where the plan cannot run so (an adaptive solver, events, a step
     or a derivative without C), the reasons appended to ``why`` (a list) if given. With
-    ``arena`` None only the check is done (True where it would run)."""
+    ``arena`` None only the check is done (True where it would run).
+
+    The ``hybrid_rk4`` kernel keeps the kernels it calls (the live outputs' and the
+    derivatives', :class:`~blocks.codegen.runner.NativeKernel` lists) with its job, so that
+    the C exporter finds them as it finds the job's arrays. With ``origin`` (a dict),
+    ``origin[id(kernel)]`` is the step each kernel stands for, for those inside the
+    integration too (a derivative kernel's: a step of part ``derivatives``; the clock's and
+    the integration's: the plan's integration step)."""
     integ = plan.integration
     reasons = [] if why is None else why
     if integ is None or integ.solver.adaptive:
@@ -263,7 +271,7 @@ def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None):
     missing: list = []
     live_plan = SimpleNamespace(phases=((tuple(integ.live), ()),), blocks=plan.blocks,
                                 contexts=plan.contexts, steps=lambda: list(integ.live))
-    live_phases = _natives_of(live_plan, missing, override=override)
+    live_phases = _natives_of(live_plan, missing, origin, override=override)
     live = live_phases[0][0] if live_phases else []
     n = sum(b - a for _, _, a, b in integ.states)
     dx = np.zeros((plan.batch, n))
@@ -280,9 +288,13 @@ def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None):
             no_derivative.append(bname)
         else:
             deriv += found
+            if origin is not None:
+                step = SimpleNamespace(block=bname, part="derivatives")
+                origin.update((id(k), step) for k in found)
     cols = np.array([c for _, _, a, b in integ.states for c in range(a, b)], dtype=_LONG)
+    cols.flags.writeable = False  # read by the C only: constant data in an exported program
 
-    phases = _natives_of(plan, missing, override=lambda s: [] if s.block == INTEGRATE
+    phases = _natives_of(plan, missing, origin, override=lambda s: [] if s.block == INTEGRATE
                          else override(s))
     unknown = list(dict.fromkeys(s.block for s in missing if s.block != INTEGRATE))
     if any(k.kind == JOB_TICK for k in live):
@@ -297,6 +309,7 @@ def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None):
     if arena is None:
         return True
     saved = np.array(integ.live_columns or (0,), dtype=_LONG)
+    saved.flags.writeable = False
     work = np.zeros(plan.batch * (5 * n + len(integ.live_columns)) or 1)
     live_array, deriv_array = _kernel_array(live), _kernel_array(deriv)
     job = _Rk4Job(arena=arena.ctypes.data, rows=arena.shape[0], width=arena.shape[1], n=n,
@@ -309,6 +322,9 @@ def hybrid_phases(plan, arena: np.ndarray | None, why: list | None = None):
                   keep=(cols, saved, work, dx, clock, live, deriv, live_array, deriv_array, arena))
     clock_job = _ClockJob(clock=clock.ctypes.data, T=plan.T)
     set_clock = _kernel("hybrid_set_clock", clock_job, JOB_TICK, keep=clock)
+    if origin is not None:
+        step = next(s for s in plan.steps() if s.block == INTEGRATE)
+        origin[id(rk4)] = origin[id(set_clock)] = step
     # every phase ends with the integration (the plan's last update step, now empty)
     return [([set_clock] + list(outs), list(upds) + [rk4]) for outs, upds in phases]
 
