@@ -114,6 +114,17 @@ def inport_fmus(fmu_dir):
     return _diagram_fmus(fmu_dir, DIAGRAMS / "inport_loop.yaml", "inport_loop")
 
 
+SAMPLED_DATA = DIAGRAMS.parent.parent / "diagrams" / "sampled_data.yaml"
+RK4 = ("solver.method=rk4",)  # the compiled engine's integration, which the program carries
+
+
+@pytest.fixture(scope="session")
+def hybrid_fmus(fmu_dir):
+    """{2: path, 3: path}: diagrams/sampled_data.yaml with rk4 (a continuous plant integrated
+    between ticks under a discrete controller) as a co-simulation FMU."""
+    return _diagram_fmus(fmu_dir, SAMPLED_DATA, "sampled_data", RK4)
+
+
 @pytest.fixture(scope="session")
 def closed_loop_fmus(fmu_dir, study):
     """{2: path, 3: path}: the whole Scheme B loop (diagrams/scheme_b.yaml) as an FMU."""

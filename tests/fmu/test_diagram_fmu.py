@@ -49,6 +49,21 @@ def test_a_loop_of_library_blocks_equals_its_native_run_bit_for_bit(loop_fmus, v
 
 
 @pytest.mark.parametrize("version", (2, 3))
+def test_a_hybrid_loop_integrated_by_rk4_equals_its_native_run_bit_for_bit(hybrid_fmus, version):
+    """diagrams/sampled_data.yaml with rk4: the FMU integrates the continuous plant between
+    ticks with the compiled engine's own rk4 kernel."""
+    diagram = blocks.load_diagram(ROOT / "diagrams" / "sampled_data.yaml",
+                                  overrides=["solver.method=rk4"])
+    native = _native(diagram)
+    assert native.meta["tick_loop"] == "native"
+    result = _fmpy(hybrid_fmus[version], diagram, len(native.t))
+    assert len(result) == len(native.t) == 200
+    for name in ("ref.y", "controller.y", "plant.y"):  # scalars: no [1] in FMI 2
+        np.testing.assert_array_equal(result[name], native[name][:, 0, 0])
+    assert np.abs(native["plant.y"]).max() > 0.5  # the plant moved
+
+
+@pytest.mark.parametrize("version", (2, 3))
 def test_variables_are_named_after_their_signals(loop_fmus, inport_fmus, version):
     names = [v.name for v in read_model_description(str(inport_fmus[version])).modelVariables]
     if version == 2:
