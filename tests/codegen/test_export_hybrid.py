@@ -40,6 +40,9 @@ def test_sampled_data_with_rk4_equals_the_native_run_bit_for_bit(tmp_path, subst
     assert "blocks_hybrid.c" in program.units and program.steps == 200
     body = program.files["sampled_data.c"]
     assert "hybrid_rk4(&m->jobs.hybrid_rk4, m->tick);" in body  # the tick's last kernel
+    header = " ".join(program.files["sampled_data.h"].split())
+    assert (f"integration of the continuous states (plant.x) from kT to (k+1)T: {substeps} "
+            f"classical rk4 step") in header
     c_values, ended = build_and_run(program, tmp_path, program.steps)
     runs = _runs(diagram, program.steps)
     assert ended is None and c_values.shape == runs["compiled"].shape == (200, 3)
