@@ -126,6 +126,13 @@ def hybrid_fmus(fmu_dir):
 
 
 @pytest.fixture(scope="session")
+def hybrid_me_fmus(fmu_dir):
+    """{2: path, 3: path}: the same diagram as a model-exchange FMU (``kind="me"``: the
+    importer integrates the plant, the ticks are time events)."""
+    return _diagram_fmus(fmu_dir, SAMPLED_DATA, "sampled_data_me", RK4, kind="me")
+
+
+@pytest.fixture(scope="session")
 def closed_loop_fmus(fmu_dir, study):
     """{2: path, 3: path}: the whole Scheme B loop (diagrams/scheme_b.yaml) as an FMU."""
     return _diagram_fmus(fmu_dir, DIAGRAMS.parent.parent / "diagrams" / "scheme_b.yaml", "scheme_b")

@@ -28,7 +28,7 @@ STUDY_KINDS = ("plant", "plant_me", "plant_both", "closed_loop", "controller", "
 ALL = [pytest.param((kind, v), id=f"{kind}-fmi{v}",
                     marks=[pytest.mark.study] if kind in STUDY_KINDS else [])
        for kind in ("plant", "plant_me", "plant_both", "lti", "gain", "loop", "inport", "hybrid",
-                    "closed_loop", "controller") + ME_KINDS
+                    "hybrid_me", "closed_loop", "controller") + ME_KINDS
        for v in (2, 3)] + [pytest.param(("controller_delayed", 2), id="controller_delayed-fmi2",
                                         marks=[pytest.mark.study])]  # libcosim's: FMI 2 only
 

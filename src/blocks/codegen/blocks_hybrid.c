@@ -191,3 +191,17 @@ void hybrid_rk4(const Rk4Job *job, long tick)
     }
     *job->clock = t0;
 }
+
+/* The derivatives at time t of the continuous states the arena holds (what one rk4 stage
+   evaluates, for a model-exchange FMU whose importer integrates): the live outputs recomputed
+   at t, then the derivative kernels; out (rows, n) gets them, packed as job->cols. The live
+   outputs keep their values at t. */
+void hybrid_derivatives(const Rk4Job *job, double t, long tick, double *out)
+{
+    const long n = job->n, rows = job->rows;
+    *job->clock = t;
+    run_all(job->live, job->live + job->n_live, tick);
+    memset(job->dx, 0, (size_t)(rows * n) * sizeof(double));
+    run_all(job->deriv, job->deriv + job->n_deriv, tick);
+    memcpy(out, job->dx, (size_t)(rows * n) * sizeof(double));
+}

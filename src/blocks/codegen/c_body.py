@@ -10,7 +10,35 @@ from .c_text import c_double, c_string, numbers
 __all__ = ["body_text"]
 
 
-def body_text(prefix, plan, phases, writer, calls, prototypes, signals, start, width) -> str:
+def _exchange_text(prefix, phases, calls, integration) -> str:
+    """A hybrid program's functions for model exchange: the discrete updates without the
+    integration, and the derivatives at (t, the states in signals)."""
+    rk4, job = integration
+    n_phases = len(phases)
+    funcs = []
+    for i, (_, upds) in enumerate(phases):
+        lines = "\n".join(f"    {calls[id(k)]}" for k in upds if k is not rk4) or "    (void)m;"
+        funcs.append(f"static void {prefix}_discrete_phase{i}({prefix}_model *m)\n{{\n{lines}\n}}")
+    dispatch = (f"    {prefix}_discrete_phase0(m);" if n_phases == 1 else
+                f"    switch (m->tick % {n_phases}) {{\n" + "\n".join(
+                    f"    case {i}: {prefix}_discrete_phase{i}(m); break;"
+                    for i in range(n_phases)) + "\n    }")
+    return f"""{chr(10).join(funcs)}
+
+void {prefix}_discrete_update({prefix}_model *m)
+{{
+{dispatch}
+}}
+
+void {prefix}_derivatives({prefix}_model *m, double t, double *dx)
+{{
+    hybrid_derivatives({job.replace("(void *)", "")}, t, m->tick, dx);
+}}
+"""
+
+
+def body_text(prefix, plan, phases, writer, calls, prototypes, signals, start, width,
+              integration=None) -> str:
     """``<prefix>.c``: ``phases`` ((outputs, updates) kernel lists) called as ``calls``
     ({id(kernel): C statement}) says, ``writer`` the named jobs and data, ``prototypes`` the
     kernels' declarations, ``signals`` and ``start`` the arena's columns and values at t = 0."""
@@ -122,6 +150,7 @@ int {prefix}_init({prefix}_model *m)
     return {prefix}_outputs(m);
 }}
 
+{_exchange_text(prefix, phases, calls, integration) if integration else ""}
 void {prefix}_terminate({prefix}_model *m)
 {{
     memset(m, 0, sizeof *m);

@@ -61,7 +61,23 @@ def _integration_line(plan) -> str:
                                 subsequent_indent="   ")
 
 
-def header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries) -> str:
+def _exchange_declarations(prefix: str, states) -> str:
+    """A hybrid program's model-exchange functions, documented."""
+    if not states:
+        return ""
+    packed = ", ".join(f"{p.name} ({p.width})" for p in states)
+    n = sum(p.width for p in states)
+    return f"""/* model exchange (an importer integrating the continuous states itself): the updates of tick
+   m->tick without the integration, for the tick's time event */
+void {prefix}_discrete_update({prefix}_model *m);
+/* the time derivatives at t (s) of the continuous states signals holds, into dx[{n}]: {packed},
+   in that order; the outputs computed inside the integration are recomputed at t */
+void {prefix}_derivatives({prefix}_model *m, double t, double *dx);
+"""
+
+
+def header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries,
+                states=()) -> str:
     """The text of ``<prefix>.h``: the model struct (``writer``'s job fields), the functions,
     the macros of every signal and input, and the documentation of ports and parameters."""
     guard = f"{prefix.upper()}_H"
@@ -142,7 +158,7 @@ void {prefix}_update({prefix}_model *m);
 /* one tick: the updates of tick m->tick (whose outputs are in signals), then the outputs of the
    next with the inputs as they are; returns 0, or 1 if those diverge (as {prefix}_outputs) */
 int {prefix}_step({prefix}_model *m);
-/* nothing to free: the model holds no resources; clears it */
+{_exchange_declarations(prefix, states)}/* nothing to free: the model holds no resources; clears it */
 void {prefix}_terminate({prefix}_model *m);
 /* the name of the signal or state at a column of signals ("" beyond them) */
 const char *{prefix}_signal_at(long column);

@@ -66,7 +66,9 @@ class CProgram:
     kernels' own sources), ``units`` (the ``.c`` files to compile, ``<name>.c`` first),
     ``name`` (the C prefix), ``T`` (s), ``steps`` (the diagram's run), ``inputs`` and
     ``outputs`` (:class:`CPort`), ``width`` (doubles in ``signals``), ``signals`` (every
-    signal and state: name -> (first column, width)) and ``start`` (``signals`` at t = 0)."""
+    signal and state: name -> (first column, width)), ``start`` (``signals`` at t = 0) and
+    ``states`` (a hybrid program's continuous states, :class:`CPort` named ``block.state``,
+    in the order ``<name>_derivatives`` packs their derivatives; empty for a discrete one)."""
 
     name: str
     files: dict[str, str]
@@ -78,6 +80,7 @@ class CProgram:
     width: int
     signals: dict[str, tuple[int, int]] = field(default_factory=dict)
     start: np.ndarray | None = None
+    states: tuple[CPort, ...] = ()
 
     def write(self, folder: str | Path) -> list[Path]:
         """Write every file into ``folder`` (made if missing); returns their paths."""
@@ -343,6 +346,11 @@ def _missing_message(plan, missing) -> str:
             f"engine has no native kernel for {'them' if len(blocks) > 1 else 'it'}")
 
 
+def _state_unit(diagram, bname: str, state: str) -> tuple[str, str]:
+    spec = diagram.blocks[bname].states.get(state)
+    return (getattr(spec, "unit", "") or "", getattr(spec, "doc", "") or "")
+
+
 def _port_unit(diagram, signal: str) -> tuple[str, str]:
     bname, port = signal.split(".", 1)
     blk = diagram.blocks[bname]
@@ -450,7 +458,11 @@ def c_program(diagram, name: str | None = None, *, seed=None,
         extra = "" if kernel.kind == JOB else (", m->tick" if kernel.kind == JOB_TICK
                                                else f", {kernel.extra}")
         calls[id(kernel)] = f"{kernel.function}({job_ptr}{extra});  /* {step.block} {step.part} */"
-    return _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries)
+    rk4 = next((k for k in kernels if k.function == "hybrid_rk4"), None)
+    if rk4 is not None:  # for <prefix>_derivatives (model exchange)
+        prototypes["hybrid_derivatives"] = ("void hybrid_derivatives(const void *job, double t, "
+                                            "long tick, double *out);")
+    return _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries, rk4)
 
 
 def _signal_table(diagram, sim) -> dict[str, tuple[int, int]]:
@@ -475,7 +487,8 @@ def _outputs(diagram, signals) -> tuple[CPort, ...]:
                  for s in diagram.recorded)
 
 
-def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries) -> CProgram:
+def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, libraries,
+              rk4=None) -> CProgram:
     signals = _signal_table(diagram, sim)
     start = sim.arena[0].copy()
     inputs = tuple(CPort(b, *signals[f"{b}.{next(iter(blk.output_ports))}"],
@@ -484,8 +497,14 @@ def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, lib
     outputs = _outputs(diagram, signals)
     _check_unique_macros(prefix, [*signals, *(p.name for p in (*inputs, *outputs))])
     width = sim.arena.shape[1]
-    header = header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries)
-    body = body_text(prefix, plan, phases, writer, calls, prototypes, signals, start, width)
+    states = () if rk4 is None else tuple(
+        CPort(f"{b}.{st}", a, stop - a, *_state_unit(diagram, b, st))
+        for b, st, a, stop in plan.integration.states)
+    integration = None if rk4 is None else (rk4, writer.pointer(rk4.job, "hybrid_rk4"))
+    header = header_text(prefix, diagram, plan, signals, inputs, outputs, width, writer, libraries,
+                         states)
+    body = body_text(prefix, plan, phases, writer, calls, prototypes, signals, start, width,
+                     integration)
     files = {f"{prefix}.h": header, f"{prefix}.c": body}
     units = [f"{prefix}.c"]
     for lib in libraries:
@@ -496,7 +515,7 @@ def _assemble(prefix, diagram, sim, plan, phases, writer, calls, prototypes, lib
         units += [f for f in lib.compile_files if f not in units]
     steps = int(round(diagram.duration / diagram.T)) if getattr(diagram, "duration", None) else 0
     return CProgram(prefix, files, tuple(units), float(plan.T), steps, inputs, outputs, width,
-                    signals, start)
+                    signals, start, states)
 
 
 def export_c(diagram, folder: str | Path, name: str | None = None, *, seed=None,

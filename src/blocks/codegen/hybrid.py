@@ -76,7 +76,8 @@ class _Rk4Job(ctypes.Structure):
 _STRUCTS = (("View", _View), ("HybridKernel", _Kernel), ("AffineJob", _AffineJob),
             ("ClockJob", _ClockJob), ("StepJob", _StepJob), ("SineJob", _SineJob),
             ("Rk4Job", _Rk4Job))
-_FUNCTIONS = ("hybrid_affine", "hybrid_set_clock", "hybrid_step", "hybrid_sine", "hybrid_rk4")
+_FUNCTIONS = ("hybrid_affine", "hybrid_set_clock", "hybrid_step", "hybrid_sine", "hybrid_rk4",
+              "hybrid_derivatives")
 
 
 def _declare(lib: ctypes.CDLL) -> None:

@@ -66,17 +66,21 @@ def add_diagram_options(parser) -> None:
                         help="show at each communication point the outputs of the step's last "
                              "tick (a one-sample delay, no direct feedthrough), for masters that "
                              "read outputs only after a step, as libcosim's")
+    parser.add_argument("--kind", choices=("cs", "me", "both"), default="cs",
+                        help="co-simulation (default), model exchange (a hybrid diagram's "
+                             "continuous states integrated by the importer, the ticks time "
+                             "events) or both in one archive")
 
 
 def export_diagram(args) -> Path:
     """Build the FMU of the diagram the parsed options name (``diagram``, ``overrides``,
-    ``name``, ``subsystem``, ``delay_outputs``, ``fmi``, ``out``); returns its path."""
+    ``name``, ``subsystem``, ``delay_outputs``, ``kind``, ``fmi``, ``out``); returns its path."""
     from ..io import load_diagram
     from .diagram import export_diagram_fmu
 
     return export_diagram_fmu(load_diagram(args.diagram, args.overrides), args.out,
                               fmi_version=args.fmi, name=args.name, subsystem=args.subsystem,
-                              delay_outputs=args.delay_outputs)
+                              delay_outputs=args.delay_outputs, kind=args.kind)
 
 
 DIAGRAM = register_export_kind(ExportKind(

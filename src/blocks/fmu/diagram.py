@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..codegen.export_c import CProgram, c_program
 from ..core.errors import DiagramError
+from .diagram_exchange import exchange_model_c, exchange_variables
 from .export import FMUModel, build_fmu
 from .variables import UNITS, Layout, Variable, slot_macro
 
@@ -43,10 +44,11 @@ def _variable(port, causality: str, start=(), depends_on=()) -> Variable:
                     description=about, depends_on=depends_on)
 
 
-def _model_c(program: CProgram, delay_outputs: bool = False) -> str:
+def _model_c(program: CProgram, delay_outputs: bool = False, exchange: bool = False) -> str:
     """model.c: the program's model as the FMU layer's ModelState and functions (with
     ``delay_outputs``, the outputs a communication point shows are those of the step's last
-    tick, held: see :func:`diagram_model`)."""
+    tick, held: see :func:`diagram_model`; with ``exchange``, the model-exchange functions of
+    :mod:`blocks.fmu.diagram_exchange` too, where config.h says HAS_MODEL_EXCHANGE)."""
     p = program.name
     copy_in = "\n".join(f"    memcpy(m->signals + {port.offset}, f + {slot_macro(port.name)}, "
                         f"{port.width} * sizeof(double));" for port in program.inputs)
@@ -81,6 +83,7 @@ def _model_c(program: CProgram, delay_outputs: bool = False) -> str:
 typedef struct {{
     {p}_model m;
     int unchecked;  /* 1: this tick's outputs came from the inputs' start values, unchecked */
+    int me_started;  /* model exchange: 1 once the initial event ran tick 0's updates */
     double held[{held_size}];  /* the outputs shown, one after the other */
 }} ModelState;
 
@@ -91,6 +94,7 @@ static void inputs_in({p}_model *m, const double f[])
 {copy_in}
 }}
 
+#if HAS_CO_SIMULATION
 static int inputs_changed(const {p}_model *m, const double f[])
 {{
     (void)m; (void)f;
@@ -110,6 +114,8 @@ static void outputs_out(const ModelState *s, double f[])
 {copy_out}
 }}
 
+#endif
+
 static void diverged_why(const {p}_model *m, char *why, size_t len)
 {{
     snprintf(why, len, "the signal %s is not finite or beyond its limit at t = %.17g s",
@@ -123,8 +129,11 @@ static int model_start(ModelState *s, double f[], const int n[], char *why, size
     {p}_init(&s->m);
     inputs_in(&s->m, f);
     s->unchecked = 0;
+    s->me_started = 0;
     bad = {p}_outputs(&s->m);
+#if HAS_CO_SIMULATION
     hold_outputs(s);  /* at t = 0: tick 0's, from the inputs' start values */
+#endif
     if (bad) {{
         if ({has_inputs}) {{  /* inputs: tick 0 is checked at the first step, from the inputs
                                  set for it (an importer may set them after initialisation) */
@@ -137,6 +146,7 @@ static int model_start(ModelState *s, double f[], const int n[], char *why, size
     return 0;
 }}
 
+#if HAS_CO_SIMULATION
 /* the outputs shown: this tick's, again from the inputs where they changed (or, delayed,
    those of the last tick stepped over, which no input changes) */
 static void model_outputs(ModelState *s, double f[])
@@ -185,12 +195,16 @@ static int model_step(ModelState *s, double f[], const int n[], double h, double
     *reached = h;
     return STEP_DONE;
 }}
-"""
+#endif
+{exchange_model_c(program) if exchange else ""}"""
+
+
+KINDS = ("cs", "me", "both")
 
 
 def diagram_model(diagram, name: str | None = None, *, seed=None,
                   stop_time: float | None = None, subsystem: str | None = None,
-                  delay_outputs: bool = False) -> FMUModel:
+                  delay_outputs: bool = False, kind: str = "cs") -> FMUModel:
     """FMUModel of ``diagram`` (built) with ``seed`` (default the diagram's): identifier
     ``name`` (default the diagram's name), inputs its Inports, outputs its Outports (or,
     without any, its recorded signals), step T (whole multiples only), stop time the
@@ -203,8 +217,18 @@ def diagram_model(diagram, name: str | None = None, *, seed=None,
     output depends on an input at the same instant (none is declared to). A master that sets
     the inputs, steps and only then reads the outputs (libcosim's) then reads every tick's
     outputs, computed from that tick's inputs, one step late. At t = 0 the outputs shown are
-    tick 0's from the inputs' start values."""
+    tick 0's from the inputs' start values.
+
+    ``kind``: ``cs`` (co-simulation), ``me`` (model exchange: the importer integrates the
+    continuous states of a hybrid diagram, the ticks are time events;
+    :mod:`blocks.fmu.diagram_exchange`) or ``both``; DiagramError (one line) for ``me`` or
+    ``both`` of a diagram without continuous states or with ``delay_outputs``."""
+    if kind not in KINDS:
+        raise DiagramError(f"export-fmu: kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind != "cs" and delay_outputs:
+        raise DiagramError("export-fmu: --delay-outputs is a co-simulation option (kind cs)")
     program = c_program(diagram, name, seed=seed, subsystem=subsystem)
+    states, exchange = exchange_variables(program, fmu_unit) if kind != "cs" else ((), None)
     inputs = tuple(_variable(port, "input", tuple(float(v) for v in
                                                   program.start[port.offset:port.offset + port.width]))
                    for port in program.inputs)
@@ -214,30 +238,36 @@ def diagram_model(diagram, name: str | None = None, *, seed=None,
         if port.name not in seen:
             seen.add(port.name)
             outputs.append(_variable(port, "output", depends_on=feeds))
+    outputs += states
     try:  # the FMU's own C names (SLOT_...) of its variables must differ too
         Layout(inputs + tuple(outputs), 2)
     except ValueError as exc:
         raise DiagramError(f"export-fmu: {exc}; rename one of their blocks") from None
     sources = dict(program.files)
-    sources["model.c"] = _model_c(program, delay_outputs)
+    sources["model.c"] = _model_c(program, delay_outputs, exchange is not None)
     about = (getattr(getattr(diagram, "spec", None), "description", "") or
              f"the diagram {diagram.name}")
     if subsystem is not None:
         about = f"its subsystem {subsystem.strip().strip('/')} alone, cut out of {about}"
     if delay_outputs:
         about += ", its outputs delayed by one sample"
+    if exchange is not None:
+        about += (", model exchange" if kind == "me" else ", co-simulation and model exchange") + \
+            f" (continuous states {', '.join(p.name for p in program.states)})"
     return FMUModel(identifier=program.name, description=f"{about} (blocks diagram {diagram.name}, "
                     f"T = {program.T:g} s)", variables=inputs + tuple(outputs), sources=sources,
                     step_size=program.T,
                     stop_time=stop_time or (program.steps * program.T if program.steps else
                                             100 * program.T),
-                    variable_step=False, units=program.units)
+                    variable_step=False, units=program.units, exchange=exchange,
+                    co_simulation=kind != "me")
 
 
 def export_diagram_fmu(diagram, path: str | Path, *, fmi_version: int = 2, name: str | None = None,
                        seed=None, subsystem: str | None = None,
-                       delay_outputs: bool = False) -> Path:
-    """Build the co-simulation FMU of ``diagram`` (or of its ``subsystem`` at that path) at
-    ``path`` (FMI ``fmi_version``, 2 or 3); ``delay_outputs``: see :func:`diagram_model`."""
+                       delay_outputs: bool = False, kind: str = "cs") -> Path:
+    """Build the FMU of ``diagram`` (or of its ``subsystem`` at that path) at ``path`` (FMI
+    ``fmi_version``, 2 or 3); ``delay_outputs`` and ``kind`` (``cs``, ``me``, ``both``): see
+    :func:`diagram_model`."""
     return build_fmu(diagram_model(diagram, name, seed=seed, subsystem=subsystem,
-                                   delay_outputs=delay_outputs), path, fmi_version)
+                                   delay_outputs=delay_outputs, kind=kind), path, fmi_version)

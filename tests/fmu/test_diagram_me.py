@@ -1,0 +1,96 @@
+"""`blocks export-fmu diagram --kind me|both` of a hybrid diagram: the importer integrates the
+continuous states (their derivatives from the compiled engine's C kernels at (t, x)), the
+discrete ticks are time events every T. Checked in fmpy's model-exchange simulation (CVode,
+rtol 1e-10) against the native run with a tight adaptive solver (RK45, rtol 1e-11, atol
+1e-13) at ME_TOL, the gates in test_fmu_export.py's ALL (kind hybrid_me).
+
+ME_TOL: CVode's absolute tolerance is rtol times the states' nominal 1 (1e-10), and its
+global error over the 200 ticks' restarts grows to about 1e-8 (1.4e-8 on sampled_data.yaml
+against the exact ZOH solution, where the native RK45 run is within 3e-11 of it; 2e-10 at
+rtol 1e-12): 1e-7 holds it with room and still fails a tick event late or early by one
+sample (a difference of order 1e-2 on these loops)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+import blocks
+from blocks.core import DiagramError, Simulator
+from blocks.fmu.diagram import export_diagram_fmu
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLED = ROOT / "diagrams" / "sampled_data.yaml"
+ME_TOL = 1e-7
+TIGHT = {"method": "RK45", "rtol": 1e-11, "atol": 1e-13}
+
+
+def _me_run(path, T: float, n: int, rtol: float = 1e-10) -> np.ndarray:
+    """fmpy's model-exchange run over n ticks, one row per tick: the values after the tick's
+    event (fmpy records a time event's instant before and after it)."""
+    result = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode",
+                          relative_tolerance=rtol, stop_time=(n - 1) * T, output_interval=T)
+    t = result["time"]
+    after = result[np.r_[t[1:] != t[:-1], True]]
+    np.testing.assert_allclose(after["time"], np.arange(n) * T, rtol=0, atol=1e-12)
+    return after
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_sampled_data_in_cvode_equals_a_tight_native_run(hybrid_me_fmus, version):
+    diagram = blocks.load_diagram(SAMPLED)  # its own solver: RK45
+    native = Simulator(diagram, engine="numpy", solver=TIGHT).run(progress=False)
+    me = _me_run(hybrid_me_fmus[version], diagram.T, len(native.t))
+    assert len(me) == 200
+    np.testing.assert_array_equal(me["ref.y"], native["ref.y"][:, 0, 0])
+    for name in ("controller.y", "plant.y"):
+        np.testing.assert_allclose(me[name], native[name][:, 0, 0], rtol=0, atol=ME_TOL)
+    assert np.abs(native["plant.y"]).max() > 0.5
+    # the continuous state is the FMU's, named after it: y = 0.5/0.1 x
+    np.testing.assert_allclose(5.0 * me["plant.x"], me["plant.y"], rtol=1e-15, atol=0)
+
+
+def test_a_continuous_chain_with_a_live_sine_equals_a_tight_native_run(tmp_path):
+    sys.path.insert(0, str(ROOT / "tests" / "codegen"))
+    from test_hybrid_rk4 import chain
+
+    diagram = chain(1, 1.5, [1.0, -0.5])  # the Sine, Sums and Gains evaluated at (t, x)
+    path = export_diagram_fmu(diagram, tmp_path / "chain.fmu", fmi_version=3, kind="me")
+    native = Simulator(diagram, engine="numpy", solver=TIGHT).run(4.0, progress=False)
+    me = _me_run(path, diagram.T, len(native.t) - 1)
+    for name in ("plant.y", "u.y"):
+        np.testing.assert_allclose(me[name], native[name][:-1, 0, 0], rtol=0, atol=ME_TOL)
+    assert me["integ.x"][0] == 0.1 and np.ptp(me["plant.y"]) > 0.5  # started as the blocks say
+
+
+def test_both_interfaces_in_one_archive_from_the_command_line(tmp_path):
+    from blocks.cli import main
+
+    path = tmp_path / "both.fmu"
+    assert main(["export-fmu", "diagram", str(SAMPLED), "--set", "solver.method=rk4",
+                 "--kind", "both", "-o", str(path)]) == 0
+    assert validate_fmu(str(path)) == []
+    diagram = blocks.load_diagram(SAMPLED, overrides=["solver.method=rk4"])
+    native = Simulator(diagram, engine="compiled").run(progress=False)
+    cs = simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=3.98, step_size=diagram.T,
+                      output_interval=diagram.T)
+    np.testing.assert_array_equal(cs["plant.y"], native["plant.y"][:, 0, 0])  # the program's rk4
+    me = _me_run(path, diagram.T, 200)
+    tight = Simulator(diagram, engine="numpy", solver=TIGHT).run(progress=False)
+    np.testing.assert_allclose(me["plant.y"], tight["plant.y"][:, 0, 0], rtol=0, atol=ME_TOL)
+
+
+def test_what_has_no_model_exchange_form_is_one_line(tmp_path):
+    loop = blocks.load_diagram(ROOT / "tests" / "diagrams" / "first_order_loop.yaml")
+    with pytest.raises(DiagramError, match="has no continuous states.*co-simulation") as info:
+        export_diagram_fmu(loop, tmp_path / "x.fmu", kind="me")
+    assert "\n" not in str(info.value)
+    hybrid = blocks.load_diagram(SAMPLED, overrides=["solver.method=rk4"])
+    with pytest.raises(DiagramError, match="--delay-outputs is a co-simulation option"):
+        export_diagram_fmu(hybrid, tmp_path / "x.fmu", kind="me", delay_outputs=True)
+    with pytest.raises(DiagramError, match="its solver is RK45"):  # the program is the rk4's
+        export_diagram_fmu(blocks.load_diagram(SAMPLED), tmp_path / "x.fmu", kind="me")
