@@ -11,6 +11,7 @@ rtol 1e-12): 1e-7 holds it with room and still fails a tick event late or early 
 sample (a difference of order 1e-2 on these loops)."""
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -29,7 +30,10 @@ ME_TOL = 1e-7
 TIGHT = {"method": "RK45", "rtol": 1e-11, "atol": 1e-13}
 
 
-def _me_run(path, T: float, n: int, rtol: float = 1e-10) -> np.ndarray:
+CVODE_RTOL = 1e-10
+
+
+def _me_run(path, T: float, n: int, rtol: float = CVODE_RTOL) -> np.ndarray:
     """fmpy's model-exchange run over n ticks, one row per tick: the values after the tick's
     event (fmpy records a time event's instant before and after it)."""
     result = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode",
@@ -94,3 +98,10 @@ def test_what_has_no_model_exchange_form_is_one_line(tmp_path):
         export_diagram_fmu(hybrid, tmp_path / "x.fmu", kind="me", delay_outputs=True)
     with pytest.raises(DiagramError, match="its solver is RK45"):  # the program is the rk4's
         export_diagram_fmu(blocks.load_diagram(SAMPLED), tmp_path / "x.fmu", kind="me")
+
+
+def test_the_fmu_guide_states_the_cvode_tolerance_these_tests_use(documentation):
+    text = " ".join(documentation.split())
+    stated = re.search(r"exports such a diagram as a model-exchange FMU.*?In fmpy's CVode at "
+                       r"rtol (\S+) it follows a tight native RK45 run", text)
+    assert stated is not None and float(stated.group(1)) == CVODE_RTOL
