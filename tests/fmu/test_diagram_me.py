@@ -105,3 +105,42 @@ def test_the_fmu_guide_states_the_cvode_tolerance_these_tests_use(documentation)
     stated = re.search(r"exports such a diagram as a model-exchange FMU.*?In fmpy's CVode at "
                        r"rtol (\S+) it follows a tight native RK45 run", text)
     assert stated is not None and float(stated.group(1)) == CVODE_RTOL
+
+
+def test_inputs_drive_the_continuous_states_as_the_analytic_solution(tmp_path):
+    """inport_loop.yaml with a continuous integrator: y' = 5 (r − y), y(0) = 0, so under a
+    constant r set by the importer y = r (1 − e^(−5 t)); e = r − y."""
+    diagram = blocks.load_diagram(ROOT / "tests" / "diagrams" / "inport_loop.yaml",
+                                  overrides=["y.method=continuous", "solver.method=rk4"])
+    path = export_diagram_fmu(diagram, tmp_path / "inport_me.fmu", fmi_version=2, kind="me")
+    r = (1.0, -2.0)
+    signal = np.array([(0.0, *r), (1.0, *r)],
+                      dtype=[("time", float), ("r[1]", float), ("r[2]", float)])
+    result = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode",
+                          relative_tolerance=CVODE_RTOL, stop_time=0.99, output_interval=diagram.T,
+                          input=signal)
+    t = result["time"]
+    after = result[np.r_[t[1:] != t[:-1], True]]
+    for i in range(2):
+        exact = r[i] * (1.0 - np.exp(-5.0 * after["time"]))
+        np.testing.assert_allclose(after[f"y.y[{i + 1}]"], exact, rtol=0, atol=ME_TOL)
+        np.testing.assert_allclose(after[f"e.y[{i + 1}]"], r[i] - exact, rtol=0, atol=ME_TOL)
+    assert len(after) == 100 and abs(after["y.y[2]"][-1] + 2.0) < 0.02  # it got there
+
+
+def test_inputs_of_the_co_simulation_fmu_drive_its_rk4_as_the_native_run(tmp_path):
+    """The same diagram's co-simulation FMU under r set by fmpy equals the native run whose
+    Inport holds that r, bit for bit (the program's rk4 is the native loop's)."""
+    overrides = ["y.method=continuous", "solver.method=rk4"]
+    loop = ROOT / "tests" / "diagrams" / "inport_loop.yaml"
+    path = export_diagram_fmu(blocks.load_diagram(loop, overrides=overrides),
+                              tmp_path / "inport_cs.fmu", fmi_version=2)
+    signal = np.array([(0.0, 1.0, -2.0), (1.0, 1.0, -2.0)],
+                      dtype=[("time", float), ("r[1]", float), ("r[2]", float)])
+    cs = simulate_fmu(str(path), stop_time=0.99, step_size=0.01, output_interval=0.01,
+                      input=signal)
+    native = Simulator(blocks.load_diagram(loop, overrides=overrides + ["r.value=[1.0, -2.0]"]),
+                       engine="compiled").run(progress=False)
+    assert native.meta["tick_loop"] == "native"
+    for i in range(2):
+        np.testing.assert_array_equal(cs[f"y.y[{i + 1}]"], native["y.y"][:, 0, i])
