@@ -144,3 +144,60 @@ def test_inputs_of_the_co_simulation_fmu_drive_its_rk4_as_the_native_run(tmp_pat
     assert native.meta["tick_loop"] == "native"
     for i in range(2):
         np.testing.assert_array_equal(cs[f"y.y[{i + 1}]"], native["y.y"][:, 0, i])
+
+
+def _euler_ticks(fmu, x, dx, vr, t: float, T: float, ticks: int, per_tick: int = 4) -> list:
+    """An importer of our own: explicit Euler at T / per_tick, each tick's time event taken;
+    (tick, plant.y after each tick's event)."""
+    out, h = [], T / per_tick
+    for _ in range(ticks):
+        for _ in range(per_tick):
+            fmu.getDerivatives(dx, len(dx))
+            fmu.getContinuousStates(x, len(x))
+            for i in range(len(x)):
+                x[i] += h * dx[i]
+            t += h
+            fmu.setTime(t)
+            fmu.setContinuousStates(x, len(x))
+            fmu.completedIntegratorStep()
+        fmu.enterEventMode()
+        while fmu.newDiscreteStates()[0]:  # newDiscreteStatesNeeded
+            pass
+        fmu.enterContinuousTimeMode()
+        out.append((round(t / T), fmu.getReal([vr])[0]))
+    return out
+
+
+def test_the_model_exchange_fmu_state_restores_the_ticks(hybrid_me_fmus, tmp_path):
+    """get/set FMU state of the model-exchange FMU (the whole program's model: tick, discrete
+    and held signals) replays the ticks that followed, value for value."""
+    import ctypes
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    path = str(hybrid_me_fmus[2])
+    md = read_model_description(path)
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(path, str(tmp_path / "x")),
+                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="me")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    while fmu.newDiscreteStates()[0]:
+        pass
+    fmu.enterContinuousTimeMode()
+    vr = next(v.valueReference for v in md.modelVariables if v.name == "plant.y")
+    x, dx = (ctypes.c_double * 1)(), (ctypes.c_double * 1)()
+    T = 0.02
+    _euler_ticks(fmu, x, dx, vr, 0.0, T, 7)  # past the controller's first update at tick 5
+    saved = fmu.getFMUstate()
+    first = _euler_ticks(fmu, x, dx, vr, 7 * T, T, 8)
+    fmu.setFMUstate(saved)
+    fmu.getContinuousStates(x, 1)
+    again = _euler_ticks(fmu, x, dx, vr, 7 * T, T, 8)
+    assert again == first and [k for k, _ in first] == list(range(8, 16))
+    assert len({y for _, y in first}) == 8  # the plant moves
+    fmu.freeFMUstate(saved)
+    fmu.terminate()
+    fmu.freeInstance()
