@@ -201,3 +201,19 @@ def test_the_model_exchange_fmu_state_restores_the_ticks(hybrid_me_fmus, tmp_pat
     fmu.freeFMUstate(saved)
     fmu.terminate()
     fmu.freeInstance()
+
+
+def test_a_tick_beyond_a_limit_ends_the_simulation_there(tmp_path):
+    """inport_loop.yaml limits e.y to 100: r jumping to 1000 at 0.5 s makes tick 50 leave it,
+    and its time event ends the simulation (terminateSimulation) at 0.5 s."""
+    diagram = blocks.load_diagram(ROOT / "tests" / "diagrams" / "inport_loop.yaml",
+                                  overrides=["y.method=continuous", "solver.method=rk4"])
+    path = export_diagram_fmu(diagram, tmp_path / "limit_me.fmu", fmi_version=2, kind="me")
+    rows = [(0.0, 1.0, 0.0), (0.5, 1.0, 0.0), (0.5, 1000.0, 0.0), (1.0, 1000.0, 0.0)]
+    signal = np.array(rows, dtype=[("time", float), ("r[1]", float), ("r[2]", float)])
+    result = simulate_fmu(str(path), fmi_type="ModelExchange", relative_tolerance=CVODE_RTOL,
+                          stop_time=0.99, output_interval=0.01, input=signal)
+    assert result["time"][-1] == 0.5
+    calm = simulate_fmu(str(path), fmi_type="ModelExchange", relative_tolerance=CVODE_RTOL,
+                        stop_time=0.99, output_interval=0.01, input=signal[:2])
+    assert calm["time"][-1] == pytest.approx(0.99)  # without the jump it runs on

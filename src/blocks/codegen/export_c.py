@@ -16,6 +16,14 @@ The generated ``<name>.c`` declares the job structs again from their ctypes mirr
 layout the engine's kernels already read, checked against their C when the engine loads) and
 calls the kernels' functions through ``const void *`` job pointers, as the tick runner does;
 the kernels' own files are copied next to it, each its own translation unit, unchanged.
+
+A hybrid diagram exports where the compiled engine integrates it in its native loop
+(fixed-step rk4, :mod:`blocks.codegen.hybrid`): the integration is one more kernel of the
+tick, ``hybrid_rk4``, whose job points to the kernels it calls at every stage (the live
+outputs' and the derivatives'); those are found through its ``keep`` like its arrays, and
+their function pointers are set by ``<name>_bind``. Such a program also has
+``<name>_discrete_update`` and ``<name>_derivatives`` (the tick without the integration,
+and the derivatives at (t, x)), for a model-exchange FMU (:mod:`blocks.fmu.diagram_exchange`).
 """
 from __future__ import annotations
 
@@ -399,8 +407,10 @@ def c_program(diagram, name: str | None = None, *, seed=None,
     cut out with the parameter values the diagram gives it (:func:`blocks.core.cut.cut_subsystem`:
     its inputs and outputs are the subsystem's ports; default name: the path, '/' as '_').
     DiagramError (one line) for a diagram with a block the compiled engine has no native
-    kernel for (naming every such block), for a ``subsystem`` the diagram does not have (naming
-    those it has), or when the compiled engine's C cannot be built here."""
+    kernel for (naming every such block), for continuous states the compiled engine's rk4
+    does not integrate (an adaptive solver, events, blocks without C: naming the continuous
+    blocks and why), for a ``subsystem`` the diagram does not have (naming those it has), or
+    when the compiled engine's C cannot be built here."""
     from ..core.simulator import Simulator
     from .build import BuildError
 
