@@ -1,4 +1,4 @@
-"""The right-hand side of a hybrid run's ODE, compiled once into flat lists of calls.
+"""The right-hand side of a hybrid run's ODE, compiled once into straight-line Python.
 
 The solver evaluates dX/dt a thousand times per simulated minute or more, so everything that
 can be decided once is: which arena elements hold the packed states (flat indices, one
@@ -6,7 +6,14 @@ can be decided once is: which arena elements hold the packed states (flat indice
 steps: kernels where a block gives them), and each continuous block's derivative call (its
 :meth:`~blocks.core.block.Block.derivative_kernels` where it gives them, else a call of its
 ``derivatives`` method at the clock's time). An evaluation is then: put the states, set the
-clock, run the live calls, zero the derivative buffer, run the derivative calls.
+clock, run the live calls, zero the derivative buffer (only where a block's ``derivatives``
+method runs: kernels write every element), run the derivative calls.
+
+The calls are written out one per line of a function made once per Simulator (as
+``dataclasses`` writes its methods), not looped over: a tiny block's kernel costs a few
+hundred nanoseconds, the loop's own bookkeeping a third of that again. Which block's call
+raised is read from the line the exception passed through, so a correct run pays nothing
+for naming the culprit of a failing one.
 """
 from __future__ import annotations
 
@@ -30,8 +37,17 @@ def flat_index(columns: Sequence[int], batch: int, n_columns: int) -> np.ndarray
     return (np.arange(batch, dtype=np.intp)[:, None] * n_columns + cols[None, :]).reshape(-1)
 
 
-def _call_at(fn, clock: Clock) -> None:
-    fn(clock.t)
+class _AtClock:
+    """``call()``: ``fn(clock.t)``, a step reading the time; the compiled right-hand side
+    calls ``fn(t)`` itself (the same value: the clock is set to t first)."""
+
+    __slots__ = ("fn", "clock")
+
+    def __init__(self, fn: Callable[[float], None], clock: Clock):
+        self.fn, self.clock = fn, clock
+
+    def __call__(self) -> None:
+        self.fn(self.clock.t)
 
 
 def _method_at(method, clock: Clock, ctx, dx) -> None:
@@ -42,7 +58,8 @@ def derivative_calls(blocks, contexts, clock: Clock,
                      views: dict[str, SimpleNamespace]) -> list[tuple[str, Callable[[], None]]]:
     """(block, zero-argument call) writing each continuous block's derivatives into its
     ``views`` (state -> view of the derivative buffer), in ``blocks``' order: the block's
-    derivative kernels, else its method at the clock's time."""
+    derivative kernels, else its method at the clock's time (a ``functools.partial`` of
+    it: the calls that may leave an element unwritten)."""
     calls = []
     for bname, dx in views.items():
         blk, ctx = blocks[bname], contexts[bname]
@@ -50,10 +67,81 @@ def derivative_calls(blocks, contexts, clock: Clock,
         if fast is None:
             calls.append((bname, partial(_method_at, blk.derivatives, clock, ctx, dx)))
         elif isinstance(fast, AtTime):
-            calls.append((bname, partial(_call_at, fast.fn, clock)))
+            calls.append((bname, _AtClock(fast.fn, clock)))
         else:
             calls.extend((bname, f) for f in fast)
     return calls
+
+
+def _reads_clock(call, clock: Clock):
+    """The function ``fn`` where ``call()`` is ``fn(clock.t)`` (this module's
+    :class:`_AtClock`, or the plan's ``partial(_call_at, fn, clock)`` of a step reading the
+    time), else None."""
+    if isinstance(call, _AtClock) and call.clock is clock:
+        return call.fn
+    if isinstance(call, partial) and getattr(call.func, "__name__", None) == "_call_at" \
+            and getattr(call.func, "__module__", None) == "blocks.core.planning" \
+            and len(call.args) == 2 and call.args[1] is clock and not call.keywords:
+        return call.args[0]
+    return None
+
+
+def _method_fallback(call) -> bool:
+    return isinstance(call, partial) and call.func is _method_at
+
+
+class _Lines:
+    """Source lines of the compiled function, with the calls it names (``c0``, ``c1``, ...)
+    and, for each line that runs one, the block it belongs to."""
+
+    def __init__(self, clock: Clock):
+        self.clock, self.text, self.names, self.owner = clock, [], {}, {}
+
+    def add(self, line: str) -> None:
+        self.text.append(line)
+
+    def calls(self, indent: str, calls) -> None:
+        for who, call in calls:
+            name = f"c{len(self.names)}"
+            fn = _reads_clock(call, self.clock)
+            self.names[name] = call if fn is None else fn
+            self.owner[len(self.text) + 1] = who  # 1-based line numbers, as tracebacks give
+            self.add(f"{indent}{name}()" if fn is None else f"{indent}{name}(t)")
+
+
+def _evaluation(lines: _Lines, live, derivs, zeroes: bool, indent: str = "    ") -> None:
+    """The evaluation's body: put the states, set the clock, the live calls, zero, the
+    derivative calls (each in its try, whose handler names the block from the line)."""
+    lines.add(f"{indent}put(state_index, X)")
+    lines.add(f"{indent}clock.t = t")
+    lines.add(f"{indent}try:")
+    lines.calls(indent + "    ", live)
+    lines.add(f"{indent}    pass")
+    lines.add(f"{indent}except Exception as exc:")
+    lines.add(f"{indent}    raise failed('outputs', culprit(exc), t, exc) from exc")
+    if derivs is None:
+        return
+    if zeroes:
+        lines.add(f"{indent}zero()")
+    lines.add(f"{indent}try:")
+    lines.calls(indent + "    ", derivs)
+    lines.add(f"{indent}    pass")
+    lines.add(f"{indent}except Exception as exc:")
+    lines.add(f"{indent}    raise failed('derivatives', culprit(exc), t, exc) from exc")
+
+
+def _compiled(lines: _Lines, name: str, scope: dict):
+    """The function ``name`` defined by ``lines`` with ``scope`` and the calls as globals."""
+    namespace = {**scope, **lines.names}
+    owner = lines.owner
+
+    def culprit(exc: BaseException):
+        tb = exc.__traceback__  # its first entry: the compiled function, at the call's line
+        return owner.get(tb.tb_lineno) if tb is not None else None
+
+    namespace["culprit"] = culprit
+    exec(compile("\n".join(lines.text), f"<blocks right-hand side: {name}>", "exec"), namespace)
+    return namespace[name]
 
 
 def compile_rhs(flat_arena: np.ndarray, state_index: np.ndarray, clock: Clock,
@@ -63,78 +151,47 @@ def compile_rhs(flat_arena: np.ndarray, state_index: np.ndarray, clock: Clock,
     """``(set_states, evaluate, solver_fun)``: ``set_states(t, X)`` puts the packed states X
     (any array of batch × width values, row by row) into the arena at ``state_index`` and
     computes the live outputs at t (s); ``evaluate(t, X)`` does that and writes dX/dt into
-    ``dx`` (zeroed first: a block that leaves an element unwritten gives it 0), returning
-    ``dx``; ``solver_fun(counter, dead, stopped)`` is the same evaluation as a scipy solver's
-    ``fun(t, y)``, in one frame (see :func:`_solver_fun`). ``failed(what, block, t, exc)``
-    makes the exception raised when a call raises."""
-    put = flat_arena.put
-    zero = partial(dx.fill, 0.0)
+    ``dx`` (zeroed first where a block's ``derivatives`` method runs, which may leave an
+    element unwritten: it is 0), returning ``dx``; ``solver_fun(counter, dead, stopped)`` is
+    the same evaluation as a scipy solver's ``fun(t, y)`` (see :func:`_solver_fun`).
+    ``failed(what, block, t, exc)`` makes the exception raised when a call raises."""
     live, derivs = tuple(live_calls), tuple(deriv_calls)
-
-    def set_states(t: float, X) -> None:
-        put(state_index, X)
-        clock.t = t
-        who = None
-        try:
-            for who, call in live:
-                call()
-        except Exception as exc:
-            raise failed("outputs", who, t, exc) from exc
-
-    def evaluate(t: float, X) -> np.ndarray:
-        put(state_index, X)
-        clock.t = t
-        who = None
-        try:
-            for who, call in live:
-                call()
-        except Exception as exc:
-            raise failed("outputs", who, t, exc) from exc
-        zero()
-        try:
-            for who, call in derivs:
-                call()
-        except Exception as exc:
-            raise failed("derivatives", who, t, exc) from exc
-        return dx
+    zeroes = any(_method_fallback(call) for _, call in derivs)
+    scope = {"put": flat_arena.put, "state_index": state_index, "clock": clock,
+             "zero": partial(dx.fill, 0.0), "failed": failed, "dx": dx}
+    lines = _Lines(clock)
+    lines.add("def set_states(t, X):")
+    _evaluation(lines, live, None, zeroes)
+    lines.add("def evaluate(t, X):")
+    _evaluation(lines, live, derivs, zeroes)
+    lines.add("    return dx")
+    set_states = _compiled(lines, "set_states", scope)
+    evaluate = _compiled(lines, "evaluate", scope)
 
     def solver_fun(counter, dead: np.ndarray, stopped: list):
-        return _solver_fun(put, state_index, clock, live, derivs, zero, dx, failed, counter,
-                           dead, stopped)
+        return _solver_fun(scope, live, derivs, zeroes, counter, dead, stopped)
 
     return set_states, evaluate, solver_fun
 
 
-def _solver_fun(put, state_index, clock, live, derivs, zero, dx, failed, counter, dead, stopped):
+def _solver_fun(scope: dict, live, derivs, zeroes: bool, counter, dead, stopped):
     """``fun(t, y)`` for a scipy OdeSolver: evaluate at (t, y) (y the packed states, flat),
     count the evaluation (``counter.evaluations``), stop the rows whose derivative is not
     finite (``dead``, rows whose derivative is set to 0; ``stopped[0]``: whether any is) and
     return a copy of dX/dt, flat (the solver keeps it while the next evaluations run)."""
+    dx = scope["dx"]
     flat = dx.reshape(-1)
-    nonfinite = partial(flat.dot, np.zeros(flat.size))  # x·0 is 0 for finite x, else NaN
-    copy = flat.copy
-
-    def fun(t: float, y: np.ndarray) -> np.ndarray:
-        counter.evaluations += 1
-        put(state_index, y)
-        clock.t = t
-        who = None
-        try:
-            for who, call in live:
-                call()
-        except Exception as exc:
-            raise failed("outputs", who, t, exc) from exc
-        zero()
-        try:
-            for who, call in derivs:
-                call()
-        except Exception as exc:
-            raise failed("derivatives", who, t, exc) from exc
-        if nonfinite() != 0.0:  # a row going non-finite: stop integrating it
-            np.logical_or(dead, ~np.isfinite(dx).all(axis=1), out=dead)
-            stopped[0] = True
-        if stopped[0]:
-            dx[dead] = 0.0
-        return copy()
-
-    return fun
+    lines = _Lines(scope["clock"])
+    lines.add("def fun(t, X):")
+    lines.add("    counter.evaluations += 1")
+    _evaluation(lines, live, derivs, zeroes)
+    lines.add("    if nonfinite() != 0.0:  # a row going non-finite: stop integrating it")
+    lines.add("        logical_or(dead, ~isfinite(dx).all(axis=1), out=dead)")
+    lines.add("        stopped[0] = True")
+    lines.add("    if stopped[0]:")
+    lines.add("        dx[dead] = 0.0")
+    lines.add("    return copy()")
+    return _compiled(lines, "fun", {
+        **scope, "counter": counter, "dead": dead, "stopped": stopped,
+        "nonfinite": partial(flat.dot, np.zeros(flat.size)),  # x·0 is 0 for finite x, else NaN
+        "logical_or": np.logical_or, "isfinite": np.isfinite, "copy": flat.copy})
