@@ -528,7 +528,9 @@ class Block:
         a list of zero-argument callables writing ``dx``'s views (the same object every
         evaluation passes), or an :class:`~blocks.core.engines.AtTime` step ``fn(t)`` for
         one that reads the time, or None (the solver calls the method). They must compute
-        exactly what the method writes. Called once per Simulator, after :meth:`init`."""
+        exactly what the method writes, and write every element of the views (the buffer may
+        not be zeroed before them, as it is before a method). Called once per Simulator, after
+        :meth:`init`."""
         return None
 
     def event_indicators(self, t: float, ctx: Context, out: np.ndarray) -> None:
