@@ -155,9 +155,9 @@ class ContinuousPart:
                         and self._reads_nothing_held(diagram, live_units(diagram)))
         self._carried = None  # (solver object, time, states) where the last interval ended
         # the ticks inside the last solver step after the one it was taken for, and the
-        # states there (columns of the interpolant's values), the next one to use first
+        # states there (one contiguous packed row per tick), the next one to use first
         self._ahead_ticks: list = []
-        self._ahead_values: np.ndarray | None = None
+        self._ahead_values: list = []
         self._ahead_next = 0
 
     @staticmethod
@@ -212,8 +212,21 @@ class ContinuousPart:
         """Integrate the arena's continuous states from t0 to t1 (s), handling the events in
         between; the clock is back at t0 afterwards."""
         X = self._flat.take(self._index)  # packed, row by row
-        if self.carries and self._carry(t0, t1, X):
-            return
+        if self.carries:
+            carried, j = self._carried, self._ahead_next
+            if j < len(self._ahead_ticks) and self._ahead_ticks[j] == t1 and carried is not None \
+                    and carried[1] == t0 and carried[2] == X.tobytes() \
+                    and self._dead.tobytes() == self._no_row_stopped:
+                # the most frequent interval, here rather than in _carry (a frame less): a
+                # tick inside the carried solver's last step, its states already interpolated
+                X1 = self._ahead_values[j]
+                self._ahead_next = j + 1
+                self._carried = (carried[0], t1, X1.tobytes())
+                self._flat.put(self._index, X1)
+                self.clock.t = t0
+                return
+            if self._carry(t0, t1, X):
+                return
         X = X.reshape(self.batch, self.width)
         tick_outputs = self._flat.take(self._live_index)
         self._carried = None
@@ -269,7 +282,7 @@ class ContinuousPart:
         j = self._ahead_next
         if not fresh and j < len(self._ahead_ticks) and self._ahead_ticks[j] == t1:
             self._ahead_next = j + 1
-            ode, X1 = carried[0], self._ahead_values[:, j]
+            ode, X1 = carried[0], self._ahead_values[j]
         else:
             tick_outputs = self._flat.take(self._live_index)
             if fresh:
@@ -311,8 +324,9 @@ class ContinuousPart:
         k1 = round(t1 / T)
         ticks = [k * T for k in range(k1, k1 + max(1, int((ode.t - t1) / T) + 1)) if k * T <= ode.t]
         values = ode.dense_output()(np.array(ticks))  # (n, len(ticks))
-        self._ahead_ticks, self._ahead_values, self._ahead_next = ticks, values, 1
-        return values[:, 0].copy()
+        rows = values.T.copy()  # one tick's states contiguous: put and tobytes copy nothing
+        self._ahead_ticks, self._ahead_values, self._ahead_next = ticks, list(rows), 1
+        return rows[0].copy()
 
     def _handle_crossing(self, t: float, X: np.ndarray, crossed: np.ndarray) -> np.ndarray:
         self._set(t, X)
