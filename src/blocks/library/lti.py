@@ -232,6 +232,9 @@ class LTISystem(Block):
         np.add(ctx._ax, ctx._bu, out=dx.x)
 
     def derivative_kernels(self, ctx, dx):
+        if ctx.batch == 1 and ctx._AT.shape == (1, 1) and ctx._BT.shape == (1, 1):
+            return [_scalar_derivative(ctx.x, ctx.u, dx.x, float(ctx._AT[0, 0]),
+                                       float(ctx._BT[0, 0]))]
         # the method's own calls on the same 2-D views (np.dot's array method: no dispatch)
         dot = (lambda a, b, out: partial(a.dot, b, out)) if ctx.batch == 1 else \
             (lambda a, b, out: partial(np.matmul, a, b, out))
@@ -256,6 +259,17 @@ class LTISystem(Block):
         update = [matmul_kernel(x, ctx._AT, ctx._ax, ctx.batch),
                   matmul_kernel(u, ctx._BT, ctx._bu, ctx.batch), ufunc_kernel(np.add, ctx._ax, ctx._bu, x)]
         return outputs, update
+
+
+def _scalar_derivative(x: np.ndarray, u: np.ndarray, dx: np.ndarray, a: float, b: float):
+    """``write()``: dx = a x + b u for one state and one input of one row, in Python floats:
+    the method's arithmetic exactly (each 1×1 product one rounded multiplication, then one
+    rounded sum) in one call instead of three numpy calls."""
+    x_item, u_item, dx_set = x.reshape(-1).item, u.reshape(-1).item, dx.reshape(-1).__setitem__
+
+    def write() -> None:
+        dx_set(0, x_item(0) * a + u_item(0) * b)
+    return write
 
 
 def _control():
