@@ -144,3 +144,62 @@ def test_a_failing_derivative_kernel_is_named_with_its_time():
     with pytest.raises(SimulationError, match=r"block 'f' failed at t = 0\.3 s while "
                                               r"integrating.*derivatives\(\) raised.*law broke"):
         Simulator(b.build()).run(steps=5)
+
+
+@pytest.mark.parametrize("make, names", [(lambda: pendulum_diagram(1), ("p", "lti")),
+                                         (lambda: pendulum_diagram(3), ("p", "lti")),
+                                         (lambda: mrac.diagram(0.1, {"method": "RK45"}),
+                                          ("plant", "model", "control"))])
+def test_kernels_write_every_element_of_an_unzeroed_buffer(make, names):
+    """The compiled right-hand side zeroes its buffer only before blocks' methods: a kernel
+    must write every element, whatever the buffer held (here NaN), bit for bit as the method
+    writes into a zeroed one."""
+    sim = Simulator(make())
+    sim.arena[...] = np.random.default_rng(7).standard_normal(sim.arena.shape)
+    for bname in names:
+        blk, ctx = sim.diagram.blocks[bname], sim.contexts[bname]
+        fast, slow = _dx(sim, bname), _dx(sim, bname)
+        for s in blk.continuous_states:
+            getattr(slow, s)[...] = 0.0
+        _call(blk.derivative_kernels(ctx, fast), 0.3)
+        blk.derivatives(0.3, ctx, slow)
+        for s in blk.continuous_states:
+            assert getattr(fast, s).tobytes() == getattr(slow, s).tobytes()
+
+
+def test_a_scalar_lti_derivative_has_the_methods_bits_on_special_values():
+    """The one-state one-input one-row path (Python floats) against the method (numpy dot and
+    add) on signed zeros, infinities, NaN, subnormals and the extremes."""
+    sim = Simulator(mrac.diagram(0.1, {"method": "RK45"}))
+    blk, ctx = sim.diagram.blocks["plant"], sim.contexts["plant"]
+    fast, slow = _dx(sim, "plant"), _dx(sim, "plant")
+    (kernel,) = blk.derivative_kernels(ctx, fast)
+    special = [0.0, -0.0, 1.0, -3.5, np.inf, -np.inf, np.nan, 5e-324, -5e-324, 1.7e308, -2.2e-308]
+    with np.errstate(all="ignore"):
+        for x in special:
+            for u in special:
+                sim.view("plant.x")[...], sim.view("control.y")[...] = x, u  # u: control.y
+                kernel()
+                blk.derivatives(0.0, ctx, slow)
+                assert fast.x.tobytes() == slow.x.tobytes(), (x, u)
+
+
+def test_a_failing_live_output_is_named_inside_the_integration():
+    """The compiled right-hand side names the block whose call raised (not the first live
+    one): here the controller, third of the live calls, while the solver evaluates t = 0.25."""
+    def out(t, x, u, params):
+        if 0.22 < t < 0.28:  # only inside the integration from 0.2 to 0.3 s
+            raise ValueError("output broke")
+        return [x[0] - u[0]]
+
+    b = DiagramBuilder(0.1, solver={"method": "RK45"})
+    b.add("c", Constant(value=1.0))
+    b.add("plant", LTISystem(A=-1.0, B=1.0, C=1.0, method="continuous"))
+    b.add("f", NonlinearSystem(sys=ct.nlsys(lambda t, x, u, p: [-x[0]], out, inputs=1,
+                                            outputs=1, states=1, dt=0)))
+    b.connect("c.y", "plant.u")
+    b.connect("plant.y", "f.u")
+    b.record("f.y")
+    with pytest.raises(SimulationError, match=r"block 'f' failed at t = 0\.2\d* s while "
+                                              r"integrating.*outputs\(\) raised.*output broke"):
+        Simulator(b.build()).run(steps=5)
