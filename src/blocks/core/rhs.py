@@ -11,7 +11,8 @@ method runs: kernels write every element), run the derivative calls.
 
 The calls are written out one per line of a function made once per Simulator (as
 ``dataclasses`` writes its methods), not looped over: a tiny block's kernel costs a few
-hundred nanoseconds, the loop's own bookkeeping a third of that again. Which block's call
+hundred nanoseconds, the loop's own bookkeeping a third of that again. A step reading the time
+is called with t itself, a copy kernel written as its assignment. Which block's call
 raised is read from the line the exception passed through, so a correct run pays nothing
 for naming the culprit of a failing one.
 """
@@ -86,6 +87,17 @@ def _reads_clock(call, clock: Clock):
     return None
 
 
+def _array_store(call):
+    """(array, key, value) where ``call()`` is ``array[key] = value`` (a copy kernel:
+    ``partial(array.__setitem__, key, value)``), written out as the statement itself (no
+    partial and method-wrapper call), else None."""
+    if isinstance(call, partial) and len(call.args) == 2 and not call.keywords \
+            and getattr(call.func, "__name__", None) == "__setitem__" \
+            and isinstance(getattr(call.func, "__self__", None), np.ndarray):
+        return (call.func.__self__, *call.args)
+    return None
+
+
 def _method_fallback(call) -> bool:
     return isinstance(call, partial) and call.func is _method_at
 
@@ -103,9 +115,14 @@ class _Lines:
     def calls(self, indent: str, calls) -> None:
         for who, call in calls:
             name = f"c{len(self.names)}"
+            self.owner[len(self.text) + 1] = who  # 1-based line numbers, as tracebacks give
+            store = _array_store(call)
+            if store is not None:
+                self.names[name], self.names[f"{name}_key"], self.names[f"{name}_value"] = store
+                self.add(f"{indent}{name}[{name}_key] = {name}_value")
+                continue
             fn = _reads_clock(call, self.clock)
             self.names[name] = call if fn is None else fn
-            self.owner[len(self.text) + 1] = who  # 1-based line numbers, as tracebacks give
             self.add(f"{indent}{name}()" if fn is None else f"{indent}{name}(t)")
 
 
