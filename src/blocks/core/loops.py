@@ -29,6 +29,7 @@ from .continuous import IntegrationError
 from .errors import DivergenceError, RunTerminated, SimulationError
 from .plan import ExecutionPlan
 from .recorder import Recorder
+from .rhs import straight_line
 
 __all__ = ["LoopBackend", "SpeculativeLoop", "CheckedLoop"]
 
@@ -136,23 +137,41 @@ class CheckedLoop:
                 self._ticks(stop, resume)
             k = resume
 
+    def _straight_outputs(self, phase: int):
+        """Phase ``phase``'s output calls as one straight-line call (no loop bookkeeping per
+        call; :func:`~blocks.core.rhs.straight_line`) and the function naming the call an
+        exception came from; made on a phase's first use, once per phase list."""
+        made = getattr(self, "_straight", None)
+        if made is None or made[0] is not self._phases:
+            made = self._straight = (self._phases, [None] * len(self._phases))
+        if made[1][phase] is None:
+            made[1][phase] = straight_line(self._phases[phase][0], self._clock)
+        return made[1][phase]
+
     def _ticks(self, k0: int, k1: int) -> None:
         """Run ticks k0 … k1 − 1 one by one, checking every tick."""
         T, phases, n_phases, clock = self.T, self._phases, len(self._phases), self._clock
+        run_outs, raised_in = self._straight_outputs(0)
+        straight = self._straight[1]  # by phase, None until a phase's first use
         nonfinite, limits = self._nonfinite, self._limits
         buf, src, i = self._recorder.rows, self._recorder.row_source, self._recorder.n
         i0 = i
         f = None
         k = k0
-        outs, upds = phases[0]
+        upds = phases[0][1]
         try:
             for k in range(k0, k1):
                 clock.t = t = k * T
                 if n_phases > 1:
-                    outs, upds = phases[k % n_phases]
-                for f in outs:
-                    f()
-                f = None
+                    upds = phases[k % n_phases][1]
+                    made = straight[k % n_phases]
+                    run_outs, raised_in = made if made is not None else \
+                        self._straight_outputs(k % n_phases)
+                try:
+                    run_outs()
+                except BaseException as exc:
+                    f = raised_in(exc)  # the call that raised, as the handlers below read it
+                    raise
                 if self._parked is not None:
                     self._park()
                 if nonfinite() != 0.0 or (limits and self._beyond_limits()):

@@ -27,7 +27,7 @@ import numpy as np
 from .contract import Clock
 from .engines import AtTime
 
-__all__ = ["flat_index", "derivative_calls", "compile_rhs"]
+__all__ = ["flat_index", "derivative_calls", "compile_rhs", "straight_line"]
 
 
 def flat_index(columns: Sequence[int], batch: int, n_columns: int) -> np.ndarray:
@@ -106,8 +106,8 @@ class _Lines:
     """Source lines of the compiled function, with the calls it names (``c0``, ``c1``, ...)
     and, for each line that runs one, the block it belongs to."""
 
-    def __init__(self, clock: Clock):
-        self.clock, self.text, self.names, self.owner = clock, [], {}, {}
+    def __init__(self, clock: Clock, time: str = "t"):
+        self.clock, self.time, self.text, self.names, self.owner = clock, time, [], {}, {}
 
     def add(self, line: str) -> None:
         self.text.append(line)
@@ -123,7 +123,7 @@ class _Lines:
                 continue
             fn = _reads_clock(call, self.clock)
             self.names[name] = call if fn is None else fn
-            self.add(f"{indent}{name}()" if fn is None else f"{indent}{name}(t)")
+            self.add(f"{indent}{name}()" if fn is None else f"{indent}{name}({self.time})")
 
 
 def _evaluation(lines: _Lines, live, derivs, zeroes: bool, indent: str = "    ") -> None:
@@ -159,6 +159,26 @@ def _compiled(lines: _Lines, name: str, scope: dict):
     namespace["culprit"] = culprit
     exec(compile("\n".join(lines.text), f"<blocks right-hand side: {name}>", "exec"), namespace)
     return namespace[name]
+
+
+def straight_line(calls: Sequence[Callable[[], None]], clock: Clock):
+    """``(run, raised_in)``: ``run()`` makes the zero-argument ``calls`` in order, written out
+    as the right-hand side's are (a step ``fn(clock.t)`` calls fn with the clock's time when
+    it runs); ``raised_in(exc)`` is the call of ``calls`` that ``exc``, raised by ``run()``,
+    came from (None: none of them)."""
+    lines = _Lines(clock, time="clock.t")
+    lines.add("def run():")
+    lines.calls("    ", [(call, call) for call in calls])
+    lines.add("    pass")
+    run = _compiled(lines, "run", {"clock": clock})
+    owner = lines.owner
+
+    def raised_in(exc: BaseException):
+        tb = exc.__traceback__  # from the handler around run(): its caller's entry first
+        while tb is not None and tb.tb_frame.f_code is not run.__code__:
+            tb = tb.tb_next
+        return owner.get(tb.tb_lineno) if tb is not None else None
+    return run, raised_in
 
 
 def compile_rhs(flat_arena: np.ndarray, state_index: np.ndarray, clock: Clock,
