@@ -63,3 +63,24 @@ def test_straight_line_makes_the_calls_in_order_and_names_the_one_that_raised():
     assert seen == ["a", "b"]
     assert raised_in(info.value) is boom
     assert raised_in(ValueError("elsewhere")) is None
+
+
+def test_the_generated_functions_are_compiled_once_per_simulator_not_per_solver(monkeypatch):
+    """sampled_data.yaml starts a new solver every tick (a discrete controller drives the plant):
+    every one of them must reuse the right-hand side compiled with the Simulator (compiling it
+    per solver made such runs 60 % slower)."""
+    import builtins
+    from pathlib import Path
+
+    from blocks.io import load_diagram
+
+    sim = Simulator(load_diagram(Path(__file__).resolve().parents[2] / "diagrams" / "sampled_data.yaml"))
+    assert not sim._continuous.carries  # the case where solvers are made tick after tick
+    sim.run()
+    compiled = []
+    real = builtins.compile
+    monkeypatch.setattr(builtins, "compile", lambda *a, **k: compiled.append(a[1]) or real(*a, **k))
+    sim.reset()
+    result = sim.run()
+    assert result.meta["tick_loop"] == "python" and len(result["plant.y"]) > 100
+    assert compiled == []

@@ -96,8 +96,16 @@ def test_what_has_no_model_exchange_form_is_one_line(tmp_path):
     hybrid = blocks.load_diagram(SAMPLED, overrides=["solver.method=rk4"])
     with pytest.raises(DiagramError, match="--delay-outputs is a co-simulation option"):
         export_diagram_fmu(hybrid, tmp_path / "x.fmu", kind="me", delay_outputs=True)
-    with pytest.raises(DiagramError, match="its solver is RK45"):  # the program is the rk4's
-        export_diagram_fmu(blocks.load_diagram(SAMPLED), tmp_path / "x.fmu", kind="me")
+    with pytest.raises(DiagramError, match="its solver is RK45"):  # its co-simulation is rk4's
+        export_diagram_fmu(blocks.load_diagram(SAMPLED), tmp_path / "x.fmu", kind="both")
+
+
+def test_model_exchange_alone_takes_the_diagram_whatever_its_solver(hybrid_me_fmus, tmp_path):
+    """The importer integrates: sampled_data.yaml as written (RK45) exports as model exchange
+    and is the FMU made with solver.method=rk4, run for run."""
+    path = export_diagram_fmu(blocks.load_diagram(SAMPLED), tmp_path / "rk45.fmu", kind="me")
+    T = blocks.load_diagram(SAMPLED).T
+    np.testing.assert_array_equal(_me_run(path, T, 50)["plant.y"], _me_run(hybrid_me_fmus[2], T, 50)["plant.y"])
 
 
 def test_the_fmu_guide_states_the_cvode_tolerance_these_tests_use(documentation):

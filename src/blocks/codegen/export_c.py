@@ -399,7 +399,7 @@ def _check_unique_macros(prefix: str, names) -> None:
 
 
 def c_program(diagram, name: str | None = None, *, seed=None,
-              subsystem: str | None = None) -> CProgram:
+              subsystem: str | None = None, solver=None) -> CProgram:
     """The C program of ``diagram`` (a built :class:`~blocks.core.diagram.Diagram`), one
     configuration with ``seed`` (default the diagram's). Its inputs are the diagram's Inport
     blocks, its outputs its Outport blocks (or, without any, its recorded signals).
@@ -410,7 +410,9 @@ def c_program(diagram, name: str | None = None, *, seed=None,
     kernel for (naming every such block), for continuous states the compiled engine's rk4
     does not integrate (an adaptive solver, events, blocks without C: naming the continuous
     blocks and why), for a ``subsystem`` the diagram does not have (naming those it has), or
-    when the compiled engine's C cannot be built here."""
+    when the compiled engine's C cannot be built here. ``solver``: instead of the diagram's
+    (a model-exchange FMU's importer integrates, so its program is made with rk4 whatever the
+    diagram says)."""
     from ..core.simulator import Simulator
     from .build import BuildError
 
@@ -421,7 +423,8 @@ def c_program(diagram, name: str | None = None, *, seed=None,
     # integration has C is asked below, so that the error is the export's own
     hybrid = any(blk.continuous_states for blk in diagram.blocks.values())
     try:
-        sim = Simulator(diagram, batch=1, seed=seed, engine="auto" if hybrid else "compiled")
+        sim = Simulator(diagram, batch=1, seed=seed, engine="auto" if hybrid else "compiled",
+                        solver=solver)
         plan = sim.plan
         missing: list = []
         origin: dict = {}

@@ -207,30 +207,31 @@ def compile_rhs(flat_arena: np.ndarray, state_index: np.ndarray, clock: Clock,
     set_states = _compiled(lines, "set_states", scope)
     evaluate = _compiled(lines, "evaluate", scope)
 
-    def solver_fun(counter, dead: np.ndarray, stopped: list):
-        return _solver_fun(scope, live, derivs, zeroes, counter, dead, stopped)
-
+    solver_fun = _solver_fun(scope, live, derivs, zeroes)
     return set_states, evaluate, solver_fun
 
 
-def _solver_fun(scope: dict, live, derivs, zeroes: bool, counter, dead, stopped):
-    """``fun(t, y)`` for a scipy OdeSolver: evaluate at (t, y) (y the packed states, flat),
-    count the evaluation (``counter.evaluations``), stop the rows whose derivative is not
-    finite (``dead``, rows whose derivative is set to 0; ``stopped[0]``: whether any is) and
-    return a copy of dX/dt, flat (the solver keeps it while the next evaluations run)."""
+def _solver_fun(scope: dict, live, derivs, zeroes: bool):
+    """``make(counter, dead, stopped)``, compiled once (a solver is made every tick where it is
+    not carried, and after every event): ``fun(t, y)`` for a scipy OdeSolver, which evaluates
+    at (t, y) (y the packed states, flat), counts the evaluation (``counter.evaluations``),
+    stops the rows whose derivative is not finite (``dead``, rows whose derivative is set to 0;
+    ``stopped[0]``: whether any is) and returns a copy of dX/dt, flat (the solver keeps it
+    while the next evaluations run)."""
     dx = scope["dx"]
     flat = dx.reshape(-1)
     lines = _Lines(scope["clock"])
-    lines.add("def fun(t, X):")
-    lines.add("    counter.evaluations += 1")
-    _evaluation(lines, live, derivs, zeroes)
-    lines.add("    if nonfinite() != 0.0:  # a row going non-finite: stop integrating it")
-    lines.add("        logical_or(dead, ~isfinite(dx).all(axis=1), out=dead)")
-    lines.add("        stopped[0] = True")
-    lines.add("    if stopped[0]:")
-    lines.add("        dx[dead] = 0.0")
-    lines.add("    return copy()")
-    return _compiled(lines, "fun", {
-        **scope, "counter": counter, "dead": dead, "stopped": stopped,
-        "nonfinite": partial(flat.dot, np.zeros(flat.size)),  # x·0 is 0 for finite x, else NaN
+    lines.add("def make(counter, dead, stopped):")
+    lines.add("    def fun(t, X):")
+    lines.add("        counter.evaluations += 1")
+    _evaluation(lines, live, derivs, zeroes, indent="        ")
+    lines.add("        if nonfinite() != 0.0:  # a row going non-finite: stop integrating it")
+    lines.add("            logical_or(dead, ~isfinite(dx).all(axis=1), out=dead)")
+    lines.add("            stopped[0] = True")
+    lines.add("        if stopped[0]:")
+    lines.add("            dx[dead] = 0.0")
+    lines.add("        return copy()")
+    lines.add("    return fun")
+    return _compiled(lines, "make", {
+        **scope, "nonfinite": partial(flat.dot, np.zeros(flat.size)),  # x·0: 0 if finite, else NaN
         "logical_or": np.logical_or, "isfinite": np.isfinite, "copy": flat.copy})

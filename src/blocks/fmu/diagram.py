@@ -228,7 +228,9 @@ def diagram_model(diagram, name: str | None = None, *, seed=None,
         raise DiagramError(f"export-fmu: kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if kind != "cs" and delay_outputs:
         raise DiagramError("export-fmu: --delay-outputs is a co-simulation option (kind cs)")
-    program = c_program(diagram, name, seed=seed, subsystem=subsystem)
+    # model exchange alone: the importer integrates, the diagram's solver plays no part
+    program = c_program(diagram, name, seed=seed, subsystem=subsystem,
+                        solver="rk4" if kind == "me" else None)
     states, exchange = exchange_variables(program, fmu_unit) if kind != "cs" else ((), None)
     inputs = tuple(_variable(port, "input", tuple(float(v) for v in
                                                   program.start[port.offset:port.offset + port.width]))
